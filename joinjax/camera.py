@@ -1,0 +1,332 @@
+"""Pinhole camera maths: intrinsics, projection, robust deprojection, frame transforms.
+
+Conventions
+-----------
+* Camera frame = OpenCV optical frame: x right, y down, z forward (the frame the VLM is asked
+  to answer in, and ``camera_color_optical_frame`` on the Stretch head).
+* Pixels ``(u, v)`` = (column, row), integer values at pixel centres: pixel ``(i, j)`` of an
+  image array is ``image[j, i]`` and the image spans ``[-0.5, W - 0.5] x [-0.5, H - 0.5]``.
+  This is the convention of OpenCV / ROS ``CameraInfo`` and of RealSense intrinsics.
+* Depth is z-depth (distance along the optical axis, metres), as a D435 or a linearised
+  MuJoCo depth buffer gives it; not the distance along the ray.
+* Transforms are 4x4 homogeneous arrays named ``T_a_b``: ``p_a = T_a_b @ [p_b, 1]``.
+
+`project`, `deproject`, `transform_points` and `transform_directions` are pure and work on
+numpy arrays (float64 results) and on jax arrays / tracers (jit, vmap, grad), with any
+leading batch shape. `deproject_pixel` is numpy only: it reads an image and may raise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from joinjax.errors import JoinError
+
+__all__ = [
+    "Intrinsics",
+    "DepthError",
+    "project",
+    "deproject",
+    "robust_depth",
+    "deproject_pixel",
+    "transform_points",
+    "transform_directions",
+    "invert_transform",
+]
+
+
+class DepthError(JoinError, ValueError):
+    """No valid depth around a pixel (holes are common on real D435 images).
+
+    Attributes: ``pixel`` (u, v), ``window`` (side in pixels), ``n_valid`` (valid values found).
+    """
+
+    def __init__(self, message: str, *, pixel: tuple[float, float], window: int, n_valid: int):
+        self.pixel = pixel
+        self.window = window
+        self.n_valid = n_valid
+        super().__init__(message)
+
+
+def _is_concrete_number(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating))
+
+
+@dataclasses.dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics, OpenCV convention: u = fx x / z + cx, v = fy y / z + cy.
+
+    A jax pytree: ``fx, fy, cx, cy`` are leaves (traceable), ``width, height`` are static.
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    def __post_init__(self) -> None:
+        # Checked only for concrete numbers: jax rebuilds the pytree with tracers.
+        if _is_concrete_number(self.width) and _is_concrete_number(self.height):
+            if self.width <= 0 or self.height <= 0:
+                raise ValueError(
+                    f"Intrinsics: width and height must be > 0, got {self.width}x{self.height}"
+                )
+        for name in ("fx", "fy"):
+            value = getattr(self, name)
+            if _is_concrete_number(value) and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"Intrinsics: {name} must be finite and > 0, got {value}")
+
+    @classmethod
+    def from_fov(
+        cls, width: int, height: int, fovy_deg: float, fovx_deg: float | None = None
+    ) -> Intrinsics:
+        """Intrinsics of an ideal camera (principal point at the image centre).
+
+        fy = (H / 2) / tan(fovy / 2); fx = (W / 2) / tan(fovx / 2), or fx = fy (square pixels)
+        when ``fovx_deg`` is None, as for a MuJoCo camera (which specifies ``fovy``).
+        cx = (W - 1) / 2, cy = (H - 1) / 2 in the pixel-centre convention of this module.
+        """
+        if not 0.0 < fovy_deg < 180.0:
+            raise ValueError(f"Intrinsics.from_fov: fovy_deg must be in (0, 180), got {fovy_deg}")
+        fy = (height / 2.0) / math.tan(math.radians(fovy_deg) / 2.0)
+        if fovx_deg is None:
+            fx = fy
+        else:
+            if not 0.0 < fovx_deg < 180.0:
+                raise ValueError(
+                    f"Intrinsics.from_fov: fovx_deg must be in (0, 180), got {fovx_deg}"
+                )
+            fx = (width / 2.0) / math.tan(math.radians(fovx_deg) / 2.0)
+        return cls(fx, fy, (width - 1) / 2.0, (height - 1) / 2.0, int(width), int(height))
+
+    @classmethod
+    def from_matrix(cls, K: Any, width: int, height: int) -> Intrinsics:
+        """Intrinsics from a 3x3 camera matrix ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``."""
+        K = np.asarray(K, dtype=np.float64)
+        if K.shape != (3, 3):
+            raise ValueError(f"Intrinsics.from_matrix: K must be 3x3, got shape {K.shape}")
+        return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), width, height)
+
+    @property
+    def K(self) -> np.ndarray:
+        """The 3x3 camera matrix (float64)."""
+        return np.array(
+            [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]], dtype=np.float64
+        )
+
+    def contains(self, uv: Any) -> Any:
+        """True where ``uv`` lies on the image: u in [-0.5, W - 0.5], v in [-0.5, H - 0.5]."""
+        xp = _xp(uv)
+        uv = xp.asarray(uv)
+        u, v = uv[..., 0], uv[..., 1]
+        return (u >= -0.5) & (u <= self.width - 0.5) & (v >= -0.5) & (v <= self.height - 0.5)
+
+
+jax.tree_util.register_dataclass(
+    Intrinsics, data_fields=["fx", "fy", "cx", "cy"], meta_fields=["width", "height"]
+)
+
+
+def _xp(*arrays: Any) -> Any:
+    """jax.numpy if any input is a jax array or tracer, else numpy."""
+    return jnp if any(isinstance(a, jax.Array) for a in arrays) else np
+
+
+def _asfloat(xp: Any, x: Any) -> Any:
+    return np.asarray(x, dtype=np.float64) if xp is np else jnp.asarray(x, dtype=jnp.result_type(float))
+
+
+def _intrinsics_leaves(intrinsics: Intrinsics) -> tuple[Any, Any, Any, Any]:
+    return intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy
+
+
+def project(p_cam: Any, intrinsics: Intrinsics) -> Any:
+    """Pixel of camera-frame points: u = fx x / z + cx, v = fy y / z + cy.
+
+    Args:
+        p_cam: ``[..., 3]`` points in the camera optical frame.
+    Returns:
+        ``[..., 2]`` pixels ``(u, v)``; NaN for points with z <= 0 (behind the camera).
+    """
+    xp = _xp(p_cam, *_intrinsics_leaves(intrinsics))
+    p = _asfloat(xp, p_cam)
+    if p.shape[-1:] != (3,):
+        raise ValueError(f"project: p_cam must have shape [..., 3], got {p.shape}")
+    z = p[..., 2]
+    z_safe = xp.where(z > 0, z, xp.nan)
+    u = intrinsics.fx * p[..., 0] / z_safe + intrinsics.cx
+    v = intrinsics.fy * p[..., 1] / z_safe + intrinsics.cy
+    return xp.stack([u, v], axis=-1)
+
+
+def deproject(uv: Any, depth: Any, intrinsics: Intrinsics) -> Any:
+    """Camera-frame point at pixel ``uv`` and z-depth ``depth``.
+
+    p_cam = (z (u - cx) / fx, z (v - cy) / fy, z).
+
+    Args:
+        uv: ``[..., 2]`` pixels; depth: ``[...]`` z-depths (broadcast against ``uv[..., 0]``).
+    Returns:
+        ``[..., 3]`` points in the camera optical frame.
+    """
+    xp = _xp(uv, depth, *_intrinsics_leaves(intrinsics))
+    uv = _asfloat(xp, uv)
+    if uv.shape[-1:] != (2,):
+        raise ValueError(f"deproject: uv must have shape [..., 2], got {uv.shape}")
+    z = _asfloat(xp, depth)
+    x = z * (uv[..., 0] - intrinsics.cx) / intrinsics.fx
+    y = z * (uv[..., 1] - intrinsics.cy) / intrinsics.fy
+    x, y, z = xp.broadcast_arrays(x, y, z)
+    return xp.stack([x, y, z], axis=-1)
+
+
+def robust_depth(
+    depth_image: np.ndarray,
+    uv: Any,
+    *,
+    window: int = 5,
+    min_depth: float = 0.1,
+    max_depth: float = 10.0,
+    depth_scale: float = 1.0,
+) -> float:
+    """Median of the valid depths in a ``window x window`` patch centred on pixel ``uv``.
+
+    A depth is valid when finite, > 0 and within ``[min_depth, max_depth]`` (after
+    multiplying the raw image by ``depth_scale``, e.g. 0.001 for a D435 uint16 image in mm).
+    The patch is centred on the nearest pixel and clipped at the image border.
+
+    Raises:
+        DepthError: the pixel is off the image, or the patch holds no valid depth.
+    """
+    depth_image = np.asarray(depth_image)
+    if depth_image.ndim != 2:
+        raise ValueError(f"robust_depth: depth_image must be [H, W], got shape {depth_image.shape}")
+    if window < 1 or window % 2 == 0:
+        raise ValueError(f"robust_depth: window must be an odd integer >= 1, got {window}")
+    height, width = depth_image.shape
+    u, v = (float(c) for c in np.asarray(uv, dtype=np.float64).reshape(2))
+    if not (math.isfinite(u) and math.isfinite(v)):
+        raise DepthError(
+            f"pixel (u={u}, v={v}) is not finite", pixel=(u, v), window=window, n_valid=0
+        )
+    col, row = int(math.floor(u + 0.5)), int(math.floor(v + 0.5))
+    if not (0 <= col < width and 0 <= row < height):
+        raise DepthError(
+            f"pixel (u={u:.1f}, v={v:.1f}) is outside the {width}x{height} depth image",
+            pixel=(u, v),
+            window=window,
+            n_valid=0,
+        )
+    half = window // 2
+    patch = depth_image[
+        max(row - half, 0) : row + half + 1, max(col - half, 0) : col + half + 1
+    ].astype(np.float64) * depth_scale
+    valid = patch[np.isfinite(patch) & (patch > 0) & (patch >= min_depth) & (patch <= max_depth)]
+    if valid.size == 0:
+        raise DepthError(
+            f"no valid depth around pixel (u={u:.1f}, v={v:.1f}): 0 of {patch.size} values in "
+            f"the {window}x{window} window are finite and within [{min_depth}, {max_depth}] m; "
+            f"try a larger window or another pixel",
+            pixel=(u, v),
+            window=window,
+            n_valid=0,
+        )
+    return float(np.median(valid))
+
+
+def deproject_pixel(
+    depth_image: np.ndarray,
+    uv: Any,
+    intrinsics: Intrinsics,
+    window: int = 5,
+    *,
+    min_depth: float = 0.1,
+    max_depth: float = 10.0,
+    depth_scale: float = 1.0,
+) -> np.ndarray:
+    """Camera-frame point of pixel ``uv`` using the `robust_depth` median around it.
+
+    p_cam = deproject(uv, median of valid depths in the window). The depth image must be
+    registered to the image ``uv`` refers to (same size as ``intrinsics``).
+
+    Raises:
+        DepthError: see `robust_depth`.
+    """
+    depth_image = np.asarray(depth_image)
+    if depth_image.shape != (intrinsics.height, intrinsics.width):
+        raise ValueError(
+            f"deproject_pixel: depth image is {depth_image.shape[::-1]} (W, H) but the "
+            f"intrinsics are for {intrinsics.width}x{intrinsics.height}"
+        )
+    z = robust_depth(
+        depth_image, uv, window=window, min_depth=min_depth, max_depth=max_depth,
+        depth_scale=depth_scale,
+    )
+    return np.asarray(deproject(np.asarray(uv, dtype=np.float64), z, intrinsics))
+
+
+def _check_transform(T: Any, name: str) -> None:
+    if T.shape[-2:] != (4, 4):
+        raise ValueError(f"{name}: T_a_b must have shape [..., 4, 4], got {T.shape}")
+
+
+def transform_points(T_a_b: Any, p_b: Any) -> Any:
+    """Points of frame b expressed in frame a: p_a = R_a_b p_b + t_a_b.
+
+    Args:
+        T_a_b: ``[..., 4, 4]`` homogeneous transforms; p_b: ``[..., 3]`` (batch dims broadcast).
+    """
+    xp = _xp(T_a_b, p_b)
+    T = _asfloat(xp, T_a_b)
+    p = _asfloat(xp, p_b)
+    _check_transform(T, "transform_points")
+    if p.shape[-1:] != (3,):
+        raise ValueError(f"transform_points: p_b must have shape [..., 3], got {p.shape}")
+    R, t = T[..., :3, :3], T[..., :3, 3]
+    return (R @ p[..., None])[..., 0] + t
+
+
+def transform_directions(R_a_b: Any, d_b: Any) -> Any:
+    """Unit directions of frame b expressed in frame a: d_a = R_a_b d_b / |R_a_b d_b|.
+
+    Directions rotate only (a translation does not move a direction) and are re-normalised.
+    A zero direction gives NaN.
+
+    Args:
+        R_a_b: ``[..., 3, 3]`` rotations, or ``[..., 4, 4]`` transforms (rotation block used).
+        d_b: ``[..., 3]`` directions.
+    """
+    xp = _xp(R_a_b, d_b)
+    R = _asfloat(xp, R_a_b)
+    d = _asfloat(xp, d_b)
+    if R.shape[-2:] == (4, 4):
+        R = R[..., :3, :3]
+    if R.shape[-2:] != (3, 3):
+        raise ValueError(
+            f"transform_directions: R_a_b must have shape [..., 3, 3] or [..., 4, 4], got {R.shape}"
+        )
+    if d.shape[-1:] != (3,):
+        raise ValueError(f"transform_directions: d_b must have shape [..., 3], got {d.shape}")
+    d_a = (R @ d[..., None])[..., 0]
+    norm = xp.linalg.norm(d_a, axis=-1, keepdims=True)
+    return d_a / xp.where(norm > 0, norm, xp.nan)
+
+
+def invert_transform(T_a_b: Any) -> Any:
+    """T_b_a = T_a_b^-1 = [[R^T, -R^T t], [0, 1]] (rigid transforms only)."""
+    xp = _xp(T_a_b)
+    T = _asfloat(xp, T_a_b)
+    _check_transform(T, "invert_transform")
+    R_t = xp.swapaxes(T[..., :3, :3], -1, -2)
+    t = -(R_t @ T[..., :3, 3][..., None])[..., 0]
+    top = xp.concatenate([R_t, t[..., None]], axis=-1)
+    bottom = xp.broadcast_to(xp.asarray([0.0, 0.0, 0.0, 1.0], dtype=T.dtype), T.shape[:-2] + (1, 4))
+    return xp.concatenate([top, bottom], axis=-2)

@@ -1,0 +1,29 @@
+"""Typed errors of joinjax. Each message says what was wrong and what would be valid."""
+
+from __future__ import annotations
+
+
+class JoinError(Exception):
+    """Base class of every error joinjax raises on purpose."""
+
+
+class UnknownRobotError(JoinError, KeyError):
+    """A robot name that is not registered."""
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0]) if self.args else ""
+
+
+class UnknownFrameError(JoinError, KeyError):
+    """A frame (site) name that the robot model does not have."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class ShapeError(JoinError, ValueError):
+    """An array whose shape does not match what the function needs."""
+
+
+class UnsupportedModelError(JoinError, ValueError):
+    """An MJCF model using a feature the kinematics backends do not implement."""

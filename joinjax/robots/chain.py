@@ -1,0 +1,184 @@
+"""The lean chain evaluator: forward kinematics and geometric Jacobians of one frame.
+
+It reads the same arrays as MJX (`mjx.Model.body_pos`, `body_quat`, `jnt_axis`, ...), but walks
+only the bodies between the world and the requested frame, unrolled at trace time, with the
+topology (parents, joint types, which dofs move the frame) kept static. Per body ``b`` with parent
+``p`` and joints ``j`` (MuJoCo's `mj_kinematics` semantics, ``qpos0`` subtracted):
+
+    R_b = R_p R(body_quat_b),   x_b = x_p + R_p body_pos_b
+    hinge j:  a = x_b + R_b jnt_pos_j,  R_b <- R_b Rot(jnt_axis_j, q_j),  x_b <- a - R_b jnt_pos_j
+    slide j:  x_b <- x_b + R_b jnt_axis_j q_j
+
+and the geometric Jacobian of a point ``p`` on the chain, in world-aligned axes at ``p``
+(Pinocchio's LOCAL_WORLD_ALIGNED), column per dof:
+
+    hinge:  [ (R_b axis) x (p - a) ;  R_b axis ]        slide:  [ R_b axis ; 0 ]
+
+Kernels here take ONE configuration ``q[nq]``; `joinjax.robots.robot.Robot` vmaps them over any
+batch shape. Nothing here is jitted: callers jit at their entry points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from joinjax.errors import UnsupportedModelError
+
+_HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
+_SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
+
+
+def quat_to_mat(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a (w, x, y, z) quaternion (normalised first), numpy float64."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=np.float64) / np.linalg.norm(quat_wxyz)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class _JointStep:
+    """One joint on a chain: static type, axis, anchor offset, qpos / dof address."""
+
+    kind: int
+    axis: np.ndarray  # unit axis in the body frame
+    pos: np.ndarray  # anchor in the body frame (hinge)
+    qposadr: int
+    dofadr: int
+    qpos0: float
+
+
+@dataclass(frozen=True)
+class _BodyStep:
+    pos: np.ndarray
+    rot: np.ndarray
+    joints: tuple[_JointStep, ...]
+
+
+@dataclass(frozen=True)
+class Chain:
+    """The static path from the world to one site, read off an MJX (or C MuJoCo) model."""
+
+    bodies: tuple[_BodyStep, ...]
+    site_pos: np.ndarray
+    site_rot: np.ndarray
+    nq: int
+    nv: int
+
+    @staticmethod
+    def from_model(model, site_id: int) -> "Chain":
+        """Build the chain of site ``site_id``; ``model`` is an `mjx.Model` or `mujoco.MjModel`."""
+        arr = lambda name: np.asarray(getattr(model, name))  # noqa: E731
+        parent = arr("body_parentid")
+        body_jntadr, body_jntnum = arr("body_jntadr"), arr("body_jntnum")
+        jnt_type, jnt_axis, jnt_pos = arr("jnt_type"), arr("jnt_axis"), arr("jnt_pos")
+        jnt_qposadr, jnt_dofadr, qpos0 = arr("jnt_qposadr"), arr("jnt_dofadr"), arr("qpos0")
+        body_pos, body_quat = arr("body_pos"), arr("body_quat")
+        site_body = int(arr("site_bodyid")[site_id])
+
+        path = []
+        b = site_body
+        while b != 0:
+            path.append(b)
+            b = int(parent[b])
+        path.reverse()
+
+        bodies = []
+        for b in path:
+            joints = []
+            for j in range(int(body_jntadr[b]), int(body_jntadr[b]) + int(body_jntnum[b])):
+                kind = int(jnt_type[j])
+                if kind not in (_HINGE, _SLIDE):
+                    raise UnsupportedModelError(
+                        f"joint {j} of body {b} has type {mujoco.mjtJoint(kind).name}; the chain "
+                        "evaluator handles hinge and slide joints only (model free / ball joints "
+                        "as three slides or hinges, as the Stretch base is modelled)"
+                    )
+                axis = jnt_axis[j].astype(np.float64)
+                joints.append(
+                    _JointStep(
+                        kind=kind,
+                        axis=axis / np.linalg.norm(axis),
+                        pos=jnt_pos[j].astype(np.float64),
+                        qposadr=int(jnt_qposadr[j]),
+                        dofadr=int(jnt_dofadr[j]),
+                        qpos0=float(qpos0[int(jnt_qposadr[j])]),
+                    )
+                )
+            bodies.append(
+                _BodyStep(
+                    pos=body_pos[b].astype(np.float64),
+                    rot=quat_to_mat(body_quat[b]),
+                    joints=tuple(joints),
+                )
+            )
+        return Chain(
+            bodies=tuple(bodies),
+            site_pos=arr("site_pos")[site_id].astype(np.float64),
+            site_rot=quat_to_mat(arr("site_quat")[site_id]),
+            nq=int(model.nq),
+            nv=int(model.nv),
+        )
+
+    def _walk(self, q):
+        """World pose of the site and, per joint on the chain, (step, world axis, world anchor)."""
+        dtype = q.dtype
+        c = lambda a: jnp.asarray(a, dtype=dtype)  # noqa: E731  static constant in q's dtype
+        R = None  # world rotation; None means identity (saves matmuls at the root)
+        x = jnp.zeros(3, dtype)
+        moved = []
+        for body in self.bodies:
+            if R is None:
+                x = x + c(body.pos)
+                R = c(body.rot)
+            else:
+                x = x + R @ c(body.pos)
+                R = R @ c(body.rot)
+            for js in body.joints:
+                qj = q[js.qposadr] - js.qpos0
+                axis_world = R @ c(js.axis)
+                if js.kind == _HINGE:
+                    anchor = x + R @ c(js.pos)
+                    K = _skew(js.axis)
+                    R_joint = c(np.eye(3)) + jnp.sin(qj) * c(K) + (1.0 - jnp.cos(qj)) * c(K @ K)
+                    R = R @ R_joint
+                    x = anchor - R @ c(js.pos)
+                else:
+                    anchor = x
+                    x = x + axis_world * qj
+                moved.append((js, axis_world, anchor))
+        if R is None:
+            R = jnp.eye(3, dtype=dtype)
+        p_site = x + R @ c(self.site_pos)
+        R_site = R @ c(self.site_rot)
+        return p_site, R_site, moved
+
+    def fk(self, q):
+        """(p_world_frame[3], R_world_frame[3, 3]) of the site for one configuration ``q[nq]``."""
+        p, R, _ = self._walk(q)
+        return p, R
+
+    def fk_jacobian(self, q):
+        """(p[3], R[3, 3], J[6, nv]): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian."""
+        p, R, moved = self._walk(q)
+        zero = jnp.zeros(3, q.dtype)
+        cols = [jnp.zeros(6, q.dtype)] * self.nv
+        for js, axis_world, anchor in moved:
+            if js.kind == _HINGE:
+                col = jnp.concatenate([jnp.cross(axis_world, p - anchor), axis_world])
+            else:
+                col = jnp.concatenate([axis_world, zero])
+            cols[js.dofadr] = cols[js.dofadr] + col
+        return p, R, jnp.stack(cols, axis=-1)

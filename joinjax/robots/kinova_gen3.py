@@ -1,0 +1,41 @@
+"""Kinova Gen3 7-DoF: the anchor arm, mounted on the wheelchair (model: assets/robots/kinova_gen3.xml).
+
+Parameters from Kinova's published kinematics (shared/robots/kinova_gen3.md). The anchor's
+gripper is not part of the published arm; its tool centre point is the site ``tcp``, placed
+``TOOL_OFFSET`` beyond ``pinch_site`` along the tool axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from joinjax.robots.spec import RobotSpec
+
+NAME = "kinova_gen3"
+#: pinch_site -> gripper TCP distance along the tool axis (m). 0.120 m is the tool frame Kinova's
+#: kortex configuration uses for the Robotiq 2F-85; change it for another gripper.
+TOOL_OFFSET = 0.120
+#: flange -> pinch_site distance along the tool axis (m), published.
+PINCH_OFFSET = 0.061525
+
+HOME = np.array([0.0, 0.26179939, 3.14159265, -2.26892803, 0.0, 0.95993109, 1.57079633])
+RETRACT = np.array([0.0, -0.34906585, 3.14159265, -2.54818071, 0.0, -0.87266463, 1.57079633])
+#: spec-sheet joint speed limits (rad/s): "large" actuators 1-4, "small" 5-7.
+VELOCITY_LIMIT = np.array([1.39, 1.39, 1.39, 1.39, 1.22, 1.22, 1.22])
+
+
+def _edit(spec, *, tool_offset: float = TOOL_OFFSET) -> None:
+    """Place the ``tcp`` site ``tool_offset`` beyond ``pinch_site`` (MjSpec edit before compile)."""
+    if not np.isfinite(tool_offset) or not 0.0 <= tool_offset <= 0.5:
+        raise ValueError(f"tool_offset must be a distance in [0, 0.5] m, got {tool_offset!r}")
+    spec.site("tcp").pos = [0.0, 0.0, -(PINCH_OFFSET + float(tool_offset))]
+
+
+SPEC = RobotSpec(
+    name=NAME,
+    asset="kinova_gen3.xml",
+    home=HOME,
+    tool_frame="tcp",
+    velocity_limit=VELOCITY_LIMIT,
+    edit=_edit,
+)

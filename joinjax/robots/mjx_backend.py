@@ -1,0 +1,27 @@
+"""The MJX backend: `mjx.kinematics` (+ `mjx.com_pos`, `mjx.jac`) of the whole model.
+
+This is MuJoCo's own JAX pipeline, the reference the lean chain evaluator is tested against.
+It computes every body of the model on every call, so it is much slower per configuration
+than the chain evaluator (see experiments/bench_kinematics.py); it stays a verified backend.
+Kernels take ONE configuration ``q[nq]``; `Robot` vmaps them.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from mujoco import mjx
+
+
+def site_pose(mjx_model, data0, site_id: int, q):
+    """(p_world_site[3], R_world_site[3, 3]) from `mjx.kinematics` at ``q``."""
+    d = mjx.kinematics(mjx_model, data0.replace(qpos=q))
+    return d.site_xpos[site_id], d.site_xmat[site_id].reshape(3, 3)
+
+
+def site_pose_jacobian(mjx_model, data0, site_id: int, body_id: int, q):
+    """(p, R, J[6, nv]) with J from `mjx.jac` at the site origin: linear rows first, world axes."""
+    d = mjx.kinematics(mjx_model, data0.replace(qpos=q))
+    d = mjx.com_pos(mjx_model, d)
+    p = d.site_xpos[site_id]
+    jacp, jacr = mjx.jac(mjx_model, d, p, body_id)
+    return p, d.site_xmat[site_id].reshape(3, 3), jnp.concatenate([jacp.T, jacr.T], axis=0)

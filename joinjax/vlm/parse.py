@@ -1,0 +1,215 @@
+"""Tolerant reading of a Phase 1 reply into a validated `Annotation`.
+
+Tolerant of the *shape* of a reply: JSON alone, JSON in a ``` fence, JSON with prose before
+or after, a one-element list around the object, key aliases, and case / space variants of
+the enum names ("Mixed Linear"). Strict about its *content*: a point outside 0-1000, a zero
+or NaN vector where the motion type needs it, an unknown motion type, a missing field or a
+refusal raise `AnnotationError` naming the field.
+
+Two leniencies are deliberate and logged: a vector the motion type does not use that comes
+back as all zeros is read as absent (models write [0, 0, 0] for "none"), and an invalid
+trajectory (pictures only, never consumed by the planner) is dropped rather than failing
+the annotation.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import re
+from typing import Any
+
+from joinjax.vlm.errors import AnnotationError
+from joinjax.vlm.image import normalized_to_pixel
+from joinjax.vlm.schema import Annotation, Mode, MotionType, requires_angular, requires_linear
+
+__all__ = ["parse_reply", "extract_json", "normalize_enum_name"]
+
+log = logging.getLogger(__name__)
+
+_FENCE = re.compile(r"```[ \t]*([A-Za-z0-9_-]*)[ \t]*\n?(.*?)```", re.DOTALL)
+
+_ALIASES: dict[str, tuple[str, ...]] = {
+    "mode": ("mode",),
+    "point": ("point", "target_point", "target_pixel"),
+    "label": ("label", "target_description", "description"),
+    "motion_type": ("motion_type", "motiontype", "motion"),
+    "d_cam_linear": ("d_cam_linear", "linear_direction", "d_linear"),
+    "d_cam_angular": ("d_cam_angular", "rotation_axis", "angular_axis", "d_angular"),
+    "trajectory": ("trajectory", "trajectory_points", "polyline"),
+}
+
+_POINT_EXPECTED = "reply key 'point' as [y, x] with numbers in 0..1000 (normalised to the image)"
+
+
+def _excerpt(text: str, limit: int = 160) -> str:
+    flat = " ".join(text.split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+def extract_json(text: str | None) -> dict[str, Any]:
+    """The reply's JSON object, wherever it sits in the text.
+
+    Tried in order: the whole text; each ``` fenced block; the first decodable ``{`` or ``[``
+    value anywhere in the text (prose before or after is ignored). A list is accepted when
+    its first element is an object (Gemini's pointing answers are lists).
+
+    Raises:
+        AnnotationError: field ``"reply"``, when no JSON object is found (empty reply,
+            refusal, truncated output).
+    """
+    if text is None or not text.strip():
+        raise AnnotationError("reply", "a JSON object with the Phase 1 fields", None,
+                              detail="the reply is empty")
+    candidates = [text.strip()] + [m.group(2).strip() for m in _FENCE.finditer(text)]
+    for candidate in candidates:
+        try:
+            value = json.loads(candidate)
+        except json.JSONDecodeError:
+            continue
+        obj = _as_object(value)
+        if obj is not None:
+            return obj
+    decoder = json.JSONDecoder()
+    for match in re.finditer(r"[\[{]", text):
+        try:
+            value, _ = decoder.raw_decode(text, match.start())
+        except json.JSONDecodeError:
+            continue
+        obj = _as_object(value)
+        if obj is not None:
+            return obj
+    raise AnnotationError(
+        "reply",
+        "a JSON object with the Phase 1 fields",
+        None,
+        detail=f"no JSON object found; the model replied: {_excerpt(text)!r}",
+    )
+
+
+def _as_object(value: Any) -> dict[str, Any] | None:
+    if isinstance(value, dict):
+        return value
+    if isinstance(value, list) and value and isinstance(value[0], dict):
+        if len(value) > 1:
+            log.warning("reply holds %d objects; using the first", len(value))
+        return value[0]
+    return None
+
+
+def normalize_enum_name(value: Any) -> Any:
+    """``"Mixed Linear"`` / ``"mixed-linear"`` / ``" MIXED_LINEAR "`` -> ``"mixed_linear"``."""
+    if not isinstance(value, str):
+        return value
+    return re.sub(r"[\s\-]+", "_", value.strip().lower())
+
+
+def _get(obj: dict[str, Any], key: str) -> tuple[bool, Any]:
+    lowered = {str(k).strip().lower(): v for k, v in obj.items()}
+    for alias in _ALIASES[key]:
+        if alias in lowered:
+            return True, lowered[alias]
+    return False, None
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _read_point(raw: Any, sent_size: tuple[int, int], image_size: tuple[int, int], field: str) -> tuple[float, float]:
+    if not (isinstance(raw, (list, tuple)) and len(raw) == 2 and all(_is_number(c) for c in raw)):
+        raise AnnotationError(field, _POINT_EXPECTED, raw)
+    if not all(math.isfinite(c) and 0.0 <= c <= 1000.0 for c in raw):
+        raise AnnotationError(field, _POINT_EXPECTED, raw, detail="value out of range")
+    return normalized_to_pixel(raw, sent_size, image_size)
+
+
+def _read_vector(raw: Any, field: str, required: bool) -> tuple[float, float, float] | None:
+    if raw is None:
+        return None
+    if not (isinstance(raw, (list, tuple)) and len(raw) == 3 and all(_is_number(c) for c in raw)):
+        raise AnnotationError(field, "reply key '%s' as [x, y, z] numbers or null" % field, raw)
+    if not required and all(c == 0 for c in raw):
+        log.info("%s is [0, 0, 0] for a motion type that does not use it: read as absent", field)
+        return None
+    return (float(raw[0]), float(raw[1]), float(raw[2]))
+
+
+def _read_trajectory(raw: Any, sent_size: tuple[int, int], image_size: tuple[int, int]) -> tuple[tuple[float, float], ...]:
+    if raw is None:
+        return ()
+    try:
+        if not isinstance(raw, (list, tuple)):
+            raise AnnotationError("trajectory_px", "a list of [y, x] points", raw)
+        return tuple(_read_point(p, sent_size, image_size, "trajectory_px") for p in raw)
+    except AnnotationError as err:
+        log.warning("dropping the trajectory (pictures only): %s", err)
+        return ()
+
+
+def parse_reply(
+    text: str | None,
+    *,
+    image_size: tuple[int, int],
+    sent_size: tuple[int, int] | None = None,
+) -> Annotation:
+    """Reply text -> `Annotation` with pixels of the original image.
+
+    Args:
+        text: the raw reply (``response.text``).
+        image_size: ``(width, height)`` of the original image (the annotation's pixels).
+        sent_size: ``(width, height)`` of the image that was sent, if it was resized.
+
+    Raises:
+        AnnotationError: naming the field (``"reply"`` when there is no JSON object at all).
+    """
+    sent_size = sent_size if sent_size is not None else image_size
+    obj = extract_json(text)
+
+    found, mode = _get(obj, "mode")
+    if not found:
+        raise AnnotationError("mode", f"reply key 'mode', one of {[m.value for m in Mode]}",
+                              detail="missing from the reply")
+    found, motion_type = _get(obj, "motion_type")
+    if not found:
+        raise AnnotationError(
+            "motion_type", f"reply key 'motion_type', one of {[m.value for m in MotionType]}",
+            detail="missing from the reply",
+        )
+    mode, motion_type = normalize_enum_name(mode), normalize_enum_name(motion_type)
+    try:
+        motion = MotionType(motion_type)
+    except ValueError:
+        raise AnnotationError(
+            "motion_type", f"one of {[m.value for m in MotionType]}", motion_type
+        ) from None
+
+    found, point = _get(obj, "point")
+    if not found:
+        raise AnnotationError("target_pixel", _POINT_EXPECTED, detail="missing from the reply")
+    target_pixel = _read_point(point, sent_size, image_size, "target_pixel")
+
+    found, label = _get(obj, "label")
+    if not found or not isinstance(label, str):
+        raise AnnotationError(
+            "target_description", "reply key 'label' with a description of the target",
+            label if found else None, detail=None if found else "missing from the reply",
+        )
+
+    _, linear = _get(obj, "d_cam_linear")
+    _, angular = _get(obj, "d_cam_angular")
+    d_cam_linear = _read_vector(linear, "d_cam_linear", requires_linear(motion))
+    d_cam_angular = _read_vector(angular, "d_cam_angular", requires_angular(motion))
+    _, trajectory = _get(obj, "trajectory")
+
+    return Annotation(
+        image_size=tuple(image_size),
+        mode=mode,
+        target_pixel=target_pixel,
+        target_description=label,
+        motion_type=motion,
+        d_cam_linear=d_cam_linear,
+        d_cam_angular=d_cam_angular,
+        trajectory_px=_read_trajectory(trajectory, sent_size, image_size),
+    )

@@ -1,0 +1,241 @@
+"""Kinematics of both robots against independent references.
+
+References: C MuJoCo `mj_kinematics` / `mj_jacSite` on the same MJCF, `mjx.kinematics`,
+`pykinovagen3` (closed-form DH FK / Jacobian of the Gen3), Pinocchio on the official Stretch URDF,
+central finite differences and `jax.jacfwd`.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import joinjax
+from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
+from joinjax.robots import kinova_gen3
+
+ROBOTS = ("kinova_gen3", "stretch3")
+
+
+def random_q(robot, n, seed=0):
+    """n in-limit configurations; unlimited joints in [-pi, pi], the planar base in [-2, 2] m."""
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    if robot.name == "stretch3":
+        lo[:2], hi[:2] = -2.0, 2.0
+    return rng.uniform(lo, hi, size=(n, robot.nq))
+
+
+def rotation_angle(Ra, Rb):
+    """Geodesic angle between rotation matrices (radians), batched."""
+    c = (np.trace(np.swapaxes(Ra, -1, -2) @ Rb, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def mujoco_reference(robot, q, frame):
+    """C MuJoCo site pose and Jacobian (mj_jacSite: world axes at the site), one configuration."""
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    sid = robot.frame_id(frame)
+    jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, jacr, sid)
+    return d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy(), np.vstack([jacp, jacr])
+
+
+# ------------------------------------------------------------------ Gen3 vs pykinovagen3
+def test_gen3_pinch_site_matches_pykinovagen3():
+    from kinova_gen3.kinematics.forward_kinematics import forward_kinematics
+    from kinova_gen3.kinematics.jacobian import jacobian
+
+    robot = joinjax.load_robot("kinova_gen3")
+    qs = random_q(robot, 200, seed=1)
+    p, R, J = map(np.asarray, robot.fk_jacobian(qs, "pinch_site"))
+    for i, q in enumerate(qs):
+        p_ref, R_ref = forward_kinematics(q)
+        assert np.linalg.norm(p[i] - np.asarray(p_ref).ravel()) <= 5e-5
+        assert rotation_angle(R[i], np.asarray(R_ref)) <= 5e-5
+        assert np.abs(J[i] - np.asarray(jacobian(q))).max() <= 5e-5
+
+
+def test_gen3_tool_offset_moves_tcp_along_the_tool_axis():
+    robot = joinjax.load_robot("kinova_gen3", tool_offset=0.2)
+    q = random_q(robot, 20, seed=2)
+    p_pinch, R_pinch = robot.fk(q, "pinch_site")
+    p_tcp, R_tcp = robot.fk(q, "tcp")
+    np.testing.assert_allclose(p_tcp, p_pinch + 0.2 * R_pinch[..., :, 2], atol=1e-12)
+    np.testing.assert_allclose(R_tcp, R_pinch, atol=1e-12)
+    # the default is the documented constant
+    default = joinjax.load_robot("kinova_gen3")
+    p_default, _ = default.fk(q, "tcp")
+    np.testing.assert_allclose(
+        p_default, p_pinch + kinova_gen3.TOOL_OFFSET * R_pinch[..., :, 2], atol=1e-12
+    )
+    with pytest.raises(ValueError, match="tool_offset"):
+        joinjax.load_robot("kinova_gen3", tool_offset=-1.0)
+
+
+# ------------------------------------------------------------------ backends vs C MuJoCo
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("backend", ["chain", "mjx"])
+def test_backends_match_c_mujoco_on_every_frame(name, backend):
+    robot = joinjax.load_robot(name)
+    qs = random_q(robot, 12 if backend == "mjx" else 50, seed=3)
+    # MJX compiles the whole model per frame: check it on the frames the planner uses
+    frames = robot.frames if backend == "chain" else (robot.frames[0], robot.tool_frame, robot.frames[-1])
+    for frame in frames:
+        kernel = jax.jit(lambda x, frame=frame: robot.fk_jacobian(x, frame, backend=backend))
+        p, R, J = map(np.asarray, kernel(qs))
+        for i, q in enumerate(qs):
+            p_ref, R_ref, J_ref = mujoco_reference(robot, q, frame)
+            np.testing.assert_allclose(p[i], p_ref, atol=1e-10, err_msg=frame)
+            np.testing.assert_allclose(R[i], R_ref, atol=1e-10, err_msg=frame)
+            np.testing.assert_allclose(J[i], J_ref, atol=1e-10, err_msg=frame)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_chain_matches_mjx_kinematics(name):
+    robot = joinjax.load_robot(name)
+    qs = random_q(robot, 16, seed=4)
+    frame = robot.tool_frame
+    mjx_kernel = jax.jit(lambda x: robot.fk_jacobian(x, frame, backend="mjx"))
+    for a, b in zip(robot.fk_jacobian(qs, frame, backend="chain"), mjx_kernel(qs)):
+        np.testing.assert_allclose(a, b, atol=1e-10)
+
+
+# ------------------------------------------------------------------ Jacobian vs derivatives
+def _so3_log(R):
+    angle = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return w / 2 if angle < 1e-9 else w * angle / (2 * np.sin(angle))
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_jacobian_matches_central_differences_and_jacfwd(name):
+    robot = joinjax.load_robot(name)
+    frame = robot.tool_frame
+    h = 1e-6
+    for q in random_q(robot, 10, seed=5):
+        J = np.asarray(robot.jacobian(q, frame))
+        J_fd = np.zeros_like(J)
+        for k in range(robot.nv):
+            dq = np.zeros(robot.nq)
+            dq[k] = h
+            p_plus, R_plus = map(np.asarray, robot.fk(q + dq, frame))
+            p_minus, R_minus = map(np.asarray, robot.fk(q - dq, frame))
+            J_fd[:3, k] = (p_plus - p_minus) / (2 * h)
+            J_fd[3:, k] = _so3_log(R_plus @ R_minus.T) / (2 * h)  # world-frame angular velocity
+        np.testing.assert_allclose(J, J_fd, atol=1e-7)
+
+        dp = np.asarray(jax.jacfwd(lambda x: robot.fk(x, frame)[0])(jnp.asarray(q)))
+        dR = np.asarray(jax.jacfwd(lambda x: robot.fk(x, frame)[1])(jnp.asarray(q)))  # [3, 3, nv]
+        R = np.asarray(robot.fk(q, frame)[1])
+        omega_hat = np.einsum("ijk,lj->ilk", dR, R)  # dR R^T = [w]x per dof
+        w = np.stack([omega_hat[2, 1], omega_hat[0, 2], omega_hat[1, 0]])
+        np.testing.assert_allclose(J[:3], dp, atol=1e-12)
+        np.testing.assert_allclose(J[3:], w, atol=1e-12)
+
+
+# ------------------------------------------------------------------ shapes, jit, grad, dtype
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("batch", [(), (5,), (2, 3)])
+def test_batch_shapes_agree_with_single_calls(name, batch):
+    robot = joinjax.load_robot(name)
+    n = int(np.prod(batch)) if batch else 1
+    qs = random_q(robot, n, seed=6).reshape(batch + (robot.nq,))
+    p, R, J = robot.fk_jacobian(qs, robot.tool_frame)
+    assert p.shape == batch + (3,) and R.shape == batch + (3, 3) and J.shape == batch + (6, robot.nv)
+    flat_q = qs.reshape(-1, robot.nq)
+    flat_p = np.asarray(p).reshape(-1, 3)
+    flat_J = np.asarray(J).reshape(-1, 6, robot.nv)
+    for i in range(n):
+        p_ref, _, J_ref = mujoco_reference(robot, flat_q[i], robot.tool_frame)
+        np.testing.assert_allclose(flat_p[i], p_ref, atol=1e-10)
+        np.testing.assert_allclose(flat_J[i], J_ref, atol=1e-10)
+
+
+def _singular_configurations():
+    gen3 = joinjax.load_robot("kinova_gen3")
+    stretch = joinjax.load_robot("stretch3")
+    q_s = stretch.home.copy()
+    q_s[stretch.joint_index("joint_arm")] = 0.0  # fully retracted
+    q_s[stretch.joint_index("joint_lift")] = stretch.upper[stretch.joint_index("joint_lift")]
+    q_s2 = q_s.copy()
+    q_s2[stretch.joint_index("joint_lift")] = 0.0
+    return [(gen3, np.zeros(7)), (gen3, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])), (stretch, q_s), (stretch, q_s2)]
+
+
+@pytest.mark.parametrize("case", range(4))
+def test_gradients_finite_at_singular_configurations(case):
+    robot, q = _singular_configurations()[case]
+    frame = robot.tool_frame
+
+    def scalar(x):
+        p, R, J = robot.fk_jacobian(x, frame)
+        # Yoshikawa manipulability with a tiny regulariser: singular exactly at these q
+        m = jnp.sqrt(jnp.linalg.det(J[:3] @ J[:3].T) + 1e-12)
+        return p.sum() + R.sum() + J.sum() + m
+
+    for backend in ("chain", "mjx"):
+        g = jax.jit(jax.grad(scalar))(jnp.asarray(q))
+        assert np.all(np.isfinite(np.asarray(g))), backend
+    J = np.asarray(robot.jacobian(q, frame))
+    assert np.linalg.matrix_rank(J[:3] @ J[:3].T, tol=1e-9) <= 3
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_jit_vmap_and_grad_compose(name):
+    robot = joinjax.load_robot(name)
+    qs = jnp.asarray(random_q(robot, 8, seed=7))
+    f = jax.jit(jax.vmap(jax.grad(lambda x: jnp.sum(robot.fk(x, robot.tool_frame)[0] ** 2))))
+    g = np.asarray(f(qs))
+    # d|p|^2/dq = 2 J_p^T p
+    p, _, J = robot.fk_jacobian(qs, robot.tool_frame)
+    np.testing.assert_allclose(g, 2 * np.einsum("bij,bi->bj", np.asarray(J[:, :3]), np.asarray(p)), atol=1e-10)
+
+
+def test_float32_by_default_and_float64_with_x64():
+    robot = joinjax.load_robot("kinova_gen3")
+    q = np.asarray(robot.home)
+    assert robot.fk(q, "tcp")[0].dtype == jnp.float64  # the suite runs with x64 on
+    jax.config.update("jax_enable_x64", False)
+    try:
+        p, R = robot.fk(q, "tcp")
+        J = jax.jit(lambda x: robot.jacobian(x, "tcp", backend="mjx"))(q)
+        assert p.dtype == R.dtype == J.dtype == jnp.float32
+        p_ref, _, _ = mujoco_reference(robot, q, "tcp")
+        np.testing.assert_allclose(p, p_ref, atol=1e-5)
+    finally:
+        jax.config.update("jax_enable_x64", True)
+
+
+# ------------------------------------------------------------------ bad input
+def test_unknown_robot_names_the_choices():
+    with pytest.raises(UnknownRobotError, match="kinova_gen3, stretch3"):
+        joinjax.load_robot("ur5")
+
+
+def test_unknown_frame_names_the_choices():
+    robot = joinjax.load_robot("kinova_gen3")
+    with pytest.raises(UnknownFrameError, match="pinch_site"):
+        robot.fk(robot.home, "gripper")
+
+
+@pytest.mark.parametrize("shape", [(6,), (3, 8), ()])
+def test_wrong_q_length_names_the_joints(shape):
+    robot = joinjax.load_robot("kinova_gen3")
+    with pytest.raises(ShapeError, match=r"q\[\.\.\., 7\].*joint_1"):
+        robot.fk(np.zeros(shape), "tcp")
+
+
+def test_unknown_backend_and_options_are_rejected():
+    with pytest.raises(ValueError, match="chain"):
+        joinjax.load_robot("kinova_gen3", backend="pinocchio")
+    with pytest.raises(TypeError, match="no load options"):
+        joinjax.load_robot("stretch3", tool_offset=0.1)
