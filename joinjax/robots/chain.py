@@ -82,10 +82,6 @@ class Chain:
         """Build the chain of site ``site_id``; ``model`` is an `mjx.Model` or `mujoco.MjModel`."""
         arr = lambda name: np.asarray(getattr(model, name))  # noqa: E731
         parent = arr("body_parentid")
-        body_jntadr, body_jntnum = arr("body_jntadr"), arr("body_jntnum")
-        jnt_type, jnt_axis, jnt_pos = arr("jnt_type"), arr("jnt_axis"), arr("jnt_pos")
-        jnt_qposadr, jnt_dofadr, qpos0 = arr("jnt_qposadr"), arr("jnt_dofadr"), arr("qpos0")
-        body_pos, body_quat = arr("body_pos"), arr("body_quat")
         site_body = int(arr("site_bodyid")[site_id])
 
         path = []
@@ -95,37 +91,9 @@ class Chain:
             b = int(parent[b])
         path.reverse()
 
-        bodies = []
-        for b in path:
-            joints = []
-            for j in range(int(body_jntadr[b]), int(body_jntadr[b]) + int(body_jntnum[b])):
-                kind = int(jnt_type[j])
-                if kind not in (_HINGE, _SLIDE):
-                    raise UnsupportedModelError(
-                        f"joint {j} of body {b} has type {mujoco.mjtJoint(kind).name}; the chain "
-                        "evaluator handles hinge and slide joints only (model free / ball joints "
-                        "as three slides or hinges, as the Stretch base is modelled)"
-                    )
-                axis = jnt_axis[j].astype(np.float64)
-                joints.append(
-                    _JointStep(
-                        kind=kind,
-                        axis=axis / np.linalg.norm(axis),
-                        pos=jnt_pos[j].astype(np.float64),
-                        qposadr=int(jnt_qposadr[j]),
-                        dofadr=int(jnt_dofadr[j]),
-                        qpos0=float(qpos0[int(jnt_qposadr[j])]),
-                    )
-                )
-            bodies.append(
-                _BodyStep(
-                    pos=body_pos[b].astype(np.float64),
-                    rot=quat_to_mat(body_quat[b]),
-                    joints=tuple(joints),
-                )
-            )
+        bodies = tuple(_body_step_of(model, b) for b in path)
         return Chain(
-            bodies=tuple(bodies),
+            bodies=bodies,
             site_pos=arr("site_pos")[site_id].astype(np.float64),
             site_rot=quat_to_mat(arr("site_quat")[site_id]),
             nq=int(model.nq),
@@ -134,36 +102,12 @@ class Chain:
 
     def _walk(self, q):
         """World pose of the site and, per joint on the chain, (step, world axis, world anchor)."""
-        dtype = q.dtype
-        c = lambda a: jnp.asarray(a, dtype=dtype)  # noqa: E731  static constant in q's dtype
-        R = None  # world rotation; None means identity (saves matmuls at the root)
-        x = jnp.zeros(3, dtype)
+        x, R = jnp.zeros(3, q.dtype), jnp.eye(3, dtype=q.dtype)
         moved = []
         for body in self.bodies:
-            if R is None:
-                x = x + c(body.pos)
-                R = c(body.rot)
-            else:
-                x = x + R @ c(body.pos)
-                R = R @ c(body.rot)
-            for js in body.joints:
-                qj = q[js.qposadr] - js.qpos0
-                axis_world = R @ c(js.axis)
-                if js.kind == _HINGE:
-                    anchor = x + R @ c(js.pos)
-                    K = _skew(js.axis)
-                    R_joint = c(np.eye(3)) + jnp.sin(qj) * c(K) + (1.0 - jnp.cos(qj)) * c(K @ K)
-                    R = R @ R_joint
-                    x = anchor - R @ c(js.pos)
-                else:
-                    anchor = x
-                    x = x + axis_world * qj
-                moved.append((js, axis_world, anchor))
-        if R is None:
-            R = jnp.eye(3, dtype=dtype)
-        p_site = x + R @ c(self.site_pos)
-        R_site = R @ c(self.site_rot)
-        return p_site, R_site, moved
+            x, R, body_moved = _body_step(x, R, body, q)
+            moved += body_moved
+        return x + R @ _const(self.site_pos, q), R @ _const(self.site_rot, q), moved
 
     def fk(self, q):
         """(p_world_frame[3], R_world_frame[3, 3]) of the site for one configuration ``q[nq]``."""
@@ -182,3 +126,79 @@ class Chain:
                 col = jnp.concatenate([axis_world, zero])
             cols[js.dofadr] = cols[js.dofadr] + col
         return p, R, jnp.stack(cols, axis=-1)
+
+
+def _const(a: np.ndarray, q):
+    """A static numpy constant in ``q``'s dtype."""
+    return jnp.asarray(a, dtype=q.dtype)
+
+
+def _body_step_of(model, b: int) -> "_BodyStep":
+    """The static description of body ``b``: its pose in the parent and its joints."""
+    arr = lambda name: np.asarray(getattr(model, name))  # noqa: E731
+    jnt_type, jnt_axis, jnt_pos = arr("jnt_type"), arr("jnt_axis"), arr("jnt_pos")
+    jnt_qposadr, jnt_dofadr, qpos0 = arr("jnt_qposadr"), arr("jnt_dofadr"), arr("qpos0")
+    start, count = int(arr("body_jntadr")[b]), int(arr("body_jntnum")[b])
+    joints = []
+    for j in range(start, start + count):
+        kind = int(jnt_type[j])
+        if kind not in (_HINGE, _SLIDE):
+            raise UnsupportedModelError(
+                f"joint {j} of body {b} has type {mujoco.mjtJoint(kind).name}; the chain "
+                "evaluator handles hinge and slide joints only (model free / ball joints "
+                "as three slides or hinges, as the Stretch base is modelled)"
+            )
+        axis = jnt_axis[j].astype(np.float64)
+        joints.append(
+            _JointStep(
+                kind=kind,
+                axis=axis / np.linalg.norm(axis),
+                pos=jnt_pos[j].astype(np.float64),
+                qposadr=int(jnt_qposadr[j]),
+                dofadr=int(jnt_dofadr[j]),
+                qpos0=float(qpos0[int(jnt_qposadr[j])]),
+            )
+        )
+    return _BodyStep(pos=arr("body_pos")[b].astype(np.float64), rot=quat_to_mat(arr("body_quat")[b]), joints=tuple(joints))
+
+
+def _body_step(x, R, body: "_BodyStep", q):
+    """Pose of a body from its parent's world pose ``(x, R)``; also its joints' world axes."""
+    x = x + R @ _const(body.pos, q)
+    R = R @ _const(body.rot, q)
+    moved = []
+    for js in body.joints:
+        qj = q[js.qposadr] - js.qpos0
+        axis_world = R @ _const(js.axis, q)
+        if js.kind == _HINGE:
+            anchor = x + R @ _const(js.pos, q)
+            K = _skew(js.axis)
+            R = R @ (_const(np.eye(3), q) + jnp.sin(qj) * _const(K, q) + (1.0 - jnp.cos(qj)) * _const(K @ K, q))
+            x = anchor - R @ _const(js.pos, q)
+        else:
+            anchor = x
+            x = x + axis_world * qj
+        moved.append((js, axis_world, anchor))
+    return x, R, moved
+
+
+@dataclass(frozen=True)
+class BodyTree:
+    """All bodies of a model, walked once in MuJoCo's (topological) body order."""
+
+    parents: tuple[int, ...]
+    bodies: tuple[_BodyStep, ...]
+
+    @staticmethod
+    def from_model(model) -> "BodyTree":
+        parents = tuple(int(p) for p in np.asarray(model.body_parentid))
+        return BodyTree(parents=parents, bodies=(None,) + tuple(_body_step_of(model, b) for b in range(1, len(parents))))
+
+    def poses(self, q):
+        """World poses of every body for one ``q[nq]``: ``(p[nbody, 3], R[nbody, 3, 3])``."""
+        xs, Rs = [jnp.zeros(3, q.dtype)], [jnp.eye(3, dtype=q.dtype)]
+        for b in range(1, len(self.parents)):
+            x, R, _ = _body_step(xs[self.parents[b]], Rs[self.parents[b]], self.bodies[b], q)
+            xs.append(x)
+            Rs.append(R)
+        return jnp.stack(xs), jnp.stack(Rs)

@@ -27,7 +27,7 @@ import numpy as np
 
 from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
 from joinjax.robots import kinova_gen3, stretch3
-from joinjax.robots.chain import Chain
+from joinjax.robots.chain import BodyTree, Chain
 from joinjax.robots.mjx_backend import site_pose, site_pose_jacobian
 from joinjax.robots.spec import RobotSpec
 
@@ -106,6 +106,22 @@ class Robot:
     def chain(self, frame: str) -> Chain:
         """The static chain of ``frame`` (built once per frame)."""
         return Chain.from_model(self.mj_model, self.frame_id(frame))
+
+    @functools.cached_property
+    def tree(self) -> BodyTree:
+        """The static body tree (all bodies), for `body_poses`."""
+        return BodyTree.from_model(self.mj_model)
+
+    def body_id(self, name: str) -> int:
+        bid = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if bid < 0:
+            names = [self.mj_model.body(b).name for b in range(self.mj_model.nbody)]
+            raise UnknownFrameError(f"robot {self.name!r} has no body {name!r}; bodies: {', '.join(names)}")
+        return bid
+
+    def body_poses(self, q):
+        """World poses of every body: ``(p[..., nbody, 3], R[..., nbody, 3, 3])`` (one tree walk)."""
+        return self._batched(self.tree.poses, q)
 
     def joint_index(self, name: str) -> int:
         if name not in self.joint_names:

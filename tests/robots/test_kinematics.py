@@ -239,3 +239,16 @@ def test_unknown_backend_and_options_are_rejected():
         joinjax.load_robot("kinova_gen3", backend="pinocchio")
     with pytest.raises(TypeError, match="no load options"):
         joinjax.load_robot("stretch3", tool_offset=0.1)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_body_poses_match_c_mujoco(name):
+    robot = joinjax.load_robot(name)
+    qs = random_q(robot, 8, seed=8)
+    p, R = map(np.asarray, jax.jit(robot.body_poses)(qs))
+    for i, q in enumerate(qs):
+        d = mujoco.MjData(robot.mj_model)
+        d.qpos[:] = q
+        mujoco.mj_kinematics(robot.mj_model, d)
+        np.testing.assert_allclose(p[i], d.xpos, atol=1e-10)
+        np.testing.assert_allclose(R[i], d.xmat.reshape(-1, 3, 3), atol=1e-10)

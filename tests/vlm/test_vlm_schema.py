@@ -150,7 +150,7 @@ def test_beta_of_unknown_motion_type_names_the_field():
     assert info.value.field == "motion_type"
 
 
-def test_replay_and_gemini_annotators_satisfy_the_protocol(tmp_path):
+def test_replay_and_gemini_annotators_satisfy_the_protocol():
     from joinjax.vlm import GeminiAnnotator, ReplayAnnotator
 
     assert isinstance(ReplayAnnotator([]), Annotator)

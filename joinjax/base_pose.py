@@ -1,0 +1,326 @@
+"""Phase 2 (drive): choose the complement's base pose q = (x, y, theta) on an SE(2) grid.
+
+Paper Section 4.2. Candidates lie on a grid around the target p* (``extent`` and ``spacing`` in
+x / y, ``n_headings`` headings), oriented by the anchor's forward axis. One kernel, written for ONE candidate and vmapped over the
+grid, checks in order
+
+1. footprint collision: the Stretch's base, mast and head spheres against the world;
+2. reach: position IK of ``link_grasp_center`` onto p* over lift, arm and wrist yaw (wrist
+   pitch / roll at 0, base fixed), within joint limits; this gives the reach configuration;
+3. arm collision: lift, arm and wrist spheres at the reach configuration against the world
+   without objects (the arm reaches among them; Phase 3 checks the gripper itself);
+4. visibility: the head is aimed at p* (pan / tilt solved, within limits); p* must project
+   inside the image (with a margin) and the line of sight must be clear of the world;
+
+and scores every candidate with S = w_d S_d + w_oee S_oee + w_obase S_obase (`joinjax.scores`).
+Infeasible candidates are masked (score -inf), never dropped; ``removed_by`` says which filter
+removed each. Weights and geometry are traced: a new scene or weight vector of the same shapes
+does not recompile. `plan_base_pose` is the host wrapper (numpy in, result out, typed error).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from joinjax import scores
+from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance, segment_world_hit
+from joinjax.errors import JoinError
+from joinjax.robots import stretch3
+from joinjax.robots.ik import _solve_one
+
+#: codes of ``removed_by`` (0 = feasible), in the order the filters run
+FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility")
+
+FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
+ARM_GEOMS = ("col_lift", "col_arm_outer", "col_arm_inner", "col_arm_l0", "col_wrist_yaw", "col_wrist_yaw_bottom")
+REACH_JOINTS = ("joint_lift", "joint_arm", "joint_wrist_yaw")
+HEAD_JOINTS = ("joint_head_pan", "joint_head_tilt")
+WRIST_FRAME = "link_wrist_yaw"  # the p_ee of S_o,ee
+GRASP_FRAME = "link_grasp_center"
+CAMERA_FRAME = "camera_color_optical_frame"
+
+
+class NoFeasibleBasePose(JoinError):
+    """No candidate base pose passed every filter; the message gives per-filter counts."""
+
+    def __init__(self, message: str, counts: dict[str, int]):
+        super().__init__(message)
+        self.counts = counts
+
+
+@dataclass(frozen=True)
+class BasePoseConfig:
+    """Static settings of Phase 2 (changing a shape-setting field recompiles; weights do not).
+
+    extent: half-width (m) of the square grid around p*; spacing: grid step (m);
+    n_headings: base headings in [-pi, pi); weights: (w_d, w_oee, w_obase), default traced;
+    delta_star / sigma_d: S_d's Gaussian; reach_tol: position IK tolerance (m);
+    ik_iterations: DLS iterations for the reach; head_iterations: look-at iterations;
+    margin: collision clearance (m); image_margin: pixels p* must keep from the image border;
+    camera: (fx, fy, cx, cy, width, height) of the head camera; min_depth / max_depth: the range
+    (m) at which the head camera sees p* usefully.
+    """
+
+    extent: float = 1.0
+    spacing: float = 0.1
+    n_headings: int = 12
+    weights: tuple[float, float, float] = scores.DEFAULT_WEIGHTS
+    delta_star: float = scores.DELTA_STAR
+    sigma_d: float = scores.SIGMA_D
+    reach_tol: float = 0.01
+    ik_iterations: int = 12
+    head_iterations: int = 6
+    margin: float = 0.02
+    image_margin: float = 10.0
+    camera: tuple[float, float, float, float, int, int] = (303.0, 303.0, 212.0, 120.0, 424, 240)
+    min_depth: float = 0.25
+    max_depth: float = 3.0
+
+    def __post_init__(self):
+        if self.spacing <= 0 or self.extent <= 0 or self.n_headings < 1:
+            raise ValueError("BasePoseConfig: extent and spacing must be > 0 and n_headings >= 1")
+        if len(self.weights) != 3 or min(self.weights) < 0:
+            raise ValueError(f"BasePoseConfig.weights must be three non-negative numbers, got {self.weights}")
+
+    @property
+    def n_xy(self) -> int:
+        return int(round(2 * self.extent / self.spacing)) + 1
+
+    @property
+    def n_candidates(self) -> int:
+        return self.n_xy**2 * self.n_headings
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class BasePoseProblem:
+    """The traced inputs of Phase 2 (world frame)."""
+
+    p_world_target: jax.Array  # [3]
+    p_world_anchor_ee: jax.Array  # [3] the anchor's tool point
+    T_world_anchor: jax.Array  # [4, 4] the anchor arm's base frame (+x forward)
+    world: CollisionWorld  # obstacles; groups "object"/"target" are skipped for the arm
+    weights: jax.Array  # [3]
+    q_nominal: jax.Array  # [nq] complement joint values for the joints Phase 2 does not solve
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class BasePoseResult:
+    """Every candidate's pose, scores and fate, plus the argmax."""
+
+    candidates: jax.Array  # [n, 3] (x, y, theta)
+    score: jax.Array  # [n] S, -inf where infeasible
+    s_d: jax.Array  # [n]
+    s_oee: jax.Array  # [n]
+    s_obase: jax.Array  # [n]
+    removed_by: jax.Array  # [n] int index into FILTERS (0 = feasible)
+    q_reach: jax.Array  # [n, nq] reach configuration (head aimed at p*)
+    reach_err: jax.Array  # [n] m
+    best: jax.Array  # [] index of the best candidate
+    feasible_count: jax.Array  # []
+
+    @property
+    def best_pose(self):
+        return self.candidates[self.best]
+
+    @property
+    def best_q(self):
+        return self.q_reach[self.best]
+
+    def counts(self) -> dict[str, int]:
+        """How many candidates each filter removed (and how many survived)."""
+        removed = np.asarray(self.removed_by)
+        return {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
+
+
+@dataclass(frozen=True)
+class _Stretch:
+    """Static Stretch data the kernel closes over."""
+
+    robot: object
+    footprint: RobotSpheres
+    arm: RobotSpheres
+    reach_active: np.ndarray
+    head_active: np.ndarray
+    base_idx: tuple = field(default=stretch3.BASE)
+
+
+def stretch_model(robot) -> _Stretch:
+    m = robot.mj_model
+    return _Stretch(
+        robot=robot,
+        footprint=RobotSpheres.from_model(m, FOOTPRINT_GEOMS),
+        arm=RobotSpheres.from_model(m, ARM_GEOMS),
+        reach_active=np.array([robot.joint_index(j) for j in REACH_JOINTS]),
+        head_active=np.array([robot.joint_index(j) for j in HEAD_JOINTS]),
+    )
+
+
+def grid_heading(T_world_anchor):
+    """Yaw of the anchor's forward (x) axis in the world XY plane: the grid's orientation."""
+    return jnp.arctan2(T_world_anchor[1, 0], T_world_anchor[0, 0])
+
+
+def candidate_grid(p_world_target, T_world_anchor, cfg: BasePoseConfig):
+    """(x, y, theta) candidates [n_xy^2 * n_headings, 3] on a grid centred on the target's XY.
+
+    The grid's axes and heading origin follow the anchor's forward axis, so the grid moves
+    with the scene: a rigid SE(2) motion of the world moves every candidate by that motion.
+    """
+    psi = grid_heading(T_world_anchor)
+    offsets = jnp.linspace(-cfg.extent, cfg.extent, cfg.n_xy)
+    headings = -jnp.pi + 2 * jnp.pi * jnp.arange(cfg.n_headings) / cfg.n_headings
+    gx, gy, gt = jnp.meshgrid(offsets, offsets, headings, indexing="ij")
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    x = p_world_target[0] + c * gx.ravel() - s * gy.ravel()
+    y = p_world_target[1] + s * gx.ravel() + c * gy.ravel()
+    theta = jnp.mod(gt.ravel() + psi + jnp.pi, 2 * jnp.pi) - jnp.pi
+    return jnp.stack([x, y, theta], axis=-1)
+
+
+def _look_at(robot, q, p_world_target, active, iterations):
+    """Aim the head camera's optical (+z) axis at p*: a few damped Gauss-Newton steps on
+    e = z_cam x u (u the unit line of sight), over head pan / tilt, clipped to limits."""
+    lower, upper = jnp.asarray(robot.lower, q.dtype), jnp.asarray(robot.upper, q.dtype)
+    kernel = robot.chain(CAMERA_FRAME).fk_jacobian
+
+    def step(_, q):
+        p, R, J = kernel(q)
+        u = p_world_target - p
+        u = u / (jnp.linalg.norm(u) + 1e-9)
+        e = jnp.cross(R[:, 2], u)  # rotation that turns z_cam toward u (small-angle)
+        e = e + jnp.where(jnp.dot(R[:, 2], u) < 0.0, R[:, 0], 0.0)  # kick when looking away
+        Ja = J[3:, active]
+        dq = Ja.T @ jnp.linalg.solve(Ja @ Ja.T + 1e-4 * jnp.eye(3, dtype=q.dtype), e)
+        return jnp.clip(q.at[active].add(dq), lower, upper)
+
+    return jax.lax.fori_loop(0, iterations, step, q)
+
+
+def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
+    robot = stretch.robot
+    dtype = problem.p_world_target.dtype
+    q0 = problem.q_nominal.astype(dtype).at[jnp.asarray(stretch.base_idx)].set(pose)
+    p_target = problem.p_world_target
+    p_base = jnp.concatenate([pose[:2], jnp.zeros(1, dtype)])
+
+    # 1. footprint against everything
+    p_bodies, R_bodies = robot.tree.poses(q0)
+    d_foot, _ = robot_world_distance(
+        stretch.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(stretch.footprint.radius, dtype), problem.world
+    )
+    foot_ok = d_foot > cfg.margin
+
+    # 2. reach: position IK of the grasp centre
+    ik = _solve_one(robot, GRASP_FRAME, stretch.reach_active, cfg.ik_iterations, 1e-2, 1.0, 0.0,
+                    cfg.reach_tol, np.inf, q0, p_target, None)  # fmt: skip
+    q_reach = ik.q
+    reach_ok = ik.converged
+
+    # 3. arm at the reach configuration, objects left out
+    p_bodies, R_bodies = robot.tree.poses(q_reach)
+    d_arm, _ = robot_world_distance(
+        stretch.arm.world_spheres(p_bodies, R_bodies),
+        jnp.asarray(stretch.arm.radius, dtype),
+        problem.world.without_groups("object", "target"),
+    )
+    arm_ok = d_arm > cfg.margin
+
+    # 4. visibility: aim the head, project, line of sight
+    q_view = _look_at(robot, q_reach, p_target, stretch.head_active, cfg.head_iterations)
+    p_cam, R_cam = robot.chain(CAMERA_FRAME).fk(q_view)
+    p_cam_target = R_cam.T @ (p_target - p_cam)
+    fx, fy, cx, cy, width, height = cfg.camera
+    z = p_cam_target[2]
+    u = fx * p_cam_target[0] / jnp.maximum(z, 1e-6) + cx
+    v = fy * p_cam_target[1] / jnp.maximum(z, 1e-6) + cy
+    m = cfg.image_margin
+    in_view = (z > cfg.min_depth) & (z < cfg.max_depth) & (u > m) & (u < width - m) & (v > m) & (v < height - m)
+    sight_end = p_target - 0.03 * (p_target - p_cam) / (jnp.linalg.norm(p_target - p_cam) + 1e-9)
+    clear = ~segment_world_hit(p_cam, sight_end, problem.world.without_groups("target"))
+    visible = in_view & clear
+
+    # scores (computed for every candidate; masked by feasibility below)
+    p_wrist, _ = robot.chain(WRIST_FRAME).fk(q_reach)
+    s_d = scores.distance_score(p_base, p_target, cfg.delta_star, cfg.sigma_d)
+    s_oee = scores.ee_opposition_score(p_target, problem.p_world_anchor_ee, p_wrist)
+    s_obase = scores.base_opposition_score(p_target, p_base, problem.T_world_anchor)
+    s = scores.base_pose_score(s_d, s_oee, s_obase, problem.weights)
+
+    removed_by = jnp.where(~foot_ok, 1, jnp.where(~reach_ok, 2, jnp.where(~arm_ok, 3, jnp.where(~visible, 4, 0))))
+    return s, s_d, s_oee, s_obase, removed_by, q_view, ik.pos_err
+
+
+def solve_base_pose(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem) -> BasePoseResult:
+    """Filter and score the whole grid (pure JAX; jit this, with ``stretch`` and ``cfg`` static)."""
+    candidates = candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg)
+    s, s_d, s_oee, s_obase, removed_by, q_reach, reach_err = jax.vmap(
+        lambda pose: _evaluate_candidate(stretch, cfg, problem, pose)
+    )(candidates)
+    feasible = removed_by == 0
+    score = jnp.where(feasible, s, -jnp.inf)
+    return BasePoseResult(
+        candidates=candidates, score=score, s_d=s_d, s_oee=s_oee, s_obase=s_obase, removed_by=removed_by,
+        q_reach=q_reach, reach_err=reach_err, best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
+    )  # fmt: skip
+
+
+class BasePosePlanner:
+    """Phase 2 behind one compiled function: ``planner(problem) -> BasePoseResult``.
+
+    Compiled once per (config, world bucket) shape; weights and geometry are traced.
+    """
+
+    def __init__(self, robot, cfg: BasePoseConfig = BasePoseConfig()):
+        self.robot = robot
+        self.cfg = cfg
+        self.stretch = stretch_model(robot)
+        self._solve = jax.jit(lambda problem: solve_base_pose(self.stretch, self.cfg, problem))
+
+    def solve(self, problem: BasePoseProblem) -> BasePoseResult:
+        return self._solve(problem)
+
+    def plan(self, problem: BasePoseProblem) -> BasePoseResult:
+        """`solve`, then raise `NoFeasibleBasePose` (with per-filter counts) if nothing survived."""
+        result = self._solve(problem)
+        if int(result.feasible_count) == 0:
+            counts = result.counts()
+            detail = ", ".join(f"{k}: {v}" for k, v in counts.items() if k != "feasible")
+            raise NoFeasibleBasePose(
+                f"no feasible base pose among {self.cfg.n_candidates} candidates "
+                f"({self.cfg.n_xy}x{self.cfg.n_xy} grid, {self.cfg.spacing} m spacing, {self.cfg.n_headings} headings, "
+                f"extent {self.cfg.extent} m); removed by {detail}. Try a larger extent, a finer grid or "
+                "check that the target is within the Stretch's reach from free floor",
+                counts,
+            )
+        return result
+
+
+def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: CollisionWorld, q_nominal,
+                 weights=scores.DEFAULT_WEIGHTS) -> BasePoseProblem:  # fmt: skip
+    """Build a `BasePoseProblem` from host arrays, checking shapes (float dtype of JAX's default)."""
+    f = jnp.result_type(float)
+    arr = lambda x, shape, name: _checked(jnp.asarray(x, f), shape, name)  # noqa: E731
+    return BasePoseProblem(
+        p_world_target=arr(p_world_target, (3,), "p_world_target"),
+        p_world_anchor_ee=arr(p_world_anchor_ee, (3,), "p_world_anchor_ee"),
+        T_world_anchor=arr(T_world_anchor, (4, 4), "T_world_anchor"),
+        world=jax.tree.map(lambda a: jnp.asarray(a) if not np.issubdtype(np.asarray(a).dtype, np.floating) else jnp.asarray(a, f), world),
+        weights=arr(weights, (3,), "weights"),
+        q_nominal=jnp.asarray(q_nominal, f),
+    )
+
+
+def _checked(a, shape, name):
+    from joinjax.errors import ShapeError
+
+    if a.shape != shape:
+        raise ShapeError(f"{name} must have shape {shape}, got {a.shape}")
+    if not bool(jnp.all(jnp.isfinite(a))):
+        raise ValueError(f"{name} has non-finite values: {np.asarray(a)}")
+    return a

@@ -1,0 +1,124 @@
+"""Every score of the JOIN paper: one pure function each, its formula in the docstring.
+
+All functions take ONE candidate (vmap them over grids); arrays are world-frame unless the
+name says otherwise. Phase 2 (base pose, paper eqs. (1)-(4)) works in the workspace XY plane;
+Phase 3 (grasp, eqs. (5)-(8)) on Jacobians at the IK solution. Degenerate directions (a zero
+vector where a direction is needed) give a cosine of 0, i.e. the neutral score 1/2.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+#: (beta_v, beta_w) per Phase-1 motion type (paper Section 4.3)
+MOTION_BETAS = {
+    "linear": (1.0, 0.0),
+    "mixed_linear": (0.7, 0.3),
+    "balanced": (0.5, 0.5),
+    "mixed_rotational": (0.3, 0.7),
+    "rotational": (0.0, 1.0),
+}
+#: (w_d, w_oee, w_obase), paper eq. (1)
+DEFAULT_WEIGHTS = (0.30, 0.35, 0.35)
+DELTA_STAR = 0.6  # m, centre of the Stretch's reachable range
+SIGMA_D = 0.20  # m
+RUNWAY_T = 1.0  # s
+
+_EPS = 1e-9
+
+
+def _cosine(a, b):
+    """cos(angle(a, b)); 0 when either vector is (numerically) zero (with finite gradients)."""
+    sa, sb = jnp.dot(a, a), jnp.dot(b, b)
+    ok = (sa > _EPS**2) & (sb > _EPS**2)
+    # double-where: the untaken branch must not see sqrt(0), whose gradient is inf
+    denom = jnp.sqrt(jnp.where(ok, sa, 1.0) * jnp.where(ok, sb, 1.0))
+    return jnp.where(ok, jnp.clip(jnp.dot(a, b) / denom, -1.0, 1.0), 0.0)
+
+
+def _xy(v):
+    return v[..., :2]
+
+
+def distance_score(p_world_base, p_world_target, delta_star=DELTA_STAR, sigma_d=SIGMA_D):
+    """S_d = exp(-(delta - delta*)^2 / sigma_d^2), delta = ||(p* - p_base)_xy||   (paper eq. 2).
+
+    ``p_world_base`` is the base origin (its z is ignored, as is the target's).
+    """
+    dxy = _xy(p_world_target) - _xy(p_world_base)
+    delta = jnp.sqrt(jnp.dot(dxy, dxy) + 1e-30)
+    return jnp.exp(-((delta - delta_star) ** 2) / sigma_d**2)
+
+
+def ee_opposition_score(p_world_target, p_world_anchor_ee, p_world_ee):
+    """S_o,ee = 1/2 (1 + cos angle(p* - p_A_ee, p_ee - p*)), all projected on XY   (paper eq. 3).
+
+    1 when the complement's end effector sits on the far side of the target from the anchor's,
+    0 when both approach from the same side. joinjax passes the complement's wrist (not the grasp
+    centre, which sits on p* at the reach configuration) as ``p_world_ee``.
+    """
+    return 0.5 * (1.0 + _cosine(_xy(p_world_target - p_world_anchor_ee), _xy(p_world_ee - p_world_target)))
+
+
+def mirrored_anchor_vector(p_world_target, T_world_anchor):
+    """v~ = R_world_anchor diag(1, -1, 1) p*_anchor: the anchor-base-to-target vector mirrored
+    across the anchor's forward (x) axis, in world axes (paper, before eq. 4)."""
+    R, t = T_world_anchor[:3, :3], T_world_anchor[:3, 3]
+    p_anchor_target = R.T @ (p_world_target - t)
+    return R @ (jnp.asarray([1.0, -1.0, 1.0], p_anchor_target.dtype) * p_anchor_target)
+
+
+def base_opposition_score(p_world_target, p_world_base, T_world_anchor):
+    """S_o,base = 1/2 (1 + cos angle(v~, p* - p_base)) on XY, v~ from `mirrored_anchor_vector`
+    (paper eq. 4): 1 when the complement base sees the target as the anchor's mirror image."""
+    v = mirrored_anchor_vector(p_world_target, T_world_anchor)
+    return 0.5 * (1.0 + _cosine(_xy(v), _xy(p_world_target - p_world_base)))
+
+
+def base_pose_score(s_d, s_oee, s_obase, weights):
+    """S = w_d S_d + w_oee S_oee + w_obase S_obase   (paper eq. 1)."""
+    return weights[0] * s_d + weights[1] * s_oee + weights[2] * s_obase
+
+
+def directional_manipulability(J_part, d):
+    """w_dir = sqrt(d^T J J^T d) = ||J^T d||: the manipulability ellipsoid's length along the
+    unit direction ``d`` (paper eq. 5). ``J_part`` is J_p (3 x n) for a linear direction and
+    J_r for an angular axis, in the same frame as ``d``."""
+    v = J_part.T @ d
+    return jnp.sqrt(jnp.dot(v, v) + 1e-30)
+
+
+def combined_manipulability(J, d_linear, d_angular, beta_v, beta_w):
+    """w_cmb = beta_v w_dir(d_v; J_p) + beta_w w_dir(d_w; J_r)   (paper eq. 6), J = [J_p; J_r]."""
+    return beta_v * directional_manipulability(J[:3], d_linear) + beta_w * directional_manipulability(J[3:], d_angular)
+
+
+def task_joint_velocity(J, twist, damping=1e-3):
+    """qdot = J^T (J J^T + lambda^2 I)^-1 xi: the damped pseudo-inverse of J on the task twist."""
+    JJt = J @ J.T
+    return J.T @ jnp.linalg.solve(JJt + damping**2 * jnp.eye(JJt.shape[0], dtype=J.dtype), twist)
+
+
+def time_to_limit(q, qdot, lower, upper):
+    """Delta_limit = min_i t_i, t_i = (upper_i - q_i)/qdot_i if qdot_i > 0, (lower_i - q_i)/qdot_i
+    if qdot_i < 0, +inf if qdot_i = 0 or the joint is unlimited in that direction."""
+    tiny = 1e-12
+    t_up = jnp.where(qdot > tiny, (upper - q) / jnp.where(qdot > tiny, qdot, 1.0), jnp.inf)
+    t_lo = jnp.where(qdot < -tiny, (lower - q) / jnp.where(qdot < -tiny, qdot, -1.0), jnp.inf)
+    t = jnp.minimum(jnp.where(jnp.isfinite(upper), t_up, jnp.inf), jnp.where(jnp.isfinite(lower), t_lo, jnp.inf))
+    return jnp.min(jnp.maximum(t, 0.0))
+
+
+def runway_penalty(q, J, twist, lower, upper, t=RUNWAY_T, damping=1e-3):
+    """sigma = tanh(Delta_limit / t), Delta_limit = `time_to_limit` of qdot = J^+ xi   (paper eq. 7).
+
+    ``twist`` = [beta_v d_v; beta_w d_w]; ``q``, ``lower``, ``upper`` are the joints of J's
+    columns. sigma -> 1 with ample travel, -> 0 at a limit the task motion drives into.
+    """
+    delta = time_to_limit(q, task_joint_velocity(J, twist, damping), lower, upper)
+    return jnp.tanh(delta / t)
+
+
+def task_score(w_cmb, sigma):
+    """w_task = w_cmb * sigma   (paper eq. 8)."""
+    return w_cmb * sigma

@@ -1,0 +1,273 @@
+"""Pinhole camera maths: closed forms, round trips, robust depth, frames, numpy == jax."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from joinjax.camera import (
+    DepthError,
+    Intrinsics,
+    deproject,
+    deproject_pixel,
+    invert_transform,
+    project,
+    robust_depth,
+    transform_directions,
+    transform_points,
+)
+
+D435 = Intrinsics(fx=909.15, fy=908.42, cx=652.7, cy=367.1, width=1280, height=720)
+
+
+def rotation(axis, angle):
+    """Rodrigues: R = I + sin(a) [k]x + (1 - cos(a)) [k]x^2."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def transform(R, t):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+def look_at(p_world_cam, p_world_target):
+    """T_world_cam of an optical-frame camera at p_world_cam looking at p_world_target (world z up)."""
+    z = p_world_target - p_world_cam
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])  # image right
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)  # image down
+    return transform(np.stack([x, y, z], axis=1), p_world_cam)
+
+
+# ------------------------------------------------------------------------------ intrinsics
+def test_from_fov_closed_form():
+    intr = Intrinsics.from_fov(640, 480, fovy_deg=90.0)
+    assert intr.fy == pytest.approx(240.0) and intr.fx == pytest.approx(240.0)
+    assert (intr.cx, intr.cy) == (319.5, 239.5)
+    # A ray at the top edge of the field of view lands on the top edge of the image extent.
+    np.testing.assert_allclose(project([0.0, -1.0, 1.0], intr), [319.5, -0.5], atol=1e-12)
+    np.testing.assert_allclose(project([0.0, 1.0, 1.0], intr), [319.5, 479.5], atol=1e-12)
+    wide = Intrinsics.from_fov(640, 480, fovy_deg=60.0, fovx_deg=90.0)
+    assert wide.fx == pytest.approx(320.0) and wide.fy == pytest.approx(240.0 / math.tan(math.radians(30)))
+    np.testing.assert_array_equal(Intrinsics.from_matrix(intr.K, 640, 480).K, intr.K)
+
+
+@pytest.mark.parametrize("kwargs", [dict(fx=0.0), dict(fy=-1.0), dict(fx=math.nan), dict(width=0)])
+def test_invalid_intrinsics_are_refused(kwargs):
+    with pytest.raises(ValueError):
+        Intrinsics(**{**dict(fx=500.0, fy=500.0, cx=320.0, cy=240.0, width=640, height=480), **kwargs})
+
+
+def test_project_closed_form_and_behind_the_camera():
+    np.testing.assert_allclose(project([0.1, -0.2, 2.0], D435), [909.15 * 0.05 + 652.7, 908.42 * -0.1 + 367.1])
+    np.testing.assert_allclose(project([0.0, 0.0, 1.0], D435), [D435.cx, D435.cy])
+    assert np.isnan(project([0.0, 0.0, -1.0], D435)).all()
+    assert np.isnan(project([0.0, 0.0, 0.0], D435)).all()
+
+
+# ------------------------------------------------------------------------------ round trips
+pixels = st.tuples(st.floats(-0.5, 1279.5), st.floats(-0.5, 719.5))
+depths = st.floats(0.1, 10.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(uv=pixels, z=depths)
+def test_deproject_then_project_is_the_identity(uv, z):
+    p_cam = deproject(np.array(uv), z, D435)
+    assert p_cam[2] == pytest.approx(z)
+    np.testing.assert_allclose(project(p_cam, D435), uv, atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(p=st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(0.05, 20)))
+def test_project_then_deproject_is_the_identity(p):
+    p_cam = np.array(p)
+    np.testing.assert_allclose(deproject(project(p_cam, D435), p_cam[2], D435), p_cam, atol=1e-9)
+
+
+@pytest.mark.parametrize("batch", [(), (5,), (2, 3)])
+def test_batch_shapes_and_numpy_equals_jax(batch):
+    rng = np.random.default_rng(1)
+    p_cam = np.concatenate([rng.uniform(-1, 1, batch + (2,)), rng.uniform(0.5, 4, batch + (1,))], axis=-1)
+    uv = project(p_cam, D435)
+    assert uv.shape == batch + (2,) and uv.dtype == np.float64
+    uv_jax = jax.jit(project)(jnp.asarray(p_cam), D435)  # Intrinsics is a pytree
+    assert isinstance(uv_jax, jax.Array)
+    np.testing.assert_allclose(np.asarray(uv_jax), uv, rtol=1e-5)
+    back = jax.jit(deproject)(uv_jax, jnp.asarray(p_cam[..., 2]), D435)
+    np.testing.assert_allclose(np.asarray(back), p_cam, rtol=1e-5, atol=1e-5)
+
+
+def test_jax_vmap_over_intrinsics_and_grad_of_projection():
+    stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), D435, Intrinsics.from_fov(1280, 720, 42.0))
+    uv = jax.vmap(project, in_axes=(None, 0))(jnp.array([0.1, 0.2, 2.0]), stacked)
+    assert uv.shape == (2, 2)
+    # d u / d x = fx / z
+    du_dx = jax.grad(lambda p: project(p, D435)[0])(jnp.array([0.1, 0.2, 2.0]))
+    np.testing.assert_allclose(np.asarray(du_dx), [D435.fx / 2.0, 0.0, -D435.fx * 0.1 / 4.0], rtol=1e-6)
+
+
+# ------------------------------------------------------------------------------ robust depth
+def test_median_ignores_holes_and_flyers():
+    depth = np.full((20, 30), 1.5)
+    depth[8:13, 13:18] = [
+        [0.0, np.nan, 1.20, 1.21, np.inf],
+        [1.19, 0.0, 1.20, 1.22, 0.0],
+        [1.18, 1.20, 0.0, 1.20, 9.5],  # 9.5 m flyer, kept (valid) but outvoted
+        [np.nan, 1.21, 1.20, -1.0, 1.19],
+        [0.05, 1.20, 1.20, 1.23, 25.0],  # 0.05 m < min_depth, 25 m > max_depth
+    ]
+    valid = [1.20, 1.21, 1.19, 1.20, 1.22, 1.18, 1.20, 1.20, 9.5, 1.21, 1.20, 1.19, 1.20, 1.20, 1.23]
+    assert robust_depth(depth, (15.0, 10.0), window=5) == pytest.approx(np.median(valid))
+    with pytest.raises(DepthError, match="0 of 1 values"):
+        robust_depth(depth, (15.0, 10.0), window=1)  # the centre pixel alone is a hole
+    p = deproject_pixel(depth, (15.2, 9.8), Intrinsics(50.0, 50.0, 14.5, 9.5, 30, 20), window=5)
+    z = np.median(valid)
+    np.testing.assert_allclose(p, [z * 0.7 / 50.0, z * 0.3 / 50.0, z])
+
+
+def test_window_one_and_nearest_pixel():
+    depth = np.arange(1, 13, dtype=float).reshape(3, 4)  # depth[v, u]
+    assert robust_depth(depth, (2.4, 1.4), window=1, min_depth=0) == depth[1, 2]
+    assert robust_depth(depth, (2.6, 1.6), window=1, min_depth=0, max_depth=20) == depth[2, 3]
+
+
+def test_window_is_clipped_at_the_border():
+    depth = np.full((10, 10), 3.0)
+    depth[0, 0], depth[0, 1], depth[1, 0] = 1.0, 1.0, 1.0  # corner 2x2: three 1.0 and one 3.0
+    assert robust_depth(depth, (0.0, 0.0), window=3) == 1.0
+
+
+def test_all_hole_window_raises_depth_error_naming_pixel_window_and_count():
+    depth = np.full((40, 60), 2.0)
+    depth[15:26, 25:36] = np.where(np.random.default_rng(0).random((11, 11)) < 0.5, 0.0, np.nan)
+    with pytest.raises(DepthError) as info:
+        deproject_pixel(depth, (30.0, 20.0), Intrinsics.from_fov(60, 40, 60.0), window=7)
+    err = info.value
+    message = str(err)
+    assert "(u=30.0, v=20.0)" in message and "7x7" in message and "0 of 49" in message
+    assert (err.pixel, err.window, err.n_valid) == ((30.0, 20.0), 7, 0)
+    # A larger window reaches valid depth.
+    assert deproject_pixel(depth, (30.0, 20.0), Intrinsics.from_fov(60, 40, 60.0), window=13)[2] == 2.0
+
+
+def test_depth_error_for_pixels_off_the_image_and_bad_windows():
+    depth = np.ones((10, 10))
+    with pytest.raises(DepthError, match="outside the 10x10"):
+        robust_depth(depth, (10.6, 3.0))
+    with pytest.raises(ValueError, match="odd"):
+        robust_depth(depth, (3.0, 3.0), window=4)
+
+
+def test_depth_scale_for_millimetre_images():
+    depth_mm = np.full((5, 5), 1234, dtype=np.uint16)
+    assert robust_depth(depth_mm, (2, 2), depth_scale=0.001) == pytest.approx(1.234)
+
+
+# ------------------------------------------------------------------------------ frames
+@pytest.mark.parametrize("batch", [(), (5,), (2, 3)])
+def test_transform_points_and_directions_against_the_formula(batch):
+    rng = np.random.default_rng(2)
+    R = rotation(rng.normal(size=3), 1.1)
+    T_a_b = transform(R, [0.3, -2.0, 0.7])
+    p_b = rng.normal(size=batch + (3,))
+    np.testing.assert_allclose(transform_points(T_a_b, p_b), p_b @ R.T + [0.3, -2.0, 0.7], atol=1e-12)
+    d_b = 3.0 * rng.normal(size=batch + (3,))
+    d_a = transform_directions(T_a_b, d_b)  # 4x4 accepted, translation ignored
+    np.testing.assert_allclose(d_a, transform_directions(R, d_b), atol=1e-15)
+    expected = d_b @ R.T
+    np.testing.assert_allclose(d_a, expected / np.linalg.norm(expected, axis=-1, keepdims=True), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(d_a, axis=-1), 1.0, atol=1e-12)
+    # jax agrees
+    np.testing.assert_allclose(np.asarray(jax.jit(transform_points)(jnp.asarray(T_a_b), jnp.asarray(p_b))),
+                               transform_points(T_a_b, p_b), atol=1e-6)
+
+
+def test_invert_transform_and_batched_transforms():
+    rng = np.random.default_rng(3)
+    Ts = np.stack([transform(rotation(rng.normal(size=3), a), rng.normal(size=3)) for a in (0.3, 2.0, 3.1)])
+    np.testing.assert_allclose(invert_transform(Ts) @ Ts, np.broadcast_to(np.eye(4), (3, 4, 4)), atol=1e-12)
+    p = rng.normal(size=(3, 3))
+    np.testing.assert_allclose(transform_points(invert_transform(Ts), transform_points(Ts, p)), p, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(invert_transform(jnp.asarray(Ts))), invert_transform(Ts), atol=1e-6)
+
+
+def test_zero_direction_gives_nan_and_bad_shapes_are_named():
+    assert np.isnan(transform_directions(np.eye(3), [0.0, 0.0, 0.0])).all()
+    with pytest.raises(ValueError, match="p_b"):
+        transform_points(np.eye(4), [1.0, 2.0])
+    with pytest.raises(ValueError, match="R_a_b"):
+        transform_directions(np.eye(2), [1.0, 2.0, 3.0])
+
+
+# ------------------------------------------------------------------------------ the whole chain
+def render_plane_depth(intr, T_world_cam, n_world, c):
+    """z-depth image of the plane n . p = c seen by the camera (ray casting, exact)."""
+    u, v = np.meshgrid(np.arange(intr.width, dtype=float), np.arange(intr.height, dtype=float))
+    rays_cam = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], axis=-1)
+    R, t = T_world_cam[:3, :3], T_world_cam[:3, 3]
+    denom = rays_cam @ (R.T @ n_world)
+    with np.errstate(divide="ignore"):
+        z = (c - n_world @ t) / denom
+    return np.where(z > 0, z, 0.0)
+
+
+D435_COLOR = dict(width=1280, height=720, fovy_deg=42.0)  # D435 colour stream, about 69 x 42 deg
+
+
+def board_scene(seed, view):
+    """A tilted board seen by a D435-like head camera, its depth image with 30 % holes."""
+    rng = np.random.default_rng(seed)
+    intr = Intrinsics.from_fov(**D435_COLOR)
+    distance, height = {"close": (0.6, 1.1), "wide": (1.5, 1.3)}[view]
+    p_world_target = np.array([distance, 0.0, 0.75]) + rng.uniform(-0.1, 0.1, 3)
+    p_world_cam = np.array([0.0, 0.0, height]) + rng.uniform(-0.05, 0.05, 3)
+    T_world_cam = look_at(p_world_cam, p_world_target + rng.uniform(-0.05, 0.05, 3))
+    n_world = np.array([0.0, 0.0, 1.0]) + rng.uniform(-0.15, 0.15, 3)
+    n_world /= np.linalg.norm(n_world)
+    depth = render_plane_depth(intr, T_world_cam, n_world, n_world @ p_world_target)
+    holes = rng.random(depth.shape) < 0.3  # 30 % missing, as on a real D435 frame
+    depth[holes] = rng.choice([0.0, np.nan], size=holes.sum())
+    return rng, intr, T_world_cam, n_world, p_world_target, depth
+
+
+# The window median is exact only up to the depth change across the window's offset from uv:
+# at 0.6 m (the close-range Phase 3 view) that stays below 3 mm over 300 random scenes; at
+# 1.5 m, seen at about 20 degrees to a table, one pixel spans several millimetres of depth and
+# the error reaches 16 mm (Phase 2 only needs centimetres).
+@pytest.mark.parametrize("view, bound_m", [("close", 0.005), ("wide", 0.020)])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_world_point_to_pixel_to_world_point(seed, view, bound_m):
+    _, intr, T_world_cam, _, p_world_target, depth = board_scene(seed, view)
+    T_cam_world = invert_transform(T_world_cam)
+    uv = project(transform_points(T_cam_world, p_world_target), intr)
+    assert intr.contains(uv)
+    p_world = transform_points(T_world_cam, deproject_pixel(depth, uv, intr, window=5))
+    assert np.linalg.norm(p_world - p_world_target) < bound_m
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_direction_from_depth_back_to_the_world_within_1_degree(seed):
+    rng, intr, T_world_cam, n_world, p_world_target, depth = board_scene(seed, "close")
+    T_cam_world = invert_transform(T_world_cam)
+    d_world = np.cross(n_world, rng.normal(size=3))  # a direction along the board
+    d_world /= np.linalg.norm(d_world)
+    p_cam_ends = [
+        deproject_pixel(depth, project(transform_points(T_cam_world, p), intr), intr)
+        for p in (p_world_target, p_world_target + 0.2 * d_world)
+    ]
+    d_world_est = transform_directions(T_world_cam[:3, :3], p_cam_ends[1] - p_cam_ends[0])
+    assert math.degrees(math.acos(np.clip(d_world_est @ d_world, -1.0, 1.0))) < 1.0
+    # A camera-frame direction (what the VLM gives) goes to the world and back exactly.
+    d_cam = transform_directions(T_cam_world, d_world)
+    np.testing.assert_allclose(transform_directions(T_world_cam, d_cam), d_world, atol=1e-12)

@@ -1,0 +1,113 @@
+"""Phase-2 scores (paper eqs. 1-4) against values computed by hand on constructed geometry."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from joinjax import scores
+
+
+def yaw_T(yaw, t=(0.0, 0.0, 0.0)):
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    T[:3, 3] = t
+    return T
+
+
+# ---------------------------------------------------------------- S_d
+@pytest.mark.parametrize(
+    "delta, expected",
+    [(0.6, 1.0), (0.8, np.exp(-1.0)), (0.4, np.exp(-1.0)), (1.0, np.exp(-4.0)), (0.0, np.exp(-9.0))],
+)
+def test_distance_score_is_the_papers_gaussian(delta, expected):
+    # base at the origin, target at distance delta along a diagonal; z must not matter
+    p_target = np.array([delta / np.sqrt(2), delta / np.sqrt(2), 0.9])
+    assert float(scores.distance_score(np.array([0.0, 0.0, 0.0]), p_target)) == pytest.approx(expected, rel=1e-12)
+
+
+def test_distance_score_parameters():
+    assert float(scores.distance_score(np.zeros(3), np.array([0.5, 0, 0]), delta_star=0.5)) == pytest.approx(1.0)
+    assert float(scores.distance_score(np.zeros(3), np.array([0.7, 0, 0]), sigma_d=0.1)) == pytest.approx(np.exp(-1.0))
+
+
+# ---------------------------------------------------------------- S_o,ee
+def test_ee_opposition_exactly_opposite_is_one_and_same_side_is_zero():
+    p_target = np.array([1.0, 0.0, 0.8])
+    p_anchor_ee = np.array([1.3, 0.0, 0.8])  # anchor holds from +x
+    assert float(scores.ee_opposition_score(p_target, p_anchor_ee, np.array([0.6, 0.0, 0.5]))) == pytest.approx(1.0)
+    assert float(scores.ee_opposition_score(p_target, p_anchor_ee, np.array([1.5, 0.0, 0.9]))) == pytest.approx(0.0)
+    # perpendicular: cos = 0 -> 1/2
+    assert float(scores.ee_opposition_score(p_target, p_anchor_ee, np.array([1.0, 0.7, 0.8]))) == pytest.approx(0.5)
+    # 60 degrees off opposite: 1/2 (1 + cos 60)
+    p_ee = p_target + 0.4 * np.array([-np.cos(np.pi / 3), np.sin(np.pi / 3), 0.0])
+    assert float(scores.ee_opposition_score(p_target, p_anchor_ee, p_ee)) == pytest.approx(0.75)
+
+
+def test_ee_opposition_ignores_height():
+    p_target = np.array([1.0, 0.0, 0.8])
+    a = scores.ee_opposition_score(p_target, np.array([1.3, 0.1, 0.2]), np.array([0.5, -0.2, 1.5]))
+    b = scores.ee_opposition_score(p_target, np.array([1.3, 0.1, 0.8]), np.array([0.5, -0.2, 0.8]))
+    assert float(a) == pytest.approx(float(b))
+
+
+def test_ee_opposition_target_at_the_anchor_tool_point_is_neutral():
+    p = np.array([1.0, 0.0, 0.8])
+    assert float(scores.ee_opposition_score(p, p, np.array([0.5, 0.0, 0.8]))) == pytest.approx(0.5)
+    g = jax.grad(lambda x: scores.ee_opposition_score(p, x, jnp.array([0.5, 0.0, 0.8])))(jnp.asarray(p))
+    assert np.all(np.isfinite(np.asarray(g)))
+
+
+# ---------------------------------------------------------------- S_o,base
+def test_mirrored_vector_by_hand():
+    # anchor at (1, 2) facing +y (yaw 90 deg); target 0.5 ahead and 0.3 to its left
+    T = yaw_T(np.pi / 2, (1.0, 2.0, 0.7))
+    p_target = np.array([1.0 - 0.3, 2.0 + 0.5, 0.8])  # left of a +y-facing frame is -x
+    v = np.asarray(scores.mirrored_anchor_vector(p_target, T))
+    # in the anchor frame p* = (0.5, 0.3, 0.1); mirrored (0.5, -0.3, 0.1); back to world axes
+    np.testing.assert_allclose(v, [0.3, 0.5, 0.1], atol=1e-12)
+
+
+def test_base_opposition_exactly_mirrored_is_one():
+    T = yaw_T(0.3, (0.2, -0.4, 0.7))
+    p_target = np.array([0.9, 0.1, 0.85])
+    v = np.asarray(scores.mirrored_anchor_vector(p_target, T))
+    p_base = p_target - 0.7 * v  # base placed so that (p* - p_base) is along v~
+    assert float(scores.base_opposition_score(p_target, p_base, T)) == pytest.approx(1.0)
+    assert float(scores.base_opposition_score(p_target, p_target + 0.7 * v, T)) == pytest.approx(0.0)
+
+
+def test_base_opposition_target_straight_ahead_of_anchor():
+    # a target on the anchor's forward axis mirrors onto itself: the best base is the anchor's own
+    # side line, i.e. a base behind the target along the anchor's +x direction
+    T = yaw_T(0.0, (0.0, 0.0, 0.7))
+    p_target = np.array([0.8, 0.0, 0.8])
+    assert float(scores.base_opposition_score(p_target, np.array([0.1, 0.0, 0.0]), T)) == pytest.approx(1.0)
+    assert float(scores.base_opposition_score(p_target, np.array([0.8, -0.5, 0.0]), T)) == pytest.approx(0.5)
+
+
+def test_weighted_sum():
+    assert float(scores.base_pose_score(1.0, 0.5, 0.0, jnp.array(scores.DEFAULT_WEIGHTS))) == pytest.approx(0.3 + 0.175)
+
+
+# ---------------------------------------------------------------- properties
+finite = st.floats(-3.0, 3.0, allow_nan=False)
+vec3 = st.tuples(finite, finite, finite).map(np.array)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3, vec3, vec3, vec3, st.floats(-np.pi, np.pi))
+def test_all_phase2_scores_lie_in_unit_interval(p_target, p_a, p_ee, p_base, yaw):
+    T = yaw_T(yaw, (p_a[0], p_a[1], 0.7))
+    for value in (
+        scores.distance_score(p_base, p_target),
+        scores.ee_opposition_score(p_target, p_a, p_ee),
+        scores.base_opposition_score(p_target, p_base, T),
+    ):
+        v = float(value)
+        assert 0.0 <= v <= 1.0 and np.isfinite(v)

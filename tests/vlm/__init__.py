@@ -1,0 +1,1 @@
+"""Tests of joinjax.vlm (Phase 1 annotation)."""
