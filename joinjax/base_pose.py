@@ -21,6 +21,7 @@ does not recompile. `plan_base_pose` is the host wrapper (numpy in, result out, 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -62,7 +63,8 @@ class BasePoseConfig:
     ik_iterations: DLS iterations for the reach; head_iterations: look-at iterations;
     margin: collision clearance (m); image_margin: pixels p* must keep from the image border;
     camera: (fx, fy, cx, cy, width, height) of the head camera; min_depth / max_depth: the range
-    (m) at which the head camera sees p* usefully.
+    (m) at which the head camera sees p* usefully; refine: continuous optax refinement of the
+    ``refine_top_k`` best candidates (`refine`), ``refine_steps`` Adam steps at ``refine_lr``.
     """
 
     extent: float = 1.0
@@ -79,6 +81,10 @@ class BasePoseConfig:
     camera: tuple[float, float, float, float, int, int] = (303.0, 303.0, 212.0, 120.0, 424, 240)
     min_depth: float = 0.25
     max_depth: float = 3.0
+    refine: bool = False
+    refine_top_k: int = 8
+    refine_steps: int = 25
+    refine_lr: float = 0.01
 
     def __post_init__(self):
         if self.spacing <= 0 or self.extent <= 0 or self.n_headings < 1:
@@ -253,20 +259,84 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
     s = scores.base_pose_score(s_d, s_oee, s_obase, problem.weights)
 
     removed_by = jnp.where(~foot_ok, 1, jnp.where(~reach_ok, 2, jnp.where(~arm_ok, 3, jnp.where(~visible, 4, 0))))
-    return s, s_d, s_oee, s_obase, removed_by, q_view, ik.pos_err
+    return CandidateEval(s, s_d, s_oee, s_obase, removed_by, q_view, ik.pos_err, d_foot, d_arm)
+
+
+class CandidateEval(NamedTuple):
+    """Everything the kernel knows about one candidate."""
+
+    score: jax.Array
+    s_d: jax.Array
+    s_oee: jax.Array
+    s_obase: jax.Array
+    removed_by: jax.Array
+    q_view: jax.Array
+    reach_err: jax.Array
+    d_footprint: jax.Array  # signed clearance of the footprint (m)
+    d_arm: jax.Array  # signed clearance of the arm at the reach configuration (m)
 
 
 def solve_base_pose(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem) -> BasePoseResult:
     """Filter and score the whole grid (pure JAX; jit this, with ``stretch`` and ``cfg`` static)."""
     candidates = candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg)
-    s, s_d, s_oee, s_obase, removed_by, q_reach, reach_err = jax.vmap(
-        lambda pose: _evaluate_candidate(stretch, cfg, problem, pose)
-    )(candidates)
-    feasible = removed_by == 0
-    score = jnp.where(feasible, s, -jnp.inf)
+    ev = jax.vmap(lambda pose: _evaluate_candidate(stretch, cfg, problem, pose))(candidates)
+    feasible = ev.removed_by == 0
+    score = jnp.where(feasible, ev.score, -jnp.inf)
+    result = BasePoseResult(
+        candidates=candidates, score=score, s_d=ev.s_d, s_oee=ev.s_oee, s_obase=ev.s_obase, removed_by=ev.removed_by,
+        q_reach=ev.q_view, reach_err=ev.reach_err, best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
+    )  # fmt: skip
+    if cfg.refine:
+        result = refine(stretch, cfg, problem, result)
+    return result
+
+
+def refine(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, result: BasePoseResult) -> BasePoseResult:
+    """Continuous refinement of the ``cfg.refine_top_k`` best candidates with optax (Adam).
+
+    Gradient ascent on  S(q) - k [ relu(m - d_foot)^2 + relu(m - d_arm)^2 + relu(e_reach - tol)^2 ]
+    through the differentiable kinematics and the unrolled reach IK, starting from each grid
+    candidate. Each refined pose is then re-checked by the exact filters; it replaces the
+    grid's best only if it is feasible and scores higher, so refinement never returns a worse
+    or infeasible pose. The refined pose is appended as an extra candidate row.
+    """
+    import optax
+
+    k = cfg.refine_top_k
+    order = jnp.argsort(-result.score)[:k]
+    starts = result.candidates[order]
+    opt = optax.adam(cfg.refine_lr)
+
+    def objective(pose):
+        ev = _evaluate_candidate(stretch, cfg, problem, pose)
+        penalty = (jax.nn.relu(cfg.margin - ev.d_footprint) ** 2 + jax.nn.relu(cfg.margin - ev.d_arm) ** 2
+                   + jax.nn.relu(ev.reach_err - 0.5 * cfg.reach_tol) ** 2)  # fmt: skip
+        return -(ev.score - 100.0 * penalty)
+
+    def run(pose0):
+        def step(carry, _):
+            pose, state = carry
+            g = jax.grad(objective)(pose)
+            updates, state = opt.update(g, state, pose)
+            return (optax.apply_updates(pose, updates), state), None
+
+        (pose, _), _ = jax.lax.scan(step, (pose0, opt.init(pose0)), None, length=cfg.refine_steps)
+        return pose
+
+    refined = jax.vmap(run)(starts)
+    ev = jax.vmap(lambda pose: _evaluate_candidate(stretch, cfg, problem, pose))(refined)
+    ok = (ev.removed_by == 0) & jnp.isfinite(result.score[order])
+    gain = jnp.where(ok, ev.score, -jnp.inf)
+    j = jnp.argmax(gain)
+    better = gain[j] > result.score[result.best]
+    pose = refined[j]
+    cat = lambda a, b: jnp.concatenate([a, b[None]])  # noqa: E731
     return BasePoseResult(
-        candidates=candidates, score=score, s_d=s_d, s_oee=s_oee, s_obase=s_obase, removed_by=removed_by,
-        q_reach=q_reach, reach_err=reach_err, best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
+        candidates=cat(result.candidates, pose), score=cat(result.score, jnp.where(ok[j], ev.score[j], -jnp.inf)),
+        s_d=cat(result.s_d, ev.s_d[j]), s_oee=cat(result.s_oee, ev.s_oee[j]), s_obase=cat(result.s_obase, ev.s_obase[j]),
+        removed_by=cat(result.removed_by, ev.removed_by[j]), q_reach=cat(result.q_reach, ev.q_view[j]),
+        reach_err=cat(result.reach_err, ev.reach_err[j]),
+        best=jnp.where(better, result.candidates.shape[0], result.best), feasible_count=result.feasible_count + ok[j],
     )  # fmt: skip
 
 

@@ -80,7 +80,8 @@ def _solve_one(robot, frame, active, iterations, damping, step, rot_weight, pos_
 
     q = jax.lax.fori_loop(0, iterations, body, jnp.clip(q0, lower, upper))
     _, _, e_p, e_r = error(q)
-    pos_err, rot_err = jnp.linalg.norm(e_p), jnp.linalg.norm(e_r)
+    # sqrt(|e|^2 + tiny): differentiable at an exact solution (the refinement differentiates this)
+    pos_err, rot_err = jnp.sqrt(jnp.dot(e_p, e_p) + 1e-30), jnp.sqrt(jnp.dot(e_r, e_r) + 1e-30)
     converged = (pos_err <= pos_tol) & ((rot_err <= rot_tol) if use_rot else True)
     return IKResult(q, pos_err, rot_err, converged)
 
