@@ -1,0 +1,18 @@
+# `joinjax plan` (and `make demo`): plan one simulated scene end to end.
+#   joinjax plan scene=stir_pot seed=3 planner.base_pose.weights=[0.5,0.25,0.25]
+defaults:
+  - scene: pour
+  - planner: default
+  - _self_
+
+seed: 0              # the scene's variation seed (object placement, anchor grasp, summon pose)
+annotator: oracle    # oracle (the scene's ground truth) | replay (annotator_dir=...) | gemini
+annotator_dir: null  # recorded replies for annotator=replay
+x64: false           # plan in float64
+out: plan.json       # written into the run directory (hydra.run.dir)
+
+hydra:
+  run:
+    dir: outputs/plan/${now:%Y-%m-%d_%H-%M-%S}_${scene.name}_seed${seed}
+  job:
+    chdir: false

@@ -1,0 +1,237 @@
+"""`JoinPlanner`: the three JOIN phases behind compiled calls with fixed shape buckets.
+
+    planner = JoinPlanner(PlannerConfig())
+    plan = planner.plan(observation, obstacles=..., close_view=..., annotator=...)
+
+1. Phase 1 (plan): the annotator (Gemini Robotics-ER on a robot, the scene oracle in
+   simulation, recorded replies in tests) reads the wide view; the target pixel becomes
+   p_world_target by a robust depth deprojection; the camera-frame directions become world ones.
+2. Phase 2 (drive): `joinjax.base_pose` on the SE(2) grid, one jitted call.
+3. Phase 3 (grasp): ``close_view(q_view)`` returns the close-range observation at the Phase-2
+   pose (the robot drives there and looks; in simulation the scene renders it); the annotator
+   is asked again with the first description; p3*, the directions and the point cloud go to the
+   complement base frame; `joinjax.grasp` ranks N x M candidates, one jitted call.
+
+Shape buckets (documented, fixed per config): the obstacle set is padded to
+``(n_boxes, n_capsules)``; the close-range cloud is cropped around p3* and padded / subsampled
+to ``grasp.point_bucket``; grid and candidate counts follow the config. A new scene of the same
+buckets never recompiles (``compile_count`` counts the compilations).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from joinjax import camera
+from joinjax.base_pose import BasePoseConfig, BasePosePlanner, BasePoseResult, make_problem
+from joinjax.collision import CollisionWorld
+from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
+from joinjax.plan import Plan
+from joinjax.robots import kinova_gen3, load_robot, stretch3
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the planner needs; the phases' own configs plus the shape buckets.
+
+    n_boxes / n_capsules: obstacle bucket (worlds are padded to it; a larger world is an error
+    that names these fields); depth_window: the deprojection median window (pixels);
+    tool_offset: the anchor gripper's TCP beyond pinch_site (m), see `joinjax.robots.kinova_gen3`.
+    """
+
+    base_pose: BasePoseConfig = field(default_factory=BasePoseConfig)
+    grasp: GraspConfig = field(default_factory=GraspConfig)
+    n_boxes: int = 96
+    n_capsules: int = 32
+    depth_window: int = 7
+    tool_offset: float = kinova_gen3.TOOL_OFFSET
+
+    @staticmethod
+    def from_dict(d: dict | None) -> "PlannerConfig":
+        """From a plain (e.g. Hydra) dictionary; unknown keys are an error naming them."""
+        d = dict(d or {})
+        _no_unknown(d, PlannerConfig, "planner")
+        base = dict(d.pop("base_pose", None) or {})
+        grasp = dict(d.pop("grasp", None) or {})
+        _no_unknown(base, BasePoseConfig, "planner.base_pose")
+        _no_unknown(grasp, GraspConfig, "planner.grasp")
+        base = {k: _tuples(v) for k, v in base.items()}
+        grasp = {k: _tuples(v) for k, v in grasp.items()}
+        return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp), **d)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _no_unknown(d: dict, cls, where: str) -> None:
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(d) - names)
+    if unknown:
+        raise ValueError(f"{where}: unknown setting(s) {unknown}; valid: {sorted(names)}")
+
+
+def _tuples(v):
+    return tuple(_tuples(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+@dataclass(frozen=True)
+class DriveResult:
+    """Phases 1 and 2: what the complement needs to drive, and what Phase 3 starts from."""
+
+    annotation: object  # joinjax.vlm.Annotation of the wide view
+    p_world_target: np.ndarray
+    d_world_linear: np.ndarray | None
+    d_world_angular: np.ndarray | None
+    base: BasePoseResult
+    base_pose_world: np.ndarray  # [3]
+    q_view: np.ndarray  # [nq] reach configuration, head aimed at p*
+    timings: dict[str, float]
+
+
+class JoinPlanner:
+    """The JOIN planner. Build once (it compiles on first use, or in `warmup`), call `plan`."""
+
+    def __init__(self, config: PlannerConfig | None = None):
+        self.config = config or PlannerConfig()
+        self.complement = load_robot("stretch3")
+        self.anchor = load_robot("kinova_gen3", tool_offset=self.config.tool_offset)
+        self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
+        self.phase3 = GraspPlanner(self.complement, self.config.grasp)
+        self._anchor_tcp = jax.jit(lambda q: self.anchor.fk(q, "tcp"))
+
+    @property
+    def compile_count(self) -> int:
+        """Compilations of the jitted phases so far (stays constant across same-bucket scenes)."""
+        return self.phase2._solve._cache_size() + self.phase3._solve._cache_size() + self._anchor_tcp._cache_size()
+
+    # ------------------------------------------------------------------ phase 1 helpers
+    def locate(self, obs, annotation):
+        """(p_world_target, d_world_linear, d_world_angular) of an annotation of ``obs``."""
+        p_cam = camera.deproject_pixel(obs.depth, annotation.uv, obs.intrinsics, window=self.config.depth_window)
+        p_world = np.asarray(camera.transform_points(obs.T_world_cam, np.asarray(p_cam)), dtype=np.float64)
+        R = obs.T_world_cam[:3, :3]
+        d_lin = None if annotation.d_cam_linear is None else R @ annotation.d_cam_linear_array()
+        d_ang = None if annotation.d_cam_angular is None else R @ annotation.d_cam_angular_array()
+        return p_world, d_lin, d_ang
+
+    def anchor_tool_point(self, obs) -> np.ndarray:
+        """World position of the anchor's TCP from its joint state (FK at the mount)."""
+        p_anchor_tcp, _ = self._anchor_tcp(jnp.asarray(obs.q_anchor, jnp.result_type(float)))
+        return obs.T_world_anchor_base[:3, :3] @ np.asarray(p_anchor_tcp, np.float64) + obs.T_world_anchor_base[:3, 3]
+
+    # ------------------------------------------------------------------ phases
+    def drive(self, obs, *, obstacles: CollisionWorld, annotator, weights=None) -> DriveResult:
+        """Phases 1 and 2 on the wide view ``obs``."""
+        t0 = time.perf_counter()
+        annotation = annotator.annotate(obs.rgb, obs.task)
+        p_world_target, d_lin, d_ang = self.locate(obs, annotation)
+        t1 = time.perf_counter()
+        world = obstacles.padded(self.config.n_boxes, self.config.n_capsules)
+        problem = make_problem(
+            p_world_target, self.anchor_tool_point(obs), obs.T_world_anchor_base, world, obs.q_complement,
+            weights=self.config.base_pose.weights if weights is None else weights,
+        )  # fmt: skip
+        base = jax.device_get(self.phase2.plan(problem))
+        t2 = time.perf_counter()
+        return DriveResult(
+            annotation=annotation, p_world_target=p_world_target, d_world_linear=d_lin, d_world_angular=d_ang,
+            base=base, base_pose_world=np.asarray(base.best_pose, np.float64), q_view=np.asarray(base.best_q, np.float64),
+            timings={"phase1": t1 - t0, "phase2": t2 - t1},
+        )  # fmt: skip
+
+    def grasp(self, close_obs, drive: DriveResult, *, annotator) -> Plan:
+        """Phase 3 on the close-range view taken at the Phase-2 pose."""
+        t0 = time.perf_counter()
+        ann = drive.annotation
+        refined = annotator.annotate(close_obs.rgb, close_obs.task, refine_description=ann.target_description)
+        p_world_refined, _, _ = self.locate(close_obs, refined)
+        T_world_base = stretch_base_transform(drive.base_pose_world)
+        R_wb, t_wb = T_world_base[:3, :3], T_world_base[:3, 3]
+        p_base_target = R_wb.T @ (p_world_refined - t_wb)
+        to_base = lambda d: None if d is None else R_wb.T @ d  # noqa: E731
+        points_base = (cloud_world(close_obs) - t_wb) @ R_wb
+        t1 = time.perf_counter()
+        problem = self.phase3.make_problem(
+            p_base_target, to_base(drive.d_world_linear), to_base(drive.d_world_angular), points_base,
+            motion_type=str(ann.motion_type.value if hasattr(ann.motion_type, "value") else ann.motion_type),
+            base_pose=drive.base_pose_world, q_nominal=drive.q_view,
+        )  # fmt: skip
+        result = jax.device_get(self.phase3.plan(problem))
+        t2 = time.perf_counter()
+        return self._assemble(close_obs, drive, refined, p_world_refined, result,
+                              {**drive.timings, "phase3_annotate": t1 - t0, "phase3": t2 - t1})  # fmt: skip
+
+    def plan(self, obs, *, obstacles: CollisionWorld, close_view: Callable[[np.ndarray], object], annotator,
+             weights=None) -> Plan:  # fmt: skip
+        """All three phases: ``close_view(q_view)`` must return the Observation at the Phase-2
+        configuration (drive there and look on a robot; render in simulation)."""
+        drive = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights)
+        t0 = time.perf_counter()
+        close = close_view(drive.q_view)
+        drive = replace(drive, timings={**drive.timings, "close_view": time.perf_counter() - t0})
+        return self.grasp(close, drive, annotator=annotator)
+
+    def _assemble(self, close_obs, drive: DriveResult, refined, p_world_refined, g: GraspResult, timings) -> Plan:
+        b, k = drive.base, int(g.best)
+        i = int(b.best)
+        T_world_base = stretch_base_transform(drive.base_pose_world)
+        T_base_grasp = np.asarray(g.T_base_grasp[k], np.float64)
+        ann = drive.annotation
+        scores = {
+            "S": float(b.score[i]), "S_d": float(b.s_d[i]), "S_oee": float(b.s_oee[i]), "S_obase": float(b.s_obase[i]),
+            "w_dir_v": float(g.w_dir_v[k]), "w_dir_w": float(g.w_dir_w[k]), "w_cmb": float(g.w_cmb[k]),
+            "sigma": float(g.sigma[k]), "w_task": float(g.w_task[k]),
+        }  # fmt: skip
+        timings = {**timings, "total": sum(timings.values())}
+        return Plan(
+            task=close_obs.task, mode=_value(ann.mode), motion_type=_value(ann.motion_type),
+            target_description=ann.target_description, p_world_target=drive.p_world_target,
+            p_world_target_refined=p_world_refined, d_world_linear=drive.d_world_linear,
+            d_world_angular=drive.d_world_angular, base_pose_world=drive.base_pose_world, q_view=drive.q_view,
+            T_world_grasp=T_world_base @ T_base_grasp, T_base_grasp=T_base_grasp,
+            q_grasp=np.asarray(g.q_star[k], np.float64),
+            approach_world=T_world_base[:3, :3] @ np.asarray(g.approach[k], np.float64), scores=scores,
+            counts={"phase2": b.counts(), "phase3": g.counts()}, timings=timings,
+            joint_names=self.complement.joint_names,
+            extras={"base": b, "grasp": g, "annotation": ann, "refined_annotation": refined},
+        )  # fmt: skip
+
+
+def _value(x) -> str:
+    return str(getattr(x, "value", x))
+
+
+def stretch_base_transform(pose) -> np.ndarray:
+    """T_world_base of a planar pose (x, y, theta)."""
+    x, y, th = (float(v) for v in pose)
+    T = np.eye(4)
+    T[:2, :2] = [[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]
+    T[:2, 3] = x, y
+    return T
+
+
+def cloud_world(obs) -> np.ndarray:
+    """World-frame points [P, 3] of every valid depth pixel of ``obs``."""
+    H, W = obs.depth.shape
+    v, u = np.mgrid[0:H, 0:W]
+    depth = obs.depth.astype(np.float64)
+    ok = np.isfinite(depth) & (depth > 0)
+    uv = np.stack([u[ok], v[ok]], axis=-1).astype(np.float64)
+    p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)
+    return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]
+
+
+def plan_scene(world, planner: JoinPlanner | None = None, annotator=None, weights=None) -> Plan:
+    """Plan a simulated scene (`joinjax.scene.World`) end to end with its oracle by default."""
+    from joinjax.scene import OracleAnnotator
+
+    planner = planner or JoinPlanner()
+    annotator = annotator or OracleAnnotator(world)
+    return planner.plan(world.observe(), obstacles=world.collision_world(include_target=True),
+                        close_view=world.observe, annotator=annotator, weights=weights)  # fmt: skip
