@@ -6,7 +6,8 @@ grid, checks in order
 
 1. footprint collision: the Stretch's base, mast and head spheres against the world;
 2. reach: position IK of ``link_grasp_center`` onto p* over lift, arm and wrist yaw (wrist
-   pitch / roll at 0, base fixed), within joint limits; this gives the reach configuration;
+   pitch / roll at 0, base fixed), within joint limits, from the closed-form seed and polished
+   by a few damped least-squares steps; this gives the reach configuration;
 3. arm collision: lift, arm and wrist spheres at the reach configuration against the world
    without objects (the arm reaches among them; Phase 3 checks the gripper itself);
 4. visibility: the head is aimed at p* (pan / tilt solved, within limits); p* must project
@@ -60,7 +61,10 @@ class BasePoseConfig:
     extent: half-width (m) of the square grid around p*; spacing: grid step (m);
     n_headings: base headings in [-pi, pi); weights: (w_d, w_oee, w_obase), default traced;
     delta_star / sigma_d: S_d's Gaussian; reach_tol: position IK tolerance (m);
-    ik_iterations: DLS iterations for the reach; head_iterations: look-at iterations;
+    analytic_seed: start the reach IK and the head from the Stretch's closed forms
+    (`joinjax.robots.stretch3.reach_seed`, `look_at_seed`) instead of ``q_nominal``;
+    ik_iterations: DLS iterations for the reach (from the seed); head_iterations: look-at
+    Gauss-Newton iterations;
     margin: collision clearance (m); image_margin: pixels p* must keep from the image border;
     camera: (fx, fy, cx, cy, width, height) of the head camera; min_depth / max_depth: the range
     (m) at which the head camera sees p* usefully; refine: continuous optax refinement of the
@@ -74,8 +78,9 @@ class BasePoseConfig:
     delta_star: float = scores.DELTA_STAR
     sigma_d: float = scores.SIGMA_D
     reach_tol: float = 0.01
-    ik_iterations: int = 12
-    head_iterations: int = 6
+    analytic_seed: bool = True
+    ik_iterations: int = 3
+    head_iterations: int = 2
     margin: float = 0.02
     image_margin: float = 10.0
     camera: tuple[float, float, float, float, int, int] = (303.0, 303.0, 212.0, 120.0, 424, 240)
@@ -153,6 +158,7 @@ class _Stretch:
     arm: RobotSpheres
     reach_active: np.ndarray
     head_active: np.ndarray
+    reach: stretch3.ReachGeometry
     base_idx: tuple = field(default=stretch3.BASE)
 
 
@@ -164,6 +170,7 @@ def stretch_model(robot) -> _Stretch:
         arm=RobotSpheres.from_model(m, ARM_GEOMS),
         reach_active=np.array([robot.joint_index(j) for j in REACH_JOINTS]),
         head_active=np.array([robot.joint_index(j) for j in HEAD_JOINTS]),
+        reach=stretch3.reach_geometry(robot),
     )
 
 
@@ -211,9 +218,18 @@ def _look_at(robot, q, p_world_target, active, iterations):
 def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
     robot = stretch.robot
     dtype = problem.p_world_target.dtype
-    q0 = problem.q_nominal.astype(dtype).at[jnp.asarray(stretch.base_idx)].set(pose)
     p_target = problem.p_world_target
     p_base = jnp.concatenate([pose[:2], jnp.zeros(1, dtype)])
+    q0 = problem.q_nominal.astype(dtype).at[jnp.asarray(stretch.base_idx)].set(pose)
+    if cfg.analytic_seed:  # closed-form reach and look-at, polished by the iterations below
+        c, s_ = jnp.cos(pose[2]), jnp.sin(pose[2])
+        d = p_target - p_base
+        p_base_target = jnp.stack([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1], d[2]])
+        q0 = q0.at[jnp.asarray(stretch.reach_active)].set(stretch3.reach_seed(
+            stretch.reach, p_base_target, robot.lower[stretch.reach_active], robot.upper[stretch.reach_active]))
+        pan, tilt = stretch3.look_at_seed(stretch.reach, p_base_target)
+        q0 = q0.at[jnp.asarray(stretch.head_active)].set(jnp.clip(
+            jnp.stack([pan, tilt]), robot.lower[stretch.head_active], robot.upper[stretch.head_active]))  # fmt: skip
 
     # 1. footprint against everything
     p_bodies, R_bodies = robot.tree.poses(q0)

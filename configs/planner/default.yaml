@@ -11,8 +11,8 @@ base_pose:             # Phase 2 (joinjax.base_pose.BasePoseConfig)
   delta_star: 0.6      # m
   sigma_d: 0.2         # m
   reach_tol: 0.01      # m
-  ik_iterations: 12
-  head_iterations: 6
+  ik_iterations: 3
+  head_iterations: 2
   margin: 0.02         # m collision clearance
   refine: false        # optax refinement of the best candidates
 grasp:                 # Phase 3 (joinjax.grasp.GraspConfig)
