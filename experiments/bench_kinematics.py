@@ -129,14 +129,17 @@ def main(argv=None) -> dict:
                     continue
                 rows.append(bench_jax(robot, backend, batch, args.repeats))
                 print(_fmt(rows[-1]), flush=True)
-        rows.append(bench_pinocchio(name, args.pinocchio_n))
-        print(_fmt(rows[-1]), flush=True)
+        try:
+            rows.append(bench_pinocchio(name, args.pinocchio_n))
+            print(_fmt(rows[-1]), flush=True)
+        except ImportError as err:  # e.g. a GPU image without Pinocchio or the Stretch URDF
+            print(f"{name}: Pinocchio peer skipped ({err})", flush=True)
 
-    for name in FRAMES:  # speed-ups at the largest common batch
-        pin_us = next(r["per_config_us"] for r in rows if r["robot"] == name and r["impl"] == "pinocchio-loop")
+    for name in FRAMES:  # speed-up of every row against the Pinocchio loop, per configuration
+        pin_us = [r["per_config_us"] for r in rows if r["robot"] == name and r["impl"] == "pinocchio-loop"]
         for r in rows:
-            if r["robot"] == name:
-                r["speedup_vs_pinocchio"] = pin_us / r["per_config_us"]
+            if r["robot"] == name and pin_us:
+                r["speedup_vs_pinocchio"] = pin_us[0] / r["per_config_us"]
 
     result = {"benchmark": "kinematics", "environment": env, "rows": rows}
     tag = env["device"].split(":")[0]
