@@ -10,6 +10,7 @@ annotator: oracle    # oracle (the scene's ground truth) | replay (annotator_dir
 annotator_dir: null  # recorded replies for annotator=replay
 x64: false           # plan in float64
 out: plan.json       # written into the run directory (hydra.run.dir)
+viz: none            # none | rrd (plan.rrd in the run directory) | spawn (the rerun viewer)
 
 hydra:
   run:

@@ -4,14 +4,17 @@ Paper Section 4.2. Candidates lie on a grid around the target p* (``extent`` and
 x / y, ``n_headings`` headings), oriented by the anchor's forward axis. One kernel, written for ONE candidate and vmapped over the
 grid, checks in order
 
-1. footprint collision: the Stretch's base, mast and head spheres against the world;
+1. footprint collision: the Stretch's base, mast and head spheres against the body obstacles
+   (``BODY_GROUPS``: room and table, wheelchair, user, anchor arm; objects on the table cannot
+   meet the base, mast or head without the mast meeting the table first);
 2. reach: position IK of ``link_grasp_center`` onto p* over lift, arm and wrist yaw (wrist
    pitch / roll at 0, base fixed), within joint limits, from the closed-form seed and polished
    by a few damped least-squares steps; this gives the reach configuration;
-3. arm collision: lift, arm and wrist spheres at the reach configuration against the world
-   without objects (the arm reaches among them; Phase 3 checks the gripper itself);
+3. arm collision: lift, arm and wrist spheres at the reach configuration against the body
+   obstacles (not the objects: the arm reaches among them; Phase 3 checks the gripper itself);
 4. visibility: the head is aimed at p* (pan / tilt solved, within limits); p* must project
-   inside the image (with a margin) and the line of sight must be clear of the world;
+   inside the image (with a margin) and the line of sight must be clear of every obstacle and
+   object but the target itself;
 
 and scores every candidate with S = w_d S_d + w_oee S_oee + w_obase S_obase (`joinjax.scores`).
 Infeasible candidates are masked (score -inf), never dropped; ``removed_by`` says which filter
@@ -40,6 +43,8 @@ FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility")
 FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
 ARM_GEOMS = ("col_lift", "col_arm_outer", "col_arm_inner", "col_arm_l0", "col_wrist_yaw", "col_wrist_yaw_bottom")
 REACH_JOINTS = ("joint_lift", "joint_arm", "joint_wrist_yaw")
+#: obstacle groups the robot's body is checked against (the line of sight sees all groups)
+BODY_GROUPS = ("environment", "wheelchair", "user", "anchor")
 HEAD_JOINTS = ("joint_head_pan", "joint_head_tilt")
 WRIST_FRAME = "link_wrist_yaw"  # the p_ee of S_o,ee
 GRASP_FRAME = "link_grasp_center"
@@ -114,7 +119,8 @@ class BasePoseProblem:
     p_world_target: jax.Array  # [3]
     p_world_anchor_ee: jax.Array  # [3] the anchor's tool point
     T_world_anchor: jax.Array  # [4, 4] the anchor arm's base frame (+x forward)
-    world: CollisionWorld  # obstacles; groups "object"/"target" are skipped for the arm
+    world: CollisionWorld  # everything, for the line of sight ("target" is see-through)
+    obstacles: CollisionWorld  # the BODY_GROUPS part of ``world``, for footprint and arm
     weights: jax.Array  # [3]
     q_nominal: jax.Array  # [nq] complement joint values for the joints Phase 2 does not solve
 
@@ -234,7 +240,7 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
     # 1. footprint against everything
     p_bodies, R_bodies = robot.tree.poses(q0)
     d_foot, _ = robot_world_distance(
-        stretch.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(stretch.footprint.radius, dtype), problem.world
+        stretch.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(stretch.footprint.radius, dtype), problem.obstacles
     )
     foot_ok = d_foot > cfg.margin
 
@@ -249,7 +255,7 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
     d_arm, _ = robot_world_distance(
         stretch.arm.world_spheres(p_bodies, R_bodies),
         jnp.asarray(stretch.arm.radius, dtype),
-        problem.world.without_groups("object", "target"),
+        problem.obstacles,
     )
     arm_ok = d_arm > cfg.margin
 
@@ -388,15 +394,25 @@ class BasePosePlanner:
 
 
 def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: CollisionWorld, q_nominal,
-                 weights=scores.DEFAULT_WEIGHTS) -> BasePoseProblem:  # fmt: skip
-    """Build a `BasePoseProblem` from host arrays, checking shapes (float dtype of JAX's default)."""
+                 weights=scores.DEFAULT_WEIGHTS, *, buckets=None) -> BasePoseProblem:  # fmt: skip
+    """Build a `BasePoseProblem` from host arrays, checking shapes (float dtype of JAX's default).
+
+    ``world`` holds every obstacle and object; its `BODY_GROUPS` part becomes ``obstacles``.
+    ``buckets = ((n_boxes, n_capsules), (n_body_boxes, n_body_capsules))`` pads both to fixed
+    sizes (the planner's shape buckets); without it they keep their own sizes.
+    """
     f = jnp.result_type(float)
     arr = lambda x, shape, name: _checked(jnp.asarray(x, f), shape, name)  # noqa: E731
+    obstacles = world.select(*BODY_GROUPS)
+    if buckets is not None:
+        world, obstacles = world.padded(*buckets[0]), obstacles.padded(*buckets[1])
+    cast = lambda w: jax.tree.map(lambda a: jnp.asarray(a, f) if np.issubdtype(np.asarray(a).dtype, np.floating) else jnp.asarray(a), w)  # noqa: E731
     return BasePoseProblem(
         p_world_target=arr(p_world_target, (3,), "p_world_target"),
         p_world_anchor_ee=arr(p_world_anchor_ee, (3,), "p_world_anchor_ee"),
         T_world_anchor=arr(T_world_anchor, (4, 4), "T_world_anchor"),
-        world=jax.tree.map(lambda a: jnp.asarray(a) if not np.issubdtype(np.asarray(a).dtype, np.floating) else jnp.asarray(a, f), world),
+        world=cast(world),
+        obstacles=cast(obstacles),
         weights=arr(weights, (3,), "weights"),
         q_nominal=jnp.asarray(q_nominal, f),
     )

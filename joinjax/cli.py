@@ -1,6 +1,7 @@
 """The ``joinjax`` command. Hydra reads ``configs/`` (any value can be overridden on the line).
 
     joinjax plan [overrides]     plan a simulated scene end to end, print it, write plan.json
+                                 (viz=rrd also writes plan.rrd, viz=spawn opens the rerun viewer)
     joinjax demo [overrides]     the same on the default scene, with the robots' summary first
     joinjax robots               the two robot models: joints, limits, tool poses at home
     joinjax bench [args]         the kinematics benchmark (experiments/bench_kinematics.py)
@@ -89,6 +90,10 @@ def run_plan(cfg, *, header: bool = False) -> int:
     from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
     from joinjax.scene import build_world
 
+    viz = str(cfg.get("viz") or "none")
+    if viz not in ("none", "rrd", "spawn"):
+        print(f"joinjax plan: viz must be one of none, rrd, spawn; got {viz!r}", file=sys.stderr)
+        return 2
     logging.getLogger("jax").setLevel(logging.WARNING)  # Hydra's job logging is INFO
     enable_compilation_cache()
     if cfg.x64:
@@ -107,6 +112,16 @@ def run_plan(cfg, *, header: bool = False) -> int:
     out = Path(HydraConfig.get().runtime.output_dir) / cfg.out
     plan.save(out)
     print(f"wrote {out}")
+    if viz != "none":  # rerun: plan.rrd in the run directory, or a live viewer
+        from joinjax.viz import log_plan
+
+        rrd = Path(HydraConfig.get().runtime.output_dir) / "plan.rrd" if viz == "rrd" else None
+        try:
+            log_plan(plan, world, path=rrd, spawn=viz == "spawn")
+        except JoinError as err:
+            print(f"joinjax plan: {type(err).__name__}: {err}", file=sys.stderr)
+            return 2
+        print(f"wrote {rrd}" if rrd else "sent the plan to the rerun viewer")
     return 0
 
 

@@ -137,6 +137,15 @@ class CollisionWorld:
             pad(self.cap_group, pc, 0), pad(self.cap_valid, pc, False),
         )
 
+    def select(self, *groups: str) -> "CollisionWorld":
+        """A smaller world holding only the valid primitives of ``groups`` (host side: rows are
+        dropped, so the result's shapes depend on the content; pad it before jit)."""
+        codes = [GROUP[g] for g in groups]
+        keep_b = np.asarray(self.box_valid) & np.isin(np.asarray(self.box_group), codes)
+        keep_c = np.asarray(self.cap_valid) & np.isin(np.asarray(self.cap_group), codes)
+        return CollisionWorld(*(np.asarray(getattr(self, f.name))[keep_b if f.name.startswith("box") else keep_c]
+                                for f in fields(self)))  # fmt: skip
+
     def without_groups(self, *groups: str) -> "CollisionWorld":
         """The same world with the primitives of ``groups`` masked out (shapes unchanged; works on
         traced worlds inside jit too)."""

@@ -7,8 +7,10 @@
    simulation, recorded replies in tests) reads the wide view; the target pixel becomes
    p_world_target by a robust depth deprojection; the camera-frame directions become world ones.
 2. Phase 2 (drive): `joinjax.base_pose` on the SE(2) grid, one jitted call.
-3. Phase 3 (grasp): ``close_view(q_view)`` returns the close-range observation at the Phase-2
-   pose (the robot drives there and looks; in simulation the scene renders it); the annotator
+3. Phase 3 (grasp): ``close_view(q_look)`` returns the close-range observation at the Phase-2
+   pose, where ``q_look`` is the reach configuration with the arm stowed (`stretch3.stowed`)
+   and the head aimed at p* (the robot drives there and looks; in simulation the scene renders
+   it: a view with the gripper already at the target would see the gripper); the annotator
    is asked again with the first description; p3*, the directions and the point cloud go to the
    complement base frame; `joinjax.grasp` ranks N x M candidates, one jitted call.
 
@@ -40,8 +42,10 @@ from joinjax.robots import kinova_gen3, load_robot, stretch3
 class PlannerConfig:
     """Everything the planner needs; the phases' own configs plus the shape buckets.
 
-    n_boxes / n_capsules: obstacle bucket (worlds are padded to it; a larger world is an error
-    that names these fields); depth_window: the deprojection median window (pixels);
+    n_boxes / n_capsules: obstacle bucket of the whole world (line of sight); n_body_boxes /
+    n_body_capsules: bucket of its `base_pose.BODY_GROUPS` part (footprint and arm checks);
+    worlds are padded to them, and a larger world is an error that names these fields;
+    depth_window: the deprojection median window (pixels);
     tool_offset: the anchor gripper's TCP beyond pinch_site (m), see `joinjax.robots.kinova_gen3`.
     """
 
@@ -49,6 +53,8 @@ class PlannerConfig:
     grasp: GraspConfig = field(default_factory=GraspConfig)
     n_boxes: int = 96
     n_capsules: int = 32
+    n_body_boxes: int = 32
+    n_body_capsules: int = 24
     depth_window: int = 7
     tool_offset: float = kinova_gen3.TOOL_OFFSET
 
@@ -93,6 +99,11 @@ class DriveResult:
     q_view: np.ndarray  # [nq] reach configuration, head aimed at p*
     timings: dict[str, float]
 
+    @property
+    def q_look(self) -> np.ndarray:
+        """Where the close-range view is taken: ``q_view`` with the arm stowed."""
+        return stretch3.stowed(self.q_view)
+
 
 class JoinPlanner:
     """The JOIN planner. Build once (it compiles on first use, or in `warmup`), call `plan`."""
@@ -109,6 +120,20 @@ class JoinPlanner:
     def compile_count(self) -> int:
         """Compilations of the jitted phases so far (stays constant across same-bucket scenes)."""
         return self.phase2._solve._cache_size() + self.phase3._solve._cache_size() + self._anchor_tcp._cache_size()
+
+    def warmup(self) -> "JoinPlanner":
+        """Compile both phases now (robot scripts call this at start-up) on dummy inputs of the
+        configured buckets; with the persistent compilation cache a later start loads them."""
+        f = jnp.result_type(float)
+        c = self.config
+        problem = make_problem([1.0, 0.0, 0.8], [1.2, 0.2, 0.8], np.eye(4), CollisionWorld.empty(), self.complement.home,
+                               buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)))  # fmt: skip
+        jax.block_until_ready(self.phase2.solve(problem))
+        grasp = self.phase3.make_problem([0.0, -0.6, 0.8], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], np.zeros((0, 3)),
+                                         betas=(0.5, 0.5), q_nominal=self.complement.home)  # fmt: skip
+        jax.block_until_ready(self.phase3.solve(grasp))
+        jax.block_until_ready(self._anchor_tcp(jnp.zeros(7, f)))
+        return self
 
     # ------------------------------------------------------------------ phase 1 helpers
     def locate(self, obs, annotation):
@@ -132,10 +157,11 @@ class JoinPlanner:
         annotation = annotator.annotate(obs.rgb, obs.task)
         p_world_target, d_lin, d_ang = self.locate(obs, annotation)
         t1 = time.perf_counter()
-        world = obstacles.padded(self.config.n_boxes, self.config.n_capsules)
+        c = self.config
         problem = make_problem(
-            p_world_target, self.anchor_tool_point(obs), obs.T_world_anchor_base, world, obs.q_complement,
-            weights=self.config.base_pose.weights if weights is None else weights,
+            p_world_target, self.anchor_tool_point(obs), obs.T_world_anchor_base, obstacles, obs.q_complement,
+            weights=c.base_pose.weights if weights is None else weights,
+            buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)),
         )  # fmt: skip
         base = jax.device_get(self.phase2.plan(problem))
         t2 = time.perf_counter()
@@ -151,7 +177,10 @@ class JoinPlanner:
         ann = drive.annotation
         refined = annotator.annotate(close_obs.rgb, close_obs.task, refine_description=ann.target_description)
         p_world_refined, _, _ = self.locate(close_obs, refined)
-        T_world_base = stretch_base_transform(drive.base_pose_world)
+        # the base frame where the robot actually is for the close view (odometry on a robot;
+        # the Phase-2 pose in simulation)
+        base_pose = np.asarray(close_obs.q_complement[:3], np.float64)
+        T_world_base = stretch_base_transform(base_pose)
         R_wb, t_wb = T_world_base[:3, :3], T_world_base[:3, 3]
         p_base_target = R_wb.T @ (p_world_refined - t_wb)
         to_base = lambda d: None if d is None else R_wb.T @ d  # noqa: E731
@@ -160,27 +189,27 @@ class JoinPlanner:
         problem = self.phase3.make_problem(
             p_base_target, to_base(drive.d_world_linear), to_base(drive.d_world_angular), points_base,
             motion_type=str(ann.motion_type.value if hasattr(ann.motion_type, "value") else ann.motion_type),
-            base_pose=drive.base_pose_world, q_nominal=drive.q_view,
+            base_pose=base_pose, q_nominal=drive.q_view,
         )  # fmt: skip
         result = jax.device_get(self.phase3.plan(problem))
         t2 = time.perf_counter()
-        return self._assemble(close_obs, drive, refined, p_world_refined, result,
+        return self._assemble(close_obs, drive, refined, p_world_refined, result, T_world_base,
                               {**drive.timings, "phase3_annotate": t1 - t0, "phase3": t2 - t1})  # fmt: skip
 
     def plan(self, obs, *, obstacles: CollisionWorld, close_view: Callable[[np.ndarray], object], annotator,
              weights=None) -> Plan:  # fmt: skip
-        """All three phases: ``close_view(q_view)`` must return the Observation at the Phase-2
-        configuration (drive there and look on a robot; render in simulation)."""
+        """All three phases: ``close_view(q)`` must return the Observation at configuration ``q``
+        (`DriveResult.q_look`: drive there, stow the arm and look on a robot; render in simulation)."""
         drive = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights)
         t0 = time.perf_counter()
-        close = close_view(drive.q_view)
+        close = close_view(drive.q_look)
         drive = replace(drive, timings={**drive.timings, "close_view": time.perf_counter() - t0})
         return self.grasp(close, drive, annotator=annotator)
 
-    def _assemble(self, close_obs, drive: DriveResult, refined, p_world_refined, g: GraspResult, timings) -> Plan:
+    def _assemble(self, close_obs, drive: DriveResult, refined, p_world_refined, g: GraspResult, T_world_base,
+                  timings) -> Plan:  # fmt: skip
         b, k = drive.base, int(g.best)
         i = int(b.best)
-        T_world_base = stretch_base_transform(drive.base_pose_world)
         T_base_grasp = np.asarray(g.T_base_grasp[k], np.float64)
         ann = drive.annotation
         scores = {
@@ -235,3 +264,4 @@ def plan_scene(world, planner: JoinPlanner | None = None, annotator=None, weight
     annotator = annotator or OracleAnnotator(world)
     return planner.plan(world.observe(), obstacles=world.collision_world(include_target=True),
                         close_view=world.observe, annotator=annotator, weights=weights)  # fmt: skip
+

@@ -1,6 +1,8 @@
 # The JOIN planner (joinjax.planner.PlannerConfig). Every key is optional; unknown keys are errors.
 n_boxes: 96            # obstacle bucket: worlds are padded to this many boxes ...
-n_capsules: 32         # ... and capsules, so scenes share one compiled planner
+n_capsules: 32         # ... and capsules, so scenes share one compiled planner (line of sight)
+n_body_boxes: 32       # the same for the obstacles the robot body is checked against
+n_body_capsules: 24
 depth_window: 7        # pixels: median window of the target-pixel deprojection
 tool_offset: 0.12      # m: anchor gripper TCP beyond the Gen3 pinch_site (Robotiq 2F-85)
 base_pose:             # Phase 2 (joinjax.base_pose.BasePoseConfig)

@@ -55,9 +55,12 @@ def pose_error(p, R, p_target, R_target):
     return p_target - p, so3_log(R_target @ R.T)
 
 
-def _solve_one(robot, frame, active, iterations, damping, step, rot_weight, pos_tol, rot_tol, q0, p_target, R_target):
-    lower = jnp.asarray(robot.lower, q0.dtype)
-    upper = jnp.asarray(robot.upper, q0.dtype)
+def _solve_one(robot, frame, active, iterations, damping, step, rot_weight, pos_tol, rot_tol, q0, p_target, R_target,
+               lower=None, upper=None):  # fmt: skip
+    """One target from one seed; ``lower`` / ``upper`` [nq] override the joint limits (e.g. to
+    bound virtual base joints)."""
+    lower = jnp.asarray(robot.lower if lower is None else lower, q0.dtype)
+    upper = jnp.asarray(robot.upper if upper is None else upper, q0.dtype)
     kernel = robot.chain(frame).fk_jacobian
     use_rot = R_target is not None
     w = jnp.asarray([1.0, 1.0, 1.0] + ([rot_weight] * 3 if use_rot else []), q0.dtype)

@@ -34,6 +34,19 @@ HOME = np.array([0.0, 0.0, 0.0, 0.6, 0.1, 0.0, 0.0, 0.0, -1.5708, -0.9])
 #: conservative round numbers below the hardware maxima, override them per deployment.
 VELOCITY_LIMIT = np.array([0.3, 0.3, 1.0, 0.11, 0.14, 1.0, 1.0, 1.0, 1.0, 1.0])
 
+#: arm joints for looking: retracted, wrist folded back (yaw ~3.4 rad, pitch / roll 0) so the
+#: gripper is out of the head camera's view of the workspace.
+STOW = {"joint_arm": 0.0, "joint_wrist_yaw": 3.4, "joint_wrist_pitch": 0.0, "joint_wrist_roll": 0.0}
+
+
+def stowed(q, joint_names=JOINTS):
+    """``q`` with the arm stowed (`STOW`); base, lift and head untouched (numpy, one q)."""
+    q = np.array(q, dtype=np.float64)
+    for name, value in STOW.items():
+        q[joint_names.index(name)] = value
+    return q
+
+
 SPEC = RobotSpec(
     name=NAME,
     asset="stretch3.xml",

@@ -1,0 +1,656 @@
+"""Phase 3 (grasp): candidates around the refined target, two filters, task-conditioned ranking.
+
+Paper Section 4.3. Everything is in the complement's BASE frame B at its Phase-2 pose (origin
+on the floor under the base, +x the heading, +z up); `GraspProblem.base_pose` maps results back
+to the world.
+
+Candidates (N directions x M rolls, index k = i * M + j)
+    a_i   = `joinjax.geometry.fibonacci_sphere`(N)[i]: the APPROACH AXIS, the direction the
+            gripper travels while closing in. The grasp frame's x axis (palm -> fingertips)
+            is a_i, so before the final approach the gripper sits at p3* - s a_i, s > 0: a_i =
+            -z is a top-down grasp, a_i = -y points straight out along the arm (the Stretch's
+            arm extends along the base's -y), a_i = +x along the base's heading.
+    phi_j = j * roll_range / M, j = 0 .. M-1, roll_range = pi by default: rolls about a_i over
+            a HALF turn. The SG3's two fingers are mirror images under a half-turn about the
+            approach axis (they swap; their boxes differ by ~1.5 mm), and the grasp centre lies
+            on the wrist-roll axis, so phi + pi gives the same Jacobian (the roll column has no
+            linear part there) and the same finger volume: a full turn would rank every grasp
+            twice. What the half turn gives up is the side of the palm box that carries the
+            D405 gripper camera (it sticks out 9 cm on the grasp frame's +z side, 4.7 cm on
+            -z): it stays on the "up" side; ``roll_range = 2 pi`` samples both.
+    T_B_grasp^(k) = (R(a_i, phi_j), p3*), R from `geometry.rotation_from_approach_roll`
+            (phi = 0: fingers close horizontally; for the Stretch phi is the wrist-roll angle).
+
+Filters, in order (``removed_by`` codes, see ``FILTERS``)
+    1. gripper collision: the simplified SG3 (`GripperModel`: palm box + two finger boxes at
+       ``open_width``) against the close-range point cloud, points between the fingers left out;
+    2. IK: 6-D damped least squares on the grasp frame over ``virtual_joints`` (default the
+       base translating along its heading, ``base_x`` of the base frame, within +-0.3 m, as
+       Stretch's own IK does with its virtual ``joint_mobile_base_translation``) and lift, arm,
+       wrist yaw / pitch / roll, within joint limits, ``n_seeds`` seeds per candidate (seed 0 the
+       analytic wrist solution, the others wrist-yaw offsets), converged at 5 mm / 0.05 rad.
+
+Ranking (paper eqs. (5)-(8), `joinjax.scores`), at each candidate's q*:
+    J = [J_p; J_r] = Jacobian of link_grasp_center (LOCAL_WORLD_ALIGNED, i.e. base axes at the
+        grasp centre) over the IK's columns: ``virtual_joints`` then lift, arm, wrist yaw,
+        pitch, roll (6 columns by default; the base is part of the Stretch's manipulator);
+    w_dir_v = ||J_p^T d_v||, w_dir_w = ||J_r^T d_w||, w_cmb = beta_v w_dir_v + beta_w w_dir_w;
+    sigma = tanh(Delta_limit / t): qdot = J^T (J J^T + lambda^2 I)^-1 [beta_v d_v; beta_w d_w],
+        Delta_limit the first time a joint of J hits its limit; the virtual base joints have
+        none (the base can keep driving; their +-0.3 m only bounds the IK);
+    w_task = w_cmb * sigma; best = argmax over feasible candidates (infeasible: score -inf), ties
+        within ``TIE_TOL`` broken toward the wrist roll nearest mid-range.
+
+Every candidate is evaluated (masked, never dropped); the betas, directions, target, point cloud
+and base pose are traced, so new tasks and scenes of the same bucket sizes never recompile.
+`GraspPlanner` is the host entry point (one jit, typed error); `solve_grasp` is the pure core
+for callers that jit a larger pipeline (the end-to-end planner).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from joinjax import geometry, scores
+from joinjax.errors import JoinError, ShapeError
+from joinjax.robots.chain import quat_to_mat
+from joinjax.robots.ik import _solve_one
+
+#: codes of ``removed_by`` (0 = feasible), in the order the filters run
+FILTERS = ("feasible", "gripper_collision", "ik")
+
+GRASP_FRAME = "link_grasp_center"
+ARM_JOINTS = ("joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll")
+BASE_JOINTS = ("base_x", "base_y", "base_yaw")
+GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
+
+#: finger joints of the URDF (joint_gripper_finger_left / _right origins) in link_grasp_center
+#: coordinates: the pivots the fingers open about, axes along the grasp frame's z (the MJCF
+#: freezes the fingers, so these come from the URDF; tests/test_grasp.py checks them there).
+FINGER_PIVOTS = np.array([[-0.192809, 0.024503, 0.0], [-0.192809, -0.024693, 0.0]])
+#: relative w_task difference below which two candidates tie (float32 noise is ~1e-7)
+TIE_TOL = 1e-6
+
+
+class NoFeasibleGrasp(JoinError):
+    """No grasp candidate passed every filter; ``counts`` maps each filter to how many it removed."""
+
+    def __init__(self, message: str, counts: dict[str, int]):
+        super().__init__(message)
+        self.counts = counts
+
+
+# ----------------------------------------------------------------------------- configuration
+
+
+@dataclass(frozen=True)
+class GraspConfig:
+    """Settings of Phase 3. Shape-setting fields (counts, bucket, joint sets) recompile when
+    changed; the task (betas, directions) is a traced input of `GraspProblem`.
+
+    n_directions / n_rolls: N x M candidates, rolls j * roll_range / M (see the module
+    docstring for why a half turn); n_seeds: IK seeds per candidate; point_bucket: the
+    point cloud is padded (or cropped and subsampled) to this many points;
+    open_width: gap (m) between the finger boxes' inner faces at the grasp centre (the URDF's
+    fixed fingers touch; they are opened about their URDF pivots to this width);
+    collision_margin: clearance (m) added to every gripper box; max_colliding_points: points
+    tolerated inside the gripper (depth outliers) before a candidate counts as colliding;
+    virtual_joints / virtual_limits: base joints of the base frame the IK may move, and their
+    bounds (m or rad); ik_iterations, ik_damping, rot_weight (m/rad): DLS settings (see
+    `joinjax.robots.ik`); pos_tol (m) / rot_tol (rad): convergence; runway_t (s): sigma's
+    time scale; runway_damping: lambda of the damped pseudo-inverse.
+    """
+
+    n_directions: int = 64
+    n_rolls: int = 4
+    roll_range: float = math.pi
+    n_seeds: int = 4
+    point_bucket: int = 4096
+    open_width: float = 0.10
+    collision_margin: float = 0.005
+    max_colliding_points: int = 0
+    virtual_joints: tuple[str, ...] = ("base_x",)
+    virtual_limits: tuple[tuple[float, float], ...] = ((-0.3, 0.3),)
+    ik_iterations: int = 12
+    ik_damping: float = 1e-2
+    rot_weight: float = 0.3
+    pos_tol: float = 5e-3
+    rot_tol: float = 5e-2
+    runway_t: float = scores.RUNWAY_T
+    runway_damping: float = 1e-3
+
+    def __post_init__(self):
+        if min(self.n_directions, self.n_rolls, self.n_seeds, self.point_bucket) < 1:
+            raise ValueError("GraspConfig: n_directions, n_rolls, n_seeds and point_bucket must be >= 1")
+        if len(self.virtual_limits) != len(self.virtual_joints):
+            raise ValueError(
+                f"GraspConfig: {len(self.virtual_joints)} virtual_joints {self.virtual_joints} but "
+                f"{len(self.virtual_limits)} virtual_limits"
+            )
+        bad = [j for j in self.virtual_joints if j not in BASE_JOINTS]
+        if bad or len(set(self.virtual_joints)) != len(self.virtual_joints):
+            raise ValueError(f"GraspConfig.virtual_joints must be distinct names of {BASE_JOINTS}; got {self.virtual_joints}")
+        if any(lo > hi for lo, hi in self.virtual_limits):
+            raise ValueError(f"GraspConfig.virtual_limits need lower <= upper; got {self.virtual_limits}")
+        if not 0.0 < self.open_width < 0.2 or self.collision_margin < 0:
+            raise ValueError("GraspConfig: open_width must be in (0, 0.2) m and collision_margin >= 0")
+
+    @property
+    def n_candidates(self) -> int:
+        return self.n_directions * self.n_rolls
+
+
+# ----------------------------------------------------------------------------- gripper model
+
+
+@dataclass(frozen=True)
+class GripperModel:
+    """The simplified SG3 in grasp-frame (link_grasp_center) coordinates, static numpy.
+
+    Boxes (palm, left finger, right finger): ``center[3, 3]``, ``rot[3, 3, 3]`` (R_grasp_box),
+    ``half[3, 3]``. The grasp region (points there are the object between the fingers, not a
+    collision) is where both ``inner_normal[f] . p > inner_offset[f]`` (inside both fingers'
+    inner faces) with ``region_x[0] <= p_x <= region_x[1]`` (palm front to fingertips) and
+    ``|p_z| <= region_half_z`` (the fingers' height). ``radius``: every box lies inside this
+    distance of the grasp centre (points farther away can never collide).
+    """
+
+    center: np.ndarray
+    rot: np.ndarray
+    half: np.ndarray
+    inner_normal: np.ndarray  # [2, 3]
+    inner_offset: np.ndarray  # [2]
+    region_x: tuple[float, float]
+    region_half_z: float
+    open_angle: tuple[float, float]  # rad, rotation of (left, right) about +z (left > 0 opens)
+    radius: float
+
+    @staticmethod
+    def from_model(mj_model, open_width: float = 0.10, frame: str = GRASP_FRAME) -> "GripperModel":
+        """Read col_gripper / col_finger_left / col_finger_right off the Stretch MJCF (they are
+        fixed to the site's body at the URDF's frozen finger joints), express them in ``frame``
+        and turn each finger about its URDF pivot until the inner faces at the grasp centre are
+        ``open_width`` apart."""
+        site = mj_model.site(frame)
+        R_b_g, p_b_g = quat_to_mat(site.quat), np.asarray(site.pos, np.float64)
+        center, rot, half = [], [], []
+        for name in GRIPPER_GEOMS:
+            g = mj_model.geom(name)
+            if int(g.bodyid[0]) != int(site.bodyid[0]) or int(g.type[0]) != 6:  # mjGEOM_BOX
+                raise ValueError(f"gripper geom {name!r} must be a box on the body of site {frame!r}")
+            center.append(R_b_g.T @ (np.asarray(g.pos, np.float64) - p_b_g))
+            rot.append(R_b_g.T @ quat_to_mat(g.quat))
+            half.append(np.asarray(g.size, np.float64))
+        center, rot, half = np.array(center), np.array(rot), np.array(half)
+
+        angles = []
+        for f, side in ((1, 1.0), (2, -1.0)):  # left (+y) opens with +angle about +z, right with -angle
+            pivot = FINGER_PIVOTS[f - 1]
+
+            def intercept(alpha, f=f, side=side, pivot=pivot):
+                c, R = _turn(center[f], rot[f], pivot, side * alpha)
+                n, o = _inner_face(c, R, half[f])
+                return o / n[1]  # y where the inner face crosses the grasp frame's x = 0 (z = 0)
+
+            lo, hi = -0.5, 1.2
+            for _ in range(80):  # bisection: intercept grows monotonically as the finger opens
+                mid = 0.5 * (lo + hi)
+                if side * intercept(mid) < open_width / 2:
+                    lo = mid
+                else:
+                    hi = mid
+            alpha = 0.5 * (lo + hi)
+            center[f], rot[f] = _turn(center[f], rot[f], pivot, side * alpha)
+            angles.append(side * alpha)
+
+        normals, offsets = zip(*(_inner_face(center[f], rot[f], half[f]) for f in (1, 2)))
+        corners = _corners(center, rot, half)  # [3, 8, 3]
+        return GripperModel(
+            center=center,
+            rot=rot,
+            half=half,
+            inner_normal=np.array(normals),
+            inner_offset=np.array(offsets),
+            region_x=(float(corners[0, :, 0].max()), float(corners[1:, :, 0].max())),
+            region_half_z=float(np.abs(corners[1:, :, 2]).max()),
+            open_angle=(float(angles[0]), float(angles[1])),
+            radius=float(np.linalg.norm(corners, axis=-1).max()),
+        )
+
+
+def _turn(c, R, pivot, angle):
+    Rz = np.asarray(geometry.rot_z(angle))
+    return pivot + Rz @ (c - pivot), Rz @ R
+
+
+def _inner_face(c, R, h):
+    """(n, o): the finger box face pointing at the grasp frame's x axis, as n . p = o, n inward."""
+    inward = np.array([0.0, -np.sign(c[1]), 0.0])
+    k = int(np.argmax(np.abs(R.T @ inward)))
+    n = R[:, k] * np.sign(R[:, k] @ inward)
+    return n, float(n @ c + h[k])
+
+
+def _corners(center, rot, half):
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], np.float64)
+    return center[:, None, :] + np.einsum("bij,bkj->bki", rot, signs[None] * half[:, None, :])
+
+
+def gripper_collision(gripper: GripperModel, margin, R_B_grasp, p_B_grasp, points, valid):
+    """Count of valid points colliding with the gripper at pose (R_B_grasp, p_B_grasp), one candidate.
+
+        p_g = R_B_grasp^T (p - p_B_grasp)                        (point in grasp coordinates)
+        in_box(b) = all_i |R_b^T (p_g - c_b)|_i <= h_b,i + margin
+        colliding = valid & (in_box(palm) | ((in_box(left) | in_box(right)) & ~between))
+
+    ``between`` is the grasp region of `GripperModel` (the object the fingers close on). Returns
+    an int32 count; vmap over candidates (points[P, 3] and valid[P] are shared).
+    """
+    dtype = points.dtype
+    R_box = jnp.asarray(gripper.rot, dtype)
+    c = jnp.asarray(gripper.center, dtype)
+    n = jnp.asarray(gripper.inner_normal, dtype)
+    # every coordinate the test needs is affine in the point: one [P, 3] x [3, 14] product
+    # (grasp coordinates, the three boxes' coordinates, the two inner-face normals)
+    M = jnp.concatenate([R_B_grasp, *(R_B_grasp @ R_box[b] for b in range(3)), R_B_grasp @ n.T], axis=1)
+    const = jnp.concatenate([jnp.zeros(3, dtype), *(c[b] @ R_box[b] for b in range(3)), jnp.zeros(2, dtype)])
+    Y = points @ M - (p_B_grasp @ M + const)
+    p_g = Y[:, 0:3]
+    h = jnp.asarray(gripper.half, dtype) + margin
+    inside = [jnp.all(jnp.abs(Y[:, 3 + 3 * b : 6 + 3 * b]) <= h[b], axis=-1) for b in range(3)]
+    between = (
+        jnp.all(Y[:, 12:14] > jnp.asarray(gripper.inner_offset, dtype), axis=-1)
+        & (p_g[:, 0] >= gripper.region_x[0])
+        & (p_g[:, 0] <= gripper.region_x[1])
+        & (jnp.abs(p_g[:, 2]) <= gripper.region_half_z)
+    )
+    colliding = valid & (inside[0] | ((inside[1] | inside[2]) & ~between))
+    return jnp.sum(colliding, dtype=jnp.int32)
+
+
+# ----------------------------------------------------------------------------- problem / result
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class GraspProblem:
+    """The traced inputs of Phase 3, in the complement's base frame B at its Phase-2 pose."""
+
+    p_base_target: jax.Array  # [3] p3*
+    d_base_linear: jax.Array  # [3] d_v (unit, or 0 when beta_v = 0)
+    d_base_angular: jax.Array  # [3] d_w (unit, or 0 when beta_w = 0)
+    betas: jax.Array  # [2] (beta_v, beta_w)
+    points: jax.Array  # [P, 3] close-range point cloud, base frame, padded to the bucket
+    valid: jax.Array  # [P] bool
+    base_pose: jax.Array  # [3] (x, y, theta) of B in the world (the Phase-2 result)
+    q_nominal: jax.Array  # [nq] values of the joints Phase 3 does not solve (head); base / arm ignored
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class GraspResult:
+    """Every candidate's pose, filters and scores, plus the argmax. K = N * M, k = i * M + j."""
+
+    T_base_grasp: jax.Array  # [K, 4, 4]
+    approach: jax.Array  # [K, 3] a_i (base frame)
+    roll: jax.Array  # [K] phi_j
+    n_colliding: jax.Array  # [K] int32 points inside the gripper
+    collision: jax.Array  # [K] bool
+    ik_converged: jax.Array  # [K] bool
+    pos_err: jax.Array  # [K] m
+    rot_err: jax.Array  # [K] rad
+    q_star: jax.Array  # [K, nq] world configuration (base joints: the base after the virtual motion)
+    q_star_base: jax.Array  # [K, nq] the same in B (base joints = the virtual joints' values)
+    w_dir_v: jax.Array  # [K]
+    w_dir_w: jax.Array  # [K]
+    w_cmb: jax.Array  # [K]
+    sigma: jax.Array  # [K]
+    w_task: jax.Array  # [K] w_cmb * sigma (for every candidate, feasible or not)
+    score: jax.Array  # [K] w_task, -inf where infeasible
+    removed_by: jax.Array  # [K] int32 index into FILTERS
+    best: jax.Array  # [] index of the selected grasp
+    feasible_count: jax.Array  # []
+
+    @property
+    def best_T_base_grasp(self):
+        return self.T_base_grasp[self.best]
+
+    @property
+    def best_q(self):
+        return self.q_star[self.best]
+
+    def counts(self) -> dict[str, int]:
+        """How many candidates each filter removed (and how many survived, as ``feasible``)."""
+        removed = np.asarray(self.removed_by)
+        return {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
+
+
+# ----------------------------------------------------------------------------- static model
+
+
+@dataclass(frozen=True)
+class _StretchGrasp:
+    """Static Stretch data the kernels close over."""
+
+    robot: object
+    gripper: GripperModel
+    active: np.ndarray  # q indices the IK moves: virtual joints then ARM_JOINTS
+    lower: np.ndarray  # [nq] IK bounds (virtual joints bounded, other base joints pinned at 0)
+    upper: np.ndarray
+    runway_lower: np.ndarray  # [n_active] limits the runway sees (virtual joints unlimited)
+    runway_upper: np.ndarray
+    base_idx: tuple = field(default=(0, 1, 2))
+    yaw_idx: int = 5
+    pitch_idx: int = 6
+    roll_idx: int = 7
+    lift_idx: int = 3
+    arm_idx: int = 4
+
+
+def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> _StretchGrasp:
+    """The static part of Phase 3 for the Stretch ``robot`` under ``cfg``."""
+    idx = {name: robot.joint_index(name) for name in BASE_JOINTS + ARM_JOINTS}
+    virtual = [idx[j] for j in cfg.virtual_joints]
+    arm = [idx[j] for j in ARM_JOINTS]
+    lower, upper = np.array(robot.lower, np.float64), np.array(robot.upper, np.float64)
+    for name in BASE_JOINTS:  # the base frame: base joints at 0 unless virtual
+        lower[idx[name]] = upper[idx[name]] = 0.0
+    for name, (lo, hi) in zip(cfg.virtual_joints, cfg.virtual_limits):
+        lower[idx[name]], upper[idx[name]] = lo, hi
+    active = np.array(virtual + arm, int)
+    rl, ru = np.array(robot.lower, np.float64)[active], np.array(robot.upper, np.float64)[active]
+    rl[: len(virtual)], ru[: len(virtual)] = -np.inf, np.inf
+    return _StretchGrasp(
+        robot=robot,
+        gripper=GripperModel.from_model(robot.mj_model, cfg.open_width),
+        active=active,
+        lower=lower,
+        upper=upper,
+        runway_lower=rl,
+        runway_upper=ru,
+        base_idx=tuple(idx[j] for j in BASE_JOINTS),
+        yaw_idx=idx["joint_wrist_yaw"],
+        pitch_idx=idx["joint_wrist_pitch"],
+        roll_idx=idx["joint_wrist_roll"],
+        lift_idx=idx["joint_lift"],
+        arm_idx=idx["joint_arm"],
+    )
+
+
+# ----------------------------------------------------------------------------- candidates
+
+
+def grasp_candidates(p_base_target, cfg: GraspConfig):
+    """(R_base_grasp[K, 3, 3], approach[K, 3], roll[K]) for K = N * M, index k = i * M + j."""
+    dtype = p_base_target.dtype
+    a = geometry.fibonacci_sphere(cfg.n_directions, dtype)
+    phi = jnp.arange(cfg.n_rolls, dtype=dtype) * (cfg.roll_range / cfg.n_rolls)
+    a_k = jnp.repeat(a, cfg.n_rolls, axis=0)
+    phi_k = jnp.tile(phi, cfg.n_directions)
+    return geometry.rotation_from_approach_roll(a_k, phi_k), a_k, phi_k
+
+
+# ----------------------------------------------------------------------------- IK
+
+
+def _yaw_offsets(n_seeds: int) -> np.ndarray:
+    """0, +pi/4, -pi/4, +pi/2, -pi/2, ...: wrist-yaw offsets of the seeds from the analytic one."""
+    k = np.arange(1, n_seeds)
+    return np.concatenate([[0.0], np.where(k % 2 == 1, 1.0, -1.0) * ((k + 1) // 2) * (np.pi / 4)])
+
+
+def _seeds(model: _StretchGrasp, cfg: GraspConfig, q_base, a, phi, p_target):
+    """[n_seeds, nq] IK seeds for one candidate.
+
+    The Stretch's wrist gives the approach axis a = (sin y cos p, -cos y cos p, sin p) at wrist
+    yaw y and pitch p (roll turns about a), so y = atan2(a_x, -a_y) (moved into the yaw range
+    by 2 pi where possible), p = asin(a_z), and with `rotation_from_approach_roll`'s convention
+    the roll is phi (wrapped into (-pi, pi]). Lift, arm and the base translation are pure
+    translations (base z, -y, x), so one FK at those wrist angles gives them exactly:
+    (x, -arm, lift) += p* - p_grasp. Seed 0 is this analytic solution (exact up to clipping and
+    the URDF's micro-offsets); seed s > 0 offsets the wrist yaw by `_yaw_offsets`. With the
+    default virtual joint the pose fixes q* uniquely (one wrist branch fits the pitch range), so
+    the seeds agree (tests/test_grasp.py); they matter with redundant virtual joints.
+    """
+    robot = model.robot
+    dtype = q_base.dtype
+    lower, upper = jnp.asarray(model.lower, dtype), jnp.asarray(model.upper, dtype)
+    yaw0 = jnp.arctan2(a[0], -a[1])
+    yaw0 = jnp.where(yaw0 < lower[model.yaw_idx], yaw0 + 2 * jnp.pi, yaw0)
+    pitch0 = jnp.arcsin(jnp.clip(a[2], -1.0, 1.0))
+    fk = robot.chain(GRASP_FRAME).fk
+
+    def one(dyaw):
+        roll0 = jnp.arctan2(jnp.sin(phi), jnp.cos(phi))  # into (-pi, pi]
+        q = q_base.at[model.yaw_idx].set(yaw0 + dyaw).at[model.pitch_idx].set(pitch0).at[model.roll_idx].set(roll0)
+        q = q.at[model.lift_idx].set(0.0).at[model.arm_idx].set(0.0)
+        q = jnp.clip(q, lower, upper)
+        p, _ = fk(q)
+        d = p_target - p
+        x_idx = model.base_idx[0]
+        q = q.at[model.lift_idx].add(d[2]).at[model.arm_idx].add(-d[1]).at[x_idx].add(d[0])
+        return jnp.clip(q, lower, upper)
+
+    return jax.vmap(one)(jnp.asarray(_yaw_offsets(cfg.n_seeds), dtype))
+
+
+def _ik_one(model: _StretchGrasp, cfg: GraspConfig, q0, p_target, R_target):
+    """6-D damped least squares on the grasp frame from one seed (`joinjax.robots.ik`), with the
+    base frame's bounds on the virtual joints; also the Jacobian at the solution."""
+    r = _solve_one(model.robot, GRASP_FRAME, model.active, cfg.ik_iterations, cfg.ik_damping, 1.0, cfg.rot_weight,
+                   cfg.pos_tol, cfg.rot_tol, q0, p_target, R_target, lower=model.lower, upper=model.upper)  # fmt: skip
+    _, _, J = model.robot.chain(GRASP_FRAME).fk_jacobian(r.q)
+    return r.q, r.pos_err, r.rot_err, J
+
+
+# ----------------------------------------------------------------------------- ranking
+
+
+def rank_grasp(J, q_active, d_linear, d_angular, betas, runway_lower, runway_upper, t=scores.RUNWAY_T, damping=1e-3):
+    """(w_dir_v, w_dir_w, w_cmb, sigma, w_task) of one grasp (paper eqs. (5)-(8)).
+
+    ``J[6, n]`` (linear rows first) and the directions in the same frame (the base frame);
+    ``q_active[n]`` and the runway limits belong to J's columns (inf: never binds).
+
+        w_dir_v = ||J_p^T d_v||, w_dir_w = ||J_r^T d_w||, w_cmb = beta_v w_dir_v + beta_w w_dir_w,
+        sigma = runway_penalty(q, J, [beta_v d_v; beta_w d_w]), w_task = w_cmb sigma
+    """
+    bv, bw = betas[0], betas[1]
+    w_v = scores.directional_manipulability(J[:3], d_linear)
+    w_w = scores.directional_manipulability(J[3:], d_angular)
+    w_cmb = scores.combined_manipulability(J, d_linear, d_angular, bv, bw)
+    twist = jnp.concatenate([bv * d_linear, bw * d_angular])
+    sigma = scores.runway_penalty(q_active, J, twist, runway_lower, runway_upper, t=t, damping=damping)
+    return w_v, w_w, w_cmb, sigma, scores.task_score(w_cmb, sigma)
+
+
+def _unit_or_zero(d):
+    n = jnp.linalg.norm(d)
+    return jnp.where(n > 1e-9, d / jnp.where(n > 1e-9, n, 1.0), 0.0)
+
+
+# ----------------------------------------------------------------------------- the kernel
+
+
+def _evaluate_candidate(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi):
+    p_target = problem.p_base_target
+    dtype = p_target.dtype
+
+    # 1. gripper against the point cloud
+    n_col = gripper_collision(model.gripper, cfg.collision_margin, R_target, p_target, problem.points, problem.valid)
+    collision = n_col > cfg.max_colliding_points
+
+    # 2. IK from every seed, keep the best (converged first, then smallest error)
+    seeds = _seeds(model, cfg, q_base, a, phi, p_target)
+    q, pos_err, rot_err, J = jax.vmap(lambda q0: _ik_one(model, cfg, q0, p_target, R_target))(seeds)
+    converged = (pos_err <= cfg.pos_tol) & (rot_err <= cfg.rot_tol)
+    s = jnp.argmin(pos_err + cfg.rot_weight * rot_err + jnp.where(converged, 0.0, 1e3))
+    q, pos_err, rot_err, J, converged = q[s], pos_err[s], rot_err[s], J[s], converged[s]
+
+    # ranking at q* (base frame: the base joints of q are the virtual motion from the Phase-2 pose)
+    Ja = J[:, model.active]
+    w_v, w_w, w_cmb, sigma, w_task = rank_grasp(
+        Ja,
+        q[model.active],
+        _unit_or_zero(problem.d_base_linear),
+        _unit_or_zero(problem.d_base_angular),
+        problem.betas.astype(dtype),
+        jnp.asarray(model.runway_lower, dtype),
+        jnp.asarray(model.runway_upper, dtype),
+        t=cfg.runway_t,
+        damping=cfg.runway_damping,
+    )
+
+    removed_by = jnp.where(collision, 1, jnp.where(~converged, 2, 0)).astype(jnp.int32)
+    return n_col, collision, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task, removed_by
+
+
+def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -> GraspResult:
+    """Generate, filter and rank every candidate (pure JAX; jit with ``model`` and ``cfg`` static)."""
+    dtype = problem.p_base_target.dtype
+    R, a, phi = grasp_candidates(problem.p_base_target, cfg)
+    bi = jnp.asarray(model.base_idx)
+    q_base = problem.q_nominal.astype(dtype).at[bi].set(0.0)
+    out = jax.vmap(lambda R_k, a_k, phi_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k))(R, a, phi)
+    n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by = out
+    q_world = q_b.at[:, bi].set(geometry.compose_planar(problem.base_pose.astype(dtype), q_b[:, bi]))
+    feasible = removed_by == 0
+    score = jnp.where(feasible, w_task, -jnp.inf)
+    # ties (the M rolls of one direction often score alike: the roll column has no linear part
+    # and the roll joint rarely binds) go to the wrist roll nearest the middle of its range, so
+    # float noise never picks the roll
+    top = jnp.max(score)
+    near = score >= top - TIE_TOL * jnp.maximum(1.0, jnp.abs(top))
+    roll_mid = 0.5 * (model.upper[model.roll_idx] + model.lower[model.roll_idx])
+    best = jnp.argmin(jnp.where(near, jnp.abs(q_b[:, model.roll_idx] - roll_mid), jnp.inf))
+    return GraspResult(
+        T_base_grasp=geometry.se3(R, problem.p_base_target),
+        approach=a, roll=phi, n_colliding=n_col, collision=collision, ik_converged=converged,
+        pos_err=pos_err, rot_err=rot_err, q_star=q_world, q_star_base=q_b,
+        w_dir_v=w_v, w_dir_w=w_w, w_cmb=w_cmb, sigma=sigma, w_task=w_task, score=score,
+        removed_by=removed_by, best=best, feasible_count=jnp.sum(feasible),
+    )  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- host side
+
+
+def pad_points(points, bucket: int, center=None, radius: float | None = None):
+    """(points[bucket, 3], valid[bucket]) as float64 numpy: points within ``radius`` of ``center``
+    (all, when either is None), non-finite rows dropped, then a deterministic even-stride
+    subsample if more than ``bucket`` remain, zero-padded with valid = False."""
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if center is not None and radius is not None:
+        pts = pts[np.linalg.norm(pts - np.asarray(center, np.float64), axis=1) <= radius]
+    if len(pts) > bucket:
+        pts = pts[np.linspace(0, len(pts) - 1, bucket).round().astype(int)]
+    out = np.zeros((bucket, 3))
+    valid = np.zeros(bucket, bool)
+    out[: len(pts)], valid[: len(pts)] = pts, True
+    return out, valid
+
+
+class GraspPlanner:
+    """Phase 3 behind one compiled function: ``planner.solve(problem) -> GraspResult``.
+
+    Compiled once per (config, point bucket, dtype); target, directions, betas, point cloud and
+    base pose are traced. ``plan`` raises `NoFeasibleGrasp` when nothing survives.
+    """
+
+    def __init__(self, robot, cfg: GraspConfig = GraspConfig()):
+        self.robot = robot
+        self.cfg = cfg
+        self.model = grasp_model(robot, cfg)
+        self._solve = jax.jit(lambda problem: solve_grasp(self.model, self.cfg, problem))
+
+    def solve(self, problem: GraspProblem) -> GraspResult:
+        if problem.points.shape != (self.cfg.point_bucket, 3) or problem.valid.shape != (self.cfg.point_bucket,):
+            raise ShapeError(
+                f"GraspProblem.points must be [{self.cfg.point_bucket}, 3] with valid [{self.cfg.point_bucket}] "
+                f"(GraspConfig.point_bucket); got {problem.points.shape} / {problem.valid.shape}: build it with "
+                "GraspPlanner.make_problem"
+            )
+        return self._solve(problem)
+
+    def plan(self, problem: GraspProblem) -> GraspResult:
+        """`solve`, then raise `NoFeasibleGrasp` (with per-filter counts) if nothing survived."""
+        result = self.solve(problem)
+        if int(result.feasible_count) == 0:
+            counts = result.counts()
+            c = self.cfg
+            detail = ", ".join(f"{k}: {v}" for k, v in counts.items() if k != "feasible")
+            n_pts = int(np.sum(np.asarray(problem.valid)))
+            raise NoFeasibleGrasp(
+                f"no feasible grasp among {c.n_candidates} candidates ({c.n_directions} approach directions x "
+                f"{c.n_rolls} rolls, {c.n_seeds} IK seeds each, {n_pts} cloud points, open width {c.open_width} m, "
+                f"virtual joints {c.virtual_joints} within {c.virtual_limits}); removed by {detail}. "
+                "If gripper_collision dominates, the target may sit in clutter or the cloud may hold the "
+                "gripper itself; if ik dominates, p3* is out of the Stretch's reach from this base pose "
+                "(re-run Phase 2, or widen virtual_limits)",
+                counts,
+            )
+        return result
+
+    def make_problem(self, p_base_target, d_base_linear, d_base_angular, points, *, motion_type: str | None = None,
+                     betas=None, valid=None, base_pose=(0.0, 0.0, 0.0), q_nominal=None) -> GraspProblem:  # fmt: skip
+        """A `GraspProblem` from host arrays, checked (float dtype of JAX's default).
+
+        Give ``motion_type`` (a key of `scores.MOTION_BETAS`) or ``betas`` (beta_v, beta_w). A
+        direction whose beta is > 0 must be finite and non-zero (else `AnnotationError` naming
+        it); it is normalised; one whose beta is 0 may be anything and is zeroed. ``points``
+        [P, 3] (base frame; ``valid`` [P] optional) are cropped to the gripper's reach around
+        p3* and padded / subsampled to ``point_bucket`` (`pad_points`).
+        """
+        from joinjax.vlm.errors import AnnotationError
+
+        f = jnp.result_type(float)
+        if (motion_type is None) == (betas is None):
+            raise ValueError("make_problem: give exactly one of motion_type and betas")
+        if motion_type is not None:
+            if motion_type not in scores.MOTION_BETAS:
+                raise AnnotationError("motion_type", f"one of {sorted(scores.MOTION_BETAS)}", motion_type)
+            betas = scores.MOTION_BETAS[motion_type]
+        betas = np.asarray(betas, np.float64)
+        if betas.shape != (2,) or not np.all(np.isfinite(betas)) or np.any(betas < 0):
+            raise ValueError(f"betas must be two finite non-negative numbers, got {betas}")
+        dirs = []
+        for name, d, beta in (("d_linear", d_base_linear, betas[0]), ("d_angular", d_base_angular, betas[1])):
+            d = None if d is None else np.asarray(d, np.float64)
+            if beta > 0:
+                if d is None or d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
+                    raise AnnotationError(name, f"a finite non-zero 3-vector (beta = {beta:g} needs it)", d)
+                d = d / np.linalg.norm(d)
+            else:
+                d = np.zeros(3)
+            dirs.append(d)
+        p = _checked(np.asarray(p_base_target, np.float64), (3,), "p_base_target")
+        pts = np.asarray(points, np.float64).reshape(-1, 3)
+        if valid is not None:
+            pts = pts[np.asarray(valid, bool).reshape(-1)]
+        margin = self.cfg.collision_margin * math.sqrt(3.0)
+        pts, ok = pad_points(pts, self.cfg.point_bucket, center=p, radius=self.model.gripper.radius + margin)
+        q_nominal = self.robot.home if q_nominal is None else q_nominal
+        return GraspProblem(
+            p_base_target=jnp.asarray(p, f),
+            d_base_linear=jnp.asarray(dirs[0], f),
+            d_base_angular=jnp.asarray(dirs[1], f),
+            betas=jnp.asarray(betas, f),
+            points=jnp.asarray(pts, f),
+            valid=jnp.asarray(ok),
+            base_pose=jnp.asarray(_checked(np.asarray(base_pose, np.float64), (3,), "base_pose"), f),
+            q_nominal=jnp.asarray(_checked(np.asarray(q_nominal, np.float64), (self.robot.nq,), "q_nominal"), f),
+        )
+
+
+def _checked(a, shape, name):
+    if a.shape != shape:
+        raise ShapeError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} has non-finite values: {a}")
+    return a

@@ -1,0 +1,154 @@
+"""`KortexAnchorAdapter`: READ the Kinova Gen3 anchor's joint angles through Kinova's ``kortex_api``.
+
+The anchor is the user's own arm: joinjax never moves it. This adapter opens a session, reads the
+BaseCyclic feedback (``BaseCyclicClient.RefreshFeedback()``; ``feedback.actuators[i].position``
+is joint i+1's angle in DEGREES, in [0, 360)) and converts it to radians wrapped into the joint
+ranges of joinjax's Gen3 model (`degrees_to_joint_angles`). It sends no command, ever.
+
+``kortex_api`` is not on PyPI: it is a wheel (``kortex_api-<version>-py3-none-any.whl``)
+distributed through Kinova's artifactory; download it and ``pip install`` the file. It is
+imported only when an adapter connects (not when a test double of the client is passed in).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from joinjax.robot.base import GEN3_JOINTS
+from joinjax.robot.errors import MissingSDKError, RobotStateError
+
+__all__ = ["KortexAnchorAdapter", "degrees_to_joint_angles", "wrap_to_ranges", "import_kortex_api", "INSTALL_KORTEX"]
+
+INSTALL_KORTEX = (
+    "kortex_api is not on PyPI: download Kinova's kortex_api wheel (kortex_api-<version>-py3-none-any.whl) "
+    "from Kinova's artifactory and pip install that file"
+)
+TCP_PORT = 10000
+#: how far (rad) a reading may lie outside the model's joint range and still be clipped into it
+RANGE_SLACK = 0.02
+
+
+def import_kortex_api() -> dict[str, Any]:
+    """The kortex_api classes the adapter uses, or a `MissingSDKError` saying how to install it."""
+    try:
+        from kortex_api.autogen.client_stubs.BaseCyclicClientRpc import BaseCyclicClient
+        from kortex_api.autogen.messages import Session_pb2
+        from kortex_api.RouterClient import RouterClient, RouterClientSendOptions
+        from kortex_api.SessionManager import SessionManager
+        from kortex_api.TCPTransport import TCPTransport
+    except ImportError as exc:
+        raise MissingSDKError(f"KortexAnchorAdapter needs kortex_api ({exc}); {INSTALL_KORTEX}") from exc
+    return {
+        "BaseCyclicClient": BaseCyclicClient, "Session_pb2": Session_pb2, "RouterClient": RouterClient,
+        "RouterClientSendOptions": RouterClientSendOptions, "SessionManager": SessionManager, "TCPTransport": TCPTransport,
+    }  # fmt: skip
+
+
+def degrees_to_joint_angles(degrees: Sequence[float], lower: Sequence[float], upper: Sequence[float]) -> np.ndarray:
+    """Kortex joint angles (deg) -> radians in the model's joint ranges: q = deg * pi / 180, then
+    `wrap_to_ranges`."""
+    return wrap_to_ranges(np.radians(np.asarray(degrees, dtype=np.float64)), lower, upper)
+
+
+def wrap_to_ranges(q: Sequence[float], lower: Sequence[float], upper: Sequence[float]) -> np.ndarray:
+    """Revolute joint angles (rad) -> the representative (modulo 2 pi) in each joint's range.
+
+    q wrapped into [-pi, pi); for a limited joint the representative q + 2 pi k inside
+    [lower, upper] nearest 0 is taken (clipped when within `RANGE_SLACK` outside). Unlimited
+    joints (+-inf) stay in [-pi, pi). A reading no representative of which lies in its range
+    raises `RobotStateError` naming the joint: the model and the arm disagree.
+    """
+    q = (np.asarray(q, dtype=np.float64) + np.pi) % (2 * np.pi) - np.pi
+    lower, upper = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
+    out = q.copy()
+    for i, value in enumerate(q):
+        lo, hi = lower[i], upper[i]
+        if not (np.isfinite(lo) or np.isfinite(hi)):
+            continue
+        candidates = value + 2 * np.pi * np.arange(-2, 3)
+        inside = candidates[(candidates >= lo - RANGE_SLACK) & (candidates <= hi + RANGE_SLACK)]
+        if inside.size == 0:
+            raise RobotStateError(
+                f"anchor joint_{i + 1} reads {np.degrees(value):.2f} deg ({value:.4f} rad), outside the model's range "
+                f"[{lo:.4f}, {hi:.4f}] rad: check the arm against joinjax's Gen3 model"
+            )
+        out[i] = np.clip(inside[np.argmin(np.abs(inside))], lo, hi)
+    return out
+
+
+class KortexAnchorAdapter:
+    """`AnchorRobot` over kortex_api, read-only.
+
+    Args:
+        ip, port, username, password: the arm's address and credentials (Kinova's defaults
+            192.168.1.10, TCP port 10000, admin / admin).
+        base_cyclic: an already made ``BaseCyclicClient`` (or a test double with
+            ``RefreshFeedback()``); when given nothing is imported and no session is opened.
+        robot: the joinjax Gen3 model whose joint ranges the angles are wrapped into (default
+            ``load_robot("kinova_gen3")``).
+
+    Use as a context manager (or call `close`) to end the session.
+    """
+
+    def __init__(
+        self, ip: str = "192.168.1.10", *, port: int = TCP_PORT, username: str = "admin", password: str = "admin",
+        base_cyclic: Any = None, robot=None, session_timeout_ms: int = 60000,
+    ):
+        self._transport = self._session = None
+        if base_cyclic is None:
+            kortex = import_kortex_api()
+            transport = kortex["TCPTransport"]()
+            router = kortex["RouterClient"](transport, kortex["RouterClient"].basicErrorCallback)
+            transport.connect(ip, port)
+            info = kortex["Session_pb2"].CreateSessionInfo()
+            info.username, info.password = username, password
+            info.session_inactivity_timeout = int(session_timeout_ms)
+            info.connection_inactivity_timeout = 2000
+            session = kortex["SessionManager"](router)
+            session.CreateSession(info)
+            self._transport, self._session = transport, session
+            self._send_options = kortex["RouterClientSendOptions"]
+            base_cyclic = kortex["BaseCyclicClient"](router)
+        if not hasattr(base_cyclic, "RefreshFeedback"):
+            raise TypeError(f"base_cyclic {type(base_cyclic).__name__} has no RefreshFeedback(): not a BaseCyclicClient")
+        self.base_cyclic = base_cyclic
+        if robot is None:
+            from joinjax.robots import load_robot
+
+            robot = load_robot("kinova_gen3")
+        self.lower, self.upper = np.asarray(robot.lower), np.asarray(robot.upper)
+        self.joint_names = GEN3_JOINTS
+
+    def joint_degrees(self) -> np.ndarray:
+        """The 7 raw actuator positions (deg) of one BaseCyclic feedback."""
+        feedback = self.base_cyclic.RefreshFeedback()
+        actuators = feedback.actuators
+        if len(actuators) != len(GEN3_JOINTS):
+            raise RobotStateError(
+                f"Kortex feedback has {len(actuators)} actuators; the Gen3 anchor model has {len(GEN3_JOINTS)}"
+            )
+        return np.array([float(actuators[i].position) for i in range(len(GEN3_JOINTS))])
+
+    def joint_angles(self) -> np.ndarray:
+        """joint_1..joint_7 in rad, wrapped into the model's joint ranges."""
+        return degrees_to_joint_angles(self.joint_degrees(), self.lower, self.upper)
+
+    def close(self) -> None:
+        """Close the session and the connection (when this adapter opened them)."""
+        if self._session is not None:
+            options = self._send_options()
+            options.timeout_ms = 1000
+            self._session.CloseSession(options)
+            self._session = None
+        if self._transport is not None:
+            self._transport.disconnect()
+            self._transport = None
+
+    def __enter__(self) -> KortexAnchorAdapter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

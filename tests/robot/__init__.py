@@ -1,0 +1,1 @@
+"""Tests of joinjax.robot: the adapters against test doubles of the SDKs, execution, safety."""

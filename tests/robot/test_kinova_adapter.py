@@ -1,0 +1,95 @@
+"""KortexAnchorAdapter against a TEST DOUBLE of kortex_api's BaseCyclicClient (tests/robot/fakes.py).
+
+The double returns actuator positions in degrees in [0, 360), as Kortex does; the adapter must
+return radians wrapped into joinjax's Gen3 joint ranges, and only ever read.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from joinjax.robot import KortexAnchorAdapter, MissingSDKError, RobotStateError, degrees_to_joint_angles
+from joinjax.robots import kinova_gen3, load_robot
+
+from .fakes import FakeBaseCyclic, fake_kortex_modules
+
+
+@pytest.fixture(scope="module")
+def gen3():
+    return load_robot("kinova_gen3")
+
+
+def test_degrees_become_radians_in_the_joint_ranges(gen3):
+    # Kortex reports [0, 360): joint_4 at 230 deg is -130 deg, joint_3 at 180 deg is -180 deg
+    degrees = [0.0, 15.0, 180.0, 230.0, 359.0, 55.0, 90.0]
+    adapter = KortexAnchorAdapter(base_cyclic=FakeBaseCyclic(degrees), robot=gen3)
+    q = adapter.joint_angles()
+    expected = np.radians([0.0, 15.0, -180.0, -130.0, -1.0, 55.0, 90.0])
+    np.testing.assert_allclose(q, expected, atol=1e-12)
+    assert np.all(q >= gen3.lower) and np.all(q <= gen3.upper)
+    # the same arm pose as the model's home (joint_3 = pi there): same FK
+    home_deg = np.degrees(kinova_gen3.HOME) % 360.0
+    q_home = degrees_to_joint_angles(home_deg, gen3.lower, gen3.upper)
+    p1, R1 = gen3.fk(q_home, "tcp")
+    p2, R2 = gen3.fk(kinova_gen3.HOME, "tcp")
+    np.testing.assert_allclose(np.asarray(p1), np.asarray(p2), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(R1), np.asarray(R2), atol=1e-9)
+
+
+def test_reading_just_past_a_limit_is_clipped_and_far_past_is_an_error(gen3):
+    lo, hi = gen3.lower, gen3.upper
+    just_past = np.degrees(hi[1]) + 0.5  # joint_2 half a degree past the model's 2.24 rad
+    q = degrees_to_joint_angles([0, just_past, 0, 0, 0, 0, 0], lo, hi)
+    assert q[1] == pytest.approx(hi[1])
+    with pytest.raises(RobotStateError, match="joint_2 reads -160.00 deg"):
+        degrees_to_joint_angles([0, 200.0, 0, 0, 0, 0, 0], lo, hi)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0.0, 359.999), min_size=7, max_size=7))
+def test_wrapping_keeps_the_angle_and_lands_in_range(degrees):
+    lower = np.array([-np.inf] * 7)
+    upper = np.array([np.inf] * 7)
+    q = degrees_to_joint_angles(degrees, lower, upper)
+    assert np.all(q >= -math.pi) and np.all(q < math.pi)
+    r = np.radians(degrees)
+    np.testing.assert_allclose(np.cos(q), np.cos(r), atol=1e-12)
+    np.testing.assert_allclose(np.sin(q), np.sin(r), atol=1e-12)
+
+
+def test_adapter_only_reads(gen3):
+    fake = FakeBaseCyclic([10.0] * 7)
+    adapter = KortexAnchorAdapter(base_cyclic=fake, robot=gen3)
+    adapter.joint_angles()
+    adapter.joint_angles()
+    assert fake.refreshes == 2  # and FakeBaseCyclic fails on any other attribute
+    assert not any(hasattr(adapter, name) for name in ("move", "move_to", "set_joint_angles", "stop"))
+
+
+def test_wrong_actuator_count_is_an_error(gen3):
+    with pytest.raises(RobotStateError, match="6 actuators"):
+        KortexAnchorAdapter(base_cyclic=FakeBaseCyclic([0.0] * 6), robot=gen3).joint_angles()
+
+
+def test_connects_through_kortex_modules_and_closes(monkeypatch, gen3):
+    log = []
+    for name, mod in fake_kortex_modules([0.0, 15.0, 180.0, 230.0, 0.0, 55.0, 90.0], log).items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    with KortexAnchorAdapter("10.0.0.7", username="user", password="pw", robot=gen3) as adapter:
+        assert adapter.joint_angles()[3] == pytest.approx(math.radians(-130.0))
+    assert log == [("router",), ("connect", "10.0.0.7", 10000), ("create_session", "user"), ("base_cyclic",),
+                   ("close_session",), ("disconnect",)]  # fmt: skip
+
+
+def test_missing_kortex_api_says_it_is_not_on_pypi(monkeypatch):
+    for name in ("kortex_api", "kortex_api.autogen", "kortex_api.autogen.client_stubs",
+                 "kortex_api.autogen.client_stubs.BaseCyclicClientRpc"):  # fmt: skip
+        monkeypatch.setitem(sys.modules, name, None)
+    with pytest.raises(MissingSDKError, match="not on PyPI.*Kinova's artifactory"):
+        KortexAnchorAdapter("192.168.1.10")

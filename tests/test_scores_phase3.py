@@ -1,0 +1,178 @@
+"""Phase 3 scores (paper eqs. (5)-(8)) against closed forms: directional / combined manipulability,
+the runway penalty on hand-made one- and two-joint chains, and their invariants (hypothesis)."""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from joinjax import scores
+from joinjax.grasp import rank_grasp
+
+LAMBDA = 1e-3  # scores' default damping
+
+
+def _rot(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+# ----------------------------------------------------------------------------- manipulability
+
+
+def test_directional_manipulability_is_ellipsoid_length():
+    # J_p = diag(2, 0.5, 0) R^T: the ellipsoid J J^T has semi-axes 2, 0.5, 0 along R's columns
+    R = _rot([1, 2, 3], 0.7)
+    J = R @ np.diag([2.0, 0.5, 0.0])
+    for k, expected in enumerate([2.0, 0.5, 0.0]):
+        assert float(scores.directional_manipulability(jnp.asarray(J), jnp.asarray(R[:, k]))) == pytest.approx(expected, abs=1e-12)
+    d = (R[:, 0] + R[:, 1]) / math.sqrt(2)
+    assert float(scores.directional_manipulability(jnp.asarray(J), jnp.asarray(d))) == pytest.approx(math.sqrt((4 + 0.25) / 2))
+
+
+def test_combined_manipulability_uses_linear_rows_for_dv_and_angular_rows_for_dw():
+    # a 6 x 2 Jacobian: joint 1 translates along x, joint 2 rotates about z (no linear part)
+    J = np.zeros((6, 2))
+    J[0, 0] = 0.5
+    J[5, 1] = 3.0
+    x, z = np.eye(3)[0], np.eye(3)[2]
+    w = lambda dv, dw, bv, bw: float(scores.combined_manipulability(jnp.asarray(J), jnp.asarray(dv), jnp.asarray(dw), bv, bw))  # noqa: E731
+    assert w(x, z, 1.0, 0.0) == pytest.approx(0.5)
+    assert w(x, z, 0.0, 1.0) == pytest.approx(3.0)
+    assert w(x, z, 0.3, 0.7) == pytest.approx(0.3 * 0.5 + 0.7 * 3.0)
+    assert w(z, x, 1.0, 1.0) == pytest.approx(0.0, abs=1e-12)  # swapped rows would give 3.5
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_manipulability_is_frame_invariant_and_matches_quadratic_form(seed):
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(6, 6))
+    dv, dw = rng.normal(size=3), rng.normal(size=3)
+    dv, dw = dv / np.linalg.norm(dv), dw / np.linalg.norm(dw)
+    R = _rot(rng.normal(size=3), rng.uniform(-np.pi, np.pi))
+    J_rot = np.concatenate([R @ J[:3], R @ J[3:]])
+    w = float(scores.combined_manipulability(jnp.asarray(J), jnp.asarray(dv), jnp.asarray(dw), 0.4, 0.6))
+    w_rot = float(scores.combined_manipulability(jnp.asarray(J_rot), jnp.asarray(R @ dv), jnp.asarray(R @ dw), 0.4, 0.6))
+    quad = 0.4 * math.sqrt(dv @ J[:3] @ J[:3].T @ dv) + 0.6 * math.sqrt(dw @ J[3:] @ J[3:].T @ dw)
+    assert w == pytest.approx(quad, rel=1e-10)
+    assert w_rot == pytest.approx(w, rel=1e-10)
+
+
+# ----------------------------------------------------------------------------- runway
+
+
+def _sigma(q, J, twist, lower, upper, damping=LAMBDA):
+    return float(
+        scores.runway_penalty(jnp.asarray(q, float), jnp.asarray(J, float), jnp.asarray(twist, float),
+                              jnp.asarray(lower, float), jnp.asarray(upper, float), damping=damping)  # fmt: skip
+    )
+
+
+@pytest.mark.parametrize(
+    "q, v, lower, upper",
+    [
+        (0.2, 0.5, 0.0, 1.1),  # moving up: (1.1 - 0.2) / qdot
+        (0.2, -0.5, 0.0, 1.1),  # moving down: (0 - 0.2) / qdot
+        (1.05, 1.0, 0.0, 1.1),  # near the upper limit: small sigma
+        (0.0, -1.0, 0.0, 1.1),  # at the lower limit, driven into it: sigma = 0
+        (0.0, 1.0, 0.0, 1.1),  # at the lower limit, driven away: not binding
+    ],
+)
+def test_runway_one_prismatic_joint_closed_form(q, v, lower, upper):
+    # a lift: one prismatic joint along z; task: translate along z at speed v
+    j = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    twist = np.array([0.0, 0.0, v, 0.0, 0.0, 0.0])
+    qdot = (j @ twist) / (j @ j + LAMBDA**2)  # J^T (J J^T + l^2 I)^-1 xi for a single column
+    delta = (upper - q) / qdot if qdot > 0 else (lower - q) / qdot
+    assert _sigma([q], j[:, None], twist, [lower], [upper]) == pytest.approx(math.tanh(delta), abs=1e-12)
+
+
+def test_runway_one_revolute_joint_closed_form_and_unlimited():
+    # a hinge about z at the origin, the frame 0.3 m out along x: column [w x r; w] = [0, 0.3, 0, 0, 0, 1]
+    j = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 1.0])
+    twist = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.8])  # rotate about z at 0.8 rad/s
+    qdot = (j @ twist) / (j @ j + LAMBDA**2)
+    q, lo, hi = 1.0, -1.75, 4.0
+    assert _sigma([q], j[:, None], twist, [lo], [hi]) == pytest.approx(math.tanh((hi - q) / qdot), abs=1e-12)
+    assert _sigma([q], j[:, None], twist, [-np.inf], [np.inf]) == 1.0  # no limits: never binds
+    assert _sigma([q], j[:, None], np.zeros(6), [lo], [hi]) == 1.0  # no motion: never binds
+
+
+def _planar_2r(q1, q2, l1, l2):
+    s1, c1, s12, c12 = math.sin(q1), math.cos(q1), math.sin(q1 + q2), math.cos(q1 + q2)
+    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+
+
+@pytest.mark.parametrize("which", ["joint1_binds", "joint2_binds", "no_limit_binds"])
+def test_runway_two_joint_chain_closed_form(which):
+    # planar 2R arm (l1 = 0.4, l2 = 0.3), tip velocity v; qdot = J^-1 v with the analytic inverse
+    q1, q2, l1, l2 = 0.3, 1.1, 0.4, 0.3
+    v = np.array([0.05, 0.1])
+    s1, c1, s12, c12 = math.sin(q1), math.cos(q1), math.sin(q1 + q2), math.cos(q1 + q2)
+    det = l1 * l2 * math.sin(q2)
+    qdot = np.array([l2 * c12 * v[0] + l2 * s12 * v[1], -(l1 * c1 + l2 * c12) * v[0] - (l1 * s1 + l2 * s12) * v[1]]) / det
+    assert np.all(qdot != 0)
+    limits = {
+        "joint1_binds": ([q1 - 0.05, -3.0], [q1 + 0.05, 3.0]),
+        "joint2_binds": ([-3.0, q2 - 0.05], [3.0, q2 + 0.05]),
+        "no_limit_binds": ([-np.inf, -np.inf], [np.inf, np.inf]),
+    }[which]
+    lower, upper = map(np.asarray, limits)
+    t = np.where(qdot > 0, (upper - [q1, q2]) / qdot, (lower - [q1, q2]) / qdot)
+    expected = 1.0 if which == "no_limit_binds" else math.tanh(float(np.min(t)))
+    J = _planar_2r(q1, q2, l1, l2)
+    np.testing.assert_allclose(J @ qdot, v, atol=1e-12)  # the closed form is the inverse
+    assert _sigma([q1, q2], J, v, lower, upper, damping=0.0) == pytest.approx(expected, abs=1e-10)
+    # the default damping (1e-3) moves it by O(lambda^2) only
+    assert _sigma([q1, q2], J, v, lower, upper) == pytest.approx(expected, abs=1e-5)
+    if which != "no_limit_binds":
+        binding = 0 if which == "joint1_binds" else 1
+        assert int(np.argmin(t)) == binding
+
+
+def test_runway_flips_the_choice_near_a_limit():
+    # the same Jacobian twice: higher w_cmb at a configuration whose lift is 2 cm below its limit
+    J_good = np.zeros((6, 2))
+    J_good[2, 0] = 1.0  # lift along z
+    J_good[2, 1] = 0.2  # a second joint helping a little
+    J_good[4, 1] = 1.0
+    J_better = J_good.copy()
+    J_better[2, 1] = 0.4  # more z speed per joint speed: larger w_dir
+    dv, dw, betas = jnp.asarray([0.0, 0.0, 1.0]), jnp.zeros(3), jnp.asarray([1.0, 0.0])
+    lo, hi = jnp.asarray([0.0, -1.0]), jnp.asarray([1.1, 1.0])
+    a = rank_grasp(jnp.asarray(J_good), jnp.asarray([0.5, 0.0]), dv, dw, betas, lo, hi)
+    b = rank_grasp(jnp.asarray(J_better), jnp.asarray([1.08, 0.0]), dv, dw, betas, lo, hi)
+    assert float(b[2]) > float(a[2])  # w_cmb prefers b ...
+    assert float(b[4]) < float(a[4])  # ... w_task = w_cmb sigma prefers a (b's lift has 2 cm left)
+    assert float(b[3]) < 0.1 < float(a[3])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_runway_in_unit_interval_and_monotone_toward_the_limit(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 7))
+    J = rng.normal(size=(6, n))
+    twist = rng.normal(size=6)
+    lower = -rng.uniform(0.1, 2.0, n)
+    upper = rng.uniform(0.1, 2.0, n)
+    q = rng.uniform(lower, upper)
+    s = _sigma(q, J, twist, lower, upper)
+    assert 0.0 <= s <= 1.0 and np.isfinite(s)
+    # moving q along the task's own joint velocity (toward where it runs out) never increases sigma
+    qdot = np.asarray(scores.task_joint_velocity(jnp.asarray(J), jnp.asarray(twist)))
+    delta = float(scores.time_to_limit(jnp.asarray(q), jnp.asarray(qdot), jnp.asarray(lower), jnp.asarray(upper)))
+    q2 = q + 0.5 * min(delta, 10.0) * qdot
+    assert _sigma(q2, J, twist, lower, upper) <= s + 1e-9
+    w = rank_grasp(jnp.asarray(J), jnp.asarray(q), jnp.asarray(twist[:3] / np.linalg.norm(twist[:3])),
+                   jnp.asarray(twist[3:] / np.linalg.norm(twist[3:])), jnp.asarray([0.5, 0.5]),
+                   jnp.asarray(lower), jnp.asarray(upper))  # fmt: skip
+    assert float(w[4]) == pytest.approx(float(w[2]) * float(w[3]))
+    assert float(w[2]) >= 0.0
