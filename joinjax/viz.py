@@ -85,6 +85,7 @@ import mujoco
 import numpy as np
 
 from joinjax.errors import JoinError, ShapeError
+from joinjax.robots import stretch3
 
 __all__ = ["ENTITY_PATHS", "VizError", "log_plan"]
 
