@@ -71,7 +71,8 @@ class BasePoseConfig:
     ik_iterations: DLS iterations for the reach (from the seed); head_iterations: look-at
     Gauss-Newton iterations;
     margin: collision clearance (m); image_margin: pixels p* must keep from the image border;
-    camera: (fx, fy, cx, cy, width, height) of the head camera; min_depth / max_depth: the range
+    camera: default (fx, fy, cx, cy, width, height) of the head camera, used when a problem is
+    built without intrinsics (the planner passes the observation's); min_depth / max_depth: the range
     (m) at which the head camera sees p* usefully; refine: continuous optax refinement of the
     ``refine_top_k`` best candidates (`refine`), ``refine_steps`` Adam steps at ``refine_lr``.
     """
@@ -88,7 +89,7 @@ class BasePoseConfig:
     head_iterations: int = 2
     margin: float = 0.02
     image_margin: float = 10.0
-    camera: tuple[float, float, float, float, int, int] = (303.0, 303.0, 212.0, 120.0, 424, 240)
+    camera: tuple[float, float, float, float, int, int] = (462.0, 462.0, 319.5, 179.5, 640, 360)
     min_depth: float = 0.25
     max_depth: float = 3.0
     refine: bool = False
@@ -123,6 +124,7 @@ class BasePoseProblem:
     obstacles: CollisionWorld  # the BODY_GROUPS part of ``world``, for footprint and arm
     weights: jax.Array  # [3]
     q_nominal: jax.Array  # [nq] complement joint values for the joints Phase 2 does not solve
+    camera: jax.Array  # [6] (fx, fy, cx, cy, width, height) of the head camera
 
 
 @jax.tree_util.register_dataclass
@@ -263,7 +265,7 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
     q_view = _look_at(robot, q_reach, p_target, stretch.head_active, cfg.head_iterations)
     p_cam, R_cam = robot.chain(CAMERA_FRAME).fk(q_view)
     p_cam_target = R_cam.T @ (p_target - p_cam)
-    fx, fy, cx, cy, width, height = cfg.camera
+    fx, fy, cx, cy, width, height = problem.camera
     z = p_cam_target[2]
     u = fx * p_cam_target[0] / jnp.maximum(z, 1e-6) + cx
     v = fy * p_cam_target[1] / jnp.maximum(z, 1e-6) + cy
@@ -394,13 +396,18 @@ class BasePosePlanner:
 
 
 def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: CollisionWorld, q_nominal,
-                 weights=scores.DEFAULT_WEIGHTS, *, buckets=None) -> BasePoseProblem:  # fmt: skip
+                 weights=scores.DEFAULT_WEIGHTS, *, buckets=None, camera=None) -> BasePoseProblem:  # fmt: skip
     """Build a `BasePoseProblem` from host arrays, checking shapes (float dtype of JAX's default).
 
     ``world`` holds every obstacle and object; its `BODY_GROUPS` part becomes ``obstacles``.
     ``buckets = ((n_boxes, n_capsules), (n_body_boxes, n_body_capsules))`` pads both to fixed
-    sizes (the planner's shape buckets); without it they keep their own sizes.
+    sizes (the planner's shape buckets); without it they keep their own sizes. ``camera`` is
+    (fx, fy, cx, cy, width, height) or a `joinjax.camera.Intrinsics` (default: `BasePoseConfig`'s).
     """
+    if camera is None:
+        camera = BasePoseConfig.camera
+    elif hasattr(camera, "fx"):
+        camera = (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
     f = jnp.result_type(float)
     arr = lambda x, shape, name: _checked(jnp.asarray(x, f), shape, name)  # noqa: E731
     obstacles = world.select(*BODY_GROUPS)
@@ -415,6 +422,7 @@ def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: Colli
         obstacles=cast(obstacles),
         weights=arr(weights, (3,), "weights"),
         q_nominal=jnp.asarray(q_nominal, f),
+        camera=arr(camera, (6,), "camera"),
     )
 
 

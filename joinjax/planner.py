@@ -161,7 +161,7 @@ class JoinPlanner:
         problem = make_problem(
             p_world_target, self.anchor_tool_point(obs), obs.T_world_anchor_base, obstacles, obs.q_complement,
             weights=c.base_pose.weights if weights is None else weights,
-            buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)),
+            buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)), camera=obs.intrinsics,
         )  # fmt: skip
         base = jax.device_get(self.phase2.plan(problem))
         t2 = time.perf_counter()

@@ -1,0 +1,49 @@
+"""Simulated evaluation of JOIN: kinematic execution in MuJoCo, metrics, baselines, ablations,
+robustness to VLM and depth errors, and Hydra sweeps (`joinjax eval`).
+
+    from joinjax.evaluation import TrialConfig, run_trial, METHODS
+    row = run_trial(TrialConfig("pour", seed=0, method=METHODS["join"]), planner)
+
+* `execute` / `KinematicSim` (`joinjax.evaluation.execute`, `.sim`): drive, reach, approach,
+  grasp and the task motion, collision-checked; `joinjax.evaluation.tasks`: each task's extent
+  and success rule;
+* `METHODS`, `MethodConfig`, `propose` (`joinjax.evaluation.methods`): JOIN, its ablations and
+  the AnyGrasp + SAM3 stand-in (`joinjax.evaluation.baseline`);
+* `NoiseConfig`, `NoisyAnnotator`, `NoisyObserver` (`joinjax.evaluation.noise`);
+* `run_trial`, `TrialConfig` (`joinjax.evaluation.trial`): one trial's metrics;
+* `RowStore`, `collect`, `trial_key` (`joinjax.evaluation.results`): the results table;
+* `run_eval` (`joinjax.evaluation.cli`): the Hydra task of ``joinjax eval``.
+"""
+
+from joinjax.evaluation.execute import ExecutionConfig, ExecutionResult, execute
+from joinjax.evaluation.methods import METHODS, MethodConfig, Proposal, propose
+from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver, noisy_depth, perturb_direction
+from joinjax.evaluation.results import RowStore, collect, load_table, trial_key
+from joinjax.evaluation.sim import KinematicSim
+from joinjax.evaluation.tasks import TaskConfig, build_task, task_kind
+from joinjax.evaluation.trial import TrialConfig, run_trial
+
+__all__ = [
+    "METHODS",
+    "ExecutionConfig",
+    "ExecutionResult",
+    "KinematicSim",
+    "MethodConfig",
+    "NoiseConfig",
+    "NoisyAnnotator",
+    "NoisyObserver",
+    "Proposal",
+    "RowStore",
+    "TaskConfig",
+    "TrialConfig",
+    "build_task",
+    "collect",
+    "execute",
+    "load_table",
+    "noisy_depth",
+    "perturb_direction",
+    "propose",
+    "run_trial",
+    "task_kind",
+    "trial_key",
+]

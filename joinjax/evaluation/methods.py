@@ -1,0 +1,292 @@
+"""The compared methods: JOIN, its ablations, and the task-agnostic baseline, as proposals.
+
+Every method runs Phase 1 (the annotator) and the Phase-2 grid of `joinjax.planner.JoinPlanner`
+(the same filters: footprint, reach, arm, visibility) and then differs in what it picks:
+
+===================  ============================  =============================================
+method (configs/     Phase 2: base pose            Phase 3: grasp
+method/<name>.yaml)
+===================  ============================  =============================================
+join                 argmax S, weights as given    argmax w_task = w_cmb * sigma (the planner's)
+no_sd                S with w_d = 0                as join
+no_soee              S with w_oee = 0              as join
+no_sobase            S with w_obase = 0            as join
+isotropic            as join                       argmax w_yosh * sigma, w_yosh = sqrt(det J J^T)
+                                                   (Yoshikawa) at each candidate's q*
+no_runway            as join                       argmax w_cmb (sigma left out)
+random_grasp         as join                       uniform among the feasible candidates
+anygrasp_standin     nearest feasible candidate    `joinjax.evaluation.baseline` (geometric
+                     to the target (proximity)     sampler, segmentation, grasp quality)
+===================  ============================  =============================================
+
+The ablations re-rank the planner's `joinjax.grasp.GraspResult` arrays (same candidates, same
+feasibility), with the planner's tie rule (within ``TIE_TOL`` of the best, the wrist roll nearest
+mid-range wins). Weight ablations zero one weight; the others keep their values (the argmax
+does not depend on their scale).
+
+The close-range view (Phase 3's input) is taken at the Phase-2 base pose with the arm stowed
+as at the summon (``stowed``), head aimed as Phase 2 solved: the robot drives there with its arm
+in and looks; Phase 2's reach configuration puts the gripper on the target, where it would
+hide the target from its own head camera and put itself into the point cloud.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from joinjax import camera
+from joinjax.evaluation.baseline import SamplerConfig, proximity_index, sample_grasps
+from joinjax.evaluation.kinematics import StretchKinematics
+from joinjax.grasp import TIE_TOL, GripperModel, NoFeasibleGrasp
+from joinjax.planner import cloud_world, stretch_base_transform
+
+__all__ = ["MethodConfig", "Proposal", "propose", "stowed", "rerank", "METHODS"]
+
+BASES = ("join", "proximity")
+GRASPS = ("join", "isotropic", "no_runway", "random", "geometric")
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodConfig:
+    """What a method does in Phase 2 (``base``) and Phase 3 (``grasp``); see the module table."""
+
+    name: str = "join"
+    base: str = "join"
+    grasp: str = "join"
+    weights: tuple[float, float, float] = (0.30, 0.35, 0.35)
+    sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
+
+    def __post_init__(self):
+        if self.base not in BASES:
+            raise ValueError(f"method.base must be one of {BASES}, got {self.base!r}")
+        if self.grasp not in GRASPS:
+            raise ValueError(f"method.grasp must be one of {GRASPS}, got {self.grasp!r}")
+        if len(self.weights) != 3 or min(self.weights) < 0:
+            raise ValueError(f"method.weights must be three non-negative numbers, got {self.weights}")
+
+    @staticmethod
+    def from_dict(d: dict | None) -> "MethodConfig":
+        d = dict(d or {})
+        sampler = SamplerConfig.from_dict(d.pop("sampler", None))
+        if "weights" in d:
+            d["weights"] = tuple(float(w) for w in d["weights"])
+        return MethodConfig(sampler=sampler, **d)
+
+
+METHODS = {
+    "join": MethodConfig(),
+    "no_sd": MethodConfig("no_sd", weights=(0.0, 0.35, 0.35)),
+    "no_soee": MethodConfig("no_soee", weights=(0.30, 0.0, 0.35)),
+    "no_sobase": MethodConfig("no_sobase", weights=(0.30, 0.35, 0.0)),
+    "isotropic": MethodConfig("isotropic", grasp="isotropic"),
+    "no_runway": MethodConfig("no_runway", grasp="no_runway"),
+    "random_grasp": MethodConfig("random_grasp", grasp="random"),
+    "anygrasp_standin": MethodConfig("anygrasp_standin", base="proximity", grasp="geometric"),
+}
+
+
+@dataclasses.dataclass
+class Proposal:
+    """A method's answer: where to drive, the grasp, and the candidate set it chose from.
+
+    ``candidates``: (T_world_grasp[K, 4, 4], q_grasp[K, 10], approach_world[K, 3]) of every
+    feasible candidate of the method's set; ``chosen`` indexes the proposal among them.
+    """
+
+    base_pose_world: np.ndarray
+    q_view: np.ndarray
+    q_grasp: np.ndarray
+    T_world_grasp: np.ndarray
+    approach_world: np.ndarray
+    p_world_target: np.ndarray
+    candidates: tuple[np.ndarray, np.ndarray, np.ndarray]
+    chosen: int
+    scores: dict[str, float]
+    counts: dict[str, int]
+    timings: dict[str, float]
+
+
+def stowed(q_view, q_summon) -> np.ndarray:
+    """``q_view`` with the arm joints (lift, arm, wrist) as at the summon: how the robot looks."""
+    q = np.asarray(q_view, np.float64).copy()
+    q[3:8] = np.asarray(q_summon, np.float64)[3:8]
+    return q
+
+
+def _tie_break(score: np.ndarray, roll: np.ndarray, roll_mid: float) -> int:
+    top = np.max(score)
+    near = score >= top - TIE_TOL * max(1.0, abs(top))
+    return int(np.argmin(np.where(near, np.abs(roll - roll_mid), np.inf)))
+
+
+def rerank(kind: str, g, kin: StretchKinematics | None = None, rng: np.random.Generator | None = None) -> tuple[int, np.ndarray]:
+    """(index, score[K]) of the grasp ``kind`` picks from a `GraspResult` ``g`` (numpy arrays)."""
+    feasible = np.asarray(g.removed_by) == 0
+    if not feasible.any():
+        raise NoFeasibleGrasp("no feasible grasp candidate to re-rank", g.counts())
+    q_b = np.asarray(g.q_star_base)
+    roll_i = kin.robot.joint_index("joint_wrist_roll") if kin is not None else 7
+    roll_mid = 0.0
+    if kind == "join":
+        score = np.asarray(g.w_task, np.float64)
+    elif kind == "no_runway":
+        score = np.asarray(g.w_cmb, np.float64)
+    elif kind == "isotropic":
+        score = np.array([kin.yoshikawa(q) if f else 0.0 for q, f in zip(q_b, feasible)]) * np.asarray(g.sigma)
+    elif kind == "random":
+        idx = np.flatnonzero(feasible)
+        k = int(rng.choice(idx))
+        score = np.where(np.arange(len(feasible)) == k, 1.0, 0.0)
+        return k, np.where(feasible, score, -np.inf)
+    else:
+        raise ValueError(f"no re-ranking {kind!r}")
+    score = np.where(feasible, score, -np.inf)
+    return _tie_break(score, q_b[:, roll_i], roll_mid), score
+
+
+def _planar(pose) -> np.ndarray:
+    return stretch_base_transform(pose)
+
+
+def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.random.Generator,
+            kin: StretchKinematics | None = None) -> Proposal:  # fmt: skip
+    """Run ``method`` on ``world``: Phases 1-3 with the planner (raises NoFeasibleBasePose /
+    NoFeasibleGrasp / AnnotationError / DepthError as the planner does).
+
+    ``observe(q)`` renders the head view at q (with the trial's depth noise).
+    """
+    from dataclasses import replace
+
+    kin = kin or StretchKinematics(planner.complement)
+    obs = observe(None)
+    drive = planner.drive(obs, obstacles=world.collision_world(include_target=True), annotator=annotator,
+                          weights=np.asarray(method.weights, np.float64))  # fmt: skip
+    timings = dict(drive.timings)
+    b = drive.base
+    if method.base == "proximity":
+        t0 = time.perf_counter()
+        i = proximity_index(np.asarray(b.candidates), np.asarray(b.removed_by), drive.p_world_target)
+        b = replace(b, best=np.asarray(i))
+        drive = replace(drive, base=b, base_pose_world=np.asarray(b.candidates[i], np.float64),
+                        q_view=np.asarray(b.q_reach[i], np.float64))  # fmt: skip
+        timings["phase2"] += time.perf_counter() - t0
+    i = int(b.best)
+    scores = {"S": float(b.score[i]), "S_d": float(b.s_d[i]), "S_oee": float(b.s_oee[i]), "S_obase": float(b.s_obase[i])}
+    counts = {"base_feasible": int(b.feasible_count)}
+    t0 = time.perf_counter()
+    close = observe(stowed(drive.q_view, world.q_complement))
+    timings["close_view"] = time.perf_counter() - t0
+    T_wb = _planar(drive.base_pose_world)
+    R_wb = T_wb[:3, :3]
+
+    if method.grasp == "geometric":
+        return _propose_geometric(method, world, planner, annotator, drive, close, kin, T_wb, scores, counts, timings)
+
+    drive = replace(drive, timings=timings)
+    plan = planner.grasp(close, drive, annotator=annotator)
+    g = plan.extras["grasp"]
+    timings = dict(plan.timings)
+    t0 = time.perf_counter()
+    k, _ = rerank(method.grasp, g, kin, rng)
+    timings["phase3"] += time.perf_counter() - t0
+    feas = np.flatnonzero(np.asarray(g.removed_by) == 0)
+    T_all = np.einsum("ij,kjl->kil", T_wb, np.asarray(g.T_base_grasp, np.float64)[feas])
+    q_all = np.asarray(g.q_star, np.float64)[feas]
+    a_all = np.asarray(g.approach, np.float64)[feas] @ R_wb.T
+    chosen = int(np.flatnonzero(feas == k)[0])
+    scores.update({key: float(np.asarray(getattr(g, key))[k]) for key in ("w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task")})
+    if method.grasp == "isotropic":
+        scores["w_yosh"] = kin.yoshikawa(np.asarray(g.q_star_base)[k])
+    counts["grasp_candidates"] = int(len(np.asarray(g.removed_by)))
+    counts["grasp_feasible"] = int(len(feas))
+    return Proposal(
+        base_pose_world=np.asarray(drive.base_pose_world, np.float64), q_view=np.asarray(drive.q_view, np.float64),
+        q_grasp=q_all[chosen], T_world_grasp=T_all[chosen], approach_world=a_all[chosen],
+        p_world_target=np.asarray(drive.p_world_target, np.float64), candidates=(T_all, q_all, a_all), chosen=chosen,
+        scores=scores, counts=counts, timings={k_: float(v) for k_, v in timings.items() if k_ != "total"},
+    )  # fmt: skip
+
+
+_GRIPPERS: dict = {}
+
+
+def _gripper(robot, width: float) -> GripperModel:
+    key = (id(robot), width)
+    if key not in _GRIPPERS:
+        _GRIPPERS[key] = GripperModel.from_model(robot.mj_model, width)
+    return _GRIPPERS[key]
+
+
+def _propose_geometric(method, world, planner, annotator, drive, close, kin, T_wb, scores, counts, timings) -> Proposal:
+    """The baseline's Phase 3: segment the target object, sample, filter, rank, IK."""
+    cfg = method.sampler
+    t0 = time.perf_counter()
+    annotator.annotate(close.rgb, close.task, refine_description=drive.annotation.target_description)  # as JOIN does
+    t1 = time.perf_counter()
+    R_wb, t_wb = T_wb[:3, :3], T_wb[:3, 3]
+    # SAM3 stand-in: the scene's segmentation of the close view, target object only
+    seg = world.render(close.q_complement).segmentation
+    target_ids = np.array(world.target_object.all_geom_ids)
+    depth = np.asarray(close.depth)
+    valid = np.isfinite(depth) & (depth > 0)
+    H, W = depth.shape
+    v, u = np.mgrid[0:H, 0:W]
+    mask = valid & np.isin(seg, target_ids)
+    uv = np.stack([u[mask], v[mask]], -1).astype(np.float64)
+    p_cam = np.asarray(camera.deproject(uv, depth[mask].astype(np.float64), close.intrinsics), np.float64)
+    obj_world = p_cam @ close.T_world_cam[:3, :3].T + close.T_world_cam[:3, 3]
+    obj_base = (obj_world - t_wb) @ R_wb
+    scene_base = (cloud_world(close) - t_wb) @ R_wb
+    view_base = R_wb.T @ (close.T_world_cam[:3, 3] - t_wb)
+    # the scene cloud near the object is all the collision test needs
+    if len(obj_base):
+        lo, hi = obj_base.min(0) - 0.25, obj_base.max(0) + 0.25
+        scene_base = scene_base[np.all((scene_base >= lo) & (scene_base <= hi), axis=1)]
+    gripper = _gripper(planner.complement, cfg.open_width)
+    gs = sample_grasps(obj_base, scene_base, view_base, gripper, cfg)
+    counts.update({"grasp_candidates": int(len(gs.quality)), "grasp_collision_free": int((~gs.collision).sum()),
+                   "grasp_fit": int(gs.valid.sum()), "object_points": int(len(obj_base))})  # fmt: skip
+    order = np.flatnonzero(gs.valid)
+    order = order[np.argsort(-gs.quality[order], kind="stable")][: cfg.ik_top_k]
+    q_nominal = np.asarray(drive.q_view, np.float64).copy()
+    q_nominal[:3] = 0.0
+    reach = []
+    for k in order:
+        q0 = kin.seed(gs.p[k], gs.R[k], q_nominal)
+        q, ok, _, _ = kin.ik(gs.p[k], gs.R[k], q0)
+        if ok:
+            reach.append((k, q))
+    counts["grasp_feasible"] = len(reach)
+    timings["phase3_annotate"] = t1 - t0
+    timings["phase3"] = time.perf_counter() - t1
+    if not reach:
+        raise NoFeasibleGrasp(
+            f"baseline: no reachable grasp among {len(gs.quality)} sampled on {len(obj_base)} object points "
+            f"({int((~gs.collision).sum())} collision-free, {int(gs.valid.sum())} fit, {len(order)} tried by IK)",
+            counts,
+        )
+    th = float(drive.base_pose_world[2])
+    T_all, q_all, a_all = [], [], []
+    for k, q in reach:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = gs.R[k], gs.p[k]
+        T_all.append(T_wb @ T)
+        qw = q.copy()
+        bx = q[0]
+        qw[0] = drive.base_pose_world[0] + math.cos(th) * bx - math.sin(th) * q[1]
+        qw[1] = drive.base_pose_world[1] + math.sin(th) * bx + math.cos(th) * q[1]
+        qw[2] = th + q[2]
+        q_all.append(qw)
+        a_all.append(R_wb @ gs.R[k][:, 0])
+    T_all, q_all, a_all = np.array(T_all), np.array(q_all), np.array(a_all)
+    scores["quality"] = float(gs.quality[reach[0][0]])
+    return Proposal(
+        base_pose_world=np.asarray(drive.base_pose_world, np.float64), q_view=np.asarray(drive.q_view, np.float64),
+        q_grasp=q_all[0], T_world_grasp=T_all[0], approach_world=a_all[0],
+        p_world_target=np.asarray(drive.p_world_target, np.float64), candidates=(T_all, q_all, a_all), chosen=0,
+        scores=scores, counts=counts, timings={k_: float(v) for k_, v in timings.items() if k_ != "total"},
+    )  # fmt: skip

@@ -1,0 +1,238 @@
+"""`KinematicSim`: a scene's MuJoCo model set up for collision-checked kinematic execution.
+
+No dynamics: a configuration is written into ``qpos``, `mujoco.mj_kinematics` places every
+body, `mujoco.mj_collision` finds the contacts. The model is a private copy of the world's
+(``world.model`` is never changed), with its collision filters rewritten so that the only
+contacts MuJoCo generates are the ones execution cares about:
+
+* "moving" geoms (the complement's, and whatever it carries): ``contype = 1, conaffinity = 0``;
+* everything else but the floor (table, room, wheelchair, user, the anchor arm, every object):
+  ``contype = 0, conaffinity = 1``; the floor: no contacts at all (the base stands on it);
+
+so moving-vs-static pairs collide, moving-vs-moving and static-vs-static never do (the robot's
+own links touch each other by construction; objects rest on the table). Parent filtering is
+off, margins are 0: a contact is a real overlap, and ``penetration_tol`` (m) forgives the
+sub-millimetre touching of resting or just-grasped geoms. Pairs in ``ignored`` (e.g. the
+gripper and the part it holds) are dropped after MuJoCo reports them.
+
+Carrying (kinematic attach): `attach` records, for each geom of the grasped part, its pose in
+the grasp frame; every `set_q` afterwards moves those geoms (``geom_pos`` / ``geom_quat`` in
+their object's body) so they follow ``link_grasp_center``; `detach` leaves them where they are.
+
+The gripper: the MJCF's SG3 fingers are frozen touching each other. While the gripper is open
+(`set_gripper`), the finger boxes are turned about their URDF pivots to the Phase-3 opening
+(`joinjax.grasp.GripperModel`), so the approach is checked with the fingers as they really are.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable
+
+import mujoco
+import numpy as np
+
+from joinjax.grasp import GripperModel
+from joinjax.scene.world import ANCHOR_PREFIX, COMPLEMENT_PREFIX
+
+__all__ = ["KinematicSim", "Contact", "GRASP_SITE", "GRIPPER_GEOMS", "ANCHOR_HAND_GEOMS"]
+
+GRASP_SITE = COMPLEMENT_PREFIX + "link_grasp_center"
+GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
+#: the anchor's hand: the geoms that touch the object the anchor holds
+ANCHOR_HAND_GEOMS = ("col_gripper", "col_bracelet_link", "col_spherical_wrist_2_link")
+#: q indices (joinjax.robots.stretch3.JOINTS order)
+BASE_X, BASE_Y, BASE_YAW, LIFT, ARM, YAW, PITCH, ROLL, PAN, TILT = range(10)
+
+
+class Contact(tuple):
+    """(label_a, label_b, penetration m): a moving geom's label first."""
+
+    __slots__ = ()
+
+    def __new__(cls, a: str, b: str, depth: float):
+        return super().__new__(cls, (a, b, float(depth)))
+
+    def __str__(self) -> str:
+        return f"{self[0]} x {self[1]} ({self[2] * 1000:.1f} mm)"
+
+
+def _mat2quat(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.asarray(R, np.float64).reshape(9))
+    return q
+
+
+def _quat2mat(q) -> np.ndarray:
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(q, np.float64))
+    return R.reshape(3, 3)
+
+
+class KinematicSim:
+    """Collision-checked kinematic state of one `joinjax.scene.World` (see the module docstring)."""
+
+    def __init__(self, world, *, penetration_tol: float = 0.003, open_width: float = 0.10):
+        self.world = world
+        m = copy.deepcopy(world.model)
+        self.model, self.data = m, mujoco.MjData(m)
+        self.penetration_tol = float(penetration_tol)
+        self.labels = list(world.geom_labels)
+        self.names = [m.geom(g).name for g in range(m.ngeom)]
+        self.complement_geoms = np.array(world.geoms_labelled("complement"), int)
+        self.floor_geoms = np.array(world.geoms_labelled("floor"), int)
+        by_name = {n: g for g, n in enumerate(self.names)}
+        self.gripper_geoms = np.array([by_name[COMPLEMENT_PREFIX + n] for n in GRIPPER_GEOMS], int)
+        self.anchor_geoms = np.array(world.geoms_labelled("anchor"), int)
+        self.anchor_hand_geoms = np.array([by_name[ANCHOR_PREFIX + n] for n in ANCHOR_HAND_GEOMS if ANCHOR_PREFIX + n in by_name], int)
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
+        m.geom_margin[:] = 0.0
+        m.geom_gap[:] = 0.0
+        self.site = m.site(GRASP_SITE).id
+        self._comp_adr = np.asarray(world.complement_qpos_adr, int)
+        self._anchor_adr = np.asarray(world.anchor_qpos_adr, int)
+        self._comp_dof = np.array([m.jnt_dofadr[m.joint(COMPLEMENT_PREFIX + n).id] for n in world.complement.joint_names])
+        self.lower = np.asarray(world.complement.lower, np.float64)
+        self.upper = np.asarray(world.complement.upper, np.float64)
+        # fingers: closed (as in the MJCF) and opened to the Phase-3 width
+        self._finger_closed = {g: (m.geom_pos[g].copy(), m.geom_quat[g].copy()) for g in self.gripper_geoms[1:]}
+        self._finger_open = self._opened_fingers(world.complement.mj_model, open_width)
+        self._saved = {k: getattr(m, k).copy() for k in ("geom_pos", "geom_quat", "geom_contype", "geom_conaffinity")}
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def _opened_fingers(self, robot_model, open_width: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        gm = GripperModel.from_model(robot_model, open_width)
+        m = self.model
+        R_body_site = _quat2mat(m.site_quat[self.site])
+        p_body_site = m.site_pos[self.site].copy()
+        out = {}
+        for k, g in enumerate(self.gripper_geoms[1:], start=1):
+            if int(m.geom_bodyid[g]) != int(m.site_bodyid[self.site]):
+                raise ValueError(f"{self.names[g]} is not on the body of {GRASP_SITE}")
+            out[g] = (p_body_site + R_body_site @ gm.center[k], _mat2quat(R_body_site @ gm.rot[k]))
+        return out
+
+    def reset(self) -> None:
+        """Back to the world's state: no carried geoms, gripper open, nothing ignored."""
+        m = self.model
+        for k, v in self._saved.items():
+            getattr(m, k)[:] = v
+        m.geom_contype[:] = 0
+        m.geom_conaffinity[:] = 1
+        m.geom_conaffinity[self.floor_geoms] = 0
+        m.geom_contype[self.complement_geoms] = 1
+        m.geom_conaffinity[self.complement_geoms] = 0
+        self.carried: dict[int, np.ndarray] = {}  # geom -> T_grasp_geom
+        self.ignored: set[tuple[int, int]] = set()
+        self.gripper_open = None
+        self.data.qpos[:] = m.qpos0
+        self.data.qpos[self._anchor_adr] = self.world.q_anchor
+        self.set_gripper(True)
+        self.q = np.asarray(self.world.q_complement, np.float64).copy()
+        self.set_q(self.q)
+
+    # ------------------------------------------------------------------ state
+    def set_gripper(self, open_: bool) -> None:
+        if self.gripper_open is open_:
+            return
+        src = self._finger_open if open_ else self._finger_closed
+        for g, (pos, quat) in src.items():
+            self.model.geom_pos[g] = pos
+            self.model.geom_quat[g] = quat
+        self.gripper_open = open_
+
+    def set_q(self, q) -> None:
+        """Put the complement at ``q`` (10 joints, world base pose); carried geoms follow."""
+        q = np.asarray(q, np.float64)
+        self.q = q.copy()
+        self.data.qpos[self._comp_adr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        if self.carried:
+            T_wg = self.T_world_grasp()
+            m, d = self.model, self.data
+            for g, T_gg in self.carried.items():
+                b = int(m.geom_bodyid[g])
+                T_wb = np.eye(4)
+                T_wb[:3, :3] = d.xmat[b].reshape(3, 3)
+                T_wb[:3, 3] = d.xpos[b]
+                T_bg = np.linalg.inv(T_wb) @ T_wg @ T_gg
+                m.geom_pos[g] = T_bg[:3, 3]
+                m.geom_quat[g] = _mat2quat(T_bg[:3, :3])
+            mujoco.mj_kinematics(m, d)
+
+    def T_world_grasp(self) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = self.data.site_xmat[self.site].reshape(3, 3)
+        T[:3, 3] = self.data.site_xpos[self.site]
+        return T
+
+    def T_world_geom(self, g: int) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = self.data.geom_xmat[g].reshape(3, 3)
+        T[:3, 3] = self.data.geom_xpos[g]
+        return T
+
+    def jacobian(self) -> np.ndarray:
+        """J[6, 10] of ``link_grasp_center`` (world axes at the site; linear rows first) over the
+        complement's joints at the current state."""
+        jp, jr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
+        mujoco.mj_comPos(self.model, self.data)  # mj_jac reads cdof / subtree_com
+        mujoco.mj_jacSite(self.model, self.data, jp, jr, self.site)
+        return np.vstack([jp, jr])[:, self._comp_dof]
+
+    # ------------------------------------------------------------------ carrying
+    def attach(self, geoms: Iterable[int]) -> None:
+        """The geoms follow the grasp frame from now on (they stop being static obstacles)."""
+        T_gw = np.linalg.inv(self.T_world_grasp())
+        for g in geoms:
+            g = int(g)
+            self.carried[g] = T_gw @ self.T_world_geom(g)
+            self.model.geom_contype[g] = 1
+            self.model.geom_conaffinity[g] = 0
+
+    def detach(self) -> None:
+        """The carried geoms stay where they are and are static obstacles again."""
+        for g in self.carried:
+            self.model.geom_contype[g] = 0
+            self.model.geom_conaffinity[g] = 1
+        self.carried = {}
+
+    def ignore(self, a: Iterable[int], b: Iterable[int]) -> None:
+        """Never report contacts between a geom of ``a`` and one of ``b``."""
+        for i in a:
+            for j in b:
+                self.ignored.add((min(int(i), int(j)), max(int(i), int(j))))
+
+    def unignore(self, a: Iterable[int], b: Iterable[int]) -> None:
+        for i in a:
+            for j in b:
+                self.ignored.discard((min(int(i), int(j)), max(int(i), int(j))))
+
+    # ------------------------------------------------------------------ collision
+    def contacts(self) -> list[Contact]:
+        """Overlaps deeper than ``penetration_tol`` at the current state, ignored pairs left out."""
+        m, d = self.model, self.data
+        mujoco.mj_collision(m, d)
+        out = []
+        moving = set(self.complement_geoms.tolist()) | set(self.carried)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            depth = -float(c.dist)
+            if depth <= self.penetration_tol or (min(g1, g2), max(g1, g2)) in self.ignored:
+                continue
+            if g1 not in moving:
+                g1, g2 = g2, g1
+            out.append(Contact(self._label(g1), self._label(g2), depth))
+        return out
+
+    def _label(self, g: int) -> str:
+        lab = self.labels[g]
+        if lab in ("complement", "anchor", "table") or lab.startswith("room/"):
+            return self.names[g]
+        return lab + (" (carried)" if g in self.carried else "")
+
+    def geoms_of(self, label: str) -> np.ndarray:
+        """Geom ids whose label is ``label`` or starts with ``label + '/'``."""
+        return np.array([g for g, lab in enumerate(self.labels) if lab == label or lab.startswith(label + "/")], int)

@@ -1,0 +1,84 @@
+"""`Observation`: what the robots (or a simulated scene) hand to the planner at one moment.
+
+The same type comes from `joinjax.scene.World.observe` in simulation and from the robot
+adapters on hardware, so everything downstream of it runs one code path:
+
+* the anchor's state: ``q_anchor[7]`` (Gen3 joints) and ``T_world_anchor_base[4, 4]`` (the
+  anchor base frame A: +x forward along the wheelchair, +z up);
+* the complement's state: ``q_complement[10]`` in `joinjax.robots.stretch3.JOINTS` order, the
+  planar base (x, y, yaw) first, in the world frame;
+* the head camera frame: ``rgb[H, W, 3]`` uint8, ``depth[H, W]`` float32 z-depth in metres
+  (0 or non-finite = no depth), registered to ``rgb``; ``intrinsics``; ``T_world_cam[4, 4]``
+  (pose of ``camera_color_optical_frame``, OpenCV axes: x right, y down, z forward);
+* ``task``: the task text tau.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from joinjax.camera import Intrinsics
+from joinjax.errors import ShapeError
+
+__all__ = ["Observation"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Observation:
+    """One observation; arrays are checked (shape, dtype) and converted on construction."""
+
+    q_anchor: np.ndarray
+    T_world_anchor_base: np.ndarray
+    q_complement: np.ndarray
+    rgb: np.ndarray
+    depth: np.ndarray
+    intrinsics: Intrinsics
+    T_world_cam: np.ndarray
+    task: str
+
+    def __post_init__(self) -> None:
+        def as_float(name: str, shape: tuple[int, ...]) -> None:
+            a = np.asarray(getattr(self, name), dtype=np.float64)
+            if a.shape != shape:
+                raise ShapeError(f"Observation.{name} must have shape {shape}, got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"Observation.{name} has non-finite values")
+            object.__setattr__(self, name, a)
+
+        as_float("q_anchor", (7,))
+        as_float("T_world_anchor_base", (4, 4))
+        as_float("q_complement", (10,))
+        as_float("T_world_cam", (4, 4))
+        if not isinstance(self.intrinsics, Intrinsics):
+            raise TypeError(f"Observation.intrinsics must be an Intrinsics, got {type(self.intrinsics).__name__}")
+        H, W = self.intrinsics.height, self.intrinsics.width
+        rgb = np.asarray(self.rgb)
+        if rgb.shape != (H, W, 3) or rgb.dtype != np.uint8:
+            raise ShapeError(
+                f"Observation.rgb must be a [{H}, {W}, 3] uint8 image (the intrinsics' size), "
+                f"got {rgb.shape} {rgb.dtype}"
+            )
+        depth = np.asarray(self.depth, dtype=np.float32)
+        if depth.shape != (H, W):
+            raise ShapeError(f"Observation.depth must have shape ({H}, {W}), got {depth.shape}")
+        object.__setattr__(self, "rgb", rgb)
+        object.__setattr__(self, "depth", depth)
+        if not isinstance(self.task, str) or not self.task.strip():
+            raise ValueError("Observation.task must be a non-empty string")
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """(width, height) of the images."""
+        return self.intrinsics.width, self.intrinsics.height
+
+    @property
+    def T_world_base(self) -> np.ndarray:
+        """World pose of the complement's base, from ``q_complement[:3]``."""
+        x, y, yaw = self.q_complement[:3]
+        c, s = np.cos(yaw), np.sin(yaw)
+        T = np.eye(4)
+        T[:2, :2] = [[c, -s], [s, c]]
+        T[:2, 3] = x, y
+        return T

@@ -1,0 +1,36 @@
+"""Simulated task scenes: the scene schema, world building, the ray-cast head camera, the oracle.
+
+    from joinjax.scene import build_world, OracleAnnotator
+    world = build_world("pour", seed=0)          # configs/scene/pour.yaml
+    obs = world.observe()                        # joinjax.observation.Observation
+    ann = OracleAnnotator(world).annotate(obs.rgb, obs.task)
+
+* `load_scene`, `SceneConfig` and its parts (`joinjax.scene.schema`): the YAML schema;
+* `build_world`, `World`, `TaskTruth`, `ObjectState` (`joinjax.scene.world`);
+* `render`, `RGBD`, `aim_head`, `DEFAULT_INTRINSICS` (`joinjax.scene.depth`);
+* `OracleAnnotator` (`joinjax.scene.oracle`);
+* `SceneError`: every scene problem, naming the field.
+"""
+
+from joinjax.scene.depth import DEFAULT_INTRINSICS, RGBD, aim_head, render
+from joinjax.scene.errors import SceneError
+from joinjax.scene.oracle import OracleAnnotator
+from joinjax.scene.schema import SceneConfig, load_scene, scene_names, scenes_dir
+from joinjax.scene.world import ObjectState, TaskTruth, World, build_world
+
+__all__ = [
+    "DEFAULT_INTRINSICS",
+    "RGBD",
+    "ObjectState",
+    "OracleAnnotator",
+    "SceneConfig",
+    "SceneError",
+    "TaskTruth",
+    "World",
+    "aim_head",
+    "build_world",
+    "load_scene",
+    "render",
+    "scene_names",
+    "scenes_dir",
+]

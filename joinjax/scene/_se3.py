@@ -1,0 +1,84 @@
+"""Small numpy SE(3) helpers of the scene builder (host side only, float64)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rpy_deg_to_R(rpy_deg) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), angles in degrees (the URDF / ROS fixed-axis convention)."""
+    r, p, y = np.radians(np.asarray(rpy_deg, dtype=np.float64))
+    return rot_z(y) @ rot_y(p) @ rot_x(r)
+
+
+def make_T(R=None, p=None) -> np.ndarray:
+    T = np.eye(4)
+    if R is not None:
+        T[:3, :3] = R
+    if p is not None:
+        T[:3, 3] = p
+    return T
+
+
+def pose_T(pos, rpy_deg) -> np.ndarray:
+    return make_T(rpy_deg_to_R(rpy_deg), np.asarray(pos, dtype=np.float64))
+
+
+def se2_T(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+    """Planar pose (yaw in radians) as a 4x4 transform."""
+    return make_T(rot_z(yaw), np.array([x, y, z], dtype=np.float64))
+
+
+def R_to_quat(R: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) quaternion of a rotation matrix (MuJoCo order)."""
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
+    return q
+
+
+def axis_angle_R(axis, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, dtype=np.float64)
+    axis = axis / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def any_perpendicular(v: np.ndarray) -> np.ndarray:
+    v = v / np.linalg.norm(v)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(v[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    w = np.cross(v, helper)
+    return w / np.linalg.norm(w)
+
+
+def frame_from_z(z_axis, y_hint=None) -> np.ndarray:
+    """Rotation whose +z is ``z_axis`` and whose +y is ``y_hint`` made orthogonal (any if None)."""
+    z = np.asarray(z_axis, dtype=np.float64)
+    z = z / np.linalg.norm(z)
+    if y_hint is None:
+        y = any_perpendicular(z)
+    else:
+        y = np.asarray(y_hint, dtype=np.float64)
+        y = y - z * np.dot(y, z)
+        n = np.linalg.norm(y)
+        if n < 1e-9:
+            raise ValueError("y_hint is parallel to z_axis")
+        y = y / n
+    x = np.cross(y, z)
+    return np.stack([x, y, z], axis=1)

@@ -1,0 +1,44 @@
+"""Shared, lazily built worlds: each (scene, seed) is built once per test session."""
+
+from __future__ import annotations
+
+import pytest
+
+from joinjax.scene import build_world
+
+#: the scenes the issue asks for (the paper's four tasks and two more ADLs)
+SCENES = ("box_lift", "stir_pot", "pour", "open_bottle", "tray_lift", "open_jar")
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="session")
+def get_world():
+    cache = {}
+
+    def get(name: str, seed=0):
+        key = (name, seed)
+        if key not in cache:
+            cache[key] = build_world(name, seed)
+        return cache[key]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def get_capture(get_world):
+    """The summon-pose (Observation, RGBD) of a (scene, seed), rendered once."""
+    cache = {}
+
+    def get(name: str, seed=0):
+        key = (name, seed)
+        if key not in cache:
+            cache[key] = get_world(name, seed).capture()
+        return cache[key]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def get_obs(get_capture):
+    """The summon-pose observation of a (scene, seed)."""
+    return lambda name, seed=0: get_capture(name, seed)[0]

@@ -1,0 +1,179 @@
+"""The scene schema: every shipped scene validates; mistakes name the field that is wrong."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import yaml
+
+from joinjax.errors import JoinError
+from joinjax.scene import SceneConfig, SceneError, load_scene, scene_names, scenes_dir
+
+from .conftest import SCENES
+
+
+@pytest.fixture(scope="module")
+def box_lift() -> dict:
+    return yaml.safe_load((scenes_dir() / "box_lift.yaml").read_text())
+
+
+def error_of(data: dict) -> SceneError:
+    with pytest.raises(SceneError) as info:
+        load_scene(data)
+    return info.value
+
+
+def test_every_required_scene_ships_and_validates():
+    assert set(SCENES) <= set(scene_names())
+    for name in scene_names():
+        cfg = load_scene(name)
+        assert isinstance(cfg, SceneConfig) and cfg.name == name
+
+
+def test_load_scene_takes_a_name_a_path_a_dict_and_a_dictconfig(box_lift):
+    from omegaconf import OmegaConf
+
+    by_name = load_scene("box_lift")
+    assert load_scene(scenes_dir() / "box_lift.yaml") == by_name
+    assert load_scene(box_lift) == by_name
+    assert load_scene(OmegaConf.create(box_lift)) == by_name
+    assert load_scene(by_name) is by_name
+
+
+def test_scene_error_is_a_join_error_and_a_value_error():
+    assert issubclass(SceneError, JoinError) and issubclass(SceneError, ValueError)
+
+
+def test_unknown_scene_name_lists_the_scenes():
+    with pytest.raises(SceneError, match="unknown scene 'no_such_scene'.*box_lift"):
+        load_scene("no_such_scene")
+
+
+def test_misspelt_field_is_named_with_a_suggestion(box_lift):
+    data = copy.deepcopy(box_lift)
+    geom = data["objects"][0]["parts"][3]["geoms"][0]
+    geom["sizee"] = geom.pop("size")
+    err = error_of(data)
+    assert err.field == "objects[0].parts[3].geoms[0].sizee"
+    assert "unknown field" in str(err) and "did you mean 'size'" in str(err)
+
+
+def test_misspelt_top_level_field(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["taks"] = data.pop("task")
+    err = error_of(data)
+    assert err.field == "taks" and "did you mean 'task'" in str(err)
+
+
+def test_missing_required_field(box_lift):
+    data = copy.deepcopy(box_lift)
+    del data["ground_truth"]["description"]
+    err = error_of(data)
+    assert err.field == "ground_truth.description" and "missing" in str(err)
+
+
+def test_missing_part_is_named_with_the_parts_that_exist(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["anchor_grasp"]["part"] = "handle"
+    err = error_of(data)
+    assert err.field == "anchor_grasp.part"
+    assert "no part 'handle'" in str(err) and "left_side" in str(err)
+    data = copy.deepcopy(box_lift)
+    data["ground_truth"]["target"]["part"] = "left_sde"
+    err = error_of(data)
+    assert err.field == "ground_truth.target.part" and "did you mean 'left_side'" in str(err)
+
+
+def test_unknown_object_is_named(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["ground_truth"]["target"]["object"] = "crate"
+    err = error_of(data)
+    assert err.field == "ground_truth.target.object"
+    assert "unknown object 'crate'" in str(err) and "box" in str(err)
+    data = copy.deepcopy(box_lift)
+    data["anchor_grasp"]["object"] = "boxx"
+    assert error_of(data).field == "anchor_grasp.object"
+    data = copy.deepcopy(box_lift)
+    data["ground_truth"]["linear"] = {"toward": "cup"}
+    assert error_of(data).field == "ground_truth.linear.toward"
+
+
+def test_part_without_geoms_needs_a_frame(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["objects"][0]["parts"].append({"name": "lid"})
+    err = error_of(data)
+    assert err.field == "objects[0].parts[5].frame"
+
+
+def test_unknown_shape(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["objects"][0]["parts"][0]["geoms"][0]["shape"] = "cube"
+    err = error_of(data)
+    assert err.field == "objects[0].parts[0].geoms[0]" and "unknown shape 'cube'" in str(err)
+
+
+def test_mode_must_agree_with_the_anchor_object(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["ground_truth"]["mode"] = "different_object"
+    err = error_of(data)
+    assert err.field == "ground_truth.mode" and "is the one the anchor holds" in str(err)
+
+
+def test_motion_type_needs_its_directions(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["ground_truth"]["motion_type"] = "balanced"
+    assert error_of(data).field == "ground_truth.angular"
+    data["ground_truth"]["motion_type"] = "rotational"
+    data["ground_truth"]["linear"] = None
+    assert error_of(data).field == "ground_truth.angular"
+
+
+def test_direction_checks(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["ground_truth"]["linear"] = {"vector": [0, 0, 0]}
+    assert error_of(data).field == "ground_truth.linear.vector"
+    data["ground_truth"]["linear"] = {"vector": [0, 0, 1], "toward": "glass"}
+    assert "exactly one" in str(error_of(data))
+    data["ground_truth"]["linear"] = {"toward": "box"}
+    assert "other than the target" in str(error_of(data))
+
+
+def test_names_are_checked(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["objects"][1]["name"] = "box"
+    err = error_of(data)
+    assert err.field == "objects[1].name" and "duplicate" in str(err)
+    data["objects"][1]["name"] = "table"
+    assert "reserved" in str(error_of(data))
+    data["objects"][1]["name"] = "a/b"
+    assert error_of(data).field == "objects[1].name"
+
+
+def test_summon_joints_are_stretch_joints(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["summon"]["joints"] = {"joint_lfit": 0.3}
+    err = error_of(data)
+    assert err.field == "summon.joints.joint_lfit" and "did you mean 'joint_lift'" in str(err)
+    data["summon"]["joints"] = {"joint_head_tilt": -0.5}
+    assert error_of(data).field == "summon.look_at"  # head joints and look_at exclude each other
+    data["summon"]["look_at"] = None
+    load_scene(data)
+
+
+def test_tube_thickness_below_radius(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["objects"][0]["parts"][0]["geoms"].append({"shape": "tube", "radius": 0.1, "thickness": 0.2, "height": 0.1})
+    assert error_of(data).field == "objects[0].parts[0].geoms[1].thickness"
+
+
+def test_yaml_file_errors_name_the_file(tmp_path, box_lift):
+    data = copy.deepcopy(box_lift)
+    data["table"]["hieght"] = 0.7
+    path = tmp_path / "mine.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(SceneError, match=r"mine\.yaml.*table\.hieght: unknown field \(did you mean 'height'\?\)"):
+        load_scene(path)
+    path.write_text("name: [unclosed")
+    with pytest.raises(SceneError, match="cannot read"):
+        load_scene(path)
