@@ -1,0 +1,88 @@
+"""The end-to-end planner on every simulated scene: feasible, deterministic, compiled once."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import joinjax
+from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+from joinjax.scene import build_world, scene_names
+
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return JoinPlanner().warmup()
+
+
+@pytest.fixture(scope="module")
+def plans(planner):
+    compiled = planner.compile_count
+    out = {(name, seed): plan_scene(build_world(name, seed=seed), planner) for name in scene_names() for seed in SEEDS}
+    return out, compiled
+
+
+def test_every_scene_and_seed_plans_and_never_recompiles(plans, planner):
+    out, compiled_after_warmup = plans
+    assert len(out) == len(scene_names()) * len(SEEDS) >= 18
+    assert planner.compile_count == compiled_after_warmup  # 18 scenes, 0 new compilations
+    for (name, seed), plan in out.items():
+        assert plan.counts["phase2"]["feasible"] > 0 and plan.counts["phase3"]["feasible"] > 0, (name, seed)
+        world = build_world(name, seed=seed)
+        # the grasp is on the target: within the oracle's deprojection error of the true point
+        assert np.linalg.norm(plan.T_world_grasp[:3, 3] - world.truth.p_world_target) < 0.06, (name, seed)
+        # q* puts the complement's grasp frame exactly on the selected pose
+        robot = planner.complement
+        p, R = robot.fk(plan.q_grasp, "link_grasp_center")
+        np.testing.assert_allclose(p, plan.T_world_grasp[:3, 3], atol=6e-3)
+        assert np.degrees(np.arccos(np.clip((np.trace(np.asarray(R).T @ plan.T_world_grasp[:3, :3]) - 1) / 2, -1, 1))) < 3.5
+        assert np.all(plan.q_grasp[3:] >= robot.lower[3:] - 1e-5) and np.all(plan.q_grasp[3:] <= robot.upper[3:] + 1e-5)
+        assert 0.0 <= plan.scores["S"] <= 1.0 and plan.scores["w_task"] > 0.0
+        assert plan.mode == world.truth.mode.value and plan.motion_type == world.truth.motion_type.value
+
+
+def test_the_same_seed_gives_the_same_plan(plans, planner):
+    out, _ = plans
+    again = plan_scene(build_world("stir_pot", seed=1), planner)
+    first = out[("stir_pot", 1)]
+    np.testing.assert_array_equal(again.base_pose_world, first.base_pose_world)
+    np.testing.assert_array_equal(again.T_world_grasp, first.T_world_grasp)
+    np.testing.assert_array_equal(again.q_grasp, first.q_grasp)
+
+
+def test_plan_round_trips_through_json(plans, tmp_path):
+    plan = plans[0][("pour", 0)]
+    path = plan.save(tmp_path / "plan.json")
+    loaded = joinjax.Plan.load(path)
+    np.testing.assert_allclose(loaded.T_world_grasp, plan.T_world_grasp)
+    assert loaded.scores == plan.scores and loaded.counts == plan.counts
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_weights_reach_phase_two_without_recompiling(planner):
+    world = build_world("pour", seed=0)
+    before = planner.compile_count
+    plan = plan_scene(world, planner, weights=(1.0, 0.0, 0.0))
+    assert planner.compile_count == before
+    base = plan.extras["base"]
+    feasible = np.asarray(base.removed_by) == 0
+    assert plan.scores["S_d"] == pytest.approx(float(np.max(np.asarray(base.s_d)[feasible])))
+
+
+def test_planner_config_rejects_unknown_keys():
+    with pytest.raises(ValueError, match="planner.base_pose: unknown setting"):
+        PlannerConfig.from_dict({"base_pose": {"spacingg": 0.1}})
+    cfg = PlannerConfig.from_dict({"base_pose": {"weights": [0.2, 0.4, 0.4]}, "grasp": {"n_rolls": 2}})
+    assert cfg.base_pose.weights == (0.2, 0.4, 0.4) and cfg.grasp.n_rolls == 2
+
+
+def test_a_direction_the_motion_type_needs_must_be_there():
+    from joinjax.grasp import GraspPlanner
+
+    grasp = GraspPlanner(joinjax.load_robot("stretch3"), joinjax.GraspConfig(n_directions=4, n_rolls=1, point_bucket=8))
+    with pytest.raises(joinjax.AnnotationError, match="d_angular"):
+        grasp.make_problem([0.0, -0.6, 0.8], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], np.zeros((0, 3)), motion_type="balanced")
+    with pytest.raises(joinjax.AnnotationError, match="d_linear"):
+        grasp.make_problem([0.0, -0.6, 0.8], [np.nan, 0.0, 1.0], None, np.zeros((0, 3)), motion_type="linear")
