@@ -12,12 +12,16 @@ MJCF (`joinjax.reference.kinematics`), none of joinjax's JAX code.
 """
 
 from joinjax.reference.base_pose import ReferenceBasePose, ReferenceBasePoseResult, ReferenceStretch, candidate_grid
+from joinjax.reference.grasp import ReferenceGrasp, ReferenceGraspModel, ReferenceGraspResult
 from joinjax.reference.kinematics import PinocchioStretch, load_stretch
 
 __all__ = [
     "PinocchioStretch",
     "ReferenceBasePose",
     "ReferenceBasePoseResult",
+    "ReferenceGrasp",
+    "ReferenceGraspModel",
+    "ReferenceGraspResult",
     "ReferenceStretch",
     "candidate_grid",
     "load_stretch",

@@ -8,14 +8,16 @@ Python loop over candidates, Pinocchio for every kinematic query. Per candidate 
 0. seed: q0 = q_nominal with the base at the pose; with ``analytic_seed`` the closed-form reach
    (lift, arm, wrist yaw) and look-at (pan, tilt) of `joinjax.robots.stretch3`, re-derived here
    from Pinocchio FK (``ReachGeometry`` fitted the same way);
-1. footprint: base / mast / head spheres at q0 against every primitive, d > margin;
+1. footprint: base / mast / head spheres at q0 against the body obstacles (``problem.obstacles``,
+   `joinjax.base_pose.BODY_GROUPS`), d > margin;
 2. reach: ``ik_iterations`` damped least-squares steps on link_grasp_center's position over
    lift, arm, wrist yaw (lambda = 1e-2 ||e||^2 + 1e-9, unit step, clipped to limits),
    converged when ||e|| <= reach_tol;
-3. arm: lift / arm / wrist spheres at the reach configuration, objects and target left out;
+3. arm: lift / arm / wrist spheres at the reach configuration against the body obstacles;
 4. visibility: ``head_iterations`` Gauss-Newton steps aiming the camera's +z at p*
-   (e = z x u, plus x_cam when looking away; damping 1e-4), p* inside the image margins and
-   the depth range, line of sight clear of the world without the target;
+   (e = z x u, plus x_cam when looking away; damping 1e-4), p* inside the image margins
+   (``problem.camera``) and the depth range, line of sight clear of ``problem.world`` but the
+   target;
 
 scores S_d, S_o,ee (wrist point at the reach configuration), S_o,base and S = w . (S_d, S_oee,
 S_obase) for every candidate; ``removed_by`` the first failing filter. The optax refinement
@@ -51,16 +53,23 @@ def _cross(a, b) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- grid and seeds
-def candidate_grid(p_world_target, T_world_anchor, cfg: BasePoseConfig) -> np.ndarray:
-    """[n_xy^2 n_headings, 3] (x, y, theta): the grid of `joinjax.base_pose.candidate_grid`."""
+def candidate_grid(p_world_target, T_world_anchor, cfg: BasePoseConfig, indices=None) -> np.ndarray:
+    """[n_xy^2 n_headings, 3] (x, y, theta): the grid of `joinjax.base_pose.candidate_grid`
+    (only the rows ``indices`` if given: k = (i_x n_xy + i_y) n_headings + i_theta)."""
     psi = np.arctan2(T_world_anchor[1, 0], T_world_anchor[0, 0])
     offsets = np.linspace(-cfg.extent, cfg.extent, cfg.n_xy)
     headings = -np.pi + 2 * np.pi * np.arange(cfg.n_headings) / cfg.n_headings
-    gx, gy, gt = np.meshgrid(offsets, offsets, headings, indexing="ij")
+    if indices is None:
+        gx, gy, gt = (a.ravel() for a in np.meshgrid(offsets, offsets, headings, indexing="ij"))
+    else:
+        k = np.asarray(indices)
+        ixy, it = np.divmod(k, cfg.n_headings)
+        ix, iy = np.divmod(ixy, cfg.n_xy)
+        gx, gy, gt = offsets[ix], offsets[iy], headings[it]
     c, s = np.cos(psi), np.sin(psi)
-    x = p_world_target[0] + c * gx.ravel() - s * gy.ravel()
-    y = p_world_target[1] + s * gx.ravel() + c * gy.ravel()
-    theta = np.mod(gt.ravel() + psi + np.pi, 2 * np.pi) - np.pi
+    x = p_world_target[0] + c * gx - s * gy
+    y = p_world_target[1] + s * gx + c * gy
+    theta = np.mod(gt + psi + np.pi, 2 * np.pi) - np.pi
     return np.stack([x, y, theta], axis=-1)
 
 
@@ -219,10 +228,11 @@ class ReferenceBasePose:
         f = lambda a: np.asarray(a, np.float64)  # noqa: E731
         p_target, p_anchor_ee, T_anchor = f(problem.p_world_target), f(problem.p_world_anchor_ee), f(problem.T_world_anchor)
         weights, q_nominal = f(problem.weights), f(problem.q_nominal)
-        world = NumpyWorld.from_world(problem.world)
-        worlds = (world, world.without_groups("object", "target"), world.without_groups("target"))
+        obstacles = NumpyWorld.from_world(problem.obstacles)
+        worlds = (obstacles, NumpyWorld.from_world(problem.world).without_groups("target"))
+        camera = tuple(float(c) for c in np.asarray(problem.camera))
         poses = candidate_grid(p_target, T_anchor, self.cfg) if poses is None else f(poses).reshape(-1, 3)
-        rows = [self.evaluate(pose, p_target, p_anchor_ee, T_anchor, weights, q_nominal, worlds) for pose in poses]
+        rows = [self.evaluate(pose, p_target, p_anchor_ee, T_anchor, weights, q_nominal, worlds, camera) for pose in poses]
         cols = [np.array(c) for c in zip(*rows)]
         raw, s_d, s_oee, s_obase, removed, q_view, err, d_foot, d_arm, gap = cols
         feasible = removed == 0
@@ -233,10 +243,10 @@ class ReferenceBasePose:
             threshold_gap=gap, best=int(np.argmax(score)), feasible_count=int(feasible.sum()),
         )  # fmt: skip
 
-    def evaluate(self, pose, p_target, p_anchor_ee, T_anchor, weights, q_nominal, worlds):
+    def evaluate(self, pose, p_target, p_anchor_ee, T_anchor, weights, q_nominal, worlds, camera):
         """(S, S_d, S_oee, S_obase, removed_by, q_view, reach_err, d_foot, d_arm, gap) of one pose."""
         cfg, rb, pr = self.cfg, self.robot, self.robot.pin
-        world, world_arm, world_sight = worlds
+        obstacles, world_sight = worlds
         nan = float("nan")
         gaps = []
         p_base = np.array([pose[0], pose[1], 0.0])
@@ -252,7 +262,7 @@ class ReferenceBasePose:
             q0[ha] = np.clip(rb.seed.look_at(p_base_target), rb.lower[ha], rb.upper[ha])
 
         # 1. footprint
-        d_foot = spheres_world_distance(rb.footprint.world(pr, q0), rb.footprint.radius, world)
+        d_foot = spheres_world_distance(rb.footprint.world(pr, q0), rb.footprint.radius, obstacles)
         gaps.append(abs(d_foot - cfg.margin))
         removed = 0 if d_foot > cfg.margin else 1
         if removed and self.short_circuit:
@@ -280,7 +290,7 @@ class ReferenceBasePose:
             return (nan, nan, nan, nan, removed, q_reach, reach_err, d_foot, nan, min(gaps))
 
         # 3. arm at the reach configuration, objects left out
-        d_arm = spheres_world_distance(rb.arm.world(pr, q_reach), rb.arm.radius, world_arm)
+        d_arm = spheres_world_distance(rb.arm.world(pr, q_reach), rb.arm.radius, obstacles)
         if not removed:
             gaps.append(abs(d_arm - cfg.margin))
             removed = 0 if d_arm > cfg.margin else 3
@@ -305,7 +315,7 @@ class ReferenceBasePose:
         q_view = q
         p_cam, R_cam = pr.fk(q_view, rb.camera_fid)
         p_cam_target = R_cam.T @ (p_target - p_cam)
-        fx, fy, cx, cy, width, height = cfg.camera
+        fx, fy, cx, cy, width, height = camera
         z = p_cam_target[2]
         u_px = fx * p_cam_target[0] / max(z, 1e-6) + cx
         v_px = fy * p_cam_target[1] / max(z, 1e-6) + cy

@@ -25,7 +25,7 @@ import pytest
 
 import joinjax
 from joinjax.base_pose import FILTERS, BasePoseConfig, BasePosePlanner, make_problem
-from joinjax.reference import ReferenceBasePose, ReferenceStretch
+from joinjax.reference import ReferenceBasePose, ReferenceGrasp, ReferenceGraspModel, ReferenceStretch
 
 TOL = 1e-5  # score agreement
 EDGE = 1e-6  # a verdict may differ only this close to its threshold
@@ -57,21 +57,33 @@ def tabletop_problem(stretch):
     return make_problem(p_target, p_anchor_ee, T_a, world, stretch.home)
 
 
-def scene_problem(name: str, seed: int, cfg: BasePoseConfig):
-    """Phase 1 and the Phase-2 problem of a simulated scene, exactly as `JoinPlanner.drive`
-    builds them (oracle annotation of the wide view, padded obstacle bucket)."""
-    from joinjax.planner import JoinPlanner, PlannerConfig
-    from joinjax.scene import OracleAnnotator, build_world
+@pytest.fixture(scope="module")
+def tabletop_ref(ref_robot, tabletop_problem):
+    return ReferenceBasePose(TABLETOP, ref_robot)(tabletop_problem)
 
-    world = build_world(name, seed=seed)
-    planner = JoinPlanner(PlannerConfig(base_pose=cfg))
-    obs = world.observe()
-    annotation = OracleAnnotator(world).annotate(obs.rgb, obs.task)
-    p_world_target, _, _ = planner.locate(obs, annotation)
-    obstacles = world.collision_world(include_target=True).padded(planner.config.n_boxes, planner.config.n_capsules)
-    problem = make_problem(p_world_target, planner.anchor_tool_point(obs), obs.T_world_anchor_base, obstacles,
-                           obs.q_complement, weights=cfg.weights)  # fmt: skip
-    return planner, problem
+
+@pytest.fixture(scope="module")
+def scenes():
+    """Simulated scenes planned end to end by one `JoinPlanner` (coarse Phase-2 grid, default
+    Phase 3), with the exact `BasePoseProblem` / `GraspProblem` it built captured on the way."""
+    from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+    from joinjax.scene import build_world
+
+    planner = JoinPlanner(PlannerConfig(base_pose=COARSE))
+    captured = {}
+    for phase, key in ((planner.phase2, "phase2"), (planner.phase3, "phase3")):
+        def spy(problem, _plan=phase.plan, _key=key):  # instance attribute: shadows the method
+            captured[_key] = problem
+            return _plan(problem)
+        phase.plan = spy
+    out = {}
+    for name in SCENES:
+        plan = plan_scene(build_world(name, seed=0), planner)
+        out[name] = (plan, captured["phase2"], captured["phase3"])
+    return planner, out
+
+
+SCENES = ("pour", "stir_pot")
 
 
 # ---------------------------------------------------------------------------- Phase 2
@@ -116,21 +128,21 @@ def compare_phase2(jax_result, ref, problem, cfg, ref_robot):
     return off
 
 
-def test_phase2_tabletop_agrees_with_the_reference(stretch, ref_robot, tabletop_problem):
+def test_phase2_tabletop_agrees_with_the_reference(stretch, ref_robot, tabletop_problem, tabletop_ref):
     jax_result = BasePosePlanner(stretch, TABLETOP).solve(tabletop_problem)
-    ref = ReferenceBasePose(TABLETOP, ref_robot)(tabletop_problem)
+    ref = tabletop_ref
     counts = ref.counts()
     assert counts["collision"] > 0 and counts["reach"] > 0 and counts["arm_collision"] > 0 and counts["feasible"] > 0
     compare_phase2(jax_result, ref, tabletop_problem, TABLETOP, ref_robot)
 
 
-@pytest.mark.parametrize("scene", ["pour", "stir_pot"])
-def test_phase2_simulated_scene_agrees_with_the_reference(scene, ref_robot):
-    planner, problem = scene_problem(scene, 0, COARSE)
-    jax_result = planner.phase2.solve(problem)
+@pytest.mark.parametrize("scene", SCENES)
+def test_phase2_simulated_scene_agrees_with_the_reference(scene, scenes, ref_robot):
+    _, plans = scenes
+    plan, problem, _ = plans[scene]
     ref = ReferenceBasePose(COARSE, ref_robot)(problem)
     assert ref.feasible_count > 0 and ref.counts()["collision"] > 0
-    compare_phase2(jax_result, ref, problem, COARSE, ref_robot)
+    compare_phase2(plan.extras["base"], ref, problem, COARSE, ref_robot)
 
 
 def test_reference_filters_fire_in_order_on_single_candidates(ref_robot, tabletop_problem):
@@ -146,9 +158,73 @@ def test_reference_filters_fire_in_order_on_single_candidates(ref_robot, tableto
 @pytest.mark.xfail(strict=True, reason="reach IK damping floor 1e-9 (joinjax.robots.ik._solve_one): at the wrist-yaw "
                    "singularity feasible candidates' S moves by ~1e-2 under 3e-15 Jacobian noise; a floor of "
                    "1e-5 makes it 1e-10 (raise it in ik.py and in ReferenceBasePose.dls_floor, then drop this xfail)")  # fmt: skip
-def test_feasible_base_pose_scores_are_insensitive_to_rounding(ref_robot, tabletop_problem):
-    ref = ReferenceBasePose(TABLETOP, ref_robot)(tabletop_problem)
-    feasible = ref.candidates[ref.removed_by == 0]
+def test_feasible_base_pose_scores_are_insensitive_to_rounding(ref_robot, tabletop_problem, tabletop_ref):
+    feasible = tabletop_ref.candidates[tabletop_ref.removed_by == 0]
     a = ReferenceBasePose(TABLETOP, ref_robot)(tabletop_problem, feasible)
     b = ReferenceBasePose(TABLETOP, ref_robot, jacobian_noise=3e-15)(tabletop_problem, feasible)
     assert np.abs(a.raw_score - b.raw_score).max() < 1e-7
+
+
+# ---------------------------------------------------------------------------- Phase 3
+def compare_phase3(jax_result, ref, problem, cfg, model):
+    """Assert the agreement of a JAX `GraspResult` and a `ReferenceGraspResult`."""
+    j = {k: np.asarray(getattr(jax_result, k)) for k in ("n_colliding", "pos_err", "rot_err", "q_star", "q_star_base",
+                                                         "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task", "score",
+                                                         "removed_by", "approach", "roll")}  # fmt: skip
+    np.testing.assert_allclose(np.asarray(jax_result.T_base_grasp)[:, :3, :3], ref.R_base_grasp, atol=1e-12)
+    np.testing.assert_allclose(j["approach"], ref.approach, atol=1e-12)
+    np.testing.assert_allclose(j["roll"], ref.roll, atol=1e-12)
+    # the collision count is exact away from the box faces
+    differ = np.flatnonzero(j["n_colliding"] != ref.n_colliding)
+    assert np.all(ref.threshold_gap[differ] <= EDGE), differ
+
+    keys = ("pos_err", "rot_err", "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task")
+    dev = np.maximum.reduce([np.abs(j[k] - getattr(ref, k)) for k in keys] + [np.abs(j["q_star"] - ref.q_star).max(axis=1)])
+    off = np.flatnonzero(dev > TOL)
+    if len(off):
+        noisy = ReferenceGrasp(cfg, model, jacobian_noise=NOISE)(problem, off)
+        spread = np.maximum.reduce([np.abs(getattr(noisy, k) - getattr(ref, k)[off]) for k in keys]
+                                   + [np.abs(noisy.q_star - ref.q_star[off]).max(axis=1)])  # fmt: skip
+        assert np.all(spread > 1e-7), (off[spread <= 1e-7], dev[off][spread <= 1e-7])
+        assert np.all(dev[off] <= 10 * spread + TOL), (off, dev[off], spread)
+        assert len(off) <= 0.1 * len(dev), f"{len(off)} of {len(dev)} grasp candidates are ill-conditioned"
+
+    differ = np.flatnonzero(j["removed_by"] != ref.removed_by)
+    assert np.all(ref.threshold_gap[differ] <= EDGE), [(int(i), j["removed_by"][i], ref.removed_by[i]) for i in differ]
+    assert len(differ) <= 2
+    both = (j["removed_by"] == 0) & (ref.removed_by == 0)
+    np.testing.assert_allclose(j["score"][both], ref.score[both], atol=TOL)
+    assert int(jax_result.best) == ref.best
+    return off
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_phase3_simulated_scene_agrees_with_the_reference(scene, scenes):
+    planner, plans = scenes
+    plan, _, problem = plans[scene]
+    cfg = planner.config.grasp
+    model = ReferenceGraspModel(cfg)
+    ref = ReferenceGrasp(cfg, model)(problem)
+    counts = ref.counts()
+    assert counts["feasible"] > 0 and counts["gripper_collision"] > 0 and counts["ik"] > 0, counts
+    compare_phase3(plan.extras["grasp"], ref, problem, cfg, model)
+    # the plan's grasp is the reference's choice, in the world
+    np.testing.assert_allclose(plan.q_grasp, ref.q_star[ref.best], atol=TOL)
+
+
+def test_phase3_ranks_a_hand_built_cloud_like_the_reference(stretch):
+    """A free-standing target with a wall behind it: every filter fires, the ranking is live."""
+    from joinjax.grasp import GraspConfig, GraspPlanner
+
+    cfg = GraspConfig(n_directions=32, n_rolls=4, point_bucket=512)
+    planner = GraspPlanner(stretch, cfg)
+    target = np.array([0.05, -0.62, 0.85])
+    rng = np.random.default_rng(1)
+    wall = np.column_stack([rng.uniform(-0.2, 0.3, 3000), np.full(3000, -0.75), rng.uniform(0.7, 1.0, 3000)])
+    problem = planner.make_problem(target, [0.0, 0.0, 1.0], [0.0, 1.0, 0.0], wall, motion_type="mixed_linear",
+                                   base_pose=(0.4, -0.2, 0.3), q_nominal=stretch.home)  # fmt: skip
+    model = ReferenceGraspModel(cfg)
+    ref = ReferenceGrasp(cfg, model)(problem)
+    counts = ref.counts()
+    assert counts["feasible"] > 0 and counts["gripper_collision"] > 0, counts
+    compare_phase3(planner.solve(problem), ref, problem, cfg, model)
