@@ -3,8 +3,10 @@
     joinjax plan [overrides]     plan a simulated scene end to end, print it, write plan.json
                                  (viz=rrd also writes plan.rrd, viz=spawn opens the rerun viewer)
     joinjax demo [overrides]     the same on the default scene, with the robots' summary first
+    joinjax eval [overrides]     simulated evaluation trials; -m for sweeps (joinjax/evaluation)
     joinjax robots               the two robot models: joints, limits, tool poses at home
-    joinjax bench [args]         the kinematics benchmark (experiments/bench_kinematics.py)
+    joinjax bench [args]         the planner benchmark vs the reference (experiments/benchmark.py)
+    joinjax bench-kinematics     the kinematics benchmark (experiments/bench_kinematics.py)
 
 Examples: ``joinjax plan scene=stir_pot seed=2``, ``joinjax plan planner.base_pose.spacing=0.05``,
 ``joinjax plan -m planner.base_pose.weights=[1,0,0],[0,1,0],[0,0,1]`` (a Hydra multirun).
@@ -153,14 +155,20 @@ def main(argv: list[str] | None = None) -> int:
         return _hydra("plan", run_plan, rest)
     if cmd == "demo":
         return _hydra("plan", lambda cfg: run_plan(cfg, header=True), rest)
+    if cmd == "eval":
+        from joinjax.evaluation.cli import run_eval
+
+        return _hydra("eval", run_eval, rest)
     if cmd == "robots":
         print(robots_summary())
         return 0
-    if cmd == "bench":
-        sys.argv = ["bench_kinematics.py", *rest]
-        runpy.run_path(str(repo_dir() / "experiments" / "bench_kinematics.py"), run_name="__main__")
+    if cmd in ("bench", "bench-kinematics"):
+        script = "benchmark.py" if cmd == "bench" else "bench_kinematics.py"
+        sys.argv = [script, *rest]
+        runpy.run_path(str(repo_dir() / "experiments" / script), run_name="__main__")
         return 0
-    print(f"joinjax: unknown command {cmd!r}; commands: plan, demo, robots, bench\n\n{USAGE}", file=sys.stderr)
+    print(f"joinjax: unknown command {cmd!r}; commands: plan, demo, eval, robots, bench, bench-kinematics\n\n{USAGE}",
+          file=sys.stderr)  # fmt: skip
     return 2
 
 

@@ -4,7 +4,7 @@ robustness to VLM and depth errors, and Hydra sweeps (`joinjax eval`).
     from joinjax.evaluation import TrialConfig, run_trial, METHODS
     row = run_trial(TrialConfig("pour", seed=0, method=METHODS["join"]), planner)
 
-* `execute` / `KinematicSim` (`joinjax.evaluation.execute`, `.sim`): drive, reach, approach,
+* `execute` / `KinematicSim` (`joinjax.evaluation.execution`, `.sim`): drive, reach, approach,
   grasp and the task motion, collision-checked; `joinjax.evaluation.tasks`: each task's extent
   and success rule;
 * `METHODS`, `MethodConfig`, `propose` (`joinjax.evaluation.methods`): JOIN, its ablations and
@@ -15,7 +15,7 @@ robustness to VLM and depth errors, and Hydra sweeps (`joinjax eval`).
 * `run_eval` (`joinjax.evaluation.cli`): the Hydra task of ``joinjax eval``.
 """
 
-from joinjax.evaluation.execute import ExecutionConfig, ExecutionResult, execute
+from joinjax.evaluation.execution import ExecutionConfig, ExecutionResult, execute
 from joinjax.evaluation.methods import METHODS, MethodConfig, Proposal, propose
 from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver, noisy_depth, perturb_direction
 from joinjax.evaluation.results import RowStore, collect, load_table, trial_key

@@ -30,6 +30,10 @@ __all__ = ["run_eval", "run_trials", "trial_settings", "simplex_weights", "simpl
 
 log = logging.getLogger("joinjax.eval")
 
+#: part of every trial key: bump it when what a trial measures changes (execution, tasks,
+#: metrics), so that resumed sweeps re-run the trials instead of reusing stale rows
+EVAL_VERSION = 2
+
 _PLANNERS: OrderedDict = OrderedDict()
 _MAX_PLANNERS = 3
 
@@ -63,6 +67,8 @@ def get_planner(planner_config):
         _PLANNERS.move_to_end(planner_config)
         return _PLANNERS[planner_config]
     planner = JoinPlanner(planner_config)
+    if hasattr(planner, "warmup"):
+        planner.warmup()  # compile now, so no trial's planner times include compilation
     _PLANNERS[planner_config] = (planner, StretchKinematics(planner.complement))
     while len(_PLANNERS) > _MAX_PLANNERS:
         _PLANNERS.popitem(last=False)
@@ -91,6 +97,7 @@ def trial_settings(cfg) -> dict:
         "max_adjust_candidates": int(c.get("max_adjust_candidates", 64)),
         "simplex_index": c.get("simplex_index"),
         "x64": bool(c.get("x64", False)),
+        "eval_version": EVAL_VERSION,
     }
 
 
@@ -116,7 +123,7 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     """
     import json
 
-    from joinjax.evaluation.execute import ExecutionConfig
+    from joinjax.evaluation.execution import ExecutionConfig
     from joinjax.evaluation.methods import MethodConfig
     from joinjax.evaluation.noise import NoiseConfig
     from joinjax.evaluation.results import RowStore, provenance, trial_key
@@ -136,18 +143,34 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
             echo(f"[{i}/{len(seeds)}] {key} finished before: skipped")
             continue
         planner, kin = get_planner(planner_config)
+        compiles = planner.compile_count
         t0 = time.perf_counter()
         trial = TrialConfig(settings["scene"], seed, method, noise, execution, settings["adjustment"], settings["max_adjust_candidates"])
-        row = run_trial(trial, planner, kin)
+        try:
+            row = run_trial(trial, planner, kin)
+        except Exception as err:  # noqa: BLE001 - a bug must not end a sweep; the row says what happened
+            import traceback
+
+            tb = traceback.extract_tb(err.__traceback__)[-1]
+            row = {"seed": seed, "method": method.name, "scene": _scene_name(settings["scene"]), "success": False,
+                   "stage": "error", "completion": 0.0,
+                   "reason": f"{type(err).__name__}: {err} ({Path(tb.filename).name}:{tb.lineno})"[:500]}  # fmt: skip
         row.update(_summary_columns(settings, planner_config))
         row.update(provenance(sweep))
         row.update(key=key, seed=seed, config=json.dumps(settings, sort_keys=True), t_trial=time.perf_counter() - t0)
+        row["compiled"] = planner.compile_count != compiles  # its planner times include compilation
         store.write(key, row)
         written.append(row)
         what = "success" if row.get("success") else f"failed at {row.get('stage')}: {row.get('reason', '')[:120]}"
         echo(f"[{i}/{len(seeds)}] {row.get('scene', '?')} seed {seed} {method.name}: {what} "
              f"(completion {row.get('completion', 0.0):.2f}, {row['t_trial']:.1f} s)")  # fmt: skip
     return written
+
+
+def _scene_name(scene) -> str:
+    if isinstance(scene, dict):
+        return str(scene.get("name", "?"))
+    return Path(str(scene)).stem
 
 
 def run_eval(cfg) -> int:

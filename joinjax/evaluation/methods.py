@@ -24,10 +24,8 @@ feasibility), with the planner's tie rule (within ``TIE_TOL`` of the best, the w
 mid-range wins). Weight ablations zero one weight; the others keep their values (the argmax
 does not depend on their scale).
 
-The close-range view (Phase 3's input) is taken at the Phase-2 base pose with the arm stowed
-as at the summon (``stowed``), head aimed as Phase 2 solved: the robot drives there with its arm
-in and looks; Phase 2's reach configuration puts the gripper on the target, where it would
-hide the target from its own head camera and put itself into the point cloud.
+The close-range view (Phase 3's input) is taken where the planner takes it: at the Phase-2
+base pose with the arm stowed and the head aimed at p* (``DriveResult.q_look``).
 """
 
 from __future__ import annotations
@@ -44,7 +42,7 @@ from joinjax.evaluation.kinematics import StretchKinematics
 from joinjax.grasp import TIE_TOL, GripperModel, NoFeasibleGrasp
 from joinjax.planner import cloud_world, stretch_base_transform
 
-__all__ = ["MethodConfig", "Proposal", "propose", "stowed", "rerank", "METHODS"]
+__all__ = ["MethodConfig", "Proposal", "propose", "rerank", "METHODS"]
 
 BASES = ("join", "proximity")
 GRASPS = ("join", "isotropic", "no_runway", "random", "geometric")
@@ -85,7 +83,7 @@ METHODS = {
     "isotropic": MethodConfig("isotropic", grasp="isotropic"),
     "no_runway": MethodConfig("no_runway", grasp="no_runway"),
     "random_grasp": MethodConfig("random_grasp", grasp="random"),
-    "anygrasp_standin": MethodConfig("anygrasp_standin", base="proximity", grasp="geometric"),
+    "anygrasp_standin": MethodConfig("anygrasp_standin", base="proximity", grasp="geometric", weights=(1.0, 0.0, 0.0)),
 }
 
 
@@ -108,13 +106,6 @@ class Proposal:
     scores: dict[str, float]
     counts: dict[str, int]
     timings: dict[str, float]
-
-
-def stowed(q_view, q_summon) -> np.ndarray:
-    """``q_view`` with the arm joints (lift, arm, wrist) as at the summon: how the robot looks."""
-    q = np.asarray(q_view, np.float64).copy()
-    q[3:8] = np.asarray(q_summon, np.float64)[3:8]
-    return q
 
 
 def _tie_break(score: np.ndarray, roll: np.ndarray, roll_mid: float) -> int:
@@ -178,7 +169,7 @@ def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.ra
     scores = {"S": float(b.score[i]), "S_d": float(b.s_d[i]), "S_oee": float(b.s_oee[i]), "S_obase": float(b.s_obase[i])}
     counts = {"base_feasible": int(b.feasible_count)}
     t0 = time.perf_counter()
-    close = observe(stowed(drive.q_view, world.q_complement))
+    close = observe(drive.q_look)
     timings["close_view"] = time.perf_counter() - t0
     T_wb = _planar(drive.base_pose_world)
     R_wb = T_wb[:3, :3]

@@ -2,7 +2,7 @@
 
 A task is a short program of rigid motions of the grasp frame (``link_grasp_center``) in the
 world, built from the scene's ground truth at the moment of grasping. The complement tracks it
-by resolved-rate control (`joinjax.evaluation.execute`). Only the task's MAIN motion counts
+by resolved-rate control (`joinjax.evaluation.execution`). Only the task's MAIN motion counts
 toward ``completion``; the preparatory motions (a clearance lift, a transport) must finish
 first, else the completion is 0.
 
@@ -12,8 +12,8 @@ kind (scenes)     program (world frame; d_v, d_w the scene's ground-truth direct
 lift              translate +``lift_height`` (0.15 m) along +z                           the lift; all of it
 (box_lift,        (the anchor co-lifts: the carried object is not checked against it)
 tray_lift)
-pour (pour)       translate +``pour_clearance`` (0.12 m) along +z; tip ``pour_angle``      the tip; 120 degrees
-                  (120 deg) about d_w through the grasp centre. With
+pour (pour)       translate +``pour_clearance`` (0.05 m, off the table) along +z; tip    the tip; 120 degrees
+                  ``pour_angle`` (120 deg) about d_w through the grasp centre. With
                   ``pour_transport``, between the two: translate horizontally along d_v
                   until the grasp point is ``pour_standoff`` (0.15 m) from the
                   receiver's (the anchor object's) axis (off by default: the paper's
@@ -63,7 +63,7 @@ class TaskConfig:
     """Extents of the task motions (see the module docstring)."""
 
     lift_height: float = 0.15
-    pour_clearance: float = 0.12
+    pour_clearance: float = 0.05
     pour_transport: bool = False
     pour_standoff: float = 0.15
     pour_angle_deg: float = 120.0

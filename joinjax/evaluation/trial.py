@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from joinjax.evaluation.execute import ExecutionConfig, ExecutionResult, execute
+from joinjax.evaluation.execution import ExecutionConfig, ExecutionResult, execute
 from joinjax.evaluation.methods import MethodConfig, Proposal, propose
 from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver
 from joinjax.evaluation.sim import KinematicSim
@@ -85,6 +85,14 @@ def grasp_adjustment(world, proposal: Proposal, cfg: ExecutionConfig, sim: Kinem
     return out
 
 
+def _scene_name(scene) -> str:
+    from pathlib import Path
+
+    if isinstance(scene, dict):
+        return str(scene.get("name", "?"))
+    return str(getattr(scene, "name", None) or Path(str(scene)).stem)
+
+
 def _failed(stage: str, err: BaseException) -> dict:
     return {"success": False, "stage": stage, "reason": f"{type(err).__name__}: {err}"[:500], "completion": 0.0}
 
@@ -94,7 +102,7 @@ def run_trial(trial: TrialConfig, planner, kin=None) -> dict:
     from joinjax.errors import JoinError
     from joinjax.scene import OracleAnnotator, build_world
 
-    row: dict = {"seed": int(trial.seed), "method": trial.method.name}
+    row: dict = {"seed": int(trial.seed), "method": trial.method.name, "scene": _scene_name(trial.scene)}
     t0 = time.perf_counter()
     try:
         world = build_world(trial.scene, seed=trial.seed)

@@ -1,28 +1,33 @@
 """Kinematic execution of a proposed grasp in the scene's MuJoCo model, with collision checks.
 
-The stages (the order of `joinjax.robot.execute.plan_commands` on the robot):
+The stages (in the order of `joinjax.robot.execute.plan_commands` on the robot; every step of
+every stage is checked against the scene, `joinjax.evaluation.sim`):
 
-1. drive (`drive`): the summon configuration (arm stowed) goes to the Phase-2 base pose along a
-   rotate / translate / rotate path, every 2 cm and 2 degrees checked against the scene (the
-   target included). If the straight path collides, the docking paths (via a pose 0.5 m behind
-   or ahead of the goal on its heading line, the last leg driven along the heading), then
-   two-leg paths via points of a 0.25 m grid around the goal are tried, shortest first.
-2. reach (`execute_grasp`): lift to the pre-grasp height, turn the wrist to q*'s (arm
-   retracted), then extend the arm and translate the base along its heading to the pre-grasp
-   configuration q_pre, ``standoff`` (0.10 m) back from the grasp along the approach axis
-   (solved on the three prismatic motions: base forward, lift, arm); the gripper is open (its
-   fingers at the Phase-3 opening). Every step is checked against the scene, target included.
-3. approach: q_pre -> q* along the approach axis; gripper-vs-target contacts are forgiven in
-   the last ``near_target`` (2 cm) only.
+1. drive (`drive`): at the summon pose the lift rises to the travel height (the pre-grasp
+   height, or higher so the grasp centre is ``travel_clearance`` (0.25 m) above the table top),
+   then the base drives to the Phase-2 pose along a rotate / translate / rotate path, every
+   2 cm and 2 degrees checked (the target included). If the straight path collides, docking
+   paths (via a pose 0.5 m behind or ahead of the goal on its heading line, the last leg driven
+   along the heading), then two-leg paths via points of a 0.25 m grid around the goal are
+   tried, shortest first.
+2. reach: the wrist turns to q*'s angles (arm retracted), the arm extends and the base
+   translates along its heading to the pre-grasp configuration q_pre (still at the travel
+   height), then the lift moves to q_pre's. q_pre is ``standoff`` back from the grasp along
+   the approach axis, solved on the three prismatic motions (base forward, lift, arm); the
+   gripper is open (its finger boxes at the Phase-3 opening). When this or the approach
+   collides, the next of ``standoffs`` (0.10, 0.05, 0.02 m) is tried.
+3. approach: q_pre -> q* along the approach axis. The fingers may touch the target PART (they
+   close on it: a kinematic model cannot let the part centre itself between them), the palm
+   only within the last ``near_target`` (2 cm); anything else is a collision.
 4. grasp: the grasped (object, part) is the part nearest the grasp centre at q* (MuJoCo's FK),
-   if it lies within ``contact_tol`` (2 cm); it must be the scene's target part. The gripper
-   closes; the carried geoms (`joinjax.evaluation.tasks`) follow the grasp frame.
+   if within ``contact_tol`` (2 cm); it must be the scene's target part. The gripper closes;
+   the carried geoms (`joinjax.evaluation.tasks`) follow the grasp frame.
 5. task motion: resolved-rate tracking of the task program (`joinjax.evaluation.tasks`), step
-   by step (5 mm / 1.5 degrees): q <- q + J+ e (damped least squares, three iterations a
-   step) with J the grasp frame's Jacobian over base forward, lift, arm, wrist yaw, pitch and
-   roll, clipped to the joint limits; a step whose tracking error stays above ``track_pos_tol``
-   / ``track_rot_tol`` means a joint ran out (a singularity or a limit); a rotation task then
-   regrasps (`joinjax.evaluation.tasks`), any other task fails there.
+   by step (5 mm / 1.5 degrees): q <- q + J^T (J J^T + damping I)^-1 e (three iterations a
+   step), J the grasp frame's Jacobian over base forward, lift, arm, wrist yaw, pitch and roll,
+   clipped to the joint limits; a step whose tracking error stays above ``track_pos_tol`` /
+   ``track_rot_tol`` means a joint ran out (a limit, or a singularity); a rotation task then
+   regrasps (`joinjax.evaluation.tasks`), any other task stops there.
 
 Anything that goes wrong is an outcome (``stage`` and ``reason`` of `ExecutionResult`), never an
 exception.

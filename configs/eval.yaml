@@ -1,0 +1,46 @@
+# `joinjax eval`: the simulated evaluation (joinjax.evaluation; see experiments/README.md).
+#   joinjax eval scene=pour method=join seed=0 n_seeds=5            one job, five trials
+#   joinjax eval -m method=join,anygrasp_standin scene=box_lift,pour seed='range(0,10)'
+#   joinjax eval -m experiment=paper_table                          a predefined sweep
+# A Hydra job runs the trials seed .. seed + n_seeds - 1 of one configuration; every finished
+# trial is a row file under results_dir/rows, skipped when run again (resume).
+defaults:
+  - scene: pour
+  - planner: default
+  - method: join
+  - _self_
+  - experiment: null
+  - override hydra/launcher: local      # hydra-joblib-launcher (configs/hydra/launcher/local.yaml); slurm: submitit
+
+seed: 0                # first scene seed of this job
+n_seeds: 1             # trials of this job: seeds seed .. seed + n_seeds - 1 (one compiled planner)
+weights: null          # [w_d, w_oee, w_obase]: overrides method.weights
+simplex_step: 0.05     # the weight simplex grid (231 points at 0.05) ...
+simplex_index: null    # ... and the point of it to use: overrides weights (sweep range(0,231))
+noise:                 # robustness axes (joinjax.evaluation.noise)
+  angle_deg: 0.0       # VLM direction error: every direction turned by exactly this angle
+  pixel_std: 0.0       # VLM target pixel error: Gaussian std (pixels)
+  depth_std: 0.0       # depth noise: std at 1 m (m), growing with z^2
+  hole_fraction: 0.0   # depth holes: fraction of the image without depth
+  hole_size: 8         # pixels, side of each square hole
+execution: {}          # joinjax.evaluation.execution.ExecutionConfig fields, e.g. {standoffs: [0.1], task: {lift_height: 0.2}}
+adjustment: true       # measure the grasp adjustment (executes alternatives until one succeeds)
+max_adjust_candidates: 64
+x64: false
+
+sweep: default                             # names the results folder and the row's `sweep` column
+results_root: experiments/results
+results_dir: ${results_root}/${sweep}
+resume: true                               # skip trials whose row exists
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/eval/${sweep}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: outputs/eval/${sweep}/multirun_${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  callbacks:
+    collect:
+      _target_: joinjax.evaluation.callbacks.CollectResults

@@ -1,0 +1,6 @@
+# Ablation: Yoshikawa's isotropic manipulability sqrt(det J J^T) instead of the directional
+# w_cmb (the runway sigma kept): the grasp ranking without the task directions.
+name: isotropic
+base: join
+grasp: isotropic
+weights: [0.30, 0.35, 0.35]
