@@ -41,6 +41,7 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from joinjax.scene.oracle import point_geom_distance
 from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
 from joinjax.evaluation.tasks import Segment, TaskConfig, TaskSpec, build_task, task_kind
 
@@ -262,28 +263,6 @@ def pregrasp(sim: KinematicSim, q_grasp: np.ndarray, approach_world, standoff: f
     q[LIFT] += s * dq[1]
     q[ARM] += s * dq[2]
     return q, s
-
-
-def point_geom_distance(model, data, g: int, p) -> float:
-    """Signed distance (m, < 0 inside) from a point to a box / cylinder / capsule / sphere geom."""
-    import mujoco
-
-    R = data.geom_xmat[g].reshape(3, 3)
-    x = R.T @ (np.asarray(p, np.float64) - data.geom_xpos[g])
-    size = model.geom_size[g]
-    kind = int(model.geom_type[g])
-    if kind == mujoco.mjtGeom.mjGEOM_BOX:
-        q = np.abs(x) - size
-        return float(np.linalg.norm(np.maximum(q, 0.0)) + min(q.max(), 0.0))
-    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return float(np.linalg.norm(x) - size[0])
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        z = np.clip(x[2], -size[1], size[1])
-        return float(np.linalg.norm(x - np.array([0.0, 0.0, z])) - size[0])
-    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        q = np.array([math.hypot(x[0], x[1]) - size[0], abs(x[2]) - size[1]])
-        return float(np.linalg.norm(np.maximum(q, 0.0)) + min(q.max(), 0.0))
-    return float("inf")
 
 
 def grasped_part(sim: KinematicSim) -> tuple[str, str, float]:

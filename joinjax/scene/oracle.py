@@ -147,7 +147,7 @@ class OracleAnnotator:
             return ""  # nothing at all on the line of sight (a point in free space)
         label = w.geom_labels[int(gid[0])]
         target_ids = set(w.target_object.all_geom_ids)
-        if int(gid[0]) in target_ids and _point_geom_distance(w.model, d, int(gid[0]), w.truth.p_world_target) < 1e-3:
+        if int(gid[0]) in target_ids and point_geom_distance(w.model, d, int(gid[0]), w.truth.p_world_target) < 1e-3:
             return ""  # the near surface of the geom that holds the target point
         if int(gid[0]) not in target_ids:
             if x >= dist_target:
@@ -180,7 +180,7 @@ class OracleAnnotator:
         return tuple((float(u), float(v)) for u, v in uv[inside])
 
 
-def _point_geom_distance(model: mujoco.MjModel, data: mujoco.MjData, gid: int, p_world: np.ndarray) -> float:
+def point_geom_distance(model: mujoco.MjModel, data: mujoco.MjData, gid: int, p_world: np.ndarray) -> float:
     """Signed distance from a point to a box / cylinder / capsule / sphere geom (< 0 inside)."""
     R = data.geom_xmat[gid].reshape(3, 3)
     p = R.T @ (np.asarray(p_world, dtype=np.float64) - data.geom_xpos[gid])
