@@ -68,7 +68,9 @@ class BasePoseConfig:
     delta_star / sigma_d: S_d's Gaussian; reach_tol: position IK tolerance (m);
     analytic_seed: start the reach IK and the head from the Stretch's closed forms
     (`joinjax.robots.stretch3.reach_seed`, `look_at_seed`) instead of ``q_nominal``;
-    ik_iterations: DLS iterations for the reach (from the seed); head_iterations: look-at
+    ik_iterations: DLS iterations for the reach (from the seed); ik_damping_floor: the
+    constant of the DLS damping (1e-5 keeps the reach configuration insensitive to rounding at
+    the wrist-yaw singularity; see tests/reference); head_iterations: look-at
     Gauss-Newton iterations;
     margin: collision clearance (m); image_margin: pixels p* must keep from the image border;
     camera: default (fx, fy, cx, cy, width, height) of the head camera, used when a problem is
@@ -86,6 +88,7 @@ class BasePoseConfig:
     reach_tol: float = 0.01
     analytic_seed: bool = True
     ik_iterations: int = 3
+    ik_damping_floor: float = 1e-5
     head_iterations: int = 2
     margin: float = 0.02
     image_margin: float = 10.0
@@ -248,7 +251,7 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
 
     # 2. reach: position IK of the grasp centre
     ik = _solve_one(robot, GRASP_FRAME, stretch.reach_active, cfg.ik_iterations, 1e-2, 1.0, 0.0,
-                    cfg.reach_tol, np.inf, q0, p_target, None)  # fmt: skip
+                    cfg.reach_tol, np.inf, q0, p_target, None, damping_floor=cfg.ik_damping_floor)  # fmt: skip
     q_reach = ik.q
     reach_ok = ik.converged
 

@@ -14,6 +14,7 @@ base_pose:             # Phase 2 (joinjax.base_pose.BasePoseConfig)
   sigma_d: 0.2         # m
   reach_tol: 0.01      # m
   ik_iterations: 3
+  ik_damping_floor: 1.0e-5
   head_iterations: 2
   margin: 0.02         # m collision clearance
   refine: false        # optax refinement of the best candidates

@@ -11,7 +11,7 @@ Python loop over candidates, Pinocchio for every kinematic query. Per candidate 
 1. footprint: base / mast / head spheres at q0 against the body obstacles (``problem.obstacles``,
    `joinjax.base_pose.BODY_GROUPS`), d > margin;
 2. reach: ``ik_iterations`` damped least-squares steps on link_grasp_center's position over
-   lift, arm, wrist yaw (lambda = 1e-2 ||e||^2 + 1e-9, unit step, clipped to limits),
+   lift, arm, wrist yaw (lambda = 1e-2 ||e||^2 + cfg.ik_damping_floor, unit step, clipped to limits),
    converged when ||e|| <= reach_tol;
 3. arm: lift / arm / wrist spheres at the reach configuration against the body obstacles;
 4. visibility: ``head_iterations`` Gauss-Newton steps aiming the camera's +z at p*
@@ -214,15 +214,13 @@ class ReferenceBasePose:
                  short_circuit: bool = False, eps: float = 1e-6, jacobian_noise: float = 0.0,
                  seed: int = 0, diagnostics: bool = True):  # fmt: skip
         self.cfg = cfg
+        self.dls_floor = cfg.ik_damping_floor  # the constant of the reach IK's damping
         self.robot = robot or ReferenceStretch()
         self.short_circuit = short_circuit
         self.eps = eps
         self.jacobian_noise = jacobian_noise
         self.diagnostics = diagnostics
         self._rng = np.random.default_rng(seed)
-
-    #: the constant of the reach IK's damping (``joinjax.robots.ik._solve_one``: 1e-9)
-    dls_floor = 1e-9
 
     def __call__(self, problem, poses=None) -> ReferenceBasePoseResult:
         f = lambda a: np.asarray(a, np.float64)  # noqa: E731

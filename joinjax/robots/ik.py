@@ -4,7 +4,7 @@ For one target, iterate a fixed number of times (static, so it vmaps and jits):
 
     e   = [ p* - p(q) ;  w_rot * log(R* R(q)^T) ]          (world-aligned position / rotation error)
     J_a = W J(q)[:, active]                                 (only the active joints move)
-    dq  = J_a^T (J_a J_a^T + lambda I)^-1 e,   lambda = damping * ||e||^2 + 1e-9
+    dq  = J_a^T (J_a J_a^T + lambda I)^-1 e,   lambda = damping * ||e||^2 + damping_floor
     q   = clip(q + step * dq, lower, upper)                 (projected onto the joint limits)
 
 The error-scaled damping is the usual LM choice (large steps far from the target, Gauss-Newton
@@ -56,9 +56,9 @@ def pose_error(p, R, p_target, R_target):
 
 
 def _solve_one(robot, frame, active, iterations, damping, step, rot_weight, pos_tol, rot_tol, q0, p_target, R_target,
-               lower=None, upper=None):  # fmt: skip
+               lower=None, upper=None, damping_floor=1e-9):  # fmt: skip
     """One target from one seed; ``lower`` / ``upper`` [nq] override the joint limits (e.g. to
-    bound virtual base joints)."""
+    bound virtual base joints); ``damping_floor`` keeps the step bounded at singularities."""
     lower = jnp.asarray(robot.lower if lower is None else lower, q0.dtype)
     upper = jnp.asarray(robot.upper if upper is None else upper, q0.dtype)
     kernel = robot.chain(frame).fk_jacobian
@@ -77,7 +77,7 @@ def _solve_one(robot, frame, active, iterations, damping, step, rot_weight, pos_
         e, J, _, _ = error(q)
         e = e * w
         Ja = J[:, active] * w[:, None]
-        lam = damping * jnp.dot(e, e) + 1e-9
+        lam = damping * jnp.dot(e, e) + damping_floor
         dq_a = Ja.T @ jnp.linalg.solve(Ja @ Ja.T + lam * jnp.eye(Ja.shape[0], dtype=q.dtype), e)
         return jnp.clip(q.at[active].add(step * dq_a), lower, upper)
 

@@ -155,10 +155,9 @@ def test_reference_filters_fire_in_order_on_single_candidates(ref_robot, tableto
     assert ref.reach_err[0] <= TABLETOP.reach_tol
 
 
-@pytest.mark.xfail(strict=True, reason="reach IK damping floor 1e-9 (joinjax.robots.ik._solve_one): at the wrist-yaw "
-                   "singularity feasible candidates' S moves by ~1e-2 under 3e-15 Jacobian noise; a floor of "
-                   "1e-5 makes it 1e-10 (raise it in ik.py and in ReferenceBasePose.dls_floor, then drop this xfail)")  # fmt: skip
 def test_feasible_base_pose_scores_are_insensitive_to_rounding(ref_robot, tabletop_problem, tabletop_ref):
+    """Regression: with a 1e-9 DLS damping floor, 3e-15 Jacobian noise moved feasible S by ~1e-2 at
+    the wrist-yaw singularity; BasePoseConfig.ik_damping_floor = 1e-5 makes it ~1e-10."""
     feasible = tabletop_ref.candidates[tabletop_ref.removed_by == 0]
     a = ReferenceBasePose(TABLETOP, ref_robot)(tabletop_problem, feasible)
     b = ReferenceBasePose(TABLETOP, ref_robot, jacobian_noise=3e-15)(tabletop_problem, feasible)
