@@ -22,19 +22,8 @@ from joinjax.robot import (
     stops_on_error,
 )
 from joinjax.robot.base import wrap_angle
-from joinjax.robots import load_robot
 
 from .plans import Q_GRASP, Q_START, make_plan
-
-
-@pytest.fixture(scope="module")
-def stretch():
-    return load_robot("stretch3")
-
-
-@pytest.fixture(scope="module")
-def safety(stretch):
-    return SafetyLimits.from_robot(stretch)
 
 
 def test_commands_come_in_the_documented_order(stretch, safety):

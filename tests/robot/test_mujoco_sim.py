@@ -41,11 +41,6 @@ def two_robot_model():
     return model, mujoco.MjData(model)
 
 
-@pytest.fixture(scope="module")
-def stretch():
-    return load_robot("stretch3")
-
-
 def grasp_error(sim: MujocoComplement, plan) -> float:
     return float(np.linalg.norm(sim.site_pose("link_grasp_center")[:3, 3] - plan.T_world_grasp[:3, 3]))
 

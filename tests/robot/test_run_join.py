@@ -14,7 +14,6 @@ import pytest
 
 from joinjax.camera import Intrinsics
 from joinjax.robot import KortexAnchorAdapter, SafetyLimits, StretchBodyAdapter
-from joinjax.robots import load_robot
 
 from .fakes import FakeBaseCyclic, FakeClock, FakeStretchRobot
 from .plans import Q_GRASP, Q_START, make_plan
@@ -28,11 +27,6 @@ def run_join():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-@pytest.fixture(scope="module")
-def stretch():
-    return load_robot("stretch3")
 
 
 def robots_over_fakes(fake):

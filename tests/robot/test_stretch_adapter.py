@@ -22,25 +22,13 @@ from joinjax.robot import (
     MotionTimeout,
     RobotStateError,
     SafetyError,
-    SafetyLimits,
     StretchBodyAdapter,
     execute_plan,
     plan_commands,
 )
-from joinjax.robots import load_robot
 
 from .fakes import FakeClock, FakeStretchRobot
 from .plans import Q_GRASP, Q_START, make_plan
-
-
-@pytest.fixture(scope="module")
-def stretch():
-    return load_robot("stretch3")
-
-
-@pytest.fixture(scope="module")
-def safety(stretch):
-    return SafetyLimits.from_robot(stretch)
 
 
 def make_adapter(fake, safety, **kwargs):

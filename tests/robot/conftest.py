@@ -1,0 +1,16 @@
+"""Shared fixtures of the robot-adapter tests."""
+
+import pytest
+
+from joinjax.robot import SafetyLimits
+from joinjax.robots import load_robot
+
+
+@pytest.fixture(scope="module")
+def stretch():
+    return load_robot("stretch3")
+
+
+@pytest.fixture(scope="module")
+def safety(stretch):
+    return SafetyLimits.from_robot(stretch)
