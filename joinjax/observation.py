@@ -76,9 +76,9 @@ class Observation:
     @property
     def T_world_base(self) -> np.ndarray:
         """World pose of the complement's base, from ``q_complement[:3]``."""
-        x, y, yaw = self.q_complement[:3]
-        c, s = np.cos(yaw), np.sin(yaw)
-        T = np.eye(4)
-        T[:2, :2] = [[c, -s], [s, c]]
-        T[:2, 3] = x, y
-        return T
+        import jax
+
+        from joinjax.geometry import T_world_base_from_pose
+
+        with jax.enable_x64(True):
+            return np.asarray(T_world_base_from_pose(self.q_complement[:3]), np.float64)

@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from joinjax import camera
+from joinjax import camera, geometry
 from joinjax.base_pose import BasePoseConfig, BasePosePlanner, BasePoseResult, make_problem
 from joinjax.collision import CollisionWorld
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
@@ -237,12 +237,9 @@ def _value(x) -> str:
 
 
 def stretch_base_transform(pose) -> np.ndarray:
-    """T_world_base of a planar pose (x, y, theta)."""
-    x, y, th = (float(v) for v in pose)
-    T = np.eye(4)
-    T[:2, :2] = [[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]
-    T[:2, 3] = x, y
-    return T
+    """T_world_base of a planar pose (x, y, theta), float64 numpy (`geometry.T_world_base_from_pose`)."""
+    with jax.enable_x64(True):
+        return np.asarray(geometry.T_world_base_from_pose(np.asarray(pose, np.float64)), np.float64)
 
 
 def cloud_world(obs) -> np.ndarray:
