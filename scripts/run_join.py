@@ -114,7 +114,7 @@ def load_obstacles(path: str | None, log):
 # --------------------------------------------------------------------------- robots
 def make_robots(args, log) -> dict[str, Any]:
     """``{"complement", "anchor", "world", "T_world_anchor_base", "safety"}`` for --sim or the hardware."""
-    from joinjax.robot import KortexAnchorAdapter, MujocoAnchor, MujocoComplement, RealSenseCamera, StretchBodyAdapter
+    from joinjax.hardware import KortexAnchorAdapter, MujocoAnchor, MujocoComplement, RealSenseCamera, StretchBodyAdapter
 
     if args.sim:
         from joinjax.scene import build_world
@@ -137,7 +137,7 @@ def make_robots(args, log) -> dict[str, Any]:
 
 
 def make_safety(args):
-    from joinjax.robot import SafetyLimits
+    from joinjax.hardware import SafetyLimits
 
     workspace = (-3.0, -3.0, 3.0, 3.0) if args.workspace is None else tuple(args.workspace)
     return SafetyLimits.for_stretch(workspace=workspace, motion_timeout=args.motion_timeout)
@@ -173,7 +173,7 @@ def make_planner(log):
 
 def observe(args, robots, task: str):
     """One Observation at the complement's current state: the scene's in --sim, else the robots'."""
-    from joinjax.robot import observe_robots
+    from joinjax.hardware import observe_robots
 
     q_now = robots["complement"].joint_state()
     if robots.get("world") is not None:
@@ -199,7 +199,7 @@ def main(argv=None, *, robots: dict | None = None, planner=None, annotator=None,
         raise SystemExit(f"--speed must be in (0, 1], got {args.speed}")
     from joinjax.errors import JoinError
     from joinjax.plan import Plan
-    from joinjax.robot import ExecutionConfig, SafetyError, execute_drive, execute_plan
+    from joinjax.hardware import ExecutionConfig, SafetyError, execute_drive, execute_plan
 
     def confirmed(question: str) -> bool:
         return args.yes or confirm(f"{question} [y/N] ").strip().lower() in ("y", "yes")

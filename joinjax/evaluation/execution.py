@@ -1,6 +1,6 @@
 """Kinematic execution of a proposed grasp in the scene's MuJoCo model, with collision checks.
 
-The stages (in the order of `joinjax.robot.execute.plan_commands` on the robot; every step of
+The stages (in the order of `joinjax.hardware.execute.plan_commands` on the robot; every step of
 every stage is checked against the scene, `joinjax.evaluation.sim`):
 
 1. drive (`drive`): at the summon pose the lift rises to the travel height (the pre-grasp

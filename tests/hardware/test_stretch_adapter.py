@@ -1,4 +1,4 @@
-"""StretchBodyAdapter against a TEST DOUBLE of stretch_body.robot.Robot (tests/robot/fakes.py).
+"""StretchBodyAdapter against a TEST DOUBLE of stretch_body.robot.Robot (tests/hardware/fakes.py).
 
 The double records every SDK call; these tests check that a plan becomes the expected calls,
 in order and in stretch_body's units (m, rad, m/s, rad/s, gripper pct), that out-of-limit
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from joinjax.camera import Intrinsics
-from joinjax.robot import (
+from joinjax.hardware import (
     ExecutionConfig,
     MissingSDKError,
     MotionTimeout,
@@ -246,7 +246,7 @@ def test_unhomed_robot_is_refused():
 
 
 def test_realsense_camera_returns_rgb_depth_in_metres_and_intrinsics(monkeypatch):
-    from joinjax.robot import RealSenseCamera
+    from joinjax.hardware import RealSenseCamera
 
     from .fakes import fake_pyrealsense2
 
@@ -260,7 +260,7 @@ def test_realsense_camera_returns_rgb_depth_in_metres_and_intrinsics(monkeypatch
 
 
 def test_missing_pyrealsense2_says_how_to_install(monkeypatch):
-    from joinjax.robot import RealSenseCamera
+    from joinjax.hardware import RealSenseCamera
 
     monkeypatch.setitem(sys.modules, "pyrealsense2", None)
     with pytest.raises(MissingSDKError, match="pip install pyrealsense2"):

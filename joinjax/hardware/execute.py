@@ -41,14 +41,14 @@ from typing import Any
 
 import numpy as np
 
-from joinjax.robot.base import (
+from joinjax.hardware.base import (
     STRETCH_JOINTS,
     SafetyLimits,
     base_segments,
     stop_on_error,
     wrap_angle,
 )
-from joinjax.robot.errors import PlanExecutionError
+from joinjax.hardware.errors import PlanExecutionError
 
 __all__ = [
     "STAGES",

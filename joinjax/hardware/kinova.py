@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from joinjax.robot.base import GEN3_JOINTS
-from joinjax.robot.errors import MissingSDKError, RobotStateError
+from joinjax.hardware.base import GEN3_JOINTS
+from joinjax.hardware.errors import MissingSDKError, RobotStateError
 
 __all__ = ["KortexAnchorAdapter", "degrees_to_joint_angles", "wrap_to_ranges", "import_kortex_api", "INSTALL_KORTEX"]
 

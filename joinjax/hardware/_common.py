@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from joinjax.robot.base import ARM_JOINTS, CameraSource, HeadFrame, SafetyLimits, arm_targets
-from joinjax.robot.errors import RobotStateError
+from joinjax.hardware.base import ARM_JOINTS, CameraSource, HeadFrame, SafetyLimits, arm_targets
+from joinjax.hardware.errors import RobotStateError
 
 CAMERA_FRAME = "camera_color_optical_frame"
 
@@ -108,7 +108,7 @@ class ComplementAdapter:
         if self.camera is None:
             raise RobotStateError(
                 "head_rgbd: no camera source; pass camera=<callable returning (rgb, depth_m, Intrinsics)>, "
-                "e.g. joinjax.robot.stretch.RealSenseCamera() on the robot"
+                "e.g. joinjax.hardware.stretch.RealSenseCamera() on the robot"
             )
         q = self.joint_state()
         rgb, depth, intrinsics = self.camera()

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from joinjax.robot import (
+from joinjax.hardware import (
     MotionTimeout,
     MujocoAnchor,
     MujocoComplement,

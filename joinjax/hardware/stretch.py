@@ -43,8 +43,8 @@ from typing import Any
 import numpy as np
 
 from joinjax.camera import Intrinsics
-from joinjax.robot._common import ComplementAdapter
-from joinjax.robot.base import (
+from joinjax.hardware._common import ComplementAdapter
+from joinjax.hardware.base import (
     CameraSource,
     SafetyLimits,
     base_segments,
@@ -53,7 +53,7 @@ from joinjax.robot.base import (
     stop_on_error,
     wrap_angle,
 )
-from joinjax.robot.errors import MissingSDKError, MotionTimeout, RobotStateError
+from joinjax.hardware.errors import MissingSDKError, MotionTimeout, RobotStateError
 
 __all__ = ["StretchBodyAdapter", "StretchTolerances", "RealSenseCamera", "import_stretch_body"]
 

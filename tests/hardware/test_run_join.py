@@ -1,4 +1,4 @@
-"""scripts/run_join.py with the adapters over TEST DOUBLES of the SDKs (tests/robot/fakes.py)."""
+"""scripts/run_join.py with the adapters over TEST DOUBLES of the SDKs (tests/hardware/fakes.py)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from joinjax.camera import Intrinsics
-from joinjax.robot import KortexAnchorAdapter, SafetyLimits, StretchBodyAdapter
+from joinjax.hardware import KortexAnchorAdapter, SafetyLimits, StretchBodyAdapter
 
 from .fakes import FakeBaseCyclic, FakeClock, FakeStretchRobot
 from .plans import Q_GRASP, Q_START, make_plan

@@ -27,8 +27,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from joinjax.robot._common import CAMERA_FRAME, ComplementAdapter, check_head_frame
-from joinjax.robot.base import (
+from joinjax.hardware._common import CAMERA_FRAME, ComplementAdapter, check_head_frame
+from joinjax.hardware.base import (
     GEN3_JOINTS,
     STRETCH_JOINTS,
     CameraSource,
@@ -38,8 +38,8 @@ from joinjax.robot.base import (
     compose_se2,
     wrap_angle,
 )
-from joinjax.robot.errors import MotionTimeout, RobotStateError
-from joinjax.robot.kinova import wrap_to_ranges
+from joinjax.hardware.errors import MotionTimeout, RobotStateError
+from joinjax.hardware.kinova import wrap_to_ranges
 
 __all__ = ["MujocoComplement", "MujocoAnchor", "find_prefix"]
 

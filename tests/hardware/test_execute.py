@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from joinjax.robot import (
+from joinjax.hardware import (
     PlanExecutionError,
     SafetyError,
     SafetyLimits,
@@ -21,7 +21,7 @@ from joinjax.robot import (
     stop_on_error,
     stops_on_error,
 )
-from joinjax.robot.base import wrap_angle
+from joinjax.hardware.base import wrap_angle
 
 from .plans import Q_GRASP, Q_START, make_plan
 
@@ -175,7 +175,7 @@ def test_goal_straight_behind_is_a_reverse_drive():
 
 def test_importing_the_robot_package_imports_no_sdk():
     code = (
-        "import sys, joinjax.robot, joinjax.robot.stretch, joinjax.robot.kinova, joinjax.robot.mujoco_sim\n"
+        "import sys, joinjax.hardware, joinjax.hardware.stretch, joinjax.hardware.kinova, joinjax.hardware.mujoco_sim\n"
         "bad = [m for m in sys.modules if m.split('.')[0] in ('stretch_body', 'kortex_api', 'pyrealsense2')]\n"
         "assert not bad, bad\n"
     )

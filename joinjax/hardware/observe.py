@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from joinjax.observation import Observation
-from joinjax.robot.errors import RobotStateError
+from joinjax.hardware.errors import RobotStateError
 
 __all__ = ["observe_robots"]
 

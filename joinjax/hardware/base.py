@@ -32,7 +32,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from joinjax.camera import Intrinsics
-from joinjax.robot.errors import SafetyError
+from joinjax.hardware.errors import SafetyError
 
 __all__ = [
     "STRETCH_JOINTS",

@@ -2,7 +2,7 @@
 
 import pytest
 
-from joinjax.robot import SafetyLimits
+from joinjax.hardware import SafetyLimits
 from joinjax.robots import load_robot
 
 

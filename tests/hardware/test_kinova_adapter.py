@@ -1,4 +1,4 @@
-"""KortexAnchorAdapter against a TEST DOUBLE of kortex_api's BaseCyclicClient (tests/robot/fakes.py).
+"""KortexAnchorAdapter against a TEST DOUBLE of kortex_api's BaseCyclicClient (tests/hardware/fakes.py).
 
 The double returns actuator positions in degrees in [0, 360), as Kortex does; the adapter must
 return radians wrapped into joinjax's Gen3 joint ranges, and only ever read.
@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from joinjax.robot import KortexAnchorAdapter, MissingSDKError, RobotStateError, degrees_to_joint_angles
+from joinjax.hardware import KortexAnchorAdapter, MissingSDKError, RobotStateError, degrees_to_joint_angles
 from joinjax.robots import kinova_gen3, load_robot
 
 from .fakes import FakeBaseCyclic, fake_kortex_modules

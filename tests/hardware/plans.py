@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from joinjax.plan import Plan
-from joinjax.robot.base import STRETCH_JOINTS
+from joinjax.hardware.base import STRETCH_JOINTS
 
 #: a reachable grasp configuration: base at (1.0, 0.5) heading 0.3 rad, lift 0.8 m, arm 0.3 m
 Q_GRASP = np.array([1.0, 0.5, 0.3, 0.8, 0.3, 0.1, -0.3, 0.2, -1.5, -0.7])

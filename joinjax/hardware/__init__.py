@@ -13,7 +13,7 @@ imported by the adapter that needs it, when it is made, with a `MissingSDKError`
 install it.
 """
 
-from joinjax.robot.base import (
+from joinjax.hardware.base import (
     ARM_JOINTS,
     GEN3_JOINTS,
     HEAD_JOINTS,
@@ -27,8 +27,8 @@ from joinjax.robot.base import (
     stop_on_error,
     stops_on_error,
 )
-from joinjax.robot.errors import MissingSDKError, MotionTimeout, PlanExecutionError, RobotStateError, SafetyError
-from joinjax.robot.execute import (
+from joinjax.hardware.errors import MissingSDKError, MotionTimeout, PlanExecutionError, RobotStateError, SafetyError
+from joinjax.hardware.execute import (
     STAGES,
     Command,
     ExecutionConfig,
@@ -39,10 +39,10 @@ from joinjax.robot.execute import (
     pregrasp_configuration,
     run_commands,
 )
-from joinjax.robot.kinova import KortexAnchorAdapter, degrees_to_joint_angles
-from joinjax.robot.mujoco_sim import MujocoAnchor, MujocoComplement
-from joinjax.robot.observe import observe_robots
-from joinjax.robot.stretch import RealSenseCamera, StretchBodyAdapter, StretchTolerances
+from joinjax.hardware.kinova import KortexAnchorAdapter, degrees_to_joint_angles
+from joinjax.hardware.mujoco_sim import MujocoAnchor, MujocoComplement
+from joinjax.hardware.observe import observe_robots
+from joinjax.hardware.stretch import RealSenseCamera, StretchBodyAdapter, StretchTolerances
 
 __all__ = [
     "ARM_JOINTS",

@@ -1,0 +1,1 @@
+"""Tests of joinjax.hardware: the adapters against test doubles of the SDKs, execution, safety."""

@@ -1,1 +1,0 @@
-"""Tests of joinjax.robot: the adapters against test doubles of the SDKs, execution, safety."""
