@@ -15,6 +15,12 @@ grid, checks in order
 4. visibility: the head is aimed at p* (pan / tilt solved, within limits); p* must project
    inside the image (with a margin) and the line of sight must be clear of every obstacle and
    object but the target itself;
+5. drive: the base can get there from the complement's start pose: the candidate's position
+   lies in the start's connected component of the floor's rotation-safe free space
+   (`joinjax.free_space`, baked once per scene on the host, a traced [size, size] map here).
+   It runs last in the attribution, so its count is the number of poses that pass every
+   other filter but cannot be driven to (the cause of most of the simulated failures before it
+   existed: base poses between table legs or behind the wheelchair);
 
 and scores every candidate with S = w_d S_d + w_oee S_oee + w_obase S_obase (`joinjax.scores`).
 Infeasible candidates are masked (score -inf), never dropped; ``removed_by`` says which filter
@@ -34,11 +40,12 @@ import numpy as np
 from joinjax import scores
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance, segment_world_hit
 from joinjax.errors import JoinError
+from joinjax.free_space import FreeSpace, drivable_at, unrestricted
 from joinjax.robots import stretch3
 from joinjax.robots.ik import _solve_one
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
-FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility")
+FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility", "drive")
 
 FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
 ARM_GEOMS = ("col_lift", "col_arm_outer", "col_arm_inner", "col_arm_l0", "col_wrist_yaw", "col_wrist_yaw_bottom")
@@ -128,6 +135,7 @@ class BasePoseProblem:
     weights: jax.Array  # [3]
     q_nominal: jax.Array  # [nq] complement joint values for the joints Phase 2 does not solve
     camera: jax.Array  # [6] (fx, fy, cx, cy, width, height) of the head camera
+    free_space: FreeSpace  # the drivable map (`joinjax.free_space`); `unrestricted()` turns the filter off
 
 
 @jax.tree_util.register_dataclass
@@ -183,6 +191,18 @@ def stretch_model(robot) -> _Stretch:
         head_active=np.array([robot.joint_index(j) for j in HEAD_JOINTS]),
         reach=stretch3.reach_geometry(robot),
     )
+
+
+def footprint_sweep(robot, q=None) -> np.ndarray:
+    """Per footprint sphere (rho, z_lo, z_hi) of `joinjax.free_space.sweep_radii` at ``q``
+    (default the robot's home; the base joints are ignored): what the base sweeps turning in place."""
+    from joinjax.free_space import sweep_radii
+
+    foot = RobotSpheres.from_model(robot.mj_model, FOOTPRINT_GEOMS)
+    q = np.array(robot.home if q is None else q, np.float64)
+    q[list(stretch3.BASE)] = 0.0
+    p_bodies, R_bodies = robot.tree.poses(jnp.asarray(q, jnp.result_type(float)))
+    return sweep_radii(np.asarray(foot.world_spheres(p_bodies, R_bodies)), np.asarray(foot.radius))
 
 
 def grid_heading(T_world_anchor):
@@ -285,7 +305,10 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
     s_obase = scores.base_opposition_score(p_target, p_base, problem.T_world_anchor)
     s = scores.base_pose_score(s_d, s_oee, s_obase, problem.weights)
 
-    removed_by = jnp.where(~foot_ok, 1, jnp.where(~reach_ok, 2, jnp.where(~arm_ok, 3, jnp.where(~visible, 4, 0))))
+    drive_ok = drivable_at(problem.free_space, pose[:2])
+
+    removed_by = jnp.where(~foot_ok, 1, jnp.where(~reach_ok, 2, jnp.where(~arm_ok, 3, jnp.where(~visible, 4,
+                           jnp.where(~drive_ok, 5, 0)))))  # fmt: skip
     return CandidateEval(s, s_d, s_oee, s_obase, removed_by, q_view, ik.pos_err, d_foot, d_arm)
 
 
@@ -399,13 +422,16 @@ class BasePosePlanner:
 
 
 def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: CollisionWorld, q_nominal,
-                 weights=scores.DEFAULT_WEIGHTS, *, buckets=None, camera=None) -> BasePoseProblem:  # fmt: skip
+                 weights=scores.DEFAULT_WEIGHTS, *, buckets=None, camera=None,
+                 free_space: FreeSpace | None = None) -> BasePoseProblem:  # fmt: skip
     """Build a `BasePoseProblem` from host arrays, checking shapes (float dtype of JAX's default).
 
     ``world`` holds every obstacle and object; its `BODY_GROUPS` part becomes ``obstacles``.
     ``buckets = ((n_boxes, n_capsules), (n_body_boxes, n_body_capsules))`` pads both to fixed
     sizes (the planner's shape buckets); without it they keep their own sizes. ``camera`` is
     (fx, fy, cx, cy, width, height) or a `joinjax.camera.Intrinsics` (default: `BasePoseConfig`'s).
+    ``free_space``: the drivable map of the ``drive`` filter (`joinjax.free_space.build_free_space`);
+    None: `joinjax.free_space.unrestricted` (every pose drivable, the filter off).
     """
     if camera is None:
         camera = BasePoseConfig.camera
@@ -426,7 +452,17 @@ def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: Colli
         weights=arr(weights, (3,), "weights"),
         q_nominal=jnp.asarray(q_nominal, f),
         camera=arr(camera, (6,), "camera"),
+        free_space=_free_space(free_space if free_space is not None else unrestricted(), f),
     )
+
+
+def _free_space(free: FreeSpace, f) -> FreeSpace:
+    drivable = np.asarray(free.drivable)
+    if drivable.ndim != 2 or drivable.shape[0] != drivable.shape[1]:
+        from joinjax.errors import ShapeError
+
+        raise ShapeError(f"free_space.drivable must be a square [size, size] map, got {drivable.shape}")
+    return FreeSpace(jnp.asarray(drivable, bool), jnp.asarray(free.origin, f), jnp.asarray(free.resolution, f))
 
 
 def _checked(a, shape, name):

@@ -28,7 +28,27 @@ Filters, in order (``removed_by`` codes, see ``FILTERS``)
        base translating along its heading, ``base_x`` of the base frame, within +-0.3 m, as
        Stretch's own IK does with its virtual ``joint_mobile_base_translation``) and lift, arm,
        wrist yaw / pitch / roll, within joint limits, ``n_seeds`` seeds per candidate (seed 0 the
-       analytic wrist solution, the others wrist-yaw offsets), converged at 5 mm / 0.05 rad.
+       analytic wrist solution, the others wrist-yaw offsets), converged at 5 mm / 0.05 rad;
+    3. base collision: the base footprint (base, mast and head spheres, as Phase 2's footprint
+       filter) at q*, i.e. after the virtual base motion, against the body obstacles (the
+       virtual base-x may move the base up to 0.3 m from its Phase-2 pose, into a table leg);
+    4. rollout (``rollout`` on; off in the paper's JOIN, on in ``join_plus``): the task motion
+       (``GraspProblem.task_motion``: K world motions M_k of the grasp frame, T_ref,k = M_k T*,
+       from `joinjax.task_motion.TaskMotion.world_motions`, here in the base frame) is rolled
+       forward from q* by a weighted resolved rate over the IK's joints,
+           dq = W^-1 J^T (J W^-1 J^T + lambda I)^-1 e,   W = diag(``rollout_joint_cost``),
+       ``rollout_iterations`` steps per waypoint, clipped to the IK's bounds; a waypoint whose
+       tracking error stays above ``rollout_pos_tol`` / ``rollout_rot_tol`` (a joint ran out)
+       or whose base footprint meets the body obstacles ends the rollout. The candidate is
+       removed unless every main waypoint is reached; ``rollout_completion`` keeps the fraction
+       of main waypoints reached and ``rollout_base_travel`` the virtual base motion (m). The
+       runway sigma below is the paper's one-step, first-order version of this test.
+
+Effect of the base column on w_dir: with the default virtual base-x, J has the base's
+translation along its heading as a column, so ||J_p^T d_v|| counts the base's ability to move
+along d_v as much as the arm's: a grasp can score well for a linear task because the BASE would
+carry the motion, which the executor (and the real Stretch, whose base is slow and imprecise)
+makes expensive. ``virtual_joints = ()`` leaves the base out of the ranking and the IK.
 
 Ranking (paper eqs. (5)-(8), `joinjax.scores`), at each candidate's q*:
     J = [J_p; J_r] = Jacobian of link_grasp_center (LOCAL_WORLD_ALIGNED, i.e. base axes at the
@@ -36,8 +56,12 @@ Ranking (paper eqs. (5)-(8), `joinjax.scores`), at each candidate's q*:
         pitch, roll (6 columns by default; the base is part of the Stretch's manipulator);
     w_dir_v = ||J_p^T d_v||, w_dir_w = ||J_r^T d_w||, w_cmb = beta_v w_dir_v + beta_w w_dir_w;
     sigma = tanh(Delta_limit / t): qdot = J^T (J J^T + lambda^2 I)^-1 [beta_v d_v; beta_w d_w],
-        Delta_limit the first time a joint of J hits its limit; the virtual base joints have
-        none (the base can keep driving; their +-0.3 m only bounds the IK);
+        Delta_limit the first time a joint of J hits its limit; a virtual base joint's limits
+        are how far the base can travel along it from the Phase-2 pose before its footprint
+        meets a body obstacle (``base_runway``, sampled every ``base_runway_step`` within
+        ``virtual_limits``, the same for every candidate): a table leg 10 cm behind the base is
+        a joint limit 10 cm away. With ``base_runway`` off they have none (the base can keep
+        driving; the +-0.3 m only bounds the IK), as before;
     w_task = w_cmb * sigma; best = argmax over feasible candidates (infeasible: score -inf), ties
         within ``TIE_TOL`` broken toward the wrist roll nearest mid-range.
 
@@ -57,17 +81,21 @@ import jax.numpy as jnp
 import numpy as np
 
 from joinjax import geometry, scores
+from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
 from joinjax.errors import JoinError, ShapeError
+from joinjax.robots import stretch3
 from joinjax.robots.chain import quat_to_mat
-from joinjax.robots.ik import _solve_one
+from joinjax.robots.ik import _solve_one, so3_log
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
-FILTERS = ("feasible", "gripper_collision", "ik")
+FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "rollout")
 
 GRASP_FRAME = "link_grasp_center"
 ARM_JOINTS = ("joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll")
 BASE_JOINTS = ("base_x", "base_y", "base_yaw")
 GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
+#: the base, mast and head collision geoms (as Phase 2's footprint)
+FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
 
 #: finger joints of the URDF (joint_gripper_finger_left / _right origins) in link_grasp_center
 #: coordinates: the pivots the fingers open about, axes along the grasp frame's z (the MJCF
@@ -103,7 +131,13 @@ class GraspConfig:
     virtual_joints / virtual_limits: base joints of the base frame the IK may move, and their
     bounds (m or rad); ik_iterations, ik_damping, rot_weight (m/rad): DLS settings (see
     `joinjax.robots.ik`); pos_tol (m) / rot_tol (rad): convergence; runway_t (s): sigma's
-    time scale; runway_damping: lambda of the damped pseudo-inverse.
+    time scale; runway_damping: lambda of the damped pseudo-inverse; base_margin: clearance (m)
+    of the base footprint at q* and along the rollout; base_runway / base_runway_step: the
+    virtual joints' runway limits from the base's free travel (m, rad) sampled at this step
+    (module docstring, Ranking); rollout ...: the task-motion rollout
+    filter (module docstring, filter 4): on / off, waypoints K, resolved-rate iterations per
+    waypoint, per-joint cost (virtual joints then `ARM_JOINTS`; None: the robot's
+    `stretch3.TASK_JOINT_COST`), damping, tracking tolerances (m, rad).
     """
 
     n_directions: int = 64
@@ -123,6 +157,16 @@ class GraspConfig:
     rot_tol: float = 5e-2
     runway_t: float = scores.RUNWAY_T
     runway_damping: float = 1e-3
+    base_margin: float = 0.02
+    base_runway: bool = True
+    base_runway_step: float = 0.025
+    rollout: bool = False
+    rollout_steps: int = 32
+    rollout_iterations: int = 3
+    rollout_joint_cost: tuple[float, ...] | None = None
+    rollout_damping: float = 1e-4
+    rollout_pos_tol: float = 0.01
+    rollout_rot_tol: float = math.radians(3.0)
 
     def __post_init__(self):
         if min(self.n_directions, self.n_rolls, self.n_seeds, self.point_bucket) < 1:
@@ -139,6 +183,25 @@ class GraspConfig:
             raise ValueError(f"GraspConfig.virtual_limits need lower <= upper; got {self.virtual_limits}")
         if not 0.0 < self.open_width < 0.2 or self.collision_margin < 0:
             raise ValueError("GraspConfig: open_width must be in (0, 0.2) m and collision_margin >= 0")
+        if self.rollout_steps < 1 or self.rollout_iterations < 1:
+            raise ValueError("GraspConfig: rollout_steps and rollout_iterations must be >= 1")
+        n_active = len(self.virtual_joints) + len(ARM_JOINTS)
+        if self.rollout_joint_cost is not None and (
+            len(self.rollout_joint_cost) != n_active or min(self.rollout_joint_cost) <= 0
+        ):
+            raise ValueError(
+                f"GraspConfig.rollout_joint_cost needs {n_active} positive costs (virtual joints "
+                f"{self.virtual_joints} then {ARM_JOINTS}); got {self.rollout_joint_cost}"
+            )
+        if min(self.base_margin, self.rollout_damping, self.rollout_pos_tol, self.rollout_rot_tol) < 0:
+            raise ValueError("GraspConfig: base_margin, rollout_damping and the rollout tolerances must be >= 0")
+
+    @property
+    def joint_cost(self) -> tuple[float, ...]:
+        """The rollout's per-joint cost (virtual joints then `ARM_JOINTS`)."""
+        if self.rollout_joint_cost is not None:
+            return tuple(float(c) for c in self.rollout_joint_cost)
+        return tuple(stretch3.TASK_JOINT_COST[j] for j in self.virtual_joints + ARM_JOINTS)
 
     @property
     def n_candidates(self) -> int:
@@ -289,6 +352,9 @@ class GraspProblem:
     valid: jax.Array  # [P] bool
     base_pose: jax.Array  # [3] (x, y, theta) of B in the world (the Phase-2 result)
     q_nominal: jax.Array  # [nq] values of the joints Phase 3 does not solve (head); base / arm ignored
+    obstacles: CollisionWorld  # world frame: what the base footprint must clear (body obstacles)
+    task_motion: jax.Array  # [K, 4, 4] base-frame motions of the grasp frame (identity: none)
+    task_main: jax.Array  # [K] bool: waypoints of the main motion
 
 
 @jax.tree_util.register_dataclass
@@ -313,6 +379,9 @@ class GraspResult:
     w_task: jax.Array  # [K] w_cmb * sigma (for every candidate, feasible or not)
     score: jax.Array  # [K] w_task, -inf where infeasible
     removed_by: jax.Array  # [K] int32 index into FILTERS
+    base_clearance: jax.Array  # [K] m, base footprint at q* to the body obstacles
+    rollout_completion: jax.Array  # [K] fraction of the main waypoints reached (1 when the rollout is off)
+    rollout_base_travel: jax.Array  # [K] m of virtual base motion during the rollout
     best: jax.Array  # [] index of the selected grasp
     feasible_count: jax.Array  # []
 
@@ -344,6 +413,8 @@ class _StretchGrasp:
     upper: np.ndarray
     runway_lower: np.ndarray  # [n_active] limits the runway sees (virtual joints unlimited)
     runway_upper: np.ndarray
+    footprint: RobotSpheres | None = None  # base / mast / head spheres (filters 3 and 4)
+    joint_cost: tuple = ()  # rollout cost of each active joint
     base_idx: tuple = field(default=(0, 1, 2))
     yaw_idx: int = 5
     pitch_idx: int = 6
@@ -373,6 +444,8 @@ def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> _StretchGrasp:
         upper=upper,
         runway_lower=rl,
         runway_upper=ru,
+        footprint=RobotSpheres.from_model(robot.mj_model, FOOTPRINT_GEOMS),
+        joint_cost=cfg.joint_cost,
         base_idx=tuple(idx[j] for j in BASE_JOINTS),
         yaw_idx=idx["joint_wrist_yaw"],
         pitch_idx=idx["joint_wrist_pitch"],
@@ -477,9 +550,12 @@ def _unit_or_zero(d):
 # ----------------------------------------------------------------------------- the kernel
 
 
-def _evaluate_candidate(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi):
+def _evaluate_candidate(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi,
+                        runway_lower=None, runway_upper=None):  # fmt: skip
     p_target = problem.p_base_target
     dtype = p_target.dtype
+    runway_lower = jnp.asarray(model.runway_lower, dtype) if runway_lower is None else runway_lower
+    runway_upper = jnp.asarray(model.runway_upper, dtype) if runway_upper is None else runway_upper
 
     # 1. gripper against the point cloud
     n_col = gripper_collision(model.gripper, cfg.collision_margin, R_target, p_target, problem.points, problem.valid)
@@ -500,14 +576,112 @@ def _evaluate_candidate(model: _StretchGrasp, cfg: GraspConfig, problem: GraspPr
         _unit_or_zero(problem.d_base_linear),
         _unit_or_zero(problem.d_base_angular),
         problem.betas.astype(dtype),
-        jnp.asarray(model.runway_lower, dtype),
-        jnp.asarray(model.runway_upper, dtype),
+        runway_lower,
+        runway_upper,
         t=cfg.runway_t,
         damping=cfg.runway_damping,
     )
 
-    removed_by = jnp.where(collision, 1, jnp.where(~converged, 2, 0)).astype(jnp.int32)
-    return n_col, collision, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task, removed_by
+    # 3. the base at q* (the virtual base motion included)
+    d_base = base_clearance(model, problem, q)
+    base_ok = d_base > cfg.base_margin
+
+    # 4. the task motion, rolled forward from q*
+    if cfg.rollout:
+        completion, travel = rollout(model, cfg, problem, q)
+        rollout_ok = completion >= 1.0 - 1e-6
+    else:
+        completion, travel, rollout_ok = jnp.ones((), dtype), jnp.zeros((), dtype), jnp.ones((), bool)
+
+    removed_by = jnp.where(collision, 1, jnp.where(~converged, 2, jnp.where(~base_ok, 3, jnp.where(~rollout_ok, 4, 0))))
+    return (n_col, collision, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task,
+            removed_by.astype(jnp.int32), d_base, completion, travel)  # fmt: skip
+
+
+def base_travel_limits(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_base):
+    """([n_virtual], [n_virtual]) the free interval of each virtual base joint around 0 (others at
+    0): sampled every ``base_runway_step`` within ``virtual_limits``; the bound is the nearest
+    sample on each side whose footprint clearance is <= ``base_margin`` (or the virtual limit)."""
+    dtype = q_base.dtype
+    lows, highs = [], []
+    for j, (lo, hi) in enumerate(cfg.virtual_limits):
+        n = max(2, int(math.ceil((hi - lo) / cfg.base_runway_step)) + 1)
+        v = jnp.linspace(lo, hi, n, dtype=dtype)
+        idx = model.active[j]
+        d = jax.vmap(lambda x: base_clearance(model, problem, q_base.at[idx].set(x)))(v)
+        blocked = d <= cfg.base_margin
+        lows.append(jnp.max(jnp.where(blocked & (v < 0), v, lo)))
+        highs.append(jnp.min(jnp.where(blocked & (v > 0), v, hi)))
+    return jnp.stack(lows), jnp.stack(highs)
+
+
+def _world_q(model: _StretchGrasp, problem: GraspProblem, q_b):
+    """The world configuration of a base-frame one (base joints composed with the Phase-2 pose)."""
+    bi = jnp.asarray(model.base_idx)
+    return q_b.at[bi].set(geometry.compose_planar(problem.base_pose.astype(q_b.dtype), q_b[bi]))
+
+
+def base_clearance(model: _StretchGrasp, problem: GraspProblem, q_b):
+    """Signed clearance (m) of the base footprint at the base-frame configuration ``q_b`` to the
+    body obstacles (world frame), one candidate."""
+    q_w = _world_q(model, problem, q_b)
+    p_bodies, R_bodies = model.robot.tree.poses(q_w)
+    fp = model.footprint
+    d, _ = robot_world_distance(fp.world_spheres(p_bodies, R_bodies), jnp.asarray(fp.radius, q_b.dtype), problem.obstacles)
+    return d
+
+
+def rollout(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_star):
+    """(completion, base travel) of the task motion rolled forward from ``q_star`` (base frame),
+    one candidate; filter 4 of the module docstring.
+
+        T_ref,k = M_k T(q*);  e = [p_ref - p; log(R_ref R^T)];
+        dq_a = W^-1 J_a^T (J_a W^-1 J_a^T + lambda I)^-1 e,  q <- clip(q + dq_a)
+
+    A waypoint counts when, after ``rollout_iterations`` steps, |e_p| <= ``rollout_pos_tol``,
+    |e_r| <= ``rollout_rot_tol`` and the base footprint clears the body obstacles by
+    ``base_margin``; the first waypoint that does not count ends the rollout.
+    """
+    dtype = q_star.dtype
+    kernel = model.robot.chain(GRASP_FRAME).fk_jacobian
+    active = jnp.asarray(model.active)
+    lower, upper = jnp.asarray(model.lower, dtype), jnp.asarray(model.upper, dtype)
+    w_inv = 1.0 / jnp.asarray(model.joint_cost, dtype)
+    n_virtual = len(cfg.virtual_joints)
+    p0, R0, _ = kernel(q_star)
+    T0 = geometry.se3(R0, p0)
+    eye6 = jnp.eye(6, dtype=dtype)
+
+    def error(q, T_ref):
+        p, R, J = kernel(q)
+        return jnp.concatenate([T_ref[:3, 3] - p, so3_log(T_ref[:3, :3] @ R.T)]), J
+
+    def waypoint(carry, xs):
+        q, alive, n_main, travel = carry
+        M, is_main = xs
+        T_ref = M.astype(dtype) @ T0
+
+        def iterate(_, q):
+            e, J = error(q, T_ref)
+            Ja = J[:, active]
+            dq = w_inv * (Ja.T @ jnp.linalg.solve((Ja * w_inv) @ Ja.T + cfg.rollout_damping * eye6, e))
+            return jnp.clip(q.at[active].add(dq), lower, upper)
+
+        q_new = jax.lax.fori_loop(0, cfg.rollout_iterations, iterate, q)
+        e, _ = error(q_new, T_ref)
+        tracked = (jnp.linalg.norm(e[:3]) <= cfg.rollout_pos_tol) & (jnp.linalg.norm(e[3:]) <= cfg.rollout_rot_tol)
+        clear = base_clearance(model, problem, q_new) > cfg.base_margin
+        alive_new = alive & tracked & clear
+        moved = jnp.sum(jnp.abs(q_new[active[:n_virtual]] - q[active[:n_virtual]])) if n_virtual else jnp.zeros((), dtype)
+        travel = travel + jnp.where(alive_new, moved, 0.0)
+        n_main = n_main + (alive_new & is_main)
+        return (jnp.where(alive_new, q_new, q), alive_new, n_main, travel), None
+
+    init = (q_star, jnp.ones((), bool), jnp.zeros((), jnp.int32), jnp.zeros((), dtype))
+    (_, _, n_main, travel), _ = jax.lax.scan(waypoint, init, (problem.task_motion, problem.task_main))
+    total = jnp.sum(problem.task_main)
+    completion = jnp.where(total > 0, n_main / jnp.maximum(total, 1), 1.0).astype(dtype)
+    return completion, travel
 
 
 def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -> GraspResult:
@@ -516,8 +690,13 @@ def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -
     R, a, phi = grasp_candidates(problem.p_base_target, cfg)
     bi = jnp.asarray(model.base_idx)
     q_base = problem.q_nominal.astype(dtype).at[bi].set(0.0)
-    out = jax.vmap(lambda R_k, a_k, phi_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k))(R, a, phi)
-    n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by = out
+    rl, ru = jnp.asarray(model.runway_lower, dtype), jnp.asarray(model.runway_upper, dtype)
+    n_virtual = len(cfg.virtual_joints)
+    if cfg.base_runway and n_virtual:
+        lo, hi = base_travel_limits(model, cfg, problem, q_base)
+        rl, ru = rl.at[:n_virtual].set(lo), ru.at[:n_virtual].set(hi)
+    out = jax.vmap(lambda R_k, a_k, phi_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru))(R, a, phi)
+    n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by, d_base, done, travel = out
     q_world = q_b.at[:, bi].set(geometry.compose_planar(problem.base_pose.astype(dtype), q_b[:, bi]))
     feasible = removed_by == 0
     score = jnp.where(feasible, w_task, -jnp.inf)
@@ -533,7 +712,8 @@ def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -
         approach=a, roll=phi, n_colliding=n_col, collision=collision, ik_converged=converged,
         pos_err=pos_err, rot_err=rot_err, q_star=q_world, q_star_base=q_b,
         w_dir_v=w_v, w_dir_w=w_w, w_cmb=w_cmb, sigma=sigma, w_task=w_task, score=score,
-        removed_by=removed_by, best=best, feasible_count=jnp.sum(feasible),
+        removed_by=removed_by, base_clearance=d_base, rollout_completion=done, rollout_base_travel=travel,
+        best=best, feasible_count=jnp.sum(feasible),
     )  # fmt: skip
 
 
@@ -598,14 +778,19 @@ class GraspPlanner:
         return result
 
     def make_problem(self, p_base_target, d_base_linear, d_base_angular, points, *, motion_type: str | None = None,
-                     betas=None, valid=None, base_pose=(0.0, 0.0, 0.0), q_nominal=None) -> GraspProblem:  # fmt: skip
+                     betas=None, valid=None, base_pose=(0.0, 0.0, 0.0), q_nominal=None, obstacles=None,
+                     task_motion=None, task_main=None) -> GraspProblem:  # fmt: skip
         """A `GraspProblem` from host arrays, checked (float dtype of JAX's default).
 
         Give ``motion_type`` (a key of `scores.MOTION_BETAS`) or ``betas`` (beta_v, beta_w). A
         direction whose beta is > 0 must be finite and non-zero (else `AnnotationError` naming
         it); it is normalised; one whose beta is 0 may be anything and is zeroed. ``points``
         [P, 3] (base frame; ``valid`` [P] optional) are cropped to the gripper's reach around
-        p3* and padded / subsampled to ``point_bucket`` (`pad_points`).
+        p3* and padded / subsampled to ``point_bucket`` (`pad_points`). ``obstacles``: a
+        `CollisionWorld` (world frame) the base footprint must clear (default: none), padded
+        by the caller to a fixed bucket; ``task_motion`` [K, 4, 4] base-frame motions of the
+        grasp frame with ``task_main`` [K] (default: identity waypoints, all main), K =
+        ``rollout_steps``.
         """
         from joinjax.vlm.errors import AnnotationError
 
@@ -636,6 +821,9 @@ class GraspPlanner:
         margin = self.cfg.collision_margin * math.sqrt(3.0)
         pts, ok = pad_points(pts, self.cfg.point_bucket, center=p, radius=self.model.gripper.radius + margin)
         q_nominal = self.robot.home if q_nominal is None else q_nominal
+        K = self.cfg.rollout_steps
+        if task_motion is None:
+            task_motion = np.broadcast_to(np.eye(4), (K, 4, 4))
         return GraspProblem(
             p_base_target=jnp.asarray(p, f),
             d_base_linear=jnp.asarray(dirs[0], f),
@@ -645,7 +833,14 @@ class GraspPlanner:
             valid=jnp.asarray(ok),
             base_pose=jnp.asarray(_checked(np.asarray(base_pose, np.float64), (3,), "base_pose"), f),
             q_nominal=jnp.asarray(_checked(np.asarray(q_nominal, np.float64), (self.robot.nq,), "q_nominal"), f),
+            obstacles=_cast_world(CollisionWorld.empty().padded(1, 1) if obstacles is None else obstacles, f),
+            task_motion=jnp.asarray(_checked(np.asarray(task_motion, np.float64), (K, 4, 4), "task_motion"), f),
+            task_main=jnp.asarray(np.ones(K, bool) if task_main is None else np.asarray(task_main, bool).reshape(K)),
         )
+
+
+def _cast_world(world: CollisionWorld, f) -> CollisionWorld:
+    return jax.tree.map(lambda a: jnp.asarray(a, f) if np.issubdtype(np.asarray(a).dtype, np.floating) else jnp.asarray(a), world)
 
 
 def _checked(a, shape, name):

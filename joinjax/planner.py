@@ -31,7 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from joinjax import camera, geometry
-from joinjax.base_pose import BasePoseConfig, BasePosePlanner, BasePoseResult, make_problem
+from joinjax import free_space as fs
+from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
@@ -46,11 +47,13 @@ class PlannerConfig:
     n_body_capsules: bucket of its `base_pose.BODY_GROUPS` part (footprint and arm checks);
     worlds are padded to them, and a larger world is an error that names these fields;
     depth_window: the deprojection median window (pixels);
-    tool_offset: the anchor gripper's TCP beyond pinch_site (m), see `joinjax.robots.kinova_gen3`.
+    tool_offset: the anchor gripper's TCP beyond pinch_site (m), see `joinjax.robots.kinova_gen3`;
+    free_space: the floor map of Phase 2's ``drive`` filter (`joinjax.free_space.FreeSpaceConfig`).
     """
 
     base_pose: BasePoseConfig = field(default_factory=BasePoseConfig)
     grasp: GraspConfig = field(default_factory=GraspConfig)
+    free_space: fs.FreeSpaceConfig = field(default_factory=fs.FreeSpaceConfig)
     n_boxes: int = 96
     n_capsules: int = 32
     n_body_boxes: int = 32
@@ -65,11 +68,14 @@ class PlannerConfig:
         _no_unknown(d, PlannerConfig, "planner")
         base = dict(d.pop("base_pose", None) or {})
         grasp = dict(d.pop("grasp", None) or {})
+        free = dict(d.pop("free_space", None) or {})
         _no_unknown(base, BasePoseConfig, "planner.base_pose")
         _no_unknown(grasp, GraspConfig, "planner.grasp")
+        _no_unknown(free, fs.FreeSpaceConfig, "planner.free_space")
         base = {k: _tuples(v) for k, v in base.items()}
         grasp = {k: _tuples(v) for k, v in grasp.items()}
-        return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp), **d)
+        return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp),
+                             free_space=fs.FreeSpaceConfig(**free), **d)  # fmt: skip
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -98,6 +104,8 @@ class DriveResult:
     base_pose_world: np.ndarray  # [3]
     q_view: np.ndarray  # [nq] reach configuration, head aimed at p*
     timings: dict[str, float]
+    free_space: fs.FreeSpace | None = None  # the drivable map of the drive filter (host arrays)
+    obstacles: CollisionWorld | None = None  # the body obstacles (padded), for Phase 3's base checks
 
     @property
     def q_look(self) -> np.ndarray:
@@ -115,6 +123,8 @@ class JoinPlanner:
         self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
         self.phase3 = GraspPlanner(self.complement, self.config.grasp)
         self._anchor_tcp = jax.jit(lambda q: self.anchor.fk(q, "tcp"))
+        self.sweep = footprint_sweep(self.complement)  # what the base sweeps turning in place
+        self._free_cache: tuple | None = None
 
     @property
     def compile_count(self) -> int:
@@ -127,10 +137,11 @@ class JoinPlanner:
         f = jnp.result_type(float)
         c = self.config
         problem = make_problem([1.0, 0.0, 0.8], [1.2, 0.2, 0.8], np.eye(4), CollisionWorld.empty(), self.complement.home,
-                               buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)))  # fmt: skip
+                               buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)),
+                               free_space=fs.unrestricted(c.free_space.size))  # fmt: skip
         jax.block_until_ready(self.phase2.solve(problem))
         grasp = self.phase3.make_problem([0.0, -0.6, 0.8], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], np.zeros((0, 3)),
-                                         betas=(0.5, 0.5), q_nominal=self.complement.home)  # fmt: skip
+                                         betas=(0.5, 0.5), q_nominal=self.complement.home, obstacles=problem.obstacles)  # fmt: skip
         jax.block_until_ready(self.phase3.solve(grasp))
         jax.block_until_ready(self._anchor_tcp(jnp.zeros(7, f)))
         return self
@@ -150,29 +161,49 @@ class JoinPlanner:
         p_anchor_tcp, _ = self._anchor_tcp(jnp.asarray(obs.q_anchor, jnp.result_type(float)))
         return obs.T_world_anchor_base[:3, :3] @ np.asarray(p_anchor_tcp, np.float64) + obs.T_world_anchor_base[:3, 3]
 
+    def free_space(self, obstacles: CollisionWorld, start_xy, p_world_target) -> fs.FreeSpace:
+        """The drivable map for the body obstacles of ``obstacles`` from ``start_xy`` (cached: the
+        same obstacles and start reuse it while it covers the candidate grid around the target)."""
+        body = obstacles.select(*BODY_GROUPS)
+        key = (hash(tuple(np.asarray(a).tobytes() for a in jax.tree.leaves(body))), np.asarray(start_xy, np.float64).tobytes())
+        ext = self.config.base_pose.extent
+        if self._free_cache is not None and self._free_cache[0] == key and fs.covers(self._free_cache[1], p_world_target[:2], ext):
+            return self._free_cache[1]
+        free = fs.build_free_space(body, self.sweep, start_xy, self.config.free_space, region_xy=p_world_target[:2], extent=ext)
+        self._free_cache = (key, free)
+        return free
+
     # ------------------------------------------------------------------ phases
-    def drive(self, obs, *, obstacles: CollisionWorld, annotator, weights=None) -> DriveResult:
-        """Phases 1 and 2 on the wide view ``obs``."""
+    def drive(self, obs, *, obstacles: CollisionWorld, annotator, weights=None,
+              free_space: fs.FreeSpace | None = None) -> DriveResult:  # fmt: skip
+        """Phases 1 and 2 on the wide view ``obs``. The ``drive`` filter's map is built from
+        ``obstacles`` and the complement's base position in ``obs`` unless ``free_space`` is given."""
         t0 = time.perf_counter()
         annotation = annotator.annotate(obs.rgb, obs.task)
         p_world_target, d_lin, d_ang = self.locate(obs, annotation)
         t1 = time.perf_counter()
         c = self.config
+        if free_space is None:
+            free_space = self.free_space(obstacles, obs.q_complement[:2], p_world_target)
         problem = make_problem(
             p_world_target, self.anchor_tool_point(obs), obs.T_world_anchor_base, obstacles, obs.q_complement,
             weights=c.base_pose.weights if weights is None else weights,
             buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)), camera=obs.intrinsics,
+            free_space=free_space,
         )  # fmt: skip
         base = jax.device_get(self.phase2.plan(problem))
         t2 = time.perf_counter()
         return DriveResult(
             annotation=annotation, p_world_target=p_world_target, d_world_linear=d_lin, d_world_angular=d_ang,
             base=base, base_pose_world=np.asarray(base.best_pose, np.float64), q_view=np.asarray(base.best_q, np.float64),
-            timings={"phase1": t1 - t0, "phase2": t2 - t1},
+            timings={"phase1": t1 - t0, "phase2": t2 - t1}, free_space=free_space, obstacles=problem.obstacles,
         )  # fmt: skip
 
-    def grasp(self, close_obs, drive: DriveResult, *, annotator) -> Plan:
-        """Phase 3 on the close-range view taken at the Phase-2 pose."""
+    def grasp(self, close_obs, drive: DriveResult, *, annotator, task_motion=None) -> Plan:
+        """Phase 3 on the close-range view taken at the Phase-2 pose. ``task_motion`` (a
+        `joinjax.task_motion.TaskMotion`, world frame) feeds the rollout filter when
+        ``grasp.rollout`` is on; None: the default motion of the annotation's motion type and
+        directions (`TaskMotion.from_annotation`)."""
         t0 = time.perf_counter()
         ann = drive.annotation
         refined = annotator.annotate(close_obs.rgb, close_obs.task, refine_description=ann.target_description)
@@ -186,25 +217,40 @@ class JoinPlanner:
         to_base = lambda d: None if d is None else R_wb.T @ d  # noqa: E731
         points_base = (cloud_world(close_obs) - t_wb) @ R_wb
         t1 = time.perf_counter()
+        motion_type = str(ann.motion_type.value if hasattr(ann.motion_type, "value") else ann.motion_type)
+        M_base, main = self._task_waypoints(task_motion, motion_type, drive, p_world_refined, T_world_base)
         problem = self.phase3.make_problem(
             p_base_target, to_base(drive.d_world_linear), to_base(drive.d_world_angular), points_base,
-            motion_type=str(ann.motion_type.value if hasattr(ann.motion_type, "value") else ann.motion_type),
-            base_pose=base_pose, q_nominal=drive.q_view,
+            motion_type=motion_type, base_pose=base_pose, q_nominal=drive.q_view, obstacles=drive.obstacles,
+            task_motion=M_base, task_main=main,
         )  # fmt: skip
         result = jax.device_get(self.phase3.plan(problem))
         t2 = time.perf_counter()
         return self._assemble(close_obs, drive, refined, p_world_refined, result, T_world_base,
                               {**drive.timings, "phase3_annotate": t1 - t0, "phase3": t2 - t1})  # fmt: skip
 
+    def _task_waypoints(self, task_motion, motion_type, drive: DriveResult, p_world_grasp, T_world_base):
+        """The rollout's K waypoint motions in the base frame (M_B = T_BW M_W T_WB) and the main mask;
+        (None, None) when the rollout is off."""
+        if not self.config.grasp.rollout:
+            return None, None
+        from joinjax.task_motion import TaskMotion
+
+        if task_motion is None:
+            task_motion = TaskMotion.from_annotation(motion_type, drive.d_world_linear, drive.d_world_angular)
+        M_world, main = task_motion.world_motions(self.config.grasp.rollout_steps, np.asarray(p_world_grasp, np.float64))
+        T_base_world = np.linalg.inv(T_world_base)
+        return T_base_world @ np.asarray(M_world, np.float64) @ T_world_base, np.asarray(main, bool)
+
     def plan(self, obs, *, obstacles: CollisionWorld, close_view: Callable[[np.ndarray], object], annotator,
-             weights=None) -> Plan:  # fmt: skip
+             weights=None, free_space: fs.FreeSpace | None = None, task_motion=None) -> Plan:  # fmt: skip
         """All three phases: ``close_view(q)`` must return the Observation at configuration ``q``
         (`DriveResult.q_look`: drive there, stow the arm and look on a robot; render in simulation)."""
-        drive = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights)
+        drive = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights, free_space=free_space)
         t0 = time.perf_counter()
         close = close_view(drive.q_look)
         drive = replace(drive, timings={**drive.timings, "close_view": time.perf_counter() - t0})
-        return self.grasp(close, drive, annotator=annotator)
+        return self.grasp(close, drive, annotator=annotator, task_motion=task_motion)
 
     def _assemble(self, close_obs, drive: DriveResult, refined, p_world_refined, g: GraspResult, T_world_base,
                   timings) -> Plan:  # fmt: skip
@@ -216,6 +262,7 @@ class JoinPlanner:
             "S": float(b.score[i]), "S_d": float(b.s_d[i]), "S_oee": float(b.s_oee[i]), "S_obase": float(b.s_obase[i]),
             "w_dir_v": float(g.w_dir_v[k]), "w_dir_w": float(g.w_dir_w[k]), "w_cmb": float(g.w_cmb[k]),
             "sigma": float(g.sigma[k]), "w_task": float(g.w_task[k]),
+            "rollout_completion": float(g.rollout_completion[k]), "rollout_base_travel": float(g.rollout_base_travel[k]),
         }  # fmt: skip
         timings = {**timings, "total": sum(timings.values())}
         return Plan(
@@ -228,7 +275,7 @@ class JoinPlanner:
             approach_world=T_world_base[:3, :3] @ np.asarray(g.approach[k], np.float64), scores=scores,
             counts={"phase2": b.counts(), "phase3": g.counts()}, timings=timings,
             joint_names=self.complement.joint_names,
-            extras={"base": b, "grasp": g, "annotation": ann, "refined_annotation": refined},
+            extras={"base": b, "grasp": g, "annotation": ann, "refined_annotation": refined, "free_space": drive.free_space},
         )  # fmt: skip
 
 
@@ -253,12 +300,12 @@ def cloud_world(obs) -> np.ndarray:
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]
 
 
-def plan_scene(world, planner: JoinPlanner | None = None, annotator=None, weights=None) -> Plan:
+def plan_scene(world, planner: JoinPlanner | None = None, annotator=None, weights=None, task_motion=None) -> Plan:
     """Plan a simulated scene (`joinjax.scene.World`) end to end with its oracle by default."""
     from joinjax.scene import OracleAnnotator
 
     planner = planner or JoinPlanner()
     annotator = annotator or OracleAnnotator(world)
     return planner.plan(world.observe(), obstacles=world.collision_world(include_target=True),
-                        close_view=world.observe, annotator=annotator, weights=weights)  # fmt: skip
+                        close_view=world.observe, annotator=annotator, weights=weights, task_motion=task_motion)  # fmt: skip
 

@@ -5,11 +5,13 @@ every stage is checked against the scene, `joinjax.evaluation.sim`):
 
 1. drive (`drive`): at the summon pose the lift rises to the travel height (the pre-grasp
    height, or higher so the grasp centre is ``travel_clearance`` (0.25 m) above the table top),
-   then the base drives to the Phase-2 pose along a rotate / translate / rotate path, every
-   2 cm and 2 degrees checked (the target included). If the straight path collides, docking
-   paths (via a pose 0.5 m behind or ahead of the goal on its heading line, the last leg driven
-   along the heading), then two-leg paths via points of a 0.25 m grid around the goal are
-   tried, shortest first.
+   then the base drives to the Phase-2 pose along the shortest path through the floor's
+   rotation-safe free space (`joinjax.free_space`, built from the scene's body obstacles
+   once per simulator, the same map as Phase 2's ``drive`` filter): turn to face each
+   waypoint, translate, and at the goal turn in place to its heading; every 2 cm and 2
+   degrees is checked against the whole scene (the target included). A goal outside the
+   start's free component, or a path that collides (the raised arm meeting something the map
+   leaves out), fails the drive.
 2. reach: the wrist turns to q*'s angles (arm retracted), the arm extends and the base
    translates along its heading to the pre-grasp configuration q_pre (still at the travel
    height), then the lift moves to q_pre's. q_pre is ``standoff`` back from the grasp along
@@ -23,9 +25,12 @@ every stage is checked against the scene, `joinjax.evaluation.sim`):
    if within ``contact_tol`` (2 cm); it must be the scene's target part. The gripper closes;
    the carried geoms (`joinjax.evaluation.tasks`) follow the grasp frame.
 5. task motion: resolved-rate tracking of the task program (`joinjax.evaluation.tasks`), step
-   by step (5 mm / 1.5 degrees): q <- q + J^T (J J^T + damping I)^-1 e (three iterations a
-   step), J the grasp frame's Jacobian over base forward, lift, arm, wrist yaw, pitch and roll,
-   clipped to the joint limits; a step whose tracking error stays above ``track_pos_tol`` /
+   by step (5 mm / 1.5 degrees), weighted as the Stretch's own IK weighs its joints:
+   q <- q + W^-1 J^T (J W^-1 J^T + damping I)^-1 e (three iterations a step), J the grasp
+   frame's Jacobian over base forward, lift, arm, wrist yaw, pitch and roll, W =
+   diag(``joint_cost``) (default `joinjax.robots.stretch3.TASK_JOINT_COST`: the base's
+   translation 10, lift and arm 1, wrist 0.5), clipped to the joint limits; the base's travel
+   during the task is recorded (``task_base_travel``); a step whose tracking error stays above ``track_pos_tol`` /
    ``track_rot_tol`` means a joint ran out (a limit, or a singularity); a rotation task then
    regrasps (`joinjax.evaluation.tasks`), any other task stops there.
 
@@ -41,6 +46,8 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from joinjax import free_space as fs
+from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
 from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
 from joinjax.evaluation.tasks import Segment, TaskConfig, TaskSpec, build_task, task_kind
@@ -77,19 +84,26 @@ class ExecutionConfig:
     max_regrasps: int = 12
     min_regrasp_gain_deg: float = 10.0
     travel_clearance: float = 0.25  # m: the grasp centre above the table top while travelling
-    dock_distance: float = 0.5
-    via_grid: float = 0.25
-    via_extent: float = 1.5
-    max_via_paths: int = 40
+    #: cost of base forward, lift, arm, wrist yaw, pitch, roll in the task's resolved rate
+    joint_cost: tuple[float, ...] = tuple(stretch3.TASK_JOINT_COST[j] for j in (
+        "base_x", "joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll"))  # fmt: skip
+    free_space: fs.FreeSpaceConfig = dataclasses.field(default_factory=fs.FreeSpaceConfig)
     task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
+
+    def __post_init__(self):
+        if len(self.joint_cost) != 6 or min(self.joint_cost) <= 0:
+            raise ValueError(f"ExecutionConfig.joint_cost needs 6 positive costs (base forward, lift, arm, wrist "
+                             f"yaw, pitch, roll); got {self.joint_cost}")  # fmt: skip
 
     @staticmethod
     def from_dict(d: dict | None) -> "ExecutionConfig":
         d = dict(d or {})
         task = TaskConfig(**dict(d.pop("task", None) or {}))
-        if "standoffs" in d:
-            d["standoffs"] = tuple(float(x) for x in d["standoffs"])
-        return ExecutionConfig(task=task, **d)
+        free = fs.FreeSpaceConfig(**dict(d.pop("free_space", None) or {}))
+        for key in ("standoffs", "joint_cost"):
+            if key in d:
+                d[key] = tuple(float(x) for x in d[key])
+        return ExecutionConfig(task=task, free_space=free, **d)
 
 
 @dataclasses.dataclass
@@ -119,6 +133,7 @@ class ExecutionResult:
     drive_kind: str = ""
     drive_length: float = float("nan")
     task_kind: str = ""
+    task_base_travel: float = 0.0  # m the base moved during the task motion
     steps: int = 0
 
     def as_row(self, prefix: str = "") -> dict:
@@ -192,35 +207,38 @@ def _base_path(q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig)
     return qs, length
 
 
+def free_space_of(sim: KinematicSim, start_xy, cfg: ExecutionConfig = ExecutionConfig()) -> fs.FreeSpace:
+    """The floor's free space of the simulated scene from ``start_xy`` (cached on ``sim``)."""
+    key = (np.asarray(start_xy, np.float64).round(6).tobytes(), cfg.free_space)
+    cached = getattr(sim, "_free_space", None)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    from joinjax.base_pose import BODY_GROUPS, footprint_sweep
+    from joinjax.robots import load_robot
+
+    body = sim.world.collision_world(include_target=True).select(*BODY_GROUPS)
+    free = fs.build_free_space(body, footprint_sweep(load_robot("stretch3")), start_xy, cfg.free_space)
+    sim._free_space = (key, free)
+    return free
+
+
 def drive(sim: KinematicSim, q_start: np.ndarray, base_goal, cfg: ExecutionConfig = ExecutionConfig()) -> DriveResult:
     """Drive the stowed complement from ``q_start`` to ``base_goal`` (x, y, theta) (see stage 1)."""
     q_start = np.asarray(q_start, np.float64).copy()
     gx, gy, gth = (float(v) for v in base_goal)
-    h = np.array([math.cos(gth), math.sin(gth)])
-    candidates = [("straight", [(gx, gy)])]
-    for sgn in (-1.0, 1.0):
-        pre = np.array([gx, gy]) + sgn * cfg.dock_distance * h
-        candidates.append(("dock", [tuple(pre), (gx, gy)]))
-    # two-leg paths via grid points (then docking), shortest first
-    r = np.arange(-cfg.via_extent, cfg.via_extent + 1e-9, cfg.via_grid)
-    vias = np.stack(np.meshgrid(r + gx, r + gy), -1).reshape(-1, 2)
-    start = q_start[:2]
-    cost = np.linalg.norm(vias - start, axis=1) + np.linalg.norm(vias - [gx, gy], axis=1)
-    for k in np.argsort(cost)[: cfg.max_via_paths]:
-        candidates.append(("via", [tuple(vias[k]), (gx, gy)]))
-    last = ""
-    for kind, waypoints in candidates:
-        qs, length = _base_path(q_start, waypoints, gth, cfg)
-        ok, _, contact = _follow(sim, qs)
-        if ok:
-            q_end = qs[-1] if qs else q_start
-            q_end = q_end.copy()
-            q_end[BASE_X], q_end[BASE_Y], q_end[BASE_YAW] = gx, gy, gth
-            sim.set_q(q_end)
-            return DriveResult(True, q_end, kind, length)
-        last = last or contact
-    sim.set_q(q_start)
-    return DriveResult(False, q_start, "", float("nan"), f"no collision-free drive path ({len(candidates)} tried; straight: {last})")
+    try:
+        waypoints = fs.shortest_path(free_space_of(sim, q_start[:2], cfg), q_start[:2], (gx, gy))
+    except fs.NoDrivePath as err:
+        return DriveResult(False, q_start, "", float("nan"), f"no drive path: {err}")
+    qs, length = _base_path(q_start, [tuple(w) for w in waypoints], gth, cfg)
+    ok, _, contact = _follow(sim, qs)
+    if not ok:
+        sim.set_q(q_start)
+        return DriveResult(False, q_start, "", float("nan"), f"the free-space path collides: {contact}")
+    q_end = (qs[-1] if qs else q_start).copy()
+    q_end[BASE_X], q_end[BASE_Y], q_end[BASE_YAW] = gx, gy, gth
+    sim.set_q(q_end)
+    return DriveResult(True, q_end, "path", length)
 
 
 # ----------------------------------------------------------------------------- grasp
@@ -288,6 +306,7 @@ def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
 def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float, str, str, int]:
     """Track ``seg`` from the current pose: (fraction done, "done" | "limit" | "collision", contact, steps)."""
     T0 = sim.T_world_grasp()
+    w_inv = 1.0 / np.asarray(cfg.joint_cost, np.float64)
     n = max(1, int(math.ceil(max(seg.length / cfg.task_step, seg.rotation / math.radians(cfg.task_angle_step_deg)))))
     rot_tol = math.radians(cfg.track_rot_tol_deg)
     for k in range(1, n + 1):
@@ -297,10 +316,11 @@ def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float
         for _ in range(3):
             e = _pose_error(T_ref, sim.T_world_grasp())
             J = _active_jacobian(sim)
-            dq = J.T @ np.linalg.solve(J @ J.T + cfg.damping * np.eye(6), e)
+            dq = w_inv * (J.T @ np.linalg.solve((J * w_inv) @ J.T + cfg.damping * np.eye(6), e))
             q = _apply(sim, q, dq)
             sim.set_q(q)
         e = _pose_error(T_ref, sim.T_world_grasp())
+        sim.base_travel = getattr(sim, "base_travel", 0.0) + math.hypot(q[BASE_X] - q_prev[BASE_X], q[BASE_Y] - q_prev[BASE_Y])
         if np.linalg.norm(e[:3]) > cfg.track_pos_tol or np.linalg.norm(e[3:]) > rot_tol:
             sim.set_q(q_prev)
             return (k - 1) / n, "limit", "", k - 1
@@ -468,7 +488,9 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
         sim.ignore(task.carried_geoms, sim.anchor_geoms)
 
     # 5. task motion
+    sim.base_travel = 0.0
     _run_task(sim, task, out, cfg)
+    out.task_base_travel = float(sim.base_travel)
     out.success = out.stage == "" and out.completion >= 1.0 - 1e-9
     if out.success:
         out.completion = 1.0

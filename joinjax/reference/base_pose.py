@@ -18,6 +18,10 @@ Python loop over candidates, Pinocchio for every kinematic query. Per candidate 
    (e = z x u, plus x_cam when looking away; damping 1e-4), p* inside the image margins
    (``problem.camera``) and the depth range, line of sight clear of ``problem.world`` but the
    target;
+5. drive: the pose's cell of ``problem.free_space`` (the map is an INPUT, built once per scene
+   by `joinjax.free_space`; what is checked here is the lookup: cell index floor((p - origin) /
+   resolution), inside the map and drivable; `tests/test_free_space.py` checks the map itself
+   against closed forms);
 
 scores S_d, S_o,ee (wrist point at the reach configuration), S_o,base and S = w . (S_d, S_oee,
 S_obase) for every candidate; ``removed_by`` the first failing filter. The optax refinement
@@ -229,6 +233,8 @@ class ReferenceBasePose:
         obstacles = NumpyWorld.from_world(problem.obstacles)
         worlds = (obstacles, NumpyWorld.from_world(problem.world).without_groups("target"))
         camera = tuple(float(c) for c in np.asarray(problem.camera))
+        self._free = (np.asarray(problem.free_space.drivable, bool), f(problem.free_space.origin),
+                      float(np.asarray(problem.free_space.resolution)))  # fmt: skip
         poses = candidate_grid(p_target, T_anchor, self.cfg) if poses is None else f(poses).reshape(-1, 3)
         rows = [self.evaluate(pose, p_target, p_anchor_ee, T_anchor, weights, q_nominal, worlds, camera) for pose in poses]
         cols = [np.array(c) for c in zip(*rows)]
@@ -330,6 +336,17 @@ class ReferenceBasePose:
             ):
                 gaps.append(0.0)
             removed = 0 if (in_view and clear) else 4
+
+        # 5. drive: the cell of the free-space map
+        if not removed:
+            drivable, origin, res = self._free
+            i, j = (int(v) for v in np.floor((pose[:2] - origin) / res))
+            n = drivable.shape[0]
+            inside = 0 <= i < n and 0 <= j < n
+            if inside:
+                c = origin + (np.array([i, j]) + 0.5) * res  # distance to the cell's border
+                gaps.append(float(np.min(res / 2 - np.abs(pose[:2] - c))))
+            removed = 0 if (inside and drivable[i, j]) else 5
 
         # scores
         p_wrist = pr.fk(q_reach, rb.wrist_fid)[0]

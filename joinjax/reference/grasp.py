@@ -13,9 +13,14 @@ roll phi_j = j roll_range / M, R = [x, y0, z0] Rx(phi) with x = a, z0 = up proje
    virtual base joints and the arm (e = [p* - p; w_rot log(R* R^T)], lambda = ik_damping
    ||e||^2 + 1e-9, clipped to the base-frame bounds); the seed with the smallest
    pos_err + w_rot rot_err (converged first) is kept; converged at pos_tol / rot_tol;
+3. base collision: the footprint spheres (Pinocchio frames) at q*, composed with the Phase-2
+   pose, against ``problem.obstacles`` (numpy distances of `joinjax.reference.collision`);
+   the task-motion rollout (filter 4 of `joinjax.grasp`) is not mirrored (off in the tests);
 
 ranked at q* by w_task = (beta_v ||J_p^T d_v|| + beta_w ||J_r^T d_w||) tanh(Delta_limit / t)
-(paper eqs. (5)-(8)), J the LOCAL_WORLD_ALIGNED Jacobian over the IK's columns; best = the
+(paper eqs. (5)-(8)), J the LOCAL_WORLD_ALIGNED Jacobian over the IK's columns, the virtual
+joints' runway limits their free travel (``base_runway``: the footprint clearance sampled along
+each within ``virtual_limits``); best = the
 feasible candidate of largest w_task, ties within ``TIE_TOL`` to the wrist roll nearest
 mid-range. Kinematics: Pinocchio on the same MJCF; the gripper boxes are those of
 `joinjax.grasp.GripperModel` (static geometry read off the MJCF, shared with the JAX side).
@@ -31,9 +36,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from joinjax.grasp import ARM_JOINTS, BASE_JOINTS, FILTERS, GRASP_FRAME, TIE_TOL, GraspConfig, GripperModel
+from joinjax.grasp import ARM_JOINTS, BASE_JOINTS, FILTERS, FOOTPRINT_GEOMS, GRASP_FRAME, TIE_TOL, GraspConfig, GripperModel
 from joinjax.reference import scores
-from joinjax.reference.base_pose import _cross
+from joinjax.reference.base_pose import _cross, _Spheres
+from joinjax.reference.collision import NumpyWorld, spheres_world_distance
 from joinjax.reference.kinematics import PinocchioStretch, load_stretch
 from joinjax.robots import assets_dir, stretch3
 
@@ -87,7 +93,9 @@ class ReferenceGraspModel:
     def __init__(self, cfg: GraspConfig, mjcf_path=None):
         path = str(mjcf_path or assets_dir() / "robots" / "stretch3.xml")
         self.pin: PinocchioStretch = load_stretch(path) if mjcf_path is None else PinocchioStretch(path)
-        self.gripper = GripperModel.from_model(mujoco.MjModel.from_xml_path(path), cfg.open_width)
+        mj_model = mujoco.MjModel.from_xml_path(path)
+        self.gripper = GripperModel.from_model(mj_model, cfg.open_width)
+        self.footprint = _Spheres(self.pin, mj_model, FOOTPRINT_GEOMS)
         idx = {name: stretch3.JOINTS.index(name) for name in BASE_JOINTS + ARM_JOINTS}
         virtual = [idx[j] for j in cfg.virtual_joints]
         self.active = np.array(virtual + [idx[j] for j in ARM_JOINTS], int)
@@ -201,6 +209,20 @@ class ReferenceGrasp:
         points, valid = f(problem.points), np.asarray(problem.valid, bool)
         q_base = f(problem.q_nominal).copy()
         q_base[model.base_idx] = 0.0
+        self._obstacles, self._base_pose = NumpyWorld.from_world(problem.obstacles), base_pose
+        self._runway = (model.runway_lower.copy(), model.runway_upper.copy())
+        if cfg.base_runway:  # the virtual joints' free travel (grasp.base_travel_limits)
+            for j, (lo, hi) in enumerate(cfg.virtual_limits):
+                n = max(2, int(np.ceil((hi - lo) / cfg.base_runway_step)) + 1)
+                v = np.linspace(lo, hi, n)
+                d = []
+                for x in v:
+                    q = q_base.copy()
+                    q[model.active[j]] = x
+                    d.append(self.base_clearance(q))
+                blocked = np.array(d) <= cfg.base_margin
+                self._runway[0][j] = max([lo] + [x for x, b in zip(v, blocked) if b and x < 0])
+                self._runway[1][j] = min([hi] + [x for x, b in zip(v, blocked) if b and x > 0])
         R_all, a_all, phi_all = self.candidates()
         ks = np.arange(len(a_all)) if indices is None else np.asarray(indices)
         rows = [self.evaluate(R_all[k], a_all[k], phi_all[k], p_target, d_v, d_w, betas, points, valid, q_base) for k in ks]
@@ -227,6 +249,15 @@ class ReferenceGrasp:
         )  # fmt: skip
 
     # ------------------------------------------------------------------ one candidate
+    def base_clearance(self, q_b) -> float:
+        """Footprint clearance (m) at the base-frame configuration ``q_b`` (world obstacles)."""
+        m, (x0, y0, t0) = self.model, self._base_pose
+        bx, by, bt = m.base_idx
+        q_w = np.asarray(q_b, np.float64).copy()
+        c, s = np.cos(t0), np.sin(t0)
+        q_w[bx], q_w[by], q_w[bt] = x0 + c * q_b[bx] - s * q_b[by], y0 + s * q_b[bx] + c * q_b[by], t0 + q_b[bt]
+        return float(spheres_world_distance(m.footprint.world(m.pin, q_w), m.footprint.radius, self._obstacles))
+
     def seeds(self, q_base, a, phi, p_target) -> list[np.ndarray]:
         """The analytic wrist solution (yaw = atan2(a_x, -a_y), pitch = asin(a_z), roll = phi)
         with lift / arm / base x completing the translation, then wrist-yaw offsets."""
@@ -288,8 +319,10 @@ class ReferenceGrasp:
         w_w = scores.directional_manipulability(Ja[3:], d_w)
         w_cmb = bv * w_v + bw * w_w
         twist = np.concatenate([bv * d_v, bw * d_w])
-        sigma = scores.runway_penalty(q[m.active], Ja, twist, m.runway_lower, m.runway_upper, cfg.runway_t,
+        sigma = scores.runway_penalty(q[m.active], Ja, twist, self._runway[0], self._runway[1], cfg.runway_t,
                                       cfg.runway_damping)  # fmt: skip
         removed = 1 if collision else (0 if converged else 2)
+        if removed == 0 and self.base_clearance(q) <= cfg.base_margin:
+            removed = 3
         return (n_col, gap_c, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_cmb * sigma, removed,
                 gap_ik if not collision else np.inf)  # fmt: skip

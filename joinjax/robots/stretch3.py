@@ -34,6 +34,14 @@ HOME = np.array([0.0, 0.0, 0.0, 0.6, 0.1, 0.0, 0.0, 0.0, -1.5708, -0.9])
 #: conservative round numbers below the hardware maxima, override them per deployment.
 VELOCITY_LIMIT = np.array([0.3, 0.3, 1.0, 0.11, 0.14, 1.0, 1.0, 1.0, 1.0, 1.0])
 
+#: relative cost of moving each joint while tracking a task motion (a weighted least-norm
+#: resolved rate, dq = W^-1 J^T (J W^-1 J^T + lambda I)^-1 e with W = diag(cost)): the base's
+#: translation is expensive and the wrist cheap, as in Hello Robot's own Stretch IK, so a task
+#: motion moves the base only where the arm cannot. Keys: the base's forward translation
+#: (``base_x`` of the base frame, the virtual joint of Phase 3) and the arm joints.
+TASK_JOINT_COST = {"base_x": 10.0, "joint_lift": 1.0, "joint_arm": 1.0,
+                   "joint_wrist_yaw": 0.5, "joint_wrist_pitch": 0.5, "joint_wrist_roll": 0.5}  # fmt: skip
+
 #: arm joints for looking: retracted, wrist folded back (yaw ~3.4 rad, pitch / roll 0) so the
 #: gripper is out of the head camera's view of the workspace.
 STOW = {"joint_arm": 0.0, "joint_wrist_yaw": 3.4, "joint_wrist_pitch": 0.0, "joint_wrist_roll": 0.0}
