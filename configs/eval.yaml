@@ -23,7 +23,7 @@ noise:                 # robustness axes (joinjax.evaluation.noise)
   depth_std: 0.0       # depth noise: std at 1 m (m), growing with z^2
   hole_fraction: 0.0   # depth holes: fraction of the image without depth
   hole_size: 8         # pixels, side of each square hole
-execution: {}          # joinjax.evaluation.execution.ExecutionConfig fields, e.g. {standoffs: [0.1], task: {lift_height: 0.2}}
+execution: {}          # joinjax.evaluation.execution.ExecutionConfig fields, e.g. {standoffs: [0.1]} (task extents: the scene's task_motion block)
 adjustment: true       # measure the grasp adjustment (executes alternatives until one succeeds)
 max_adjust_candidates: 64
 x64: false

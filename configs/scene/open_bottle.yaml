@@ -76,6 +76,14 @@ ground_truth:
   angular: {vector: [0, 0, 1], frame: bottle}
   description: the blue cap on top of the water bottle
 
+
+task_motion:             # two full turns of the lid about its axis, regrasping when the wrist runs out
+  name: unscrew
+  carried: part
+  regrasp: true
+  segments:
+    - {kind: rotate, about: angular, through: target_part, angle_deg: 720, main: true}
+
 variation:
   objects: {xy: 0.03, yaw_deg: 8}
   anchor_grasp: {point: 0.01, tilt_deg: 5, roll_deg: 10}

@@ -91,6 +91,14 @@ ground_truth:
   angular: {tip_toward: mug}
   description: the body of the green bottle
 
+
+task_motion:             # off the table by 5 cm, then tip 120 degrees toward the mug about the grasp centre
+  name: pour
+  carried: object
+  segments:
+    - {kind: translate, along: up, distance: 0.05}
+    - {kind: rotate, about: angular, through: grasp, angle_deg: 120, main: true}
+
 variation:
   objects: {xy: 0.03, yaw_deg: 8}
   anchor_grasp: {point: 0.01, tilt_deg: 5, roll_deg: 10}

@@ -90,6 +90,15 @@ ground_truth:
   angular: {vector: [0, 0, 1]}
   description: the blue handle of the whisk lying next to the pot
 
+
+task_motion:             # clear the rim, bring the whisk's head over the pot, stir 3 circles of 3 cm
+  name: stir
+  carried: object
+  segments:
+    - {kind: translate, along: up, distance: 0.20}
+    - {kind: transport, point: whisk/head, over: pot}
+    - {kind: circle, about: angular, radius: 0.03, turns: 3, main: true}
+
 variation:
   objects: {xy: 0.03, yaw_deg: 8}
   anchor_grasp: {point: 0.01, tilt_deg: 5, roll_deg: 10}

@@ -79,6 +79,14 @@ ground_truth:
   linear: {vector: [0, 0, 1]}
   description: the left end of the tray, opposite the robot arm's grasp
 
+
+task_motion:             # lift the tray 15 cm; the anchor co-lifts its end
+  name: lift
+  carried: object
+  anchor_follows: true
+  segments:
+    - {kind: translate, along: up, distance: 0.15, main: true}
+
 variation:
   objects: {xy: 0.03, yaw_deg: 6}
   anchor_grasp: {point: 0.01, tilt_deg: 5, roll_deg: 10}

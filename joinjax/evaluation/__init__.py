@@ -20,7 +20,7 @@ from joinjax.evaluation.methods import METHODS, MethodConfig, Proposal, propose
 from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver, noisy_depth, perturb_direction
 from joinjax.evaluation.results import RowStore, collect, load_table, trial_key
 from joinjax.evaluation.sim import KinematicSim
-from joinjax.evaluation.tasks import TaskConfig, build_task, task_kind
+from joinjax.evaluation.tasks import TaskSpec, build_task, task_kind
 from joinjax.evaluation.trial import TrialConfig, run_trial
 
 __all__ = [
@@ -34,7 +34,7 @@ __all__ = [
     "NoisyObserver",
     "Proposal",
     "RowStore",
-    "TaskConfig",
+    "TaskSpec",
     "TrialConfig",
     "build_task",
     "collect",

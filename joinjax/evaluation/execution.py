@@ -43,7 +43,7 @@ from scipy.spatial.transform import Rotation
 
 from joinjax.scene.oracle import point_geom_distance
 from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
-from joinjax.evaluation.tasks import Segment, TaskConfig, TaskSpec, build_task, task_kind
+from joinjax.evaluation.tasks import Segment, TaskSpec, build_task, task_kind
 
 __all__ = [
     "ExecutionConfig",
@@ -81,15 +81,13 @@ class ExecutionConfig:
     via_grid: float = 0.25
     via_extent: float = 1.5
     max_via_paths: int = 40
-    task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
 
     @staticmethod
     def from_dict(d: dict | None) -> "ExecutionConfig":
         d = dict(d or {})
-        task = TaskConfig(**dict(d.pop("task", None) or {}))
         if "standoffs" in d:
             d["standoffs"] = tuple(float(x) for x in d["standoffs"])
-        return ExecutionConfig(task=task, **d)
+        return ExecutionConfig(**d)
 
 
 @dataclasses.dataclass
@@ -459,7 +457,7 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
         out.stage, out.reason = "grasp", f"wrong {kind}: grasped {obj}/{part}, the task needs {truth.target_object}/{truth.target_part}"
         return out
     sim.set_gripper(False)
-    task = build_task(world, sim, cfg.task)
+    task = build_task(world, sim)
     sim.attach(task.carried_geoms)
     sim.ignore(sim.gripper_geoms, target_geoms)
     carried = set(task.carried_geoms)

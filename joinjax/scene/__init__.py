@@ -9,6 +9,8 @@
 * `build_world`, `World`, `TaskTruth`, `ObjectState` (`joinjax.scene.world`);
 * `render`, `RGBD`, `aim_head`, `DEFAULT_INTRINSICS` (`joinjax.scene.depth`);
 * `OracleAnnotator` (`joinjax.scene.oracle`);
+* `resolve_task_motion` (`joinjax.scene.task`): the scene's ``task_motion`` as a world-frame
+  `joinjax.task_motion.TaskMotion`;
 * `SceneError`: every scene problem, naming the field.
 """
 
@@ -16,6 +18,7 @@ from joinjax.scene.depth import DEFAULT_INTRINSICS, RGBD, aim_head, render
 from joinjax.scene.errors import SceneError
 from joinjax.scene.oracle import OracleAnnotator
 from joinjax.scene.schema import SceneConfig, load_scene, scene_names, scenes_dir
+from joinjax.scene.task import resolve_task_motion
 from joinjax.scene.world import ObjectState, TaskTruth, World, build_world
 
 __all__ = [
@@ -31,6 +34,7 @@ __all__ = [
     "build_world",
     "load_scene",
     "render",
+    "resolve_task_motion",
     "scene_names",
     "scenes_dir",
 ]

@@ -99,7 +99,7 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
 from joinjax.robots import stretch3
@@ -127,6 +127,11 @@ __all__ = [
     "Direction",
     "TargetRef",
     "GroundTruth",
+    "TaskMotionConfig",
+    "TranslateSegment",
+    "RotateSegment",
+    "CircleSegment",
+    "TransportSegment",
     "Variation",
     "SceneConfig",
     "load_scene",
@@ -525,6 +530,112 @@ class Variation(_Model):
     max_tries: Annotated[int, Field(ge=1)] = 50
 
 
+# ---------------------------------------------------------------------------- task motion
+#: named directions of a task-motion segment (or an explicit world vector [x, y, z])
+TASK_DIRECTIONS = ("linear", "angular", "up")
+#: named points of a task-motion segment besides ``<object>`` and ``<object>/<part>``
+TASK_POINTS = ("grasp", "target_part")
+
+
+def _task_direction(value: Any) -> str | Vec3:
+    """A named direction (`TASK_DIRECTIONS`) or a nonzero finite world vector, as a tuple."""
+    if isinstance(value, str):
+        if value not in TASK_DIRECTIONS:
+            raise _custom("", f"unknown direction {value!r}{_did_you_mean(value, TASK_DIRECTIONS)}; give "
+                          f"{', '.join(TASK_DIRECTIONS)} or a world vector [x, y, z]")
+        return value
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        v = np.zeros(0)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) < 1e-9:
+        raise _custom("", f"must be {', '.join(TASK_DIRECTIONS)} or a nonzero finite world vector [x, y, z] (got {_short(value)})")
+    return tuple(float(x) for x in v)
+
+
+TaskDirection = Annotated[Any, BeforeValidator(_task_direction)]
+
+
+class _TaskSegment(_Model):
+    main: bool = False
+
+
+class TranslateSegment(_TaskSegment):
+    """Translate the grasp frame ``distance`` [m] along ``along``."""
+
+    kind: Literal["translate"]
+    along: TaskDirection
+    distance: Positive
+
+
+
+class RotateSegment(_TaskSegment):
+    """Rotate the grasp frame ``angle_deg`` about ``about`` through the point ``through``."""
+
+    kind: Literal["rotate"]
+    about: TaskDirection
+    through: str = "grasp"
+    angle_deg: float
+
+    @model_validator(mode="after")
+    def _check(self) -> RotateSegment:
+        if not np.isfinite(self.angle_deg) or self.angle_deg == 0:
+            raise _custom("angle_deg", "must be a nonzero finite angle in degrees (its sign: right-hand rule about 'about')")
+        return self
+
+
+class CircleSegment(_TaskSegment):
+    """``turns`` circles of ``radius`` [m] about ``about``, from the start point, orientation held."""
+
+    kind: Literal["circle"]
+    about: TaskDirection
+    radius: Positive
+    turns: Positive
+
+
+class TransportSegment(_TaskSegment):
+    """A horizontal translation that brings the carried ``point`` over the origin of ``over``."""
+
+    kind: Literal["transport"]
+    point: str
+    over: str
+
+
+TaskSegment = Annotated[
+    Union[TranslateSegment, RotateSegment, CircleSegment, TransportSegment], Field(discriminator="kind")
+]
+
+
+class TaskMotionConfig(_Model):
+    """The scene's task: its program of segments (one ``main``) and how it is carried out."""
+
+    name: Name
+    segments: Annotated[tuple[TaskSegment, ...], Field(min_length=1)]
+    carried: Literal["object", "part"] = "object"
+    anchor_follows: bool = False
+    regrasp: bool = False
+    success_fraction: Annotated[float, Field(gt=0, le=1)] = 1.0
+
+    @model_validator(mode="after")
+    def _check(self) -> TaskMotionConfig:
+        mains = [i for i, s in enumerate(self.segments) if s.main]
+        if len(mains) != 1:
+            raise _custom(
+                "task_motion.segments",
+                f"mark exactly one segment main: true (the one whose completion counts); got {len(mains)}",
+            )
+        if self.regrasp and self.segments[mains[0]].kind != "rotate":
+            raise _custom(
+                "task_motion.regrasp",
+                f"regrasps apply to a main rotation; the main segment is a {self.segments[mains[0]].kind}",
+            )
+        return self
+
+    @property
+    def main(self) -> int:
+        return next(i for i, s in enumerate(self.segments) if s.main)
+
+
 # ---------------------------------------------------------------------------- the scene
 class SceneConfig(_Model):
     """A validated scene (see the module docstring for every field)."""
@@ -538,6 +649,7 @@ class SceneConfig(_Model):
     anchor_grasp: AnchorGrasp
     summon: Summon
     ground_truth: GroundTruth
+    task_motion: TaskMotionConfig
     variation: Variation = Variation()
 
     @model_validator(mode="after")
@@ -587,7 +699,49 @@ class SceneConfig(_Model):
                     obj(f"{path}.{ref}", other)
                     if other == t.name:
                         raise _custom(f"{path}.{ref}", "must name an object other than the target")
+        self._check_task_motion(objects, names)
         return self
+
+    def _check_task_motion(self, objects: dict, names: list[str]) -> None:
+        """Named directions, points and objects of ``task_motion`` exist in this scene."""
+        gt = self.ground_truth
+        tm = self.task_motion
+        if tm.anchor_follows and gt.mode is not Mode.SAME_OBJECT:
+            raise _custom("task_motion.anchor_follows", "the anchor co-moves only when it holds the target object (same_object)")
+
+        def point(path: str, value: str, allowed: tuple[str, ...]) -> None:
+            if value in allowed:
+                return
+            obj, _, part = value.partition("/")
+            if obj not in objects:
+                options = list(allowed) + names
+                raise _custom(
+                    path,
+                    f"unknown point {value!r}{_did_you_mean(value, options)}; give {', '.join(allowed)}, an object "
+                    f"(its origin) or <object>/<part> (the part frame origin); objects: {', '.join(names)}",
+                )
+            if part and part not in objects[obj].part_names:
+                raise _custom(
+                    path,
+                    f"object {obj!r} has no part {part!r}{_did_you_mean(part, objects[obj].part_names)}; "
+                    f"its parts: {', '.join(objects[obj].part_names)}",
+                )
+
+        for i, seg in enumerate(tm.segments):
+            path = f"task_motion.segments[{i}]"
+            for key in ("along", "about"):
+                d = getattr(seg, key, None)
+                if d in ("linear", "angular") and getattr(gt, d) is None:
+                    raise _custom(
+                        f"{path}.{key}",
+                        f"{d!r} names ground_truth.{d}, which this scene (motion_type {gt.motion_type.value!r}) does not "
+                        "give; use up, a world vector [x, y, z], or add the direction",
+                    )
+            if seg.kind == "rotate":
+                point(f"{path}.through", seg.through, TASK_POINTS)
+            elif seg.kind == "transport":
+                point(f"{path}.point", seg.point, ("target_part",))
+                point(f"{path}.over", seg.over, ())
 
     def object(self, name: str) -> SceneObject:
         for o in self.objects:
@@ -656,6 +810,7 @@ def _to_plain(obj: Any) -> Any:
 
 # ---------------------------------------------------------------------------- error messages
 _TAGS = {"box", "cylinder", "capsule", "sphere", "tube"}
+_SEGMENT_TAGS = {"translate", "rotate", "circle", "transport"}
 
 
 def _format_loc(loc: tuple) -> str:
@@ -663,7 +818,7 @@ def _format_loc(loc: tuple) -> str:
     for i, part in enumerate(loc):
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in _TAGS and i > 0 and isinstance(loc[i - 1], int):
+        elif part in _TAGS | _SEGMENT_TAGS and i > 0 and isinstance(loc[i - 1], int):
             continue  # the discriminated-union tag pydantic inserts
         else:
             out += ("." if out else "") + str(part)
@@ -698,6 +853,9 @@ def _model_at(loc: tuple) -> type[BaseModel] | None:
                 elif isinstance(part, str) and part in _TAGS and is_model and issubclass(t, _Placed):
                     if t.model_fields["shape"].annotation == Literal[part]:
                         nxt.append(t)
+                elif isinstance(part, str) and part in _SEGMENT_TAGS and is_model and issubclass(t, _TaskSegment):
+                    if t.model_fields["kind"].annotation == Literal[part]:
+                        nxt.append(t)
         candidates = nxt
     models = [t for tp in candidates for t in _unwrap(tp) if isinstance(t, type) and issubclass(t, BaseModel)]
     return models[0] if len(models) == 1 else None
@@ -724,6 +882,10 @@ def _message(error: dict) -> tuple[str, str]:
         return field, f"unknown field{hint}{valid}"
     if kind == "missing":
         return field, "required field is missing"
+    if kind in ("union_tag_invalid", "union_tag_not_found") and "kind" in str(error.get("ctx", {}).get("discriminator")):
+        tags = ", ".join(sorted(_SEGMENT_TAGS))
+        got = f"unknown segment kind {error['ctx']['tag']!r}" if kind == "union_tag_invalid" else "a segment needs a 'kind'"
+        return field, f"{got}; valid kinds: {tags}"
     if kind == "union_tag_invalid":
         return field, f"unknown shape {error['ctx']['tag']!r}; valid shapes: box, cylinder, capsule, sphere, tube"
     if kind == "union_tag_not_found":

@@ -271,6 +271,13 @@ class World:
     def target_object(self) -> ObjectState:
         return self.objects[self.truth.target_object]
 
+    @property
+    def task_motion(self):
+        """The scene's declared task motion in the world frame (`joinjax.scene.task.resolve_task_motion`)."""
+        from joinjax.scene.task import resolve_task_motion
+
+        return resolve_task_motion(self)
+
     def geoms_labelled(self, prefix: str) -> tuple[int, ...]:
         """Geom ids whose label equals ``prefix`` or starts with ``prefix + '/'``."""
         return tuple(i for i, lab in enumerate(self.geom_labels) if lab == prefix or lab.startswith(prefix + "/"))
