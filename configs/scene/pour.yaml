@@ -15,11 +15,12 @@ room:
     - {name: wall_west, kind: wall, geoms: [{shape: box, size: [0.1, 4.8, 2.5], pos: [-2.65, 0.0, 1.25]}]}
     - name: sofa
       kind: furniture
+      variation: {yaw_deg: 0}     # against the north wall: it slides, never turns
       geoms:
         - {shape: box, size: [2.0, 0.9, 0.45], pos: [0.7, 1.95, 0.225], rgba: [0.35, 0.42, 0.55, 1]}
         - {shape: box, size: [2.0, 0.2, 0.85], pos: [0.7, 2.3, 0.425], rgba: [0.35, 0.42, 0.55, 1]}
-    - {name: bookshelf, kind: furniture, geoms: [{shape: box, size: [0.35, 1.0, 1.8], pos: [2.42, -0.4, 0.9]}]}
-    - {name: sideboard, kind: furniture, geoms: [{shape: box, size: [1.2, 0.45, 0.9], pos: [1.7, -2.15, 0.45]}]}
+    - {name: bookshelf, kind: furniture, variation: {yaw_deg: 0}, geoms: [{shape: box, size: [0.35, 1.0, 1.8], pos: [2.42, -0.4, 0.9]}]}
+    - {name: sideboard, kind: furniture, variation: {yaw_deg: 0}, geoms: [{shape: box, size: [1.2, 0.45, 0.9], pos: [1.7, -2.15, 0.45]}]}
     - {name: floor_lamp, kind: furniture, geoms: [{shape: cylinder, radius: 0.15, height: 1.6, pos: [-2.3, 2.1, 0.8]}]}
 table:
   center: [0.0, 0.0]
@@ -103,3 +104,6 @@ variation:
   objects: {xy: 0.03, yaw_deg: 8}
   anchor_grasp: {point: 0.01, tilt_deg: 5, roll_deg: 10}
   summon: {xy: 0.1, yaw_deg: 5}
+  table: {xy: 0.04, yaw_deg: 4}
+  wheelchair: {xy: 0.04, yaw_deg: 4}
+  furniture: {xy: 0.15, yaw_deg: 10}

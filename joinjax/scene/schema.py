@@ -81,11 +81,27 @@ world | table | wheelchair | anchor_base | <object>}``, ``{toward: <object>}`` (
 from the target object to that object) or ``{tip_toward: <object>}`` (horizontal axis z x
 toward: the target tips over toward that object, e.g. pouring); ``description*``.
 
+``task_motion*``: the task the complement performs after grasping (`joinjax.scene.task`
+resolves it in the world frame): ``name*`` (a label: lift, pour, stir, unscrew, ...),
+``segments*`` (in order; exactly one ``main: true``, the one whose completion counts), each
+``{kind: translate, along, distance}`` (m), ``{kind: rotate, about, through (default grasp),
+angle_deg}``, ``{kind: circle, about, radius, turns}`` (orientation held) or ``{kind:
+transport, point, over}`` (horizontal, until ``point`` is over ``over``); directions ``along``
+/ ``about`` are ``linear`` / ``angular`` (the ground truth's), ``up`` or a world vector; points
+are ``grasp`` (the grasp centre at the segment's start), ``target_part`` (its frame origin), an
+object (its origin) or ``<object>/<part>`` (the part frame origin); ``carried`` (``object``,
+default, or ``part``: only the target part moves, e.g. a lid), ``anchor_follows`` (false; the
+anchor co-moves: same-object lifts), ``regrasp`` (false; a main rotation may regrasp when a
+joint runs out), ``success_fraction`` (1.0: of the main segment that must complete).
+
 ``variation``: uniform ranges a seed draws from (seed ``None`` builds the nominal scene):
 ``objects {xy: m (each of x, y in [-a, a], table frame), yaw_deg}``, ``anchor_grasp {point: m
 (each axis of the part frame), tilt_deg (approach tilted by up to this about a random
-perpendicular axis), roll_deg (about the approach)}``, ``summon {xy: m, yaw_deg}``,
-``max_tries`` (placements redrawn until objects neither overlap nor leave the table).
+perpendicular axis), roll_deg (about the approach)}``, ``summon {xy: m, yaw_deg}``, ``table``,
+``wheelchair`` and ``furniture`` ``{xy: m (world axes), yaw_deg}`` (furniture: each piece about
+its own centre, overridable per obstacle, redrawn until it penetrates neither a wall, the
+table, the wheelchair nor another piece), ``max_tries`` (placements redrawn until objects
+neither overlap nor leave the table).
 """
 
 from __future__ import annotations
@@ -133,6 +149,7 @@ __all__ = [
     "CircleSegment",
     "TransportSegment",
     "Variation",
+    "PlacementVariation",
     "SceneConfig",
     "load_scene",
     "scenes_dir",
@@ -245,12 +262,28 @@ class Pose2D(_Model):
 
 
 # ---------------------------------------------------------------------------- layout
+class ObjectVariation(_Model):
+    xy: NonNegative | None = None
+    yaw_deg: NonNegative | None = None
+
+
 class Obstacle(_Model):
-    """A wall or a piece of furniture: named primitives in the world frame."""
+    """A wall or a piece of furniture: named primitives in the world frame.
+
+    ``variation`` ({xy, yaw_deg}, furniture only) overrides ``variation.furniture`` for it
+    (e.g. a sofa against a wall slides along it: ``{yaw_deg: 0}``).
+    """
 
     name: Name
     kind: Literal["wall", "furniture"]
     geoms: Annotated[tuple[Primitive, ...], Field(min_length=1)]
+    variation: ObjectVariation | None = None
+
+    @model_validator(mode="after")
+    def _walls_stay(self) -> Obstacle:
+        if self.kind == "wall" and self.variation is not None:
+            raise _custom("variation", f"walls do not move; {self.name!r} is a wall (kind: furniture moves)")
+        return self
 
 
 class Room(_Model):
@@ -350,11 +383,6 @@ class Part(_Model):
                 "frame", f"part {self.name!r} has no geoms, so it needs a frame (a point on the object)"
             )
         return self
-
-
-class ObjectVariation(_Model):
-    xy: NonNegative | None = None
-    yaw_deg: NonNegative | None = None
 
 
 class SceneObject(_Model):
@@ -523,10 +551,20 @@ class SummonVariation(_Model):
     yaw_deg: NonNegative = 0.0
 
 
+class PlacementVariation(_Model):
+    """A planar offset: each of x, y in [-xy, xy] (world axes), yaw in [-yaw_deg, yaw_deg]."""
+
+    xy: NonNegative = 0.0
+    yaw_deg: NonNegative = 0.0
+
+
 class Variation(_Model):
     objects: ObjectsVariation = ObjectsVariation()
     anchor_grasp: GraspVariation = GraspVariation()
     summon: SummonVariation = SummonVariation()
+    table: PlacementVariation = PlacementVariation()
+    wheelchair: PlacementVariation = PlacementVariation()
+    furniture: PlacementVariation = PlacementVariation()
     max_tries: Annotated[int, Field(ge=1)] = 50
 
 
@@ -610,7 +648,7 @@ class TaskMotionConfig(_Model):
     """The scene's task: its program of segments (one ``main``) and how it is carried out."""
 
     name: Name
-    segments: Annotated[tuple[TaskSegment, ...], Field(min_length=1)]
+    segments: tuple[TaskSegment, ...]  # one or more (one main: checked below)
     carried: Literal["object", "part"] = "object"
     anchor_follows: bool = False
     regrasp: bool = False

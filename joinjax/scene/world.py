@@ -109,6 +109,8 @@ _IK_ITERATIONS = 200
 _IK_POS_TOL = 1e-3  # m
 _IK_ROT_TOL = 1e-2  # rad
 _PENETRATION_TOL = 1e-3  # m: the anchor arm may not sink deeper into anything
+_LAYOUT_STREAM = 0x1A7047  # the second seed stream: table, wheelchair and furniture offsets
+_LAYOUT_ATTEMPTS = 8  # layouts drawn while the anchor arm or the summon pose collides
 _WALL_RGBA = (0.90, 0.88, 0.84, 1.0)
 _FURNITURE_RGBA = (0.55, 0.45, 0.38, 1.0)
 _FLOOR_RGBA = (0.72, 0.68, 0.62, 1.0)
@@ -435,6 +437,9 @@ def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0)
 class _Builder:
     def __init__(self, cfg: SceneConfig, rng: np.random.Generator | None, seed: int | None):
         self.cfg, self.rng, self.seed = cfg, rng, seed
+        # table, wheelchair and furniture offsets come from a second stream of the seed, so that
+        # they leave the draws of the objects, the anchor grasp and the summon pose unchanged
+        self.layout_rng = None if rng is None or seed is None else np.random.default_rng([_LAYOUT_STREAM, seed])
         self.anchor = load_robot(kinova_gen3.NAME)
         self.complement = load_robot(stretch3.NAME)
 
@@ -446,11 +451,29 @@ class _Builder:
 
     # ------------------------------------------------------------------ top level
     def build(self) -> World:
+        """The world; with a layout variation, the layout is redrawn (up to ``_LAYOUT_ATTEMPTS``
+        times, the other draws repeated exactly) while the anchor arm or the summoned complement
+        collides in it."""
+        v = self.cfg.variation
+        moves = (v.table, v.wheelchair, v.furniture) != (type(v.table)(),) * 3 or any(
+            o.variation is not None for o in self.cfg.room.obstacles
+        )
+        attempts = _LAYOUT_ATTEMPTS if self.layout_rng is not None and moves else 1
+        for attempt in range(attempts):
+            if attempt:
+                self.rng = np.random.default_rng(self.seed)
+            try:
+                return self._build_once()
+            except SceneError as err:
+                if err.field not in ("anchor_grasp", "summon.base") or attempt == attempts - 1:
+                    raise
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _build_once(self) -> World:
         cfg = self.cfg
-        t = cfg.table
-        self.T_world_table = _se3.se2_T(t.center[0], t.center[1], np.radians(t.yaw_deg), t.height)
+        self.place_table_and_wheelchair()
+        self.T_world_obstacle = self.place_furniture()
         self.T_world_object = self.place_objects()
-        self.T_world_wheelchair = _se3.se2_T(*cfg.wheelchair.pose.xy, np.radians(cfg.wheelchair.pose.yaw_deg))
         self.T_world_anchor_base = self.T_world_wheelchair @ _se3.pose_T(
             cfg.wheelchair.anchor_mount.pos, cfg.wheelchair.anchor_mount.rpy_deg
         )
@@ -478,6 +501,107 @@ class _Builder:
         world.set_state(world.data)
         self.check_summon(world)
         return world
+
+    # ------------------------------------------------------------------ layout: table, wheelchair, furniture
+    def layout_uniform(self, a: float, size=None):
+        """U[-a, a] from the layout stream (zeros for the nominal scene)."""
+        if self.layout_rng is None or a == 0:
+            return 0.0 if size is None else np.zeros(size)
+        return self.layout_rng.uniform(-a, a, size)
+
+    def table_geoms(self) -> list[tuple[str, int, list[float], np.ndarray]]:
+        """(name, MuJoCo type, half sizes, T_world_geom) of the table top and legs (or base)."""
+        t = self.cfg.table
+        box = mujoco.mjtGeom.mjGEOM_BOX
+        out = [("table/top", box, [t.top_size[0] / 2, t.top_size[1] / 2, t.thickness / 2],
+                self.T_world_table @ _se3.make_T(None, [0.0, 0.0, -t.thickness / 2]))]  # fmt: skip
+        h = t.height - t.thickness
+        if t.legs is None:
+            T = self.T_world_table @ _se3.make_T(None, [0.0, 0.0, -t.thickness - h / 2])
+            return out + [("table/base", box, [t.top_size[0] / 2, t.top_size[1] / 2, h / 2], T)]
+        ox = t.top_size[0] / 2 - t.legs.inset - t.legs.size / 2
+        oy = t.top_size[1] / 2 - t.legs.inset - t.legs.size / 2
+        for k, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+            T = self.T_world_table @ _se3.make_T(None, [sx * ox, sy * oy, -t.thickness - h / 2])
+            out.append((f"table/leg_{k}", box, [t.legs.size / 2, t.legs.size / 2, h / 2], T))
+        return out
+
+    def _table_atoms(self) -> list[tuple[np.ndarray, _Atom]]:
+        return [(T, _Atom(kind, tuple(size), np.eye(4), None, name)) for name, kind, size, T in self.table_geoms()]
+
+    def _wheelchair_atoms(self) -> list[tuple[np.ndarray, _Atom]]:
+        wc = self.cfg.wheelchair
+        return [(self.T_world_wheelchair @ a.T, a) for prim in wc.body + wc.user for a in _atoms(prim)]
+
+    def _room_atoms(self, kind: str, skip: str | None = None) -> list[tuple[np.ndarray, _Atom]]:
+        return [
+            (self.T_world_obstacle.get(o.name, np.eye(4)) @ a.T, a)
+            for o in self.cfg.room.obstacles
+            if o.kind == kind and o.name != skip
+            for prim in o.geoms
+            for a in _atoms(prim)
+        ]
+
+    def place_table_and_wheelchair(self) -> None:
+        """T_world_table and T_world_wheelchair: nominal plus the layout draws, redrawn until the
+        wheelchair and its user penetrate neither the table nor a wall (``max_tries``)."""
+        cfg = self.cfg
+        t, w = cfg.table, cfg.wheelchair.pose
+        vt, vw = cfg.variation.table, cfg.variation.wheelchair
+        tries = 1 if self.layout_rng is None or (vt == vw == type(vt)()) else cfg.variation.max_tries
+        self.T_world_obstacle = {}
+        for _ in range(tries):
+            dt, dyt = self.layout_uniform(vt.xy, 2), self.layout_uniform(vt.yaw_deg)
+            dw, dyw = self.layout_uniform(vw.xy, 2), self.layout_uniform(vw.yaw_deg)
+            self.T_world_table = _se3.se2_T(t.center[0] + dt[0], t.center[1] + dt[1], np.radians(t.yaw_deg + dyt), t.height)
+            self.T_world_wheelchair = _se3.se2_T(w.xy[0] + dw[0], w.xy[1] + dw[1], np.radians(w.yaw_deg + dyw))
+            if tries == 1:
+                return
+            d = _min_distance(self._wheelchair_atoms(), self._table_atoms() + self._room_atoms("wall"))
+            if d > -_PENETRATION_TOL:
+                return
+        raise SceneError(
+            f"in {tries} draws of variation.table / variation.wheelchair the wheelchair or its user always "
+            f"penetrates the table or a wall (last: {-d * 1000:.1f} mm); reduce them or move the wheelchair",
+            field="variation.wheelchair",
+        )
+
+    def place_furniture(self) -> dict[str, np.ndarray]:
+        """Per obstacle a rigid world motion of its geoms (identity for walls and the nominal scene):
+        a turn about the centre of its geoms' positions and an offset, redrawn (``max_tries``)
+        until the piece penetrates no wall, table, wheelchair or user, nor a piece placed before it."""
+        cfg = self.cfg
+        out: dict[str, np.ndarray] = {o.name: np.eye(4) for o in cfg.room.obstacles}
+        self.T_world_obstacle = out
+        for i, o in enumerate(cfg.room.obstacles):
+            if o.kind != "furniture":
+                continue
+            var = o.variation
+            a_xy = var.xy if var is not None and var.xy is not None else cfg.variation.furniture.xy
+            a_yaw = var.yaw_deg if var is not None and var.yaw_deg is not None else cfg.variation.furniture.yaw_deg
+            if self.layout_rng is None or (a_xy == 0 and a_yaw == 0):
+                continue
+            c = np.mean([np.asarray(p.pos, dtype=np.float64) for p in o.geoms], axis=0)
+            c[2] = 0.0
+            mine = [a for prim in o.geoms for a in _atoms(prim)]
+            others = self._room_atoms("wall") + self._table_atoms() + self._wheelchair_atoms()
+            placed = [(out[p.name] @ a.T, a) for p in cfg.room.obstacles[:i] if p.kind == "furniture"
+                      for prim in p.geoms for a in _atoms(prim)]  # fmt: skip
+            for _ in range(cfg.variation.max_tries):
+                dxy, dyaw = self.layout_uniform(a_xy, 2), self.layout_uniform(a_yaw)
+                T = _se3.make_T(None, c + np.array([dxy[0], dxy[1], 0.0])) @ _se3.se2_T(0.0, 0.0, np.radians(dyaw)) @ _se3.make_T(None, -c)
+                d = _min_distance([(T @ a.T, a) for a in mine], others + placed)
+                if d > -_PENETRATION_TOL:
+                    out[o.name] = T
+                    break
+            else:
+                raise SceneError(
+                    f"cannot place furniture {o.name!r} in {cfg.variation.max_tries} draws within its variation: "
+                    f"it penetrates a wall, the table, the wheelchair or other furniture by {-d * 1000:.1f} mm; reduce "
+                    "its variation (room.obstacles[].variation) or move it",
+                    field=f"room.obstacles[{i}].variation",
+                )
+        return out
 
     # ------------------------------------------------------------------ objects
     def place_objects(self) -> dict[str, np.ndarray]:
@@ -729,20 +853,8 @@ class _Builder:
 
         # table
         t = cfg.table
-        top_T = self.T_world_table @ _se3.make_T(None, [0.0, 0.0, -t.thickness / 2])
-        self._geom(wb, "table/top", mujoco.mjtGeom.mjGEOM_BOX, [t.top_size[0] / 2, t.top_size[1] / 2, t.thickness / 2], top_T, t.rgba, "table", GROUP_ENVIRONMENT)
-        if t.legs is None:
-            h = t.height - t.thickness
-            T = self.T_world_table @ _se3.make_T(None, [0.0, 0.0, -t.thickness - h / 2])
-            self._geom(wb, "table/base", mujoco.mjtGeom.mjGEOM_BOX, [t.top_size[0] / 2, t.top_size[1] / 2, h / 2], T, t.rgba, "table", GROUP_ENVIRONMENT)
-        else:
-            h = t.height - t.thickness
-            ox = t.top_size[0] / 2 - t.legs.inset - t.legs.size / 2
-            oy = t.top_size[1] / 2 - t.legs.inset - t.legs.size / 2
-            for k, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
-                T = self.T_world_table @ _se3.make_T(None, [sx * ox, sy * oy, -t.thickness - h / 2])
-                size = [t.legs.size / 2, t.legs.size / 2, h / 2]
-                self._geom(wb, f"table/leg_{k}", mujoco.mjtGeom.mjGEOM_BOX, size, T, t.rgba, "table", GROUP_ENVIRONMENT)
+        for name, kind, size, T in self.table_geoms():
+            self._geom(wb, name, kind, size, T, t.rgba, "table", GROUP_ENVIRONMENT)
 
         # room
         for obstacle in cfg.room.obstacles:
@@ -750,7 +862,7 @@ class _Builder:
             k = 0
             for prim in obstacle.geoms:
                 for atom in _atoms(prim):
-                    self._atom(wb, f"room/{obstacle.name}/{k}", atom, np.eye(4), atom.rgba or default, f"room/{obstacle.name}", GROUP_ENVIRONMENT)
+                    self._atom(wb, f"room/{obstacle.name}/{k}", atom, self.T_world_obstacle[obstacle.name], atom.rgba or default, f"room/{obstacle.name}", GROUP_ENVIRONMENT)
                     k += 1
 
         # wheelchair, user, anchor

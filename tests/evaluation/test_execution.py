@@ -9,8 +9,9 @@ import pytest
 from joinjax.evaluation.execution import ExecutionConfig, _run_task, _track, execute, grasped_part
 from joinjax.evaluation.methods import Proposal
 from joinjax.evaluation.sim import LIFT, ROLL, KinematicSim
-from joinjax.evaluation.tasks import Segment, TaskSpec
+from joinjax.evaluation.tasks import TaskSpec
 from joinjax.evaluation.trial import TrialConfig, grasp_adjustment, run_trial
+from joinjax.task_motion import Rotate, TaskMotion, Translate
 
 from .conftest import SCENE, SEED
 
@@ -65,7 +66,7 @@ def _free_sim(world, lift=1.0, pitch=0.0):
 def test_a_lift_into_the_joint_limit_stops_where_the_lift_runs_out(planned):
     world, _ = planned
     sim = _free_sim(world, lift=1.05)
-    frac, status, _, _ = _track(sim, Segment("translate", vector=np.array([0.0, 0.0, 0.15])), ExecutionConfig())
+    frac, status, _, _ = _track(sim, Translate(np.array([0.0, 0.0, 0.15])), ExecutionConfig())
     assert status == "limit"
     # the lift stops at its limit (5 cm up); tracking gives up one tolerance (1 cm) later
     cfg = ExecutionConfig()
@@ -79,8 +80,8 @@ def test_two_turns_with_a_vertical_roll_axis_take_two_regrasps(planned):
     world, _ = planned
     sim = _free_sim(world, lift=1.0, pitch=0.0)
     T = sim.T_world_grasp()
-    seg = Segment("rotate", axis=T[:3, 0].copy(), point=T[:3, 3].copy(), angle=4 * math.pi, main=True)
-    task = TaskSpec("unscrew", (seg,), (), False, True, 4 * math.pi, "rad")
+    seg = Rotate(T[:3, 0].copy(), 4 * math.pi, T[:3, 3].copy(), main=True)
+    task = TaskSpec("unscrew", TaskMotion((seg,)), (), False, True)
     from joinjax.evaluation.execution import ExecutionResult
 
     out = ExecutionResult()
@@ -88,19 +89,6 @@ def test_two_turns_with_a_vertical_roll_axis_take_two_regrasps(planned):
     assert out.stage == "" and out.completion == pytest.approx(1.0)
     assert out.regrasps == 2
     assert abs(sim.q[ROLL]) <= 3.14 + 1e-9
-
-
-def test_circle_and_rotation_segments_close_on_themselves():
-    T0 = np.eye(4)
-    T0[:3, 3] = [0.2, -0.1, 0.9]
-    c = Segment("circle", axis=np.array([0.0, 0.0, 1.0]), radius=0.03, turns=3.0)
-    np.testing.assert_allclose(c.pose(1.0, T0), T0, atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(c.pose(1 / 6, T0)[:3, 3] - T0[:3, 3]), 0.06, atol=1e-12)  # half a turn
-    assert c.length == pytest.approx(3 * 2 * math.pi * 0.03)
-    r = Segment("rotate", axis=np.array([0.0, 0.0, 1.0]), point=np.array([0.2, 0.0, 0.9]), angle=math.pi / 2)
-    T = r.pose(1.0, T0)
-    np.testing.assert_allclose(T[:3, 3], [0.3, 0.0, 0.9], atol=1e-12)
-    np.testing.assert_allclose(T[:3, :3] @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-12)
 
 
 def test_grasp_adjustment_finds_the_nearest_succeeding_candidate(planned):
