@@ -32,8 +32,8 @@ Fields (``*`` = required)
 ``name*`` scene name; ``task*`` the task text tau given to Phase 1.
 
 ``room``: ``floor_size`` [x, y] of the floor plane (default [8, 8]); ``obstacles``: a list of
-``{name*, kind* (wall | furniture), geoms*: [primitive, ...]}`` with primitives in the world
-frame.
+``{name*, kind* (wall | furniture), geoms*: [primitive, ...], variation}`` with primitives in
+the world frame (``variation`` {xy, yaw_deg}, furniture only, overrides ``variation.furniture``).
 
 Primitives (``shape*`` selects the kind; every one also takes ``pos`` [3] and ``rpy_deg`` [3]
 in its parent frame, default 0, optional ``rgba`` [4] and ``name``):

@@ -28,8 +28,14 @@ never rendered). The robots' contype / conaffinity are left as their MJCF files 
 
 The build is deterministic per seed: one `numpy.random.Generator` from the seed draws, in this
 order, every object's placement (redrawn until no two objects overlap and each lies on the
-table), the anchor-grasp jitter and the summon-pose jitter. ``seed=None`` builds the nominal
-scene, with no jitter at all.
+table), the anchor-grasp jitter and the summon-pose jitter. A second generator of the same seed
+(``[_LAYOUT_STREAM, seed]``) draws the layout, so it leaves those draws unchanged: the table's
+and the wheelchair's planar offsets (redrawn until the wheelchair and its user penetrate neither
+the table nor a wall), then each furniture piece's offset and turn about the centre of its geoms
+(redrawn until it penetrates no wall, the table, the wheelchair or a piece placed before it).
+When the anchor arm or the summon pose collides in a layout, the layout is drawn again
+(``_LAYOUT_ATTEMPTS``, the first generator restarted). ``seed=None`` builds the nominal scene,
+with no jitter at all.
 
 The anchor configuration is solved by `joinjax.robots.ik.solve_ik` on the Gen3 ``tcp`` frame
 (position and orientation, batched over IK seeds and, when the grasp leaves the roll free,

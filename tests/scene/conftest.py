@@ -6,8 +6,9 @@ import pytest
 
 from joinjax.scene import build_world
 
-#: the scenes the issue asks for (the paper's four tasks and two more ADLs)
-SCENES = ("box_lift", "stir_pot", "pour", "open_bottle", "tray_lift", "open_jar")
+#: the scenes the issues ask for (the paper's four tasks, two more ADLs, and issue 11's two
+#: everyday bimanual scenes)
+SCENES = ("box_lift", "stir_pot", "pour", "open_bottle", "tray_lift", "open_jar", "hold_drawer", "laundry_basket")
 SEEDS = (0, 1, 2)
 
 
