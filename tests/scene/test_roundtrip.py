@@ -27,9 +27,17 @@ def with_truth(world, **changes):
     return dataclasses.replace(world, truth=dataclasses.replace(world.truth, **changes))
 
 
-def roundtrip_point(world, obs, obj, part, p_world) -> np.ndarray:
+def roundtrip_point(world, obs, obj, part, p_world, rgbd=None) -> np.ndarray | None:
+    """p_world -> oracle pixel -> 5 x 5 median depth -> world point; None when ``rgbd`` shows
+    the window straddling an occlusion edge (other geoms than the part's in it: the median
+    then mixes surfaces, which is not what the round trip measures)."""
     truth = dict(target_object=obj, target_part=part, p_world_target=np.asarray(p_world))
     ann = OracleAnnotator(with_truth(world, **truth)).for_view(obs).annotate(obs.rgb, obs.task)
+    if rgbd is not None:
+        u, v = np.round(ann.uv).astype(int)
+        window = rgbd.segmentation[max(v - 2, 0) : v + 3, max(u - 2, 0) : u + 3].ravel()
+        if any(g < 0 or rgbd.labels[g] != f"{obj}/{part}" for g in window):
+            return None
     p_cam = deproject_pixel(obs.depth, ann.uv, obs.intrinsics, window=5)
     return transform_points(obs.T_world_cam, p_cam)
 
@@ -71,14 +79,16 @@ def facing_points(world, obs):
 
 
 @pytest.mark.parametrize("name", SCENES)
-def test_facing_surface_points_round_trip(get_world, get_obs, name):
+def test_facing_surface_points_round_trip(get_world, get_capture, name):
     checked = 0
     for seed in SEEDS:
-        w, obs = get_world(name, seed), get_obs(name, seed)
+        w, (obs, rgbd) = get_world(name, seed), get_capture(name, seed)
         for obj, part, geom, p in facing_points(w, obs):
             try:
-                p_back = roundtrip_point(w, obs, obj, part, p)
+                p_back = roundtrip_point(w, obs, obj, part, p, rgbd)
             except AnnotationError:  # outside this view, or hidden (e.g. behind the anchor's hand)
+                continue
+            if p_back is None:  # partly hidden: an occlusion edge within the depth window
                 continue
             assert np.linalg.norm(p_back - p) < TOL_M, (seed, geom, np.linalg.norm(p_back - p))
             checked += 1

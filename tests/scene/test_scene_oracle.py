@@ -34,7 +34,13 @@ def test_oracle_annotates_the_summon_view(get_world, get_capture, name, seed):
     # the pixel shows the target part (the ray cast image agrees with the projection)
     assert rgbd.label_at(ann.uv).split("/")[0] == t.target_object
     assert all(obs.intrinsics.contains(np.asarray(p)) for p in ann.trajectory_px)
-    assert Annotation.model_validate_json(ann.model_dump_json()) == ann
+    # JSON round trip: the unit directions are renormalised on validation, which may move
+    # their last bit; everything else is exact
+    back = Annotation.model_validate_json(ann.model_dump_json())
+    for key in ("d_cam_linear", "d_cam_angular"):
+        a, b = getattr(ann, key), getattr(back, key)
+        assert (a is None) == (b is None) and (a is None or np.allclose(a, b, rtol=0, atol=1e-15))
+    assert back.model_copy(update={"d_cam_linear": ann.d_cam_linear, "d_cam_angular": ann.d_cam_angular}) == ann
 
 
 def test_box_lift_pixel_is_on_the_left_side(get_world, get_capture):
