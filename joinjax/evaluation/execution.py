@@ -50,7 +50,7 @@ from joinjax import free_space as fs
 from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
 from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
-from joinjax.evaluation.tasks import Segment, TaskConfig, TaskSpec, build_task, task_kind
+from joinjax.evaluation.tasks import Segment, TaskSpec, build_task, task_kind
 
 __all__ = [
     "ExecutionConfig",
@@ -88,7 +88,6 @@ class ExecutionConfig:
     joint_cost: tuple[float, ...] = tuple(stretch3.TASK_JOINT_COST[j] for j in (
         "base_x", "joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll"))  # fmt: skip
     free_space: fs.FreeSpaceConfig = dataclasses.field(default_factory=fs.FreeSpaceConfig)
-    task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
 
     def __post_init__(self):
         if len(self.joint_cost) != 6 or min(self.joint_cost) <= 0:
@@ -98,12 +97,11 @@ class ExecutionConfig:
     @staticmethod
     def from_dict(d: dict | None) -> "ExecutionConfig":
         d = dict(d or {})
-        task = TaskConfig(**dict(d.pop("task", None) or {}))
         free = fs.FreeSpaceConfig(**dict(d.pop("free_space", None) or {}))
         for key in ("standoffs", "joint_cost"):
             if key in d:
                 d[key] = tuple(float(x) for x in d[key])
-        return ExecutionConfig(task=task, free_space=free, **d)
+        return ExecutionConfig(free_space=free, **d)
 
 
 @dataclasses.dataclass
@@ -479,7 +477,7 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
         out.stage, out.reason = "grasp", f"wrong {kind}: grasped {obj}/{part}, the task needs {truth.target_object}/{truth.target_part}"
         return out
     sim.set_gripper(False)
-    task = build_task(world, sim, cfg.task)
+    task = build_task(world, sim)
     sim.attach(task.carried_geoms)
     sim.ignore(sim.gripper_geoms, target_geoms)
     carried = set(task.carried_geoms)
