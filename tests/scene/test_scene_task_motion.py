@@ -124,6 +124,7 @@ def test_lift_program(get_world, name, seed):
     np.testing.assert_allclose(seg.vector, 0.15 * Z, atol=1e-15)
     assert set(task.carried_geoms) == set(world.target_object.all_geom_ids)
     assert (task.main_extent, task.main_unit) == (pytest.approx(0.15), "m")
+    np.testing.assert_array_equal(world.task_motion.segments[0].vector, seg.vector)  # the World property
 
 
 @pytest.mark.parametrize("seed", SEEDS)
