@@ -79,6 +79,7 @@ from dataclasses import dataclass, field
 import jax
 import jax.numpy as jnp
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from joinjax import geometry, scores
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
@@ -137,7 +138,9 @@ class GraspConfig:
     (module docstring, Ranking); rollout ...: the task-motion rollout
     filter (module docstring, filter 4): on / off, waypoints K, resolved-rate iterations per
     waypoint, per-joint cost (virtual joints then `ARM_JOINTS`; None: the robot's
-    `stretch3.TASK_JOINT_COST`), damping, tracking tolerances (m, rad).
+    `stretch3.TASK_JOINT_COST`), damping, tracking tolerances (m, rad), and the first turn
+    (rad) a grasp must manage of a main rotation that allows regrasps
+    (`joinjax.task_motion.TaskMotion.for_rollout`).
     """
 
     n_directions: int = 64
@@ -167,6 +170,7 @@ class GraspConfig:
     rollout_damping: float = 1e-4
     rollout_pos_tol: float = 0.01
     rollout_rot_tol: float = math.radians(3.0)
+    rollout_regrasp_span: float = math.radians(90.0)
 
     def __post_init__(self):
         if min(self.n_directions, self.n_rolls, self.n_seeds, self.point_bucket) < 1:
@@ -287,7 +291,7 @@ class GripperModel:
 
 
 def _turn(c, R, pivot, angle):
-    Rz = np.asarray(geometry.rot_z(angle))
+    Rz = Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix()  # host-side: static geometry, no eager JAX
     return pivot + Rz @ (c - pivot), Rz @ R
 
 

@@ -112,6 +112,20 @@ class DriveResult:
         """Where the close-range view is taken: ``q_view`` with the arm stowed."""
         return stretch3.stowed(self.q_view)
 
+    def ranked(self, rank: int) -> "DriveResult | None":
+        """The same Phase-2 result with its ``rank``-th best feasible candidate as the choice
+        (rank 0: the argmax); None when fewer candidates are feasible. What a planner (or an
+        operator) falls back to when Phase 3 finds no grasp at the best pose."""
+        score = np.asarray(self.base.score)
+        order = np.argsort(-score, kind="stable")
+        order = order[np.isfinite(score[order])]
+        if rank >= len(order):
+            return None
+        i = int(order[rank])
+        base = replace(self.base, best=np.asarray(i))
+        return replace(self, base=base, base_pose_world=np.asarray(base.candidates[i], np.float64),
+                       q_view=np.asarray(base.q_reach[i], np.float64))  # fmt: skip
+
 
 class JoinPlanner:
     """The JOIN planner. Build once (it compiles on first use, or in `warmup`), call `plan`."""
@@ -238,19 +252,36 @@ class JoinPlanner:
 
         if task_motion is None:
             task_motion = TaskMotion.from_annotation(motion_type, drive.d_world_linear, drive.d_world_angular)
-        M_world, main = task_motion.world_motions(self.config.grasp.rollout_steps, np.asarray(p_world_grasp, np.float64))
+        g = self.config.grasp
+        M_world, main = task_motion.for_rollout(g.rollout_regrasp_span).world_motions(g.rollout_steps, np.asarray(p_world_grasp, np.float64))
         T_base_world = np.linalg.inv(T_world_base)
         return T_base_world @ np.asarray(M_world, np.float64) @ T_world_base, np.asarray(main, bool)
 
     def plan(self, obs, *, obstacles: CollisionWorld, close_view: Callable[[np.ndarray], object], annotator,
-             weights=None, free_space: fs.FreeSpace | None = None, task_motion=None) -> Plan:  # fmt: skip
+             weights=None, free_space: fs.FreeSpace | None = None, task_motion=None, base_fallbacks: int = 0) -> Plan:  # fmt: skip
         """All three phases: ``close_view(q)`` must return the Observation at configuration ``q``
-        (`DriveResult.q_look`: drive there, stow the arm and look on a robot; render in simulation)."""
-        drive = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights, free_space=free_space)
-        t0 = time.perf_counter()
-        close = close_view(drive.q_look)
-        drive = replace(drive, timings={**drive.timings, "close_view": time.perf_counter() - t0})
-        return self.grasp(close, drive, annotator=annotator, task_motion=task_motion)
+        (`DriveResult.q_look`: drive there, stow the arm and look on a robot; render in simulation).
+        ``base_fallbacks``: when Phase 3 finds no grasp, try up to this many next-best Phase-2
+        poses (`DriveResult.ranked`) before raising `NoFeasibleGrasp` (0: the paper's JOIN)."""
+        from joinjax.grasp import NoFeasibleGrasp
+
+        first = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights, free_space=free_space)
+        last = None
+        for rank in range(base_fallbacks + 1):
+            drive = first.ranked(rank)
+            if drive is None:
+                break
+            t0 = time.perf_counter()
+            close = close_view(drive.q_look)
+            drive = replace(drive, timings={**drive.timings, "close_view": time.perf_counter() - t0})
+            try:
+                plan = self.grasp(close, drive, annotator=annotator, task_motion=task_motion)
+            except NoFeasibleGrasp as err:
+                last = err
+                continue
+            plan.extras["base_rank"] = rank
+            return plan
+        raise last
 
     def _assemble(self, close_obs, drive: DriveResult, refined, p_world_refined, g: GraspResult, T_world_base,
                   timings) -> Plan:  # fmt: skip
@@ -300,12 +331,19 @@ def cloud_world(obs) -> np.ndarray:
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]
 
 
-def plan_scene(world, planner: JoinPlanner | None = None, annotator=None, weights=None, task_motion=None) -> Plan:
-    """Plan a simulated scene (`joinjax.scene.World`) end to end with its oracle by default."""
+def plan_scene(world, planner: JoinPlanner | None = None, annotator=None, weights=None, task_motion=None,
+               base_fallbacks: int = 0) -> Plan:  # fmt: skip
+    """Plan a simulated scene (`joinjax.scene.World`) end to end with its oracle by default; with
+    the rollout on, the scene's declared task motion unless ``task_motion`` is given."""
     from joinjax.scene import OracleAnnotator
 
     planner = planner or JoinPlanner()
     annotator = annotator or OracleAnnotator(world)
+    if task_motion is None and planner.config.grasp.rollout:
+        from joinjax.scene import resolve_task_motion
+
+        task_motion = resolve_task_motion(world, world.truth.p_world_target)
     return planner.plan(world.observe(), obstacles=world.collision_world(include_target=True),
-                        close_view=world.observe, annotator=annotator, weights=weights, task_motion=task_motion)  # fmt: skip
+                        close_view=world.observe, annotator=annotator, weights=weights, task_motion=task_motion,
+                        base_fallbacks=base_fallbacks)  # fmt: skip
 

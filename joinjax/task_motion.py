@@ -203,9 +203,15 @@ Segment = Union[Translate, Rotate, Circle]
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class TaskMotion:
-    """A program of segments, exactly one of which is ``main`` (its completion is the task's)."""
+    """A program of segments, exactly one of which is ``main`` (its completion is the task's).
+
+    ``regrasp``: the main rotation may be done in several turns, the gripper letting go and
+    turning back in between (unscrewing a lid); a rollout then asks for one turn only
+    (`for_rollout`).
+    """
 
     segments: tuple[Segment, ...]
+    regrasp: bool = False
 
     def __post_init__(self):
         segs = tuple(self.segments)
@@ -232,6 +238,17 @@ class TaskMotion:
         """(extent, unit) of the main segment: rotations in rad, else the path length in m."""
         s = self.main_segment
         return (s.rotation, "rad") if isinstance(s, Rotate) else (s.length, "m")
+
+    def for_rollout(self, regrasp_span: float) -> TaskMotion:
+        """The program a grasp must be able to follow without letting go: with ``regrasp``, the
+        main rotation cut to at most ``regrasp_span`` [rad] (its first turn); else itself."""
+        if not self.regrasp:
+            return self
+        segs = list(self.segments)
+        s = segs[self.main]
+        if isinstance(s, Rotate) and abs(s.angle) > regrasp_span:
+            segs[self.main] = dataclasses.replace(s, angle=math.copysign(regrasp_span, s.angle))
+        return TaskMotion(tuple(segs), regrasp=False)
 
     def steps_per_segment(self, n_steps: int) -> np.ndarray:
         """Samples per segment: one each, the other n - n_seg by largest remainder of extent."""

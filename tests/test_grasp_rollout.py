@@ -63,16 +63,16 @@ def test_a_translation_along_the_arm_needs_no_base(planner):
 
 
 def test_a_motion_past_the_virtual_base_limit_is_removed_with_its_completion(planner):
-    # 0.5 m along the heading: the virtual base-x stops at +0.3 m
-    res = solve(planner, task_motion=translations([0.5, 0.0, 0.0]))
+    # 0.7 m along the heading: more than the virtual base-x's whole range (-0.3 .. +0.3 m)
+    res = solve(planner, task_motion=translations([0.7, 0.0, 0.0]))
     reached = np.asarray(res.ik_converged) & ~np.asarray(res.collision) & (np.asarray(res.removed_by) != FILTERS.index("base_collision"))
     assert reached.sum() > 0
     assert np.all(np.asarray(res.removed_by)[reached] == FILTERS.index("rollout"))
     done = np.asarray(res.rollout_completion)[reached]
     assert np.all((done > 0.0) & (done < 1.0))
     q_x = np.asarray(res.q_star_base)[reached, 0]
-    # the waypoints k with k/K * 0.5 <= 0.3 - q*_x are reached: floor(K (0.3 - q_x) / 0.5) of K
-    np.testing.assert_allclose(done, np.floor(K * (0.3 - q_x) / 0.5 + 1e-6) / K, atol=1.0 / K + 1e-6)
+    # the waypoints k with k/K * 0.7 <= 0.3 - q*_x (+ the 1 cm tracking tolerance) are reached
+    np.testing.assert_allclose(done, np.floor(K * (0.3 - q_x) / 0.7 + 1e-6) / K, atol=1.0 / K + 1e-6)
 
 
 def test_main_mask_counts_only_the_main_waypoints(planner):

@@ -98,4 +98,4 @@ def resolve_task_motion(world, p_world_grasp=None) -> TaskMotion:
         else:
             M_before = seg.motion(1.0, None) @ M_before
         segs.append(seg)
-    return TaskMotion(tuple(segs))
+    return TaskMotion(tuple(segs), regrasp=bool(cfg.regrasp))
