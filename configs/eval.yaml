@@ -11,6 +11,8 @@ defaults:
   - _self_
   - experiment: null
   - override hydra/launcher: local      # hydra-joblib-launcher (configs/hydra/launcher/local.yaml); slurm: submitit
+  - override hydra/job_logging: joinjax  # the log file gets INFO; the terminal warnings only
+  - override hydra/help: eval
 
 seed: 0                # first scene seed of this job
 n_seeds: 1             # trials of this job: seeds seed .. seed + n_seeds - 1 (one compiled planner)
@@ -35,6 +37,7 @@ resume: true                               # skip trials whose row exists
 
 hydra:
   job:
+    name: eval         # the log file: <run dir>/eval.log
     chdir: false
   run:
     dir: outputs/eval/${sweep}/${now:%Y-%m-%d_%H-%M-%S}

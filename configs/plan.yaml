@@ -4,6 +4,8 @@ defaults:
   - scene: pour
   - planner: default
   - _self_
+  - override hydra/job_logging: joinjax   # the log file gets INFO; the terminal warnings only
+  - override hydra/help: plan
 
 seed: 0              # the scene's variation seed (object placement, anchor grasp, summon pose)
 annotator: oracle    # oracle (the scene's ground truth) | replay (annotator_dir=...) | gemini
@@ -16,4 +18,5 @@ hydra:
   run:
     dir: outputs/plan/${now:%Y-%m-%d_%H-%M-%S}_${scene.name}_seed${seed}
   job:
+    name: plan       # the log file: <run dir>/plan.log
     chdir: false

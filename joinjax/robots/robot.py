@@ -17,7 +17,6 @@ held as an MJX model (`mjx.put_model` of our MJCF); two backends evaluate it:
 from __future__ import annotations
 
 import functools
-import os
 from pathlib import Path
 
 import jax
@@ -36,15 +35,11 @@ REGISTRY: dict[str, RobotSpec] = {kinova_gen3.NAME: kinova_gen3.SPEC, stretch3.N
 
 
 def assets_dir() -> Path:
-    """The repository's ``assets/`` folder (override with the JOINJAX_ASSETS environment variable)."""
-    env = os.environ.get("JOINJAX_ASSETS")
-    path = Path(env) if env else Path(__file__).resolve().parents[2] / "assets"
-    if not (path / "robots").is_dir():
-        raise FileNotFoundError(
-            f"joinjax assets not found at {path}; install joinjax from its repository "
-            "(`pip install -e .`) or set JOINJAX_ASSETS to the folder holding robots/"
-        )
-    return path
+    """The ``assets/`` folder: the installed package data or the checkout (override with the
+    JOINJAX_ASSETS environment variable); see `joinjax.resources`."""
+    from joinjax.resources import assets_dir as _assets_dir
+
+    return _assets_dir()
 
 
 class Robot:

@@ -598,9 +598,12 @@ class SceneConfig(_Model):
 
 # ---------------------------------------------------------------------------- loading
 def scenes_dir() -> Path:
-    """The folder of the scene YAML files (``configs/scene``; override with JOINJAX_SCENES)."""
+    """The folder of the scene YAML files (``configs/scene`` of `joinjax.resources.configs_dir`;
+    override with JOINJAX_SCENES, or JOINJAX_CONFIGS for the whole config folder)."""
+    from joinjax.resources import configs_dir
+
     env = os.environ.get("JOINJAX_SCENES")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "configs" / "scene"
+    return Path(env) if env else configs_dir() / "scene"
 
 
 def scene_names() -> tuple[str, ...]:

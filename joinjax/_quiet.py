@@ -1,0 +1,34 @@
+"""Keep third-party import chatter off stdout.
+
+MuJoCo's ``mujoco.mjx.warp`` ``print``s "Failed to import warp: ..." and "Failed to import
+mujoco_warp: ..." on stdout whenever the optional NVIDIA Warp backend is absent (joinjax never
+uses it). `silence_mjx_warp` imports that module once with stdout captured and passes what it
+printed to the ``joinjax`` logger at DEBUG level, so every command (``--help`` included) and
+every joblib worker, all of which import joinjax first, start quiet.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import sys
+
+log = logging.getLogger("joinjax")
+
+
+def silence_mjx_warp() -> str:
+    """Import ``mujoco.mjx.warp`` with stdout captured; returns what it printed ('' if already
+    imported, or when the import itself fails: the real import will then raise where it is used)."""
+    if "mujoco.mjx.warp" in sys.modules:
+        return ""
+    captured = io.StringIO()
+    with contextlib.redirect_stdout(captured):
+        try:
+            import mujoco.mjx.warp  # noqa: F401
+        except Exception:  # noqa: BLE001 - not ours to report here
+            return ""
+    text = captured.getvalue()
+    for line in text.splitlines():
+        log.debug("mujoco.mjx.warp at import: %s", line)
+    return text
