@@ -45,5 +45,7 @@ hydra:
     dir: outputs/eval/${sweep}/multirun_${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
   callbacks:
+    progress:   # a bar over the sweep's trials (on a terminal), fed by the row files
+      _target_: joinjax.evaluation.cli.SweepProgress
     collect:
       _target_: joinjax.evaluation.callbacks.CollectResults

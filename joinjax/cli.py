@@ -63,7 +63,7 @@ def one_line_error(err: BaseException) -> str:
     cause = err.__cause__
     if cause is not None and str(cause).strip():
         first = str(cause).strip().splitlines()[0]
-        if first not in lines:
+        if not any(first in line for line in lines):
             lines.append(first)
     text = "; ".join(s.rstrip(".;") for s in lines) or type(err).__name__
     return f"{type(err).__name__}: {text}"
@@ -124,7 +124,7 @@ def make_annotator(cfg, world):
     raise ValueError(f"annotator must be one of oracle, replay, gemini; got {cfg.annotator!r}")
 
 
-def compile_planner(planner, cache: Path | None, *, what: str = "the planner") -> float:
+def compile_planner(planner, cache: Path | None, *, what: str = "the planner", progress: bool | None = None) -> float:
     """``planner.warmup()`` behind a "compiling ..." line and a bar whose ETA is the last
     compile time recorded in ``cache``; returns the seconds it took (compile or cache load)."""
     import hashlib
@@ -140,7 +140,7 @@ def compile_planner(planner, cache: Path | None, *, what: str = "the planner") -
     print(f"compiling {what} ({hint}; cached in {cache}) ...", file=sys.stderr, flush=True)
     log.info("compiling %s (expected %s s, cache %s)", what, expected, cache)
     t0 = time.perf_counter()
-    with timed_stage("compiling", expected):
+    with timed_stage("compiling", expected, enabled=progress):
         planner.warmup()
     seconds = time.perf_counter() - t0
     record_duration(cache, key, seconds)
@@ -212,6 +212,25 @@ def run_plan(cfg, *, header: bool = False) -> int:
     return 0
 
 
+class _StderrWithoutHydraJobLine:
+    """stderr, less the "Error executing job with overrides: [...]" line Hydra writes before it
+    re-raises a job's exception (the one-line error that follows says it all)."""
+
+    PREFIX = "Error executing job with overrides: "
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        if text.startswith(self.PREFIX):
+            log.debug("%s", text.rstrip())
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 def _hydra(config_name: str, fn, overrides: list[str], *, command: str | None = None) -> int:
     """Run ``fn(cfg)`` under Hydra on ``configs/<config_name>.yaml``; configuration errors (a bad
     override, an unknown option, a JoinError from the task) become one line on stderr and
@@ -229,17 +248,23 @@ def _hydra(config_name: str, fn, overrides: list[str], *, command: str | None = 
     argv = sys.argv
     sys.argv = [f"joinjax {command}", *overrides]
     os.environ["HYDRA_FULL_ERROR"] = "1"  # exceptions reach us instead of Hydra's trimmed traceback
+    stderr = sys.stderr
+    sys.stderr = _StderrWithoutHydraJobLine(stderr) if not full_error else stderr
     try:
         _main()
     except _config_errors() as err:
         if full_error:
             raise
-        print(f"joinjax {command}: {one_line_error(err)}", file=sys.stderr)
+        message = one_line_error(err)
+        if "submitit" in message:  # hydra/launcher=slurm without the plugin
+            message += "; the SLURM launcher is the `slurm` extra: pip install 'joinjax[slurm]'"
+        print(f"joinjax {command}: {message}", file=sys.stderr)
         return 2
     except SystemExit as done:  # Hydra's --help, --cfg, --info end with sys.exit
         return done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
     finally:
         sys.argv = argv
+        sys.stderr = stderr
         if not full_error:
             os.environ.pop("HYDRA_FULL_ERROR", None)
     return status["rc"]

@@ -27,3 +27,8 @@ class ShapeError(JoinError, ValueError):
 
 class UnsupportedModelError(JoinError, ValueError):
     """An MJCF model using a feature the kinematics backends do not implement."""
+
+
+class MissingDependency(JoinError, ImportError):
+    """An optional dependency that is not installed; the message names the extra that brings it
+    (``pip install 'joinjax[<extra>]'``). See `joinjax._optional.require`."""

@@ -35,6 +35,10 @@ def run_script(command: str, argv: list[str] | None = None) -> int:
     """Run ``main(argv)`` of the script behind ``command``; its return value is not an exit status
     unless it is an int (the benchmark returns its result dict)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if command == "report":
+        from joinjax._optional import require
+
+        require("matplotlib", needed_for="joinjax report (the figures)")  # the `report` extra
     saved = sys.argv
     sys.argv = [f"joinjax {command}", *argv]  # argparse's prog, and scripts that read sys.argv
     try:

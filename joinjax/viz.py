@@ -707,7 +707,9 @@ class _StretchUrdf:
 
 @functools.lru_cache(maxsize=1)
 def _stretch_urdf() -> _StretchUrdf:
-    import stretch_urdf
+    from joinjax._optional import require
+
+    stretch_urdf = require("stretch_urdf", needed_for="the Stretch's meshes in rerun recordings")  # the `viz` extra
 
     from joinjax.robots import stretch3
 

@@ -26,9 +26,21 @@ import time
 from collections import OrderedDict
 from pathlib import Path
 
-__all__ = ["run_eval", "run_trials", "trial_settings", "simplex_weights", "simplex_size", "get_planner", "main"]
+from joinjax.errors import JoinError
+
+__all__ = ["EvalConfigError", "SweepProgress", "run_eval", "run_trials", "trial_settings", "simplex_weights",
+           "simplex_size", "sweep_size", "get_planner", "main"]  # fmt: skip
 
 log = logging.getLogger("joinjax.eval")
+
+
+class EvalConfigError(JoinError, ValueError):
+    """An eval setting (seed, weights, planner, method, noise, execution) that cannot be used;
+    the message names the field and the override to fix."""
+
+
+#: draw bars in this process (run_eval sets it: on in a single run on a terminal, off in sweep workers)
+_PROGRESS = {"enabled": False}
 
 #: part of every trial key: bump it when what a trial measures changes (execution, tasks,
 #: metrics), so that resumed sweeps re-run the trials instead of reusing stale rows
@@ -67,8 +79,13 @@ def get_planner(planner_config):
         _PLANNERS.move_to_end(planner_config)
         return _PLANNERS[planner_config]
     planner = JoinPlanner(planner_config)
-    if hasattr(planner, "warmup"):
-        planner.warmup()  # compile now, so no trial's planner times include compilation
+    if hasattr(planner, "warmup"):  # compile now, so no trial's planner times include compilation
+        from jax import config as jax_config
+
+        from joinjax.cli import compile_planner
+
+        cache = jax_config.jax_compilation_cache_dir
+        compile_planner(planner, Path(cache) if cache else None, progress=_PROGRESS["enabled"])
     _PLANNERS[planner_config] = (planner, StretchKinematics(planner.complement))
     while len(_PLANNERS) > _MAX_PLANNERS:
         _PLANNERS.popitem(last=False)
@@ -116,10 +133,15 @@ def _summary_columns(settings: dict, planner_config) -> dict:
 
 
 def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", resume: bool = True,
-               echo=print) -> list[dict]:  # fmt: skip
+               echo=print, progress: bool | None = False) -> list[dict]:  # fmt: skip
     """Run (or skip, when finished and ``resume``) the trials of ``settings`` at ``seeds``.
 
-    Returns the rows written in this call (skipped trials excluded).
+    ``echo`` gets one line per trial; ``progress`` draws a bar with the outcome counts on stderr
+    (None: when stderr is a terminal). Returns the rows written in this call (skipped trials
+    excluded).
+
+    Raises:
+        EvalConfigError: a planner, method, noise or execution setting that its config rejects.
     """
     import json
 
@@ -129,18 +151,22 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     from joinjax.evaluation.results import RowStore, provenance, trial_key
     from joinjax.evaluation.trial import TrialConfig, run_trial
     from joinjax.planner import PlannerConfig
+    from joinjax.progress import TrialProgress
 
     store = RowStore(results_dir)
-    planner_config = PlannerConfig.from_dict(settings["planner"])
-    method = MethodConfig.from_dict(settings["method"])
-    noise = NoiseConfig(**settings["noise"])
-    execution = ExecutionConfig.from_dict(settings["execution"])
+    planner_config = _checked("planner", PlannerConfig.from_dict, settings["planner"])
+    method = _checked("method", MethodConfig.from_dict, settings["method"])
+    noise = _checked("noise", lambda d: NoiseConfig(**d), settings["noise"])
+    execution = _checked("execution", ExecutionConfig.from_dict, settings["execution"])
     seeds = [int(s) for s in seeds]
     written = []
+    bar = TrialProgress(len(seeds), desc=f"{method.name} on {_scene_name(settings['scene'])}", enabled=progress)
+    say = bar.write if echo is print else echo  # lines printed above the bar, not through it
     for i, seed in enumerate(seeds, 1):
         key = trial_key(settings, seed)
         if resume and store.has(key):
-            echo(f"[{i}/{len(seeds)}] {key} finished before: skipped")
+            say(f"[{i}/{len(seeds)}] {key} finished before: skipped")
+            bar.update({"skipped": True})
             continue
         planner, kin = get_planner(planner_config)
         compiles = planner.compile_count
@@ -155,6 +181,7 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
             row = {"seed": seed, "method": method.name, "scene": _scene_name(settings["scene"]), "success": False,
                    "stage": "error", "completion": 0.0,
                    "reason": f"{type(err).__name__}: {err} ({Path(tb.filename).name}:{tb.lineno})"[:500]}  # fmt: skip
+            log.warning("trial %s raised %s", key, row["reason"])
         row.update(_summary_columns(settings, planner_config))
         row.update(provenance(sweep))
         row.update(key=key, seed=seed, config=json.dumps(settings, sort_keys=True), t_trial=time.perf_counter() - t0)
@@ -162,9 +189,24 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
         store.write(key, row)
         written.append(row)
         what = "success" if row.get("success") else f"failed at {row.get('stage')}: {row.get('reason', '')[:120]}"
-        echo(f"[{i}/{len(seeds)}] {row.get('scene', '?')} seed {seed} {method.name}: {what} "
-             f"(completion {row.get('completion', 0.0):.2f}, {row['t_trial']:.1f} s)")  # fmt: skip
+        say(f"[{i}/{len(seeds)}] {row.get('scene', '?')} seed {seed} {method.name}: {what} "
+            f"(completion {row.get('completion', 0.0):.2f}, {row['t_trial']:.1f} s)")  # fmt: skip
+        log.info("trial %s: %s", key, what)
+        bar.update(row)
+    bar.close()
+    if bar.counts:
+        log.info("trials of %s: %s", method.name, bar.postfix())
     return written
+
+
+def _checked(field: str, build, value):
+    """``build(value)``, a bad value re-raised as a one-line `EvalConfigError` naming ``field``."""
+    try:
+        return build(value)
+    except JoinError:
+        raise
+    except (TypeError, ValueError, KeyError) as err:
+        raise EvalConfigError(f"{field}: {err} (got {value!r}); fix the {field}.* override") from err
 
 
 def _scene_name(scene) -> str:
@@ -178,21 +220,130 @@ def run_eval(cfg) -> int:
     import jax
 
     from joinjax.cli import enable_compilation_cache
+    from joinjax.progress import progress_enabled
 
     logging.getLogger("jax").setLevel(logging.WARNING)
+    for field in ("seed", "n_seeds"):
+        value = cfg.get(field, 0)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise EvalConfigError(f"{field} must be a non-negative integer; got {value!r} (e.g. {field}=3)")
     enable_compilation_cache()
     if cfg.get("x64"):
         jax.config.update("jax_enable_x64", True)
-    settings = trial_settings(cfg)
+    multirun = _in_multirun()
+    _PROGRESS["enabled"] = not multirun and progress_enabled()  # sweep workers would draw over each other
+    try:
+        settings = trial_settings(cfg)
+    except (TypeError, ValueError) as err:
+        raise EvalConfigError(f"{err}") from err
     seeds = range(int(cfg.seed), int(cfg.seed) + int(cfg.get("n_seeds", 1)))
     run_trials(settings, seeds, Path(str(cfg.results_dir)), sweep=str(cfg.sweep), resume=bool(cfg.resume),
-               echo=lambda s: print(s, flush=True))  # fmt: skip
-    if not _in_multirun():
+               progress=_PROGRESS["enabled"])  # fmt: skip
+    if not multirun:
         from joinjax.evaluation.results import collect
 
         table = collect(Path(str(cfg.results_dir)), progress=False)
         print(f"{table.num_rows} trials in {Path(str(cfg.results_dir)) / 'trials.parquet'}")
     return 0
+
+
+def sweep_size(task_overrides, sweeper_params=None) -> int | None:
+    """Jobs of a Hydra basic sweep: the product of the value counts of its sweep overrides
+    (``scene=a,b seed=range(0,3)`` -> 6); the command line wins over ``hydra.sweeper.params``.
+    None when an override cannot be counted (another sweeper's syntax)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    merged = {}
+    for key, value in dict(sweeper_params or {}).items():
+        merged[str(key)] = f"{key}={value}"
+    parser = OverridesParser.create()
+    try:
+        for o in parser.parse_overrides(list(task_overrides)):
+            merged[o.key_or_group] = o.input_line
+        n = 1
+        for o in parser.parse_overrides(list(merged.values())):
+            if o.is_sweep_override():
+                n *= len(list(o.sweep_string_iterator()))
+        return n
+    except Exception:  # noqa: BLE001 - a sweeper syntax we do not count
+        return None
+
+
+class _RowWatcher:
+    """Polls ``rows/`` for the row files sweep workers write; feeds a `TrialProgress`."""
+
+    def __init__(self, rows_dir: Path, total: int | None, interval_s: float = 1.0):
+        import threading
+
+        from joinjax.progress import TrialProgress
+
+        self.rows_dir, self.interval_s = rows_dir, interval_s
+        self.seen = set(rows_dir.glob("*.json")) if rows_dir.is_dir() else set()
+        if total is not None:
+            total = max(total - len(self.seen), 0) or None  # rows there before are skipped trials
+        self.bar = TrialProgress(total or 0, desc="sweep")
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> "_RowWatcher":
+        self._thread.start()
+        return self
+
+    def poll(self) -> int:
+        """Count the row files that appeared since the last poll; returns how many."""
+        import json
+
+        new = sorted(set(self.rows_dir.glob("*.json")) - self.seen) if self.rows_dir.is_dir() else []
+        for path in new:
+            try:
+                row = json.loads(path.read_text())
+            except (OSError, ValueError):
+                continue  # being replaced right now: next poll
+            self.seen.add(path)
+            self.bar.update(row)
+        return len(new)
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.interval_s):
+            self.poll()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.poll()
+        self.bar.close()
+
+
+try:
+    from hydra.experimental.callback import Callback as _Callback
+except ImportError:  # pragma: no cover - hydra is a core dependency
+    _Callback = object
+
+
+class SweepProgress(_Callback):
+    """In the process that launches ``joinjax eval -m``: a bar over the sweep's trials with an ETA
+    and outcome counts, fed by the row files the workers write (only when stderr is a terminal;
+    configured in configs/eval.yaml under ``hydra.callbacks``)."""
+
+    def __init__(self) -> None:
+        self._watcher = None
+
+    def on_multirun_start(self, config, **kwargs) -> None:
+        from joinjax.progress import progress_enabled
+
+        if not progress_enabled():
+            return
+        from omegaconf import OmegaConf
+
+        jobs = sweep_size(OmegaConf.to_container(config.hydra.overrides.task),
+                          OmegaConf.to_container(config.hydra.sweeper.get("params") or {}))  # fmt: skip
+        total = jobs * int(config.get("n_seeds", 1)) if jobs else None
+        self._watcher = _RowWatcher(Path(str(config.results_dir)) / "rows", total).start()
+
+    def on_multirun_end(self, config, **kwargs) -> None:
+        if self._watcher is not None:
+            self._watcher.stop()
+            self._watcher = None
 
 
 def _in_multirun() -> bool:

@@ -11,9 +11,13 @@ MJCF (`joinjax.reference.kinematics`), none of joinjax's JAX code.
     g = ReferenceGrasp(GraspConfig(...))(grasp_problem)          # a GraspProblem
 """
 
-from joinjax.reference.base_pose import ReferenceBasePose, ReferenceBasePoseResult, ReferenceStretch, candidate_grid
-from joinjax.reference.grasp import ReferenceGrasp, ReferenceGraspModel, ReferenceGraspResult
-from joinjax.reference.kinematics import PinocchioStretch, load_stretch
+from joinjax._optional import require
+
+require("pinocchio", needed_for="joinjax.reference (the numpy + Pinocchio oracle)")  # the `reference` extra
+
+from joinjax.reference.base_pose import ReferenceBasePose, ReferenceBasePoseResult, ReferenceStretch, candidate_grid  # noqa: E402
+from joinjax.reference.grasp import ReferenceGrasp, ReferenceGraspModel, ReferenceGraspResult  # noqa: E402
+from joinjax.reference.kinematics import PinocchioStretch, load_stretch  # noqa: E402
 
 __all__ = [
     "PinocchioStretch",
