@@ -1,0 +1,278 @@
+"""The command line's plumbing: data folders, one-line errors, progress, optional extras.
+
+The end-to-end runs from an installed wheel are in test_packaging.py; here every piece is
+checked against what it must produce, in process.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+from joinjax import cli, resources
+from joinjax._optional import require
+from joinjax.errors import JoinError, MissingDependency
+from joinjax.evaluation.cli import EvalConfigError, _RowWatcher, sweep_size
+from joinjax.progress import TrialProgress, expected_duration, outcome, progress_enabled, record_duration
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# ---------------------------------------------------------------------- data folders
+def test_data_folders_of_a_checkout_are_its_top_level_folders(monkeypatch):
+    for env, _ in resources.FOLDERS.values():
+        monkeypatch.delenv(env, raising=False)
+    monkeypatch.setattr(resources, "package_data_dir", lambda: REPO / "no_such_folder")
+    assert resources.configs_dir() == REPO / "configs"
+    assert resources.assets_dir() == REPO / "assets"
+    assert resources.experiments_dir() == REPO / "experiments"
+
+
+def test_package_data_wins_over_the_checkout_and_the_override_over_both(monkeypatch, tmp_path):
+    data = tmp_path / "_data"
+    (data / "configs").mkdir(parents=True)
+    (data / "configs" / "plan.yaml").write_text("{}\n")
+    monkeypatch.delenv("JOINJAX_CONFIGS", raising=False)
+    monkeypatch.setattr(resources, "package_data_dir", lambda: data)
+    assert resources.configs_dir() == data / "configs"
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "plan.yaml").write_text("{}\n")
+    monkeypatch.setenv("JOINJAX_CONFIGS", str(other))
+    assert resources.configs_dir() == other
+
+
+def test_an_override_without_the_marker_is_an_error_naming_the_variable(monkeypatch, tmp_path):
+    monkeypatch.setenv("JOINJAX_ASSETS", str(tmp_path))  # no robots/stretch3.xml in it
+    with pytest.raises(resources.ResourceNotFound, match="JOINJAX_ASSETS") as info:
+        resources.assets_dir()
+    assert isinstance(info.value, FileNotFoundError) and isinstance(info.value, JoinError)
+    # the robot loader reports the same error
+    from joinjax.robots import assets_dir
+
+    with pytest.raises(resources.ResourceNotFound, match="robots/stretch3.xml"):
+        assets_dir()
+
+
+def test_a_stray_configs_folder_beside_the_package_is_not_taken_for_ours(monkeypatch, tmp_path):
+    """The issue's 'Primary config directory not found ... site-packages/configs': a folder named
+    configs/ without plan.yaml is skipped, and the error names where it looked."""
+    (tmp_path / "configs").mkdir()
+    monkeypatch.delenv("JOINJAX_CONFIGS", raising=False)
+    monkeypatch.setattr(resources, "package_data_dir", lambda: tmp_path / "_data")
+    monkeypatch.setattr(resources, "_checkout_dir", lambda: tmp_path)
+    with pytest.raises(resources.ResourceNotFound, match="JOINJAX_CONFIGS"):
+        resources.configs_dir()
+
+
+def test_scene_folder_follows_the_configs_override(monkeypatch, tmp_path):
+    from joinjax.scene import scene_names, scenes_dir
+
+    (tmp_path / "scene").mkdir()
+    (tmp_path / "plan.yaml").write_text("{}\n")
+    (tmp_path / "scene" / "only_this.yaml").write_text("name: only_this\n")
+    monkeypatch.delenv("JOINJAX_SCENES", raising=False)
+    monkeypatch.setenv("JOINJAX_CONFIGS", str(tmp_path))
+    assert scenes_dir() == tmp_path / "scene"
+    assert scene_names() == ("only_this",)
+
+
+# ---------------------------------------------------------------------- errors and commands
+def _capture(capsys, argv):
+    rc = cli.main(argv)
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_version_prints_the_package_version(capsys):
+    import joinjax
+
+    rc, out, _ = _capture(capsys, ["--version"])
+    assert rc == 0 and out == f"joinjax {joinjax.__version__}\n"
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["plan", "scene=no_such_scene"], "no_such_scene"),
+        (["eval", "scene=no_such_scene"], "no_such_scene"),
+        (["plan", "planner.base_pose.spacingx=1"], "spacingx"),
+        (["eval", "planner.base_pose.spacingx=1"], "spacingx"),
+        (["eval", "seed=-1"], "seed must be a non-negative integer"),
+        (["eval", "simplex_index=999"], "simplex_index 999 out of range"),
+        (["eval", "noise.angle_deg=abc"], "noise:"),
+        (["eval", "method.weights=[1,2]"], "method.weights must be three"),
+        (["plan", "viz=x"], "viz must be one of none, rrd, spawn"),
+        (["plan", "seed=abc"], "seed must be an integer"),
+    ],
+)
+def test_bad_overrides_are_one_line_on_stderr_with_status_2(capsys, tmp_path, argv, needle):
+    """Issue 12 item 6: `joinjax eval` with a bad override prints one line, as `joinjax plan` does."""
+    rc, out, err = _capture(capsys, [*argv, f"hydra.run.dir={tmp_path}", f"results_root={tmp_path}"]
+                            if argv[0] == "eval" else [*argv, f"hydra.run.dir={tmp_path}"])  # fmt: skip
+    lines = err.strip().splitlines()
+    assert rc == 2
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"joinjax {argv[0]}: ") and needle in lines[0], lines[0]
+    assert "Traceback" not in err and "HYDRA_FULL_ERROR" not in err and "Error executing job" not in err
+    assert out == ""
+
+
+def test_unknown_scene_error_lists_the_scenes_of_the_config_folder(capsys, tmp_path):
+    _, _, err = _capture(capsys, ["plan", "scene=nope", f"hydra.run.dir={tmp_path}"])
+    names = sorted(p.stem for p in (REPO / "configs" / "scene").glob("*.yaml"))
+    assert ", ".join(names) in err
+
+
+def test_hydra_full_error_keeps_the_exception(monkeypatch, tmp_path):
+    from hydra.errors import MissingConfigException
+
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
+    with pytest.raises(MissingConfigException):
+        cli.main(["plan", "scene=nope", f"hydra.run.dir={tmp_path}"])
+
+
+def test_one_line_error_folds_hydra_option_lists_and_appends_the_cause():
+    from hydra.errors import ConfigCompositionException
+
+    try:
+        try:
+            raise KeyError("Key 'x' is not in struct")
+        except KeyError as cause:
+            raise ConfigCompositionException("Could not override 'a.x'.\nTo append use +a.x=1") from cause
+    except ConfigCompositionException as err:
+        line = cli.one_line_error(err)
+    assert line == "ConfigCompositionException: Could not override 'a.x'; To append use +a.x=1; \"Key 'x' is not in struct\""
+    err = ValueError("In 'plan': Could not find 'scene/q'\n\nAvailable options in 'scene':\n\ta\n\tb\nConfig search path:\n\tx")
+    assert cli.one_line_error(err) == "ValueError: In 'plan': Could not find 'scene/q'; Available options in 'scene': a, b"
+
+
+def test_plan_help_leads_with_usage_and_common_overrides(capsys):
+    rc, out, _ = _capture(capsys, ["plan", "--help"])
+    assert rc == 0 and out.startswith("usage: joinjax plan")
+    assert out.index("Common overrides") < out.index("== Config groups") < out.index("== Config ==")
+    assert "seed: 0" in out  # then the whole config
+
+
+def test_timing_lines_label_warm_and_compile_times_apart():
+    summary = "task: x\ntime: phase2=5.0 ms, total=6.0 ms"
+    text = cli._timing_lines(summary, 12.5, compiled_during_plan=False)
+    assert text.splitlines() == ["task: x", "time (warm): phase2=5.0 ms, total=6.0 ms",
+                                 "compile: 12500 ms (planner warm-up before planning: compilation or JAX cache load)"]  # fmt: skip
+    assert "includes compiling" in cli._timing_lines(summary, 1.0, compiled_during_plan=True)
+
+
+def test_importing_joinjax_prints_nothing_on_stdout():
+    """mujoco.mjx.warp prints 'Failed to import warp' twice without NVIDIA Warp; not any more."""
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", "import joinjax"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == ""
+
+
+# ---------------------------------------------------------------------- progress
+def test_progress_is_off_without_a_terminal_and_follows_the_variable(monkeypatch):
+    monkeypatch.delenv("JOINJAX_PROGRESS", raising=False)
+    assert progress_enabled(io.StringIO()) is False
+    monkeypatch.setenv("JOINJAX_PROGRESS", "1")
+    assert progress_enabled(io.StringIO()) is True
+    monkeypatch.setenv("JOINJAX_PROGRESS", "0")
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    assert progress_enabled(Tty()) is False
+
+
+def test_outcome_counts_successes_first():
+    bar = TrialProgress(4, enabled=False)
+    for row in ({"success": True}, {"success": False, "stage": "grasp"}, {"skipped": True}, {"success": True}):
+        bar.update(row)
+    assert bar.postfix() == "success=2 failed@grasp=1 skipped=1"
+    assert outcome({"success": False}) == "failed@?"
+
+
+def test_durations_round_trip_and_tolerate_missing_files(tmp_path):
+    assert expected_duration(tmp_path, "k") is None
+    record_duration(tmp_path, "k", 12.3456)
+    record_duration(tmp_path, "j", 1.0)
+    assert expected_duration(tmp_path, "k") == pytest.approx(12.346)
+    assert expected_duration(None, "k") is None
+    (tmp_path / "joinjax_durations.json").write_text("not json")
+    assert expected_duration(tmp_path, "k") is None
+
+
+@pytest.mark.parametrize(
+    "task, params, n",
+    [
+        (["experiment=smoke"], {"scene": "box_lift,pour", "seed": "0,1"}, 4),
+        (["scene=a,b", "seed=range(0,10)", "method=join,x,y"], {"scene": "p,q,r"}, 60),  # the command line wins
+        (["seed=1"], None, 1),
+        (["seed=range(0,100,10)", "noise.angle_deg=0,10,20"], {}, 30),
+    ],
+)
+def test_sweep_size_is_the_product_of_the_sweep_value_counts(task, params, n):
+    assert sweep_size(task, params) == n
+
+
+def test_row_watcher_counts_new_row_files_by_outcome(tmp_path):
+    rows = tmp_path / "rows"
+    rows.mkdir()
+    (rows / "old.json").write_text(json.dumps({"success": True}))
+    watcher = _RowWatcher(rows, total=5)
+    assert watcher.bar.counts == {}  # rows there before are not counted
+    (rows / "a.json").write_text(json.dumps({"success": True}))
+    (rows / "b.json").write_text(json.dumps({"success": False, "stage": "drive"}))
+    assert watcher.poll() == 2 and watcher.poll() == 0
+    assert watcher.bar.postfix() == "success=1 failed@drive=1"
+
+
+def test_eval_config_error_is_a_join_error():
+    assert issubclass(EvalConfigError, JoinError) and issubclass(EvalConfigError, ValueError)
+
+
+# ---------------------------------------------------------------------- extras
+def test_a_missing_optional_dependency_names_its_extra():
+    with pytest.raises(MissingDependency, match=r"hello-robot-stretch-urdf .*pip install 'joinjax\[viz\]'") as info:
+        _require_missing("stretch_urdf")
+    assert isinstance(info.value, ImportError)
+
+
+def _require_missing(module: str):
+    """`require` with ``module`` made unimportable for the call."""
+    saved = sys.modules.get(module)
+    sys.modules[module] = None  # import of a None entry raises ImportError
+    try:
+        return require(module, needed_for="the Stretch's meshes")
+    finally:
+        if saved is None:
+            del sys.modules[module]
+        else:
+            sys.modules[module] = saved
+
+
+@pytest.mark.parametrize("module, extra", [("pinocchio", "reference"), ("matplotlib", "report"),
+                                           ("hydra_plugins.hydra_submitit_launcher", "slurm")])  # fmt: skip
+def test_each_extra_is_named_for_its_module(module, extra):
+    with pytest.raises(MissingDependency, match=rf"joinjax\[{extra}\]"):
+        _require_missing(module)
+
+
+def test_the_extras_in_pyproject_match_the_modules_that_need_them():
+    import tomllib
+
+    meta = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    core = {re.split(r"[<>=\[;! ]", d)[0] for d in meta["dependencies"]}
+    extras = meta["optional-dependencies"]
+    for dist, extra in (("pin", "reference"), ("matplotlib", "report"), ("hydra-submitit-launcher", "slurm"),
+                        ("hello-robot-stretch-urdf", "viz")):  # fmt: skip
+        assert dist not in core, dist
+        assert any(d.startswith(dist + ">") for d in extras[extra]), (dist, extra)
+    assert "joinjax[reference,report,viz]" in extras["test"]  # make test installs what the tests check against
