@@ -1,14 +1,16 @@
 # Two commands on a fresh machine:  `make demo`  and  `make test`.
 # Both create .venv if it is missing and install joinjax (editable) with the pinned set in
 # constraints.txt; re-running is a no-op unless pyproject.toml or constraints.txt changed.
+# The `test` extra brings every optional extra the tests check against (reference: Pinocchio,
+# report: matplotlib, viz: the Stretch URDF meshes); `vlm` the Gemini client.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.joinjax-installed
 
-.PHONY: demo test bench clean-venv
+.PHONY: demo test bench lint wheel clean-venv
 
-$(STAMP): pyproject.toml constraints.txt
+$(STAMP): pyproject.toml constraints.txt setup.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade "pip>=24"
 	$(PY) -m pip install -q -c constraints.txt -e ".[test,vlm]"
@@ -21,7 +23,16 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(PY) experiments/bench_kinematics.py
+	$(VENV)/bin/joinjax bench-kinematics
+
+# ruff, configured in pyproject.toml ([tool.ruff]); the `dev` extra pins its minor version
+lint: $(STAMP)
+	$(PY) -m pip install -q "ruff>=0.16,<0.17"
+	$(VENV)/bin/ruff check .
+
+# the wheel (configs/, assets/ and the experiments/ scripts ride along as package data)
+wheel: $(STAMP)
+	$(PY) -m pip wheel --no-deps -w dist .
 
 clean-venv:
 	rm -rf $(VENV)

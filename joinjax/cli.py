@@ -84,7 +84,7 @@ def robots_summary() -> str:
     for name in ("kinova_gen3", "stretch3"):
         robot = joinjax.load_robot(name)
         lines.append(f"{name}: {robot.nq} joints, tool frame {robot.tool_frame!r}")
-        for j, lo, hi, h in zip(robot.joint_names, robot.lower, robot.upper, robot.home):
+        for j, lo, hi, h in zip(robot.joint_names, robot.lower, robot.upper, robot.home, strict=True):
             lines.append(f"  {j:18s} [{lo:+8.3f}, {hi:+8.3f}]  home {h:+.3f}")
         for frame in (robot.tool_frame,) + (("camera_color_optical_frame",) if name == "stretch3" else ("flange",)):
             p, R = robot.fk(robot.home, frame)

@@ -31,6 +31,8 @@ class Recording:
     def __init__(self, path):
         from rerun.chunk import RrdReader
 
+        self.path = path
+
         self.rows: dict[str, list[tuple[int | None, dict]]] = defaultdict(list)
         for chunk in RrdReader(str(path)).stream().collect().stream():
             batch = chunk.to_record_batch()
@@ -259,3 +261,50 @@ def test_bad_arguments(planned, tmp_path):
     with pytest.raises(ValueError, match="either recording"):
         log_plan(plan, world, recording=rr.RecordingStream("joinjax_test"), path=tmp_path / "plan.rrd")
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------- blueprint
+def test_blueprint_views_show_entities_the_recording_has(recording, planned):
+    """Every view of the blueprint selects logged entities: renaming an entity path without the
+    blueprint (or the reverse) fails here."""
+    from joinjax.viz import BLUEPRINT_VIEWS
+
+    logged = {e for e in recording.entities if e.startswith(("world", "plan"))}
+    for name, queries in BLUEPRINT_VIEWS.items():
+        for query in queries:
+            prefix = query.removeprefix("+ ").removesuffix("/**")
+            assert any(e == prefix or e.startswith(prefix + "/") for e in logged), (name, query)
+
+
+def test_blueprint_is_in_the_recording(recording):
+    """log_plan sends the blueprint: the .rrd holds a blueprint store whose views carry the
+    names of BLUEPRINT_VIEWS, and the two phase views carry eye controls."""
+    from rerun.chunk import RrdReader
+
+    from joinjax.viz import BLUEPRINT_VIEWS
+
+    reader = RrdReader(str(recording.path))
+    (store,) = reader.blueprints()
+    names, eyes = [], 0
+    for chunk in reader.stream(store=store).collect().stream():
+        eyes += chunk.entity_path.endswith("/EyeControls3D")
+        batch = chunk.to_record_batch()
+        for column in batch.schema.names:
+            if column.endswith(":display_name") or column.endswith(":name"):
+                names += [v[0] if isinstance(v, list) else v for v in batch.column(column).to_pylist() if v]
+    assert sorted(names) == sorted(BLUEPRINT_VIEWS)
+    assert eyes == 2
+
+
+def test_blueprint_eyes_look_at_the_phase_targets(planned):
+    from joinjax.viz import _GRASP_EYE_DISTANCE, _GRID_EYE_HEIGHT, _phase_eyes
+
+    _, plan = planned
+    (grid_eye, grid_target), (grasp_eye, grasp_target) = _phase_eyes(plan)
+    np.testing.assert_allclose(grid_target[:2], plan.p_world_target[:2])
+    assert grid_target[2] == 0.0 and grid_eye[2] == pytest.approx(plan.p_world_target[2] + _GRID_EYE_HEIGHT)
+    np.testing.assert_allclose(grasp_target, plan.p_world_target_refined)
+    offset = np.asarray(grasp_eye) - plan.p_world_target_refined
+    a = plan.approach_world / np.linalg.norm(plan.approach_world)
+    # behind the approach (the gripper comes from the eye's side), 0.6 m along it, raised 0.18 m
+    np.testing.assert_allclose(offset, -_GRASP_EYE_DISTANCE * a + [0, 0, 0.3 * _GRASP_EYE_DISTANCE], atol=1e-9)

@@ -285,7 +285,7 @@ class _RowWatcher:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
-    def start(self) -> "_RowWatcher":
+    def start(self) -> _RowWatcher:
         self._thread.start()
         return self
 
