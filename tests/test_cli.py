@@ -276,3 +276,31 @@ def test_the_extras_in_pyproject_match_the_modules_that_need_them():
         assert dist not in core, dist
         assert any(d.startswith(dist + ">") for d in extras[extra]), (dist, extra)
     assert "joinjax[reference,report,viz]" in extras["test"]  # make test installs what the tests check against
+
+
+def test_the_core_commands_import_no_extra():
+    """`plan`, `demo` and `eval` must run on the core install: importing their modules pulls in
+    none of the extras' modules (pinocchio, matplotlib, stretch_urdf, submitit)."""
+    import subprocess
+
+    code = ("import sys, joinjax, joinjax.cli, joinjax.evaluation.cli, joinjax.evaluation.trial, joinjax.viz, "
+            "joinjax.scene, joinjax.planner, joinjax.experiments; "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'pinocchio', 'matplotlib', 'stretch_urdf', 'submitit'}))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
+def test_script_entry_points_call_main_with_argv(monkeypatch, tmp_path, capsys):
+    """`joinjax bench ...` / `joinjax-report ...` load the script from the experiments folder and
+    call its ``main(argv)``; a dict result (the benchmark's) is exit status 0, an int is kept."""
+    from joinjax import experiments
+
+    (tmp_path / "benchmark.py").write_text("import sys\ndef main(argv=None):\n    print('bench', argv, sys.argv[0])\n    return {'x': 1}\n")
+    (tmp_path / "report.py").write_text("def main(argv=None):\n    print('report', argv)\n    return 3\n")
+    monkeypatch.setenv("JOINJAX_EXPERIMENTS", str(tmp_path))
+    assert cli.main(["bench", "--only", "phase2"]) == 0
+    assert capsys.readouterr().out == "bench ['--only', 'phase2'] joinjax bench\n"
+    pytest.importorskip("matplotlib")
+    assert experiments.report(["results/x"]) == 3
+    assert capsys.readouterr().out == "report ['results/x']\n"
