@@ -13,6 +13,7 @@ defaults:
   - override hydra/launcher: local      # hydra-joblib-launcher (configs/hydra/launcher/local.yaml); slurm: submitit
   - override hydra/job_logging: joinjax  # the log file gets INFO; the terminal warnings only
   - override hydra/help: eval
+  - override hydra/hydra_logging: joinjax    # Hydra's own messages on stderr
 
 seed: 0                # first scene seed of this job
 n_seeds: 1             # trials of this job: seeds seed .. seed + n_seeds - 1 (one compiled planner)

@@ -6,6 +6,7 @@ defaults:
   - _self_
   - override hydra/job_logging: joinjax   # the log file gets INFO; the terminal warnings only
   - override hydra/help: plan
+  - override hydra/hydra_logging: joinjax    # Hydra's own messages on stderr
 
 seed: 0              # the scene's variation seed (object placement, anchor grasp, summon pose)
 annotator: oracle    # oracle (the scene's ground truth) | replay (annotator_dir=...) | gemini
