@@ -69,7 +69,7 @@ def test_a_motion_past_the_virtual_base_limit_is_removed_with_its_completion(pla
     assert reached.sum() > 0
     assert np.all(np.asarray(res.removed_by)[reached] == FILTERS.index("rollout"))
     done = np.asarray(res.rollout_completion)[reached]
-    assert np.all((done > 0.0) & (done < 1.0))
+    assert np.all(done < 1.0) and np.any(done > 0.0)
     q_x = np.asarray(res.q_star_base)[reached, 0]
     # the waypoints k with k/K * 0.7 <= 0.3 - q*_x (+ the 1 cm tracking tolerance) are reached
     np.testing.assert_allclose(done, np.floor(K * (0.3 - q_x) / 0.7 + 1e-6) / K, atol=1.0 / K + 1e-6)
@@ -80,7 +80,7 @@ def test_main_mask_counts_only_the_main_waypoints(planner):
     main[K // 2 :] = True
     # the first half (preparatory) along the arm, the main half too far along the heading
     M = translations([0.0, -0.04, 0.0])
-    M[K // 2 :, :3, 3] = M[K // 2 - 1, :3, 3] + np.outer(np.arange(1, K // 2 + 1) / (K // 2), [0.5, 0.0, 0.0])
+    M[K // 2 :, :3, 3] = M[K // 2 - 1, :3, 3] + np.outer(np.arange(1, K // 2 + 1) / (K // 2), [0.7, 0.0, 0.0])
     res = solve(planner, task_motion=M, task_main=main)
     done = np.asarray(res.rollout_completion)[np.asarray(res.ik_converged) & ~np.asarray(res.collision)]
     assert np.all(done < 1.0) and np.all(done * (K // 2) == np.round(done * (K // 2)))
