@@ -55,6 +55,9 @@ Entity paths (world frame, z up, metres; "static" = logged once, valid at every 
                                              joinjax.base_pose.FILTERS, 0 = feasible)
     world/phase2/best                      Transform3D T_world_base of the best pose +
                                              TransformAxes3D (step 1)
+    world/phase2/drivable                  Points3D (static): the centres of the drivable cells of
+                                             the ``drive`` filter's floor map (`joinjax.free_space`),
+                                             every other cell, on the floor
     world/phase3/target                    Points3D (step 2): p_world_target_refined
     world/phase3/candidates/w_task         Arrows3D (step 2): every candidate's approach, ending at
                                              its grasp point (length _APPROACH_LENGTH), coloured
@@ -110,6 +113,7 @@ ENTITY_PATHS = (
     "world/phase2/candidates/score",
     "world/phase2/candidates/filter",
     "world/phase2/best",
+    "world/phase2/drivable",
     "world/phase3/target",
     "world/phase3/candidates/w_task",
     "world/phase3/candidates/filter",
@@ -134,8 +138,10 @@ _PHASE2_COLOURS = {
     "reach": (240, 150, 40),
     "arm_collision": (150, 80, 200),
     "visibility": (120, 130, 160),
+    "drive": (30, 120, 220),
 }
-_PHASE3_COLOURS = {"feasible": (40, 180, 90), "gripper_collision": (220, 60, 50), "ik": (240, 150, 40)}
+_PHASE3_COLOURS = {"feasible": (40, 180, 90), "gripper_collision": (220, 60, 50), "ik": (240, 150, 40),
+                   "base_collision": (150, 80, 200), "rollout": (30, 120, 220)}  # fmt: skip
 _OTHER_COLOUR = (200, 200, 200)
 
 #: viridis at 0, 1/8, ..., 1 (matplotlib's table, rounded)
@@ -555,6 +561,12 @@ class _Logger:
         self.log("world/phase2/candidates/filter", rr.Points3D(origins + r * heading, class_ids=removed, radii=0.006))
         T = base_transform(plan.base_pose_world)
         self.log("world/phase2/best", self.transform(T[:3, :3], T[:3, 3]), rr.TransformAxes3D(0.3))
+        free = plan.extras.get("free_space")
+        if free is not None:
+            ij = np.argwhere(np.asarray(free.drivable, bool)[::2, ::2]) * 2
+            xy = free.cell_center(ij[:, 0], ij[:, 1]).reshape(-1, 2)
+            self.log("world/phase2/drivable", rr.Points3D(np.column_stack([xy, np.full(len(xy), 0.003)]),
+                                                          colors=_PHASE2_COLOURS["drive"], radii=0.004), static=True)  # fmt: skip
 
     def log_phase3(self, base_transform) -> None:
         from joinjax import grasp

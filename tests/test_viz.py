@@ -308,3 +308,19 @@ def test_blueprint_eyes_look_at_the_phase_targets(planned):
     a = plan.approach_world / np.linalg.norm(plan.approach_world)
     # behind the approach (the gripper comes from the eye's side), 0.6 m along it, raised 0.18 m
     np.testing.assert_allclose(offset, -_GRASP_EYE_DISTANCE * a + [0, 0, 0.3 * _GRASP_EYE_DISTANCE], atol=1e-9)
+
+
+def test_phase2_drivable_cells_are_the_drive_filters_map(recording, planned):
+    import jax.numpy as jnp
+
+    from joinjax.free_space import drivable_at
+
+    _, plan = planned
+    free = plan.extras["free_space"]
+    pts = recording.array("world/phase2/drivable", "Points3D:positions")
+    assert 0 < len(pts) <= int(np.asarray(free.drivable).sum())
+    # every logged point is a drivable cell of the map the drive filter read, on the floor
+    assert all(bool(drivable_at(free, jnp.asarray(p[:2], jnp.float32))) for p in pts[:: max(1, len(pts) // 200)])
+    np.testing.assert_allclose(pts[:, 2], 0.003, atol=ATOL)
+    # and the best base pose stands in one
+    assert bool(drivable_at(free, jnp.asarray(plan.base_pose_world[:2], jnp.float32)))
