@@ -1,9 +1,36 @@
-"""The paper's task-agnostic baseline, in spirit: a geometric grasp sampler (a stand-in for
-AnyGrasp + SAM3, neither of which runs here) and a proximity-only base pose.
+"""The paper's task-agnostic baseline, in spirit: a STAND-IN for AnyGrasp + SAM3 (neither runs
+here) with OK-Robot's base placement. What it is, and what it is not:
+
+* It IS task-agnostic in the way the paper's baseline is: the base pose is chosen by the
+  target's position alone (no opposition, no task direction), the grasp by a geometric
+  quality on the whole segmented target OBJECT (SAM3 is prompted with the object; it does not
+  know which part, or which way, the task will move it), and its own collisions are checked
+  as AnyGrasp's are (on the observed cloud, before choosing).
+* It is NOT AnyGrasp: no learned network, no multi-view fusion, no grasp-width regression; the
+  quality below is the classical antipodal / normal-alignment measure (GPD-style). Nor is it
+  SAM3: the segmentation is the renderer's ground truth, so it never misses the object (the
+  paper's two pouring failures where SAM3 missed the bottle do not happen here).
+* It shares JOIN's Phase 1 (the target point), the Phase-2 grid and its feasibility mask
+  (footprint, reach, arm, visibility, and whatever filters the grid gains: it picks only poses
+  the grid calls feasible), the close-range view, the Stretch IK and the executor, so that it
+  fails, where it fails, for the grasp it picks, not for parking.
+
+Base pose (OK-Robot: drive to the nearest navigable pose from which the arm reaches the object
+comfortably, facing it; `comfortable_base_order`). In the base frame the Stretch's grasp
+centre at wrist yaw 0 moves along the arm axis u (the base's -y) from o (arm retracted), read
+off the model (`joinjax.robots.stretch3.reach_geometry`). For candidate i with the target at
+t_i (base frame, XY):
+
+    s_i = (t_i - o) . u,   l_i = (t_i - o) . u_perp,   phi_i = atan2(|l_i|, s_i)
+    cost_i = |s_i - r_c| + w_face |phi_i| + w_drive ||xy_i - xy_start||
+
+r_c = ``reach_extension`` (half the arm's 0.52 m: the comfortable reach), w_face in m/rad,
+w_drive (small) makes it the NEAREST such pose from the start. Only feasible candidates
+(``removed_by == 0``) are ranked; none of JOIN's scores enter.
 
 SAM3 stand-in: the scene's segmentation of the close-range view restricted to the target
-OBJECT (every part of it: SAM3 is prompted with the object, it does not know which part the
-task needs). AnyGrasp stand-in: a GPD-style sampler on that segmented, single-view cloud:
+OBJECT (every part of it). AnyGrasp stand-in: a GPD-style sampler on that segmented,
+single-view cloud (`sample_grasps`):
 
 1. normals: PCA of the ``k`` nearest points of each (subsampled) point, oriented toward the
    camera;
@@ -16,11 +43,19 @@ task needs). AnyGrasp stand-in: a GPD-style sampler on that segmented, single-vi
    between the fingers; the object's extent between them along y below ``open_width``;
 4. grasp quality (the "AnyGrasp confidence"): antipodal alignment of the contact normals with
    the closing axis, times support,  Q = mean_between |n . y| * (1 - exp(-n_between / min_points));
-5. reachability: the ``ik_top_k`` best by Q get a Stretch IK at the base pose (base_x within
-   +-0.3 m, as Phase 3); the best-Q reachable one is the proposal, the reachable ones are the
-   candidate set (for the grasp-adjustment metric).
+5. approach (its own collisions while closing in): the ``approach_top_k`` best valid ones by
+   Q are swept back along the approach, the gripper model at p - s a for
+   s = ``approach_step``, 2 ``approach_step``, .. ``approach_distance`` against the full cloud
+   (object included: the fingers may not touch it before they straddle it); any contact
+   removes the candidate (``approach_free``);
+6. reachability: the ``ik_top_k`` best by Q of the rest get a Stretch IK at the base pose
+   (base_x within +-0.3 m, as Phase 3) and must leave room for a pre-grasp
+   ``pregrasp_standoff`` back along the approach (`pregrasp_room`: the base-forward / lift /
+   arm motion that backs the gripper off along -a, as a motion planner would ask of a
+   grasp's pre-grasp pose); the best-Q reachable one is the proposal, the reachable ones are
+   the candidate set (for the grasp-adjustment metric).
 
-Everything is numpy / scipy / C MuJoCo: no compilation.
+Everything is numpy / scipy / C MuJoCo, except the gripper test (one jitted kernel per bucket).
 """
 
 from __future__ import annotations
@@ -35,7 +70,18 @@ from scipy.spatial import cKDTree
 
 from joinjax.grasp import GripperModel, gripper_collision
 
-__all__ = ["SamplerConfig", "GraspSet", "estimate_normals", "sample_grasps", "proximity_index"]
+__all__ = [
+    "SamplerConfig",
+    "BaseRuleConfig",
+    "GraspSet",
+    "estimate_normals",
+    "sample_grasps",
+    "proximity_index",
+    "comfortable_base_cost",
+    "comfortable_base_order",
+    "diverse_order",
+    "pregrasp_room",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,6 +96,10 @@ class SamplerConfig:
     open_width: float = 0.10
     collision_margin: float = 0.005
     ik_top_k: int = 48
+    approach_distance: float = 0.10  # m swept back along the approach (the executor's first standoff)
+    approach_step: float = 0.01  # m between swept poses
+    approach_top_k: int = 96  # best-quality valid candidates whose approach is swept
+    pregrasp_standoff: float = 0.05  # m of pre-grasp room the IK solution must leave (0: no check)
     seed: int = 0
 
     @staticmethod
@@ -70,10 +120,18 @@ class GraspSet:
     n_between: np.ndarray  # [K]
     collision: np.ndarray  # [K] bool
     fits: np.ndarray  # [K] bool (enough points between, narrower than the opening)
+    approach_free: np.ndarray | None = None  # [K] bool: swept approach collision-free (False: not swept)
 
     @property
     def valid(self) -> np.ndarray:
+        """Collision-free at the grasp pose and the object fits between the fingers."""
         return ~self.collision & self.fits
+
+    @property
+    def usable(self) -> np.ndarray:
+        """`valid` and its approach swept collision-free: what the baseline may choose."""
+        free = np.ones_like(self.fits) if self.approach_free is None else self.approach_free
+        return self.valid & free
 
 
 def estimate_normals(points: np.ndarray, viewpoint: np.ndarray, k: int = 12) -> np.ndarray:
@@ -112,7 +170,8 @@ def _collision_counts(gripper: GripperModel, margin: float, R, p, points, valid,
     """`gripper_collision` for every candidate (padded to ``bucket`` rows: one compilation)."""
     key = (id(gripper), bucket, points.shape)
     if key not in _COLLIDE:
-        _COLLIDE.clear()
+        if len(_COLLIDE) >= 4:
+            _COLLIDE.pop(next(iter(_COLLIDE)))
         _COLLIDE[key] = jax.jit(jax.vmap(lambda m, g_R, g_p, pts, ok: gripper_collision(gripper, m, g_R, g_p, pts, ok),
                                          in_axes=(None, 0, 0, None, None)))  # fmt: skip
     k = len(R)
@@ -171,11 +230,116 @@ def sample_grasps(object_points, scene_points, viewpoint, gripper: GripperModel,
     pts[: len(scene)], ok[: len(scene)] = scene, True
     bucket = cfg.n_samples * cfg.n_rolls * len(cfg.depths)
     collision = _collision_counts(gripper, cfg.collision_margin, R, p, pts, ok, bucket) > 0
-    return GraspSet(R, p, quality, n_between, collision, fits)
+    gs = GraspSet(R, p, quality, n_between, collision, fits)
+    gs.approach_free = approach_free(gs, gripper, pts, ok, cfg)
+    return gs
+
+
+def approach_free(gs: GraspSet, gripper: GripperModel, points, valid, cfg: SamplerConfig) -> np.ndarray:
+    """[K] bool: the ``approach_top_k`` best `GraspSet.valid` candidates by quality whose gripper,
+    swept back along its approach a = R[:, 0] to p - s a, s = step .. ``approach_distance``,
+    touches no valid point (`gripper_collision` at every s); False for the others."""
+    K = len(gs.quality)
+    out = np.zeros(K, bool)
+    offsets = np.arange(1, int(round(cfg.approach_distance / cfg.approach_step)) + 1) * cfg.approach_step
+    cand = np.flatnonzero(gs.valid)
+    cand = cand[np.argsort(-gs.quality[cand], kind="stable")][: cfg.approach_top_k]
+    if len(offsets) == 0 or len(cand) == 0:
+        out[cand] = True
+        return out
+    R = np.repeat(gs.R[cand], len(offsets), axis=0)
+    p = (gs.p[cand][:, None, :] - offsets[None, :, None] * gs.R[cand][:, None, :, 0]).reshape(-1, 3)
+    bucket = cfg.approach_top_k * len(offsets)
+    counts = _collision_counts(gripper, cfg.collision_margin, R, p, points, valid, bucket)
+    out[cand] = counts.reshape(len(cand), len(offsets)).sum(axis=1) == 0
+    return out
+
+
+def pregrasp_room(J_pos: np.ndarray, q_prismatic: np.ndarray, lower: np.ndarray, upper: np.ndarray, a: np.ndarray) -> float:
+    """How far (m) the gripper can back off along -``a`` from q by the columns of ``J_pos``
+    [3, n] (base forward, lift, arm: the first column has no limit):
+
+        dq = lstsq(J_pos, -a)   (per metre),   room = min_i (limit_i - q_i) / dq_i  over i >= 1
+    """
+    dq = np.linalg.lstsq(np.asarray(J_pos, np.float64), -np.asarray(a, np.float64) / np.linalg.norm(a), rcond=None)[0]
+    room = np.inf
+    for i in range(1, len(dq)):
+        if dq[i] > 1e-12:
+            room = min(room, (upper[i] - q_prismatic[i]) / dq[i])
+        elif dq[i] < -1e-12:
+            room = min(room, (lower[i] - q_prismatic[i]) / dq[i])
+    return float(max(room, 0.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class BaseRuleConfig:
+    """OK-Robot's base placement (module docstring): m, rad; weights in m/rad and m/m."""
+
+    reach_extension: float = 0.26  # r_c: arm extension of the comfortable reach (half of 0.52 m)
+    facing_weight: float = 0.2  # w_face (m/rad)
+    drive_weight: float = 0.05  # w_drive (m/m): nearest among the comfortable poses
+    min_separation: float = 0.15  # m: successive poses of the ranking (base adjustment) differ by this ...
+    min_separation_deg: float = 30.0  # ... or by this heading
+
+    @staticmethod
+    def from_dict(d: dict | None) -> "BaseRuleConfig":
+        return BaseRuleConfig(**dict(d or {}))
+
+
+def comfortable_base_cost(candidates, p_world_target, p_world_start, o_base, u_base, cfg: BaseRuleConfig = BaseRuleConfig()) -> np.ndarray:
+    """cost[n] of each candidate (x, y, theta) (module docstring): |s - r_c| + w_face |phi| +
+    w_drive ||xy - xy_start||, with s, l the target's coordinates along / across the arm axis
+    ``u_base`` from ``o_base`` (both base-frame XY)."""
+    c = np.asarray(candidates, np.float64)
+    th = c[:, 2]
+    d = np.asarray(p_world_target, np.float64)[:2] - c[:, :2]
+    # target in each base frame: R(theta)^T d
+    t = np.stack([np.cos(th) * d[:, 0] + np.sin(th) * d[:, 1], -np.sin(th) * d[:, 0] + np.cos(th) * d[:, 1]], -1)
+    u = np.asarray(u_base, np.float64)[:2]
+    u = u / np.linalg.norm(u)
+    u_perp = np.array([-u[1], u[0]])
+    rel = t - np.asarray(o_base, np.float64)[:2]
+    s, lat = rel @ u, rel @ u_perp
+    phi = np.arctan2(np.abs(lat), s)
+    drive = np.linalg.norm(c[:, :2] - np.asarray(p_world_start, np.float64)[:2], axis=1)
+    return np.abs(s - cfg.reach_extension) + cfg.facing_weight * np.abs(phi) + cfg.drive_weight * drive
+
+
+def diverse_order(candidates, key, removed_by, k: int, min_separation: float, min_separation_deg: float) -> np.ndarray:
+    """Up to ``k`` feasible candidate indices by ascending ``key``, each at least ``min_separation``
+    (XY, m) or ``min_separation_deg`` (heading) from every one before it (the next poses an
+    operator would try are not the neighbouring grid cells)."""
+    c = np.asarray(candidates, np.float64)
+    key = np.where(np.asarray(removed_by) == 0, np.asarray(key, np.float64), np.inf)
+    chosen: list[int] = []
+    for i in np.argsort(key, kind="stable"):
+        if not np.isfinite(key[i]) or len(chosen) >= k:
+            break
+        far = True
+        for j in chosen:
+            dth = abs((c[i, 2] - c[j, 2] + math.pi) % (2 * math.pi) - math.pi)
+            if np.linalg.norm(c[i, :2] - c[j, :2]) < min_separation and math.degrees(dth) < min_separation_deg:
+                far = False
+                break
+        if far:
+            chosen.append(int(i))
+    return np.array(chosen, int)
+
+
+def comfortable_base_order(candidates, removed_by, p_world_target, p_world_start, o_base, u_base,
+                           cfg: BaseRuleConfig = BaseRuleConfig(), k: int = 8) -> np.ndarray:  # fmt: skip
+    """The baseline's ranking of the feasible Phase-2 candidates (`comfortable_base_cost`, then
+    `diverse_order`); element 0 is its base pose. Raises ValueError when none is feasible."""
+    cost = comfortable_base_cost(candidates, p_world_target, p_world_start, o_base, u_base, cfg)
+    order = diverse_order(candidates, cost, removed_by, k, cfg.min_separation, cfg.min_separation_deg)
+    if len(order) == 0:
+        raise ValueError("no feasible base pose to choose from")
+    return order
 
 
 def proximity_index(candidates: np.ndarray, removed_by: np.ndarray, p_world_target: np.ndarray) -> int:
-    """The feasible Phase-2 candidate nearest the target (XY): the baseline's base pose."""
+    """The feasible Phase-2 candidate nearest the target (XY): the old baseline's base pose (it
+    parks under the table top; `comfortable_base_order` replaced it)."""
     d = np.linalg.norm(np.asarray(candidates)[:, :2] - np.asarray(p_world_target)[:2], axis=1)
     d = np.where(np.asarray(removed_by) == 0, d, np.inf)
     if not np.isfinite(d).any():

@@ -1,13 +1,16 @@
-"""The compared methods: JOIN, its ablations, and the task-agnostic baseline, as proposals.
+"""The compared methods: JOIN, its ablations, the task-agnostic baseline and the teleop ceiling.
 
 Every method runs Phase 1 (the annotator) and the Phase-2 grid of `joinjax.planner.JoinPlanner`
-(the same filters: footprint, reach, arm, visibility) and then differs in what it picks:
+(the same filters: footprint, reach, arm, visibility, and any the grid gains) and then differs
+in what it picks:
 
 ===================  ============================  =============================================
 method (configs/     Phase 2: base pose            Phase 3: grasp
 method/<name>.yaml)
 ===================  ============================  =============================================
 join                 argmax S, weights as given    argmax w_task = w_cmb * sigma (the planner's)
+join_plus            as join                       as join, with the planner's task rollout
+                                                   (``planner.grasp.rollout``; its own config)
 no_sd                S with w_d = 0                as join
 no_soee              S with w_oee = 0              as join
 no_sobase            S with w_obase = 0            as join
@@ -15,8 +18,11 @@ isotropic            as join                       argmax w_yosh * sigma, w_yosh
                                                    (Yoshikawa) at each candidate's q*
 no_runway            as join                       argmax w_cmb (sigma left out)
 random_grasp         as join                       uniform among the feasible candidates
-anygrasp_standin     nearest feasible candidate    `joinjax.evaluation.baseline` (geometric
-                     to the target (proximity)     sampler, segmentation, grasp quality)
+anygrasp_standin     OK-Robot's rule: nearest      `joinjax.evaluation.baseline` (geometric
+                     feasible pose at comfortable  sampler on the segmented object, antipodal
+                     reach, facing the target      quality, approach swept collision-free)
+teleop_oracle        the ``max_bases`` best        Phase-3 candidates by w_task, ``max_grasps``
+                     feasible by S (diverse)       a base: the first whose EXECUTION succeeds
 ===================  ============================  =============================================
 
 The ablations re-rank the planner's `joinjax.grasp.GraspResult` arrays (same candidates, same
@@ -24,8 +30,20 @@ feasibility), with the planner's tie rule (within ``TIE_TOL`` of the best, the w
 mid-range wins). Weight ablations zero one weight; the others keep their values (the argmax
 does not depend on their scale).
 
-The close-range view (Phase 3's input) is taken where the planner takes it: at the Phase-2
-base pose with the arm stowed and the head aimed at p* (``DriveResult.q_look``).
+Each method also RANKS the feasible base poses (`BaseSearch.order`: by S for JOIN and its
+ablations, by the OK-Robot cost for the baseline; at most ``max_bases``, each ``min_separation``
+/ ``min_separation_deg`` from the ones before, `joinjax.evaluation.baseline.diverse_order`):
+element 0 is its proposal; the others are where an operator would move the base after a failed
+drive (`joinjax.evaluation.trial`), and where the teleop oracle searches. `propose_at` makes the
+method's proposal at any of them (a new close-range view, a new Phase 3).
+
+The teleop oracle (the paper's "Teleop (upper bound)") is a search, not a ranking: it is the
+ceiling of the table, what an operator who could try every one of these grasps would reach;
+`joinjax.evaluation.trial.oracle_search` executes them. Its cost is bounded by
+``max_bases`` x ``max_grasps`` executions (8 x 16 by default) and recorded per trial.
+
+The close-range view (Phase 3's input) is taken where the planner takes it: at the base pose
+with the arm stowed and the head aimed at p* (``DriveResult.q_look``).
 """
 
 from __future__ import annotations
@@ -37,15 +55,22 @@ import time
 import numpy as np
 
 from joinjax import camera
-from joinjax.evaluation.baseline import SamplerConfig, proximity_index, sample_grasps
+from joinjax.evaluation.baseline import (
+    BaseRuleConfig,
+    SamplerConfig,
+    comfortable_base_order,
+    diverse_order,
+    pregrasp_room,
+    sample_grasps,
+)
 from joinjax.evaluation.kinematics import StretchKinematics
 from joinjax.grasp import TIE_TOL, GripperModel, NoFeasibleGrasp
 from joinjax.planner import cloud_world, stretch_base_transform
 
-__all__ = ["MethodConfig", "Proposal", "propose", "rerank", "METHODS"]
+__all__ = ["MethodConfig", "Proposal", "BaseSearch", "start", "propose", "propose_at", "rerank", "METHODS"]
 
-BASES = ("join", "proximity")
-GRASPS = ("join", "isotropic", "no_runway", "random", "geometric")
+BASES = ("join", "comfortable", "oracle")
+GRASPS = ("join", "isotropic", "no_runway", "random", "geometric", "oracle")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,33 +82,54 @@ class MethodConfig:
     grasp: str = "join"
     weights: tuple[float, float, float] = (0.30, 0.35, 0.35)
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
+    base_rule: BaseRuleConfig = dataclasses.field(default_factory=BaseRuleConfig)
+    max_bases: int = 8  # base poses ranked (the teleop search; the base adjustment tries the next ones)
+    max_grasps: int = 16  # grasps executed per base pose by the teleop oracle
+    adjust_bases: int = 3  # after a failed drive, the next base poses the adjustment tries
 
     def __post_init__(self):
         if self.base not in BASES:
             raise ValueError(f"method.base must be one of {BASES}, got {self.base!r}")
         if self.grasp not in GRASPS:
             raise ValueError(f"method.grasp must be one of {GRASPS}, got {self.grasp!r}")
+        if (self.base == "oracle") != (self.grasp == "oracle"):
+            raise ValueError(f"method.base and method.grasp: 'oracle' goes with 'oracle' (the teleop search), got {self.base!r} / {self.grasp!r}")
         if len(self.weights) != 3 or min(self.weights) < 0:
             raise ValueError(f"method.weights must be three non-negative numbers, got {self.weights}")
+        for name in ("max_bases", "max_grasps"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"method.{name} must be >= 1, got {getattr(self, name)}")
+        if self.adjust_bases < 0 or self.adjust_bases >= self.max_bases:
+            raise ValueError(f"method.adjust_bases must be in 0 .. max_bases - 1 = {self.max_bases - 1}, got {self.adjust_bases}")
+
+    @property
+    def is_oracle(self) -> bool:
+        return self.base == "oracle"
 
     @staticmethod
     def from_dict(d: dict | None) -> "MethodConfig":
         d = dict(d or {})
         sampler = SamplerConfig.from_dict(d.pop("sampler", None))
+        base_rule = BaseRuleConfig.from_dict(d.pop("base_rule", None))
         if "weights" in d:
             d["weights"] = tuple(float(w) for w in d["weights"])
-        return MethodConfig(sampler=sampler, **d)
+        unknown = sorted(set(d) - {f.name for f in dataclasses.fields(MethodConfig)})
+        if unknown:
+            raise ValueError(f"method: unknown setting(s) {unknown}; valid: {sorted(f.name for f in dataclasses.fields(MethodConfig))}")
+        return MethodConfig(sampler=sampler, base_rule=base_rule, **d)
 
 
 METHODS = {
     "join": MethodConfig(),
+    "join_plus": MethodConfig("join_plus"),
     "no_sd": MethodConfig("no_sd", weights=(0.0, 0.35, 0.35)),
     "no_soee": MethodConfig("no_soee", weights=(0.30, 0.0, 0.35)),
     "no_sobase": MethodConfig("no_sobase", weights=(0.30, 0.35, 0.0)),
     "isotropic": MethodConfig("isotropic", grasp="isotropic"),
     "no_runway": MethodConfig("no_runway", grasp="no_runway"),
     "random_grasp": MethodConfig("random_grasp", grasp="random"),
-    "anygrasp_standin": MethodConfig("anygrasp_standin", base="proximity", grasp="geometric", weights=(1.0, 0.0, 0.0)),
+    "anygrasp_standin": MethodConfig("anygrasp_standin", base="comfortable", grasp="geometric", weights=(1.0, 0.0, 0.0)),
+    "teleop_oracle": MethodConfig("teleop_oracle", base="oracle", grasp="oracle", adjust_bases=0),
 }
 
 
@@ -105,6 +151,25 @@ class Proposal:
     chosen: int
     scores: dict[str, float]
     counts: dict[str, int]
+    timings: dict[str, float]
+    order: np.ndarray | None = None  # [K] candidate indices by the method's own preference (order[0] = chosen)
+    base_index: int = -1  # the Phase-2 candidate it stands at
+
+
+@dataclasses.dataclass
+class BaseSearch:
+    """A method's Phase 1 + 2 on one world: what `propose_at` needs to propose at any ranked
+    base pose. ``order``: the method's ranking of feasible Phase-2 candidates (element 0 its
+    own choice)."""
+
+    method: MethodConfig
+    world: object
+    planner: object
+    annotator: object
+    observe: object
+    kin: StretchKinematics
+    drive: object  # joinjax.planner.DriveResult of Phase 2
+    order: np.ndarray
     timings: dict[str, float]
 
 
@@ -143,52 +208,82 @@ def _planar(pose) -> np.ndarray:
     return stretch_base_transform(pose)
 
 
-def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.random.Generator,
-            kin: StretchKinematics | None = None) -> Proposal:  # fmt: skip
-    """Run ``method`` on ``world``: Phases 1-3 with the planner (raises NoFeasibleBasePose /
-    NoFeasibleGrasp / AnnotationError / DepthError as the planner does).
-
-    ``observe(q)`` renders the head view at q (with the trial's depth noise).
-    """
-    from dataclasses import replace
-
+def start(method: MethodConfig, world, planner, annotator, observe, kin: StretchKinematics | None = None) -> BaseSearch:
+    """Phases 1 and 2 of ``method`` on ``world`` and its ranking of the feasible base poses
+    (raises NoFeasibleBasePose / AnnotationError / DepthError as the planner does)."""
     kin = kin or StretchKinematics(planner.complement)
     obs = observe(None)
     drive = planner.drive(obs, obstacles=world.collision_world(include_target=True), annotator=annotator,
                           weights=np.asarray(method.weights, np.float64))  # fmt: skip
     timings = dict(drive.timings)
+    t0 = time.perf_counter()
     b = drive.base
-    if method.base == "proximity":
-        t0 = time.perf_counter()
-        i = proximity_index(np.asarray(b.candidates), np.asarray(b.removed_by), drive.p_world_target)
+    cands, removed = np.asarray(b.candidates, np.float64), np.asarray(b.removed_by)
+    rule = method.base_rule
+    if method.base == "comfortable":
+        geom = _reach_geometry(planner.complement)
+        o_base = geom.c + geom.r0  # grasp centre, arm retracted, wrist yaw 0
+        order = comfortable_base_order(cands, removed, drive.p_world_target, np.asarray(obs.q_complement)[:2],
+                                       o_base, geom.e_arm, rule, method.max_bases)  # fmt: skip
+    else:  # join, its ablations, the oracle: by S; element 0 is the planner's argmax
+        score = np.asarray(b.score, np.float64)
+        order = diverse_order(cands, -score, removed, method.max_bases, rule.min_separation, rule.min_separation_deg)
+        best = int(b.best)
+        order = np.concatenate([[best], order[order != best]])[: method.max_bases].astype(int)
+    timings["phase2"] += time.perf_counter() - t0
+    return BaseSearch(method, world, planner, annotator, observe, kin, drive, order, timings)
+
+
+def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.random.Generator,
+            kin: StretchKinematics | None = None) -> Proposal:  # fmt: skip
+    """Run ``method`` on ``world``: Phases 1-3 with the planner at the method's own base pose
+    (raises NoFeasibleBasePose / NoFeasibleGrasp / AnnotationError / DepthError as the planner
+    does). ``observe(q)`` renders the head view at q (with the trial's depth noise)."""
+    search = start(method, world, planner, annotator, observe, kin)
+    return propose_at(search, int(search.order[0]), rng)
+
+
+def propose_at(search: BaseSearch, i: int, rng: np.random.Generator) -> Proposal:
+    """The method's proposal standing at Phase-2 candidate ``i``: the close-range view there,
+    then its Phase 3 (raises NoFeasibleGrasp when it has none)."""
+    from dataclasses import replace
+
+    method, world, planner, annotator, kin = search.method, search.world, search.planner, search.annotator, search.kin
+    drive = search.drive
+    timings = dict(search.timings)
+    b = drive.base
+    if i != int(b.best):
         b = replace(b, best=np.asarray(i))
         drive = replace(drive, base=b, base_pose_world=np.asarray(b.candidates[i], np.float64),
                         q_view=np.asarray(b.q_reach[i], np.float64))  # fmt: skip
-        timings["phase2"] += time.perf_counter() - t0
-    i = int(b.best)
     scores = {"S": float(b.score[i]), "S_d": float(b.s_d[i]), "S_oee": float(b.s_oee[i]), "S_obase": float(b.s_obase[i])}
-    counts = {"base_feasible": int(b.feasible_count)}
+    counts = {"base_feasible": int(b.feasible_count), "base_ranked": int(len(search.order))}
     t0 = time.perf_counter()
-    close = observe(drive.q_look)
+    close = search.observe(drive.q_look)
     timings["close_view"] = time.perf_counter() - t0
     T_wb = _planar(drive.base_pose_world)
     R_wb = T_wb[:3, :3]
 
     if method.grasp == "geometric":
-        return _propose_geometric(method, world, planner, annotator, drive, close, kin, T_wb, scores, counts, timings)
+        prop = _propose_geometric(method, world, planner, annotator, drive, close, kin, T_wb, scores, counts, timings)
+        prop.base_index = int(i)
+        return prop
 
     drive = replace(drive, timings=timings)
     plan = planner.grasp(close, drive, annotator=annotator)
     g = plan.extras["grasp"]
     timings = dict(plan.timings)
     t0 = time.perf_counter()
-    k, _ = rerank(method.grasp, g, kin, rng)
+    k, score = rerank("join" if method.grasp == "oracle" else method.grasp, g, kin, rng)
     timings["phase3"] += time.perf_counter() - t0
     feas = np.flatnonzero(np.asarray(g.removed_by) == 0)
     T_all = np.einsum("ij,kjl->kil", T_wb, np.asarray(g.T_base_grasp, np.float64)[feas])
     q_all = np.asarray(g.q_star, np.float64)[feas]
     a_all = np.asarray(g.approach, np.float64)[feas] @ R_wb.T
     chosen = int(np.flatnonzero(feas == k)[0])
+    # the method's preference over its feasible set: the chosen one, then by its score
+    pref = np.argsort(-np.asarray(score, np.float64)[feas], kind="stable")
+    order = np.concatenate([[chosen], pref[pref != chosen]]).astype(int)
     scores.update({key: float(np.asarray(getattr(g, key))[k]) for key in ("w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task")})
     if method.grasp == "isotropic":
         scores["w_yosh"] = kin.yoshikawa(np.asarray(g.q_star_base)[k])
@@ -199,7 +294,19 @@ def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.ra
         q_grasp=q_all[chosen], T_world_grasp=T_all[chosen], approach_world=a_all[chosen],
         p_world_target=np.asarray(drive.p_world_target, np.float64), candidates=(T_all, q_all, a_all), chosen=chosen,
         scores=scores, counts=counts, timings={k_: float(v) for k_, v in timings.items() if k_ != "total"},
+        order=order, base_index=int(i),
     )  # fmt: skip
+
+
+_REACH: dict = {}
+
+
+def _reach_geometry(robot):
+    from joinjax.robots import stretch3
+
+    if id(robot) not in _REACH:
+        _REACH[id(robot)] = stretch3.reach_geometry(robot)
+    return _REACH[id(robot)]
 
 
 _GRIPPERS: dict = {}
@@ -240,15 +347,21 @@ def _propose_geometric(method, world, planner, annotator, drive, close, kin, T_w
     gripper = _gripper(planner.complement, cfg.open_width)
     gs = sample_grasps(obj_base, scene_base, view_base, gripper, cfg)
     counts.update({"grasp_candidates": int(len(gs.quality)), "grasp_collision_free": int((~gs.collision).sum()),
-                   "grasp_fit": int(gs.valid.sum()), "object_points": int(len(obj_base))})  # fmt: skip
-    order = np.flatnonzero(gs.valid)
+                   "grasp_fit": int(gs.valid.sum()), "grasp_approach_free": int(gs.usable.sum()),
+                   "object_points": int(len(obj_base))})  # fmt: skip
+    order = np.flatnonzero(gs.usable)
     order = order[np.argsort(-gs.quality[order], kind="stable")][: cfg.ik_top_k]
     q_nominal = np.asarray(drive.q_view, np.float64).copy()
     q_nominal[:3] = 0.0
     reach = []
+    cols = [kin.robot.joint_index(n) for n in ("base_x", "joint_lift", "joint_arm")]
+    lo, hi = np.asarray(kin.lower)[cols], np.asarray(kin.upper)[cols]
     for k in order:
         q0 = kin.seed(gs.p[k], gs.R[k], q_nominal)
         q, ok, _, _ = kin.ik(gs.p[k], gs.R[k], q0)
+        if ok and cfg.pregrasp_standoff > 0:
+            _, _, J = kin.fk_jacobian(q)
+            ok = pregrasp_room(J[:3, :3], q[cols], lo, hi, gs.R[k][:, 0]) >= cfg.pregrasp_standoff
         if ok:
             reach.append((k, q))
     counts["grasp_feasible"] = len(reach)
@@ -257,7 +370,8 @@ def _propose_geometric(method, world, planner, annotator, drive, close, kin, T_w
     if not reach:
         raise NoFeasibleGrasp(
             f"baseline: no reachable grasp among {len(gs.quality)} sampled on {len(obj_base)} object points "
-            f"({int((~gs.collision).sum())} collision-free, {int(gs.valid.sum())} fit, {len(order)} tried by IK)",
+            f"({int((~gs.collision).sum())} collision-free, {int(gs.valid.sum())} fit, {int(gs.usable.sum())} with a "
+            f"collision-free approach, {len(order)} tried by IK)",
             counts,
         )
     th = float(drive.base_pose_world[2])
@@ -280,4 +394,5 @@ def _propose_geometric(method, world, planner, annotator, drive, close, kin, T_w
         q_grasp=q_all[0], T_world_grasp=T_all[0], approach_world=a_all[0],
         p_world_target=np.asarray(drive.p_world_target, np.float64), candidates=(T_all, q_all, a_all), chosen=0,
         scores=scores, counts=counts, timings={k_: float(v) for k_, v in timings.items() if k_ != "total"},
+        order=np.arange(len(T_all)),
     )  # fmt: skip

@@ -1,24 +1,46 @@
 """One trial: build the scene at a seed, plan with a method under noise, execute, measure.
 
-The metrics (the simulated analogues of the paper's Section 5.4; one table row per trial):
+The paper's protocol (Section 5.3): the system runs autonomously up to a proposed grasp, then an
+expert operator "may adjust the grasp before executing the collaborative motion"; the Teleop
+condition is teleoperated throughout. Its success rate is therefore success AFTER the
+operator's adjustment, and t_grasp measures that adjustment. Simulated here:
 
-* ``success``: the right object AND part grasped, drive / reach / approach collision-free, the
-  task's main motion completed collision-free within joint limits (`joinjax.evaluation.tasks`);
-  the paper's success criterion of Table 1, with kinematics in place of the operator.
+* ``success``: the PROPOSAL as executed, with no adjustment: the right object AND part grasped,
+  drive / reach / approach collision-free, the task's main motion completed collision-free
+  within joint limits (`joinjax.evaluation.tasks`); kinematics in place of the operator.
+* ``success_adjusted``: the paper's success criterion: ``success``, or a grasp adjustment
+  found (below). This is the column to compare with the paper's Table 2.
 * ``completion``: the fraction of the task's main motion executed (0 when the grasp failed or a
-  preparatory motion stopped); the paper has no analogue (a trial either succeeds or not), it
-  grades partial success.
-* ``regrasps``: regrasps of the rotation tasks (the paper counts them on bottle opening).
+  preparatory motion stopped); the paper has no analogue, it grades partial success.
+* ``regrasps``: regrasps of the rotation tasks (the paper counts them on bottle opening and
+  reports the mean over completed trials; the report does the same: successful trials whose
+  ``task_kind`` is a rotation).
 * ``adjust_translation`` (m) / ``adjust_rotation_deg``: the GRASP ADJUSTMENT, the simulated
-  t_grasp: the distance from the proposed grasp to the nearest grasp of the SAME candidate set
-  (the method's feasible candidates) whose execution succeeds, i.e. what an operator would have
-  had to correct. Candidates are tried in increasing d = |dp| + ``rot_scale`` * angle
-  (``rot_scale`` = 0.1 m/rad) until one succeeds; 0 when the proposal succeeds; NaN when none
-  does (``adjust_found`` False). Phase-3 candidates share one position (p3*), so JOIN's
-  translation part is the base motion only, 0 here; the baseline's vary.
+  t_grasp (the paper defines it for JOIN and AnyGrasp only, over completed trials): the
+  distance from the proposed grasp to the nearest grasp of the SAME candidate set (the
+  method's feasible candidates) whose execution succeeds, i.e. what an operator would have had
+  to correct. Candidates are tried in increasing d = |dp| + ``rot_scale`` * angle
+  (``rot_scale`` = 0.1 m/rad) until one succeeds, at most ``max_adjust_candidates``; 0 when
+  the proposal succeeds; NaN when none does (``adjust_found`` False). Phase-3 candidates share
+  one position (p3*), so JOIN's translation part is the base motion only, 0 here; the
+  baseline's vary.
+* ``adjust_base_distance`` (m) / ``adjust_base_rotation_deg``: the BASE ADJUSTMENT. A drive
+  that fails is the same drive for every grasp at that base pose; an operator would move the
+  base instead. The adjustment then tries the method's next ranked base poses
+  (`joinjax.evaluation.methods.BaseSearch.order`, ``method.adjust_bases`` of them): at each
+  the method proposes again (new view, new Phase 3) and the grasp adjustment runs on that
+  proposal's set; the distance (XY) and heading change from the first base pose are
+  recorded (0 when the first base pose served; NaN when nothing was found), and
+  ``adjust_translation`` / ``adjust_rotation_deg`` are measured from the new proposal's grasp.
+* the TELEOP ORACLE (``method.base == "oracle"``, `oracle_search`): no proposal to adjust; it
+  executes the ``max_grasps`` best Phase-3 candidates (by w_task) at each of the ``max_bases``
+  best base poses (by S) and keeps the first that succeeds (else the one that got furthest):
+  ``oracle_executions`` / ``oracle_bases_tried`` say what that cost; its adjustment columns are
+  NaN (the paper: undefined for Teleop).
 * ``t_phase1``, ``t_phase2``, ``t_close_view``, ``t_phase3_annotate``, ``t_phase3``,
   ``t_plan``: planner wall-clock per phase (s), the simulated t_pre without the driving;
-  ``t_execute``: the kinematic execution (not a robot time).
+  ``t_execute``: the kinematic execution (not a robot time); ``t_adjust`` / ``t_oracle``: the
+  searches.
 
 A trial that cannot be planned (NoFeasibleBasePose, NoFeasibleGrasp, an annotation the view
 cannot support, a scene that does not build) is a failed trial with ``stage`` = "scene" or
@@ -34,12 +56,12 @@ import time
 import numpy as np
 
 from joinjax.evaluation.execution import ExecutionConfig, ExecutionResult, execute
-from joinjax.evaluation.methods import MethodConfig, Proposal, propose
+from joinjax.evaluation.methods import BaseSearch, MethodConfig, Proposal, propose_at, start
 from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver
 from joinjax.evaluation.sim import KinematicSim
 from joinjax.evaluation.tasks import task_kind
 
-__all__ = ["TrialConfig", "run_trial", "grasp_adjustment", "ROT_SCALE"]
+__all__ = ["TrialConfig", "run_trial", "grasp_adjustment", "base_adjustment", "oracle_search", "ROT_SCALE"]
 
 #: metres per radian in the candidate ordering of the grasp adjustment
 ROT_SCALE = 0.1
@@ -71,10 +93,10 @@ def grasp_adjustment(world, proposal: Proposal, cfg: ExecutionConfig, sim: Kinem
     dp = np.linalg.norm(T_all[:, :3, 3] - T0[:3, 3], axis=1)
     dr = np.array([_rotation_angle(T0[:3, :3], T[:3, :3]) for T in T_all])
     order = np.argsort(dp + ROT_SCALE * dr, kind="stable")[:max_candidates]
-    if first.stage == "drive":  # every candidate shares the drive to the same base pose
-        order = order[:1] if proposal.chosen in order[:1] else np.array([proposal.chosen])
     out = {"adjust_found": False, "adjust_translation": float("nan"), "adjust_rotation_deg": float("nan"),
            "adjust_evaluated": 0, "adjust_candidates": int(len(T_all)), "adjust_best_completion": first.completion}  # fmt: skip
+    if first.stage == "drive" and not first.success:
+        order = np.array([proposal.chosen])  # the others share the failed drive: not executed again
     for k in order:
         r = first if k == proposal.chosen else execute(world, proposal.base_pose_world, proposal.q_view, q_all[k], a_all[k], cfg, sim)
         out["adjust_evaluated"] += 1
@@ -83,6 +105,77 @@ def grasp_adjustment(world, proposal: Proposal, cfg: ExecutionConfig, sim: Kinem
             out.update(adjust_found=True, adjust_translation=float(dp[k]), adjust_rotation_deg=math.degrees(dr[k]))
             break
     return out
+
+
+def _base_delta(a, b) -> tuple[float, float]:
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    dth = (b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi
+    return float(np.linalg.norm(b[:2] - a[:2])), abs(math.degrees(dth))
+
+
+def base_adjustment(search: BaseSearch, proposal: Proposal, cfg: ExecutionConfig, sim: KinematicSim,
+                    first: ExecutionResult, rng: np.random.Generator, max_candidates: int = 64) -> dict:  # fmt: skip
+    """The grasp adjustment (`grasp_adjustment`), moving the base after a failed drive (see the
+    module docstring): the first base pose's adjustment, then, if its drive failed, the method's
+    next ``method.adjust_bases`` ranked base poses."""
+    out = grasp_adjustment(search.world, proposal, cfg, sim, first, max_candidates)
+    out.update(adjust_base_distance=0.0 if out["adjust_found"] else float("nan"),
+               adjust_base_rotation_deg=0.0 if out["adjust_found"] else float("nan"), adjust_bases_tried=1)  # fmt: skip
+    if out["adjust_found"] or first.stage != "drive":
+        return out
+    from joinjax.errors import JoinError
+
+    for j in search.order[1 : 1 + search.method.adjust_bases]:
+        out["adjust_bases_tried"] += 1
+        try:
+            prop = propose_at(search, int(j), rng)
+        except (JoinError, ValueError):
+            continue
+        r = execute(search.world, prop.base_pose_world, prop.q_view, prop.q_grasp, prop.approach_world, cfg, sim)
+        sub = grasp_adjustment(search.world, prop, cfg, sim, r, max_candidates)
+        out["adjust_evaluated"] += sub["adjust_evaluated"]
+        out["adjust_best_completion"] = max(out["adjust_best_completion"], sub["adjust_best_completion"])
+        if sub["adjust_found"]:
+            d, dth = _base_delta(proposal.base_pose_world, prop.base_pose_world)
+            out.update(adjust_found=True, adjust_translation=sub["adjust_translation"], adjust_rotation_deg=sub["adjust_rotation_deg"],
+                       adjust_candidates=sub["adjust_candidates"], adjust_base_distance=d, adjust_base_rotation_deg=dth)  # fmt: skip
+            break
+    return out
+
+
+def oracle_search(search: BaseSearch, cfg: ExecutionConfig, sim: KinematicSim, rng: np.random.Generator
+                  ) -> tuple[Proposal | None, ExecutionResult | None, dict]:  # fmt: skip
+    """The teleop upper bound: at each of the ranked base poses (``search.order``, at most
+    ``method.max_bases``), the method's Phase-3 candidates in its order, at most
+    ``method.max_grasps``, are EXECUTED until one succeeds. Returns (proposal, result, info) of
+    the success, or of the execution that completed most (None, None when no base pose had a
+    feasible grasp); ``info``: oracle_executions, oracle_bases_tried, oracle_found."""
+    from dataclasses import replace
+
+    from joinjax.errors import JoinError
+
+    m = search.method
+    info = {"oracle_executions": 0, "oracle_bases_tried": 0, "oracle_found": False}
+    best: tuple[float, Proposal | None, ExecutionResult | None] = (-1.0, None, None)
+    for i in search.order[: m.max_bases]:
+        info["oracle_bases_tried"] += 1
+        try:
+            prop = propose_at(search, int(i), rng)
+        except (JoinError, ValueError):
+            continue
+        T_all, q_all, a_all = prop.candidates
+        for k in prop.order[: m.max_grasps]:
+            r = execute(search.world, prop.base_pose_world, prop.q_view, q_all[k], a_all[k], cfg, sim)
+            info["oracle_executions"] += 1
+            if r.success or r.completion > best[0] or best[1] is None:
+                chosen = replace(prop, q_grasp=q_all[k], T_world_grasp=T_all[k], approach_world=a_all[k], chosen=int(k))
+                best = (r.completion + (2.0 if r.success else 0.0), chosen, r)
+            if r.success:
+                info["oracle_found"] = True
+                return best[1], best[2], info
+            if r.stage == "drive":
+                break  # every grasp at this base shares the drive
+    return best[1], best[2], info
 
 
 def _scene_name(scene) -> str:
@@ -118,10 +211,24 @@ def run_trial(trial: TrialConfig, planner, kin=None) -> dict:
     observe = NoisyObserver(world, trial.noise, rng_depth)
 
     t0 = time.perf_counter()
+    oracle = trial.method.is_oracle
+    sim = None
     try:
-        proposal = propose(trial.method, world, planner, annotator, observe, rng_method, kin)
+        search = start(trial.method, world, planner, annotator, observe, kin)
+        if oracle:
+            sim = KinematicSim(world, penetration_tol=trial.execution.penetration_tol)
+            proposal, result, info = oracle_search(search, trial.execution, sim, rng_method)
+            row.update(info)
+            row["t_oracle"] = time.perf_counter() - t0
+            if proposal is None:
+                from joinjax.grasp import NoFeasibleGrasp
+
+                raise NoFeasibleGrasp(f"teleop oracle: no feasible grasp at any of {info['oracle_bases_tried']} base poses", {})
+        else:
+            proposal = propose_at(search, int(search.order[0]), rng_method)
     except (JoinError, ValueError) as err:  # NoFeasibleBasePose / NoFeasibleGrasp / AnnotationError / DepthError
         row.update(_failed("plan", err))
+        row["success_adjusted"] = False
         row["t_plan_wall"] = time.perf_counter() - t0
         counts = getattr(err, "counts", None)
         if counts:
@@ -139,14 +246,22 @@ def run_trial(trial: TrialConfig, planner, kin=None) -> dict:
     row.update({"grasp_x": float(p[0]), "grasp_y": float(p[1]), "grasp_z": float(p[2]),
                 "approach_x": float(a[0]), "approach_y": float(a[1]), "approach_z": float(a[2])})  # fmt: skip
 
+    row["base_index"] = int(proposal.base_index)
+    if oracle:  # executed by the search; no proposal to adjust (the paper: undefined for Teleop)
+        row.update(dataclasses.asdict(result))
+        row["success_adjusted"] = bool(result.success)
+        return row
     t0 = time.perf_counter()
     sim = KinematicSim(world, penetration_tol=trial.execution.penetration_tol)
     result = execute(world, proposal.base_pose_world, proposal.q_view, proposal.q_grasp, proposal.approach_world,
                      trial.execution, sim)  # fmt: skip
     row.update(dataclasses.asdict(result))
     row["t_execute"] = time.perf_counter() - t0
+    row["success_adjusted"] = bool(result.success)
     if trial.adjustment:
         t0 = time.perf_counter()
-        row.update(grasp_adjustment(world, proposal, trial.execution, sim, result, trial.max_adjust_candidates))
+        adj = base_adjustment(search, proposal, trial.execution, sim, result, rng_method, trial.max_adjust_candidates)
+        row.update(adj)
+        row["success_adjusted"] = bool(result.success or adj["adjust_found"])
         row["t_adjust"] = time.perf_counter() - t0
     return row
