@@ -1,4 +1,7 @@
-"""`joinjax eval -m` end to end: a 2-scene x 2-seed multirun through the joblib launcher.
+"""`joinjax eval -m` end to end: the same sweep code path through the joblib launcher (the
+default) and hydra-submitit-launcher's ``submitit_local`` (the path a SLURM user takes:
+pickled jobs run by submitit in their own processes), and the composition of
+``experiment=paper_table``.
 
 The worker processes load the planner the session fixture compiled (same coarse config, float64,
 JAX's persistent compilation cache), so this stays fast.
@@ -31,3 +34,57 @@ def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
     # run again: every trial is found finished and skipped
     again = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and again.stdout.count("finished before: skipped") == 4
+
+
+def test_the_same_sweep_runs_through_submitit_local(tmp_path, planner):
+    cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=smoke", "hydra/launcher=submitit_local",
+           "scene=box_lift,pour", "seed=0", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}",
+           "adjustment=false", "x64=true"]  # fmt: skip
+    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    rows = pq.read_table(tmp_path / "smoke" / "trials.parquet").to_pylist()
+    assert sorted((r["scene"], r["seed"]) for r in rows) == [("box_lift", 0), ("pour", 0)]
+    for col in REQUIRED_COLUMNS:
+        assert all(r[col] is not None for r in rows), col
+    # submitit ran each job in its own process and kept its logs
+    logs = list((tmp_path / "hydra").rglob("*_log.out"))
+    assert len(logs) == 2, [p.name for p in (tmp_path / "hydra").rglob("*")]
+    assert any("box_lift seed 0" in p.read_text() for p in logs)
+
+
+def _compose(overrides):
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(REPO / "configs"), version_base=None):
+        return compose("eval", overrides=overrides, return_hydra_config=True)
+
+
+PAPER_MINIMUM = {"join": 30, "join_plus": 30, "anygrasp_standin": 30, "teleop_oracle": 10, "no_sd": 20, "no_soee": 20,
+                 "no_sobase": 20, "isotropic": 20, "no_runway": 20, "random_grasp": 20}  # fmt: skip
+
+
+def test_paper_table_sweeps_every_method_with_its_seed_count():
+    cfg = _compose(["experiment=paper_table"])
+    methods = str(cfg.hydra.sweeper.params.method).split(",")
+    assert set(methods) == set(PAPER_MINIMUM)
+    assert str(cfg.hydra.sweeper.params.scene) == "glob(*)"
+    for m in methods:
+        c = _compose(["experiment=paper_table", f"method={m}"])
+        assert c.method.name == m and c.seed == 0 and int(c.n_seeds) >= PAPER_MINIMUM[m], m
+
+
+def test_paper_table_jobs_cover_every_scene_file(tmp_path):
+    """The multirun's job list (n_seeds=0: no trials, Hydra's in-process basic launcher)."""
+    import yaml
+
+    cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=paper_table", "method=join,teleop_oracle",
+           "n_seeds=0", "hydra/launcher=basic", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}"]  # fmt: skip
+    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    jobs = set()
+    for f in (tmp_path / "hydra").glob("*/.hydra/overrides.yaml"):
+        o = dict(x.split("=", 1) for x in yaml.safe_load(f.read_text()))
+        jobs.add((o["method"], o["scene"]))
+    scenes = {p.stem for p in (REPO / "configs" / "scene").glob("*.yaml")}
+    assert len(scenes) >= 6
+    assert jobs == {(m, s) for m in ("join", "teleop_oracle") for s in scenes}

@@ -97,3 +97,92 @@ def test_nominal_subset_drops_noise_and_simplex_trials(report, results_dir):
     assert not np.isfinite(sub["simplex_index"]).any()
     assert np.all(sub["grid_spacing"] == 0.1)
     assert sub.n == 11 and not math.isnan(sub["completion"].mean())
+
+
+def test_wilson_interval_matches_scipy(report):
+    from scipy.stats import binomtest
+
+    for k, n in ((0, 10), (1, 10), (5, 10), (19, 20), (30, 30), (3, 7)):
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        assert report.wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-9)
+
+
+@pytest.fixture(scope="module")
+def protocol_dir(tmp_path_factory):
+    """join vs no_soee on the same seeds of two tasks, a stand-in with adjustments, a teleop
+    oracle, and finish times 10 minutes apart."""
+    d = tmp_path_factory.mktemp("protocol")
+    store = RowStore(d)
+    rows = []
+    for seed in range(4):
+        rows.append(_row(len(rows), "join", "box_lift", seed < 3, seed=seed, success_adjusted=True))
+        rows.append(_row(len(rows), "join", "pour", seed < 1, seed=seed, success_adjusted=seed < 2))
+        rows.append(_row(len(rows), "no_soee", "box_lift", True, seed=seed, success_adjusted=True))
+        rows.append(_row(len(rows), "anygrasp_standin", "pour", False, seed=seed, stage="grasp", reason="wrong part: a/b (3.1 mm)",
+                         success_adjusted=seed == 0, adjust_base_distance=0.5 if seed == 0 else None))  # fmt: skip
+    rows.append(_row(len(rows), "join", "pour", True, seed=99, success_adjusted=True))  # no no_soee twin
+    rows.append(_row(len(rows), "teleop_oracle", "pour", True, seed=0, success_adjusted=True, oracle_executions=5,
+                     oracle_bases_tried=2))  # fmt: skip
+    for i, r in enumerate(rows):
+        r["finished_at"] = f"2026-12-15T08:{10 if i < len(rows) - 1 else 20}:00+00:00"
+        r["t_trial"] = 60.0
+        store.write(r["key"], r)
+    return d
+
+
+def _cells(text, first):
+    for line in text.splitlines():
+        c = [x.strip() for x in line.strip("|").split("|")]
+        if c[: len(first)] == list(first):
+            return c
+    raise AssertionError(f"no row {first}")
+
+
+def test_success_table_has_wilson_intervals_and_the_adjusted_success(report, protocol_dir, tmp_path):
+    text = report.report([protocol_dir], tmp_path).read_text()
+    c = _cells(text, ("pour", "join"))
+    lo, hi = report.wilson(2, 5)
+    assert c[2:6] == ["2/5", f"{100 * lo:.0f}–{100 * hi:.0f}%", "3/5", report._ci(3, 5)]
+    c = _cells(text, ("pour", "anygrasp_standin"))
+    assert c[2] == "0/4" and c[4] == "1/4" and c[10] == "50.00"  # base adjustment (cm) of the one it found
+    assert "**1/4**" in _cells(text, ("**overall**", "anygrasp_standin"))[4]
+
+
+def test_ablation_row_is_paired_with_join_on_the_same_trials(report, protocol_dir, tmp_path):
+    text = report.report([protocol_dir], tmp_path).read_text()
+    c = _cells(text, ("S_o,ee (end-effector opposition)", "no_soee"))
+    # no_soee 4/4 on box_lift seeds 0-3; join on those same trials 3/4: +25 points
+    assert c[2:6] == ["4/4", report._ci(4, 4), "3/4", "+25"]
+    assert "does it support that end-effector opposition helps" in c[-1]
+
+
+def test_every_method_gets_a_where_it_failed_table_and_the_oracle_its_cost(report, protocol_dir, tmp_path):
+    text = report.report([protocol_dir], tmp_path).read_text()
+    for method in ("join", "no_soee", "anygrasp_standin", "teleop_oracle"):
+        assert f"**{method}**" in text
+    assert "grasp: wrong part: a/b (4)" in text  # reasons grouped without their numbers
+    assert _cells(text, ("pour", "1/1"))[2:4] == ["5.00", "2.00"]  # oracle executions, bases tried
+
+
+def test_sweep_time_comes_from_the_rows(report, protocol_dir):
+    rows = report.Rows.load([protocol_dir])
+    # first start 08:09 (08:10 minus a 60 s trial), last finish 08:20: 11 minutes
+    assert report.sweep_time(rows).startswith("11.0 min wall clock")
+    assert f"{rows.n * 60.0 / 60:.1f} min of trials summed" in report.sweep_time(rows)
+
+
+def test_the_committed_report_is_only_rewritten_when_asked(report, protocol_dir, tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "REPO", tmp_path)
+    (protocol_dir / "report.md").write_text("committed")
+    assert report.main([str(protocol_dir)]) == 0
+    assert (protocol_dir / "report.md").read_text() == "committed"
+    made = tmp_path / "outputs" / "report" / protocol_dir.name
+    assert (made / "report.md").exists() and (made / "success_by_task.png").exists()
+    assert report.main([str(protocol_dir), "--out", str(protocol_dir)]) == 0
+    assert (protocol_dir / "report.md").read_text().startswith("# joinjax simulated evaluation")
+
+
+def test_main_plots_are_written(report, protocol_dir, tmp_path):
+    report.report([protocol_dir], tmp_path)
+    for name in ("success_by_task.png", "failures_by_stage.png", "planner_time.png"):
+        assert (tmp_path / name).stat().st_size > 5000, name
