@@ -72,7 +72,7 @@ def test_method_table_matches_the_configs():
         cfg = MethodConfig.from_dict(yaml.safe_load(path.read_text()))
         assert cfg.name == path.stem
         ref = METHODS[cfg.name]
-        assert (cfg.base, cfg.grasp, cfg.weights) == (ref.base, ref.grasp, ref.weights)
+        assert cfg == ref, path.name  # every field, sampler and base rule included
     assert set(METHODS) == {p.stem for p in d.glob("*.yaml")}
     with pytest.raises(ValueError, match="grasp"):
         MethodConfig(grasp="anygrasp")
