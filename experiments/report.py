@@ -50,6 +50,7 @@ TIME_COLUMNS = (("t_phase2", "t2 (s)"), ("t_phase3", "t3 (s)"), ("t_plan", "t_pl
 TASK_ORDER = ("box_lift", "open_bottle", "stir_pot", "pour", "tray_lift", "open_jar")
 METHOD_ORDER = ("teleop_oracle", "join_plus", "join", "anygrasp_standin", "random_grasp", "no_sd", "no_soee", "no_sobase",
                 "isotropic", "no_runway")  # fmt: skip
+ROTATION_KINDS = ("unscrew", "rotate", "rotation")  # task kinds whose regrasps the table reports
 STAGES = ("", "scene", "plan", "drive", "reach", "approach", "grasp", "motion", "error")
 #: the ablations: (method, the term it removes or changes, the paper's claim the row tests)
 ABLATIONS = (
@@ -208,7 +209,9 @@ def markdown_table(rows: Rows) -> str:
             if has_adj:
                 t[2], t[3] = t[2] + ka, t[3] + n
             rot = sub["task_kind"][m] if sub.has("task_kind") else np.array([""] * n)
-            regr = _mean_std(sub["regrasps"][m & ok]) if np.any(rot == "unscrew") else "--"
+            # the paper counts regrasps on its rotation task (bottle opening), over completed trials
+            rotation = np.any(np.isin(rot, ROTATION_KINDS)) or np.nansum(sub["regrasps"][m]) > 0
+            regr = _mean_std(sub["regrasps"][m & ok]) if rotation else "--"
             adj_r = _mean_std(sub["adjust_rotation_deg"][m])
             adj_t = _mean_std(100.0 * sub["adjust_translation"][m])
             adj_b = _mean_std(100.0 * sub["adjust_base_distance"][m])
