@@ -25,7 +25,7 @@ sampler:
   open_width: 0.10     # m
   ik_top_k: 48         # best-quality candidates checked for reachability
   approach_distance: 0.10  # m swept back along the approach (its own fingers vs the cloud)
-  approach_step: 0.01
-  approach_top_k: 96   # best-quality candidates whose approach is swept
+  approach_step: 0.02  # m between swept poses
+  approach_top_k: 64   # best-quality candidates whose approach is swept
   pregrasp_standoff: 0.05  # m of pre-grasp room along the approach the IK solution must leave
   seed: 0

@@ -97,8 +97,8 @@ class SamplerConfig:
     collision_margin: float = 0.005
     ik_top_k: int = 48
     approach_distance: float = 0.10  # m swept back along the approach (the executor's first standoff)
-    approach_step: float = 0.01  # m between swept poses
-    approach_top_k: int = 96  # best-quality valid candidates whose approach is swept
+    approach_step: float = 0.02  # m between swept poses (thinner than any object part it must catch)
+    approach_top_k: int = 64  # best-quality valid candidates whose approach is swept
     pregrasp_standoff: float = 0.05  # m of pre-grasp room the IK solution must leave (0: no check)
     seed: int = 0
 
