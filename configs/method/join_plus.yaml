@@ -1,6 +1,13 @@
-# JOIN with Phase 3's task-motion rollout (issue 11 item 2): as join, plus planner.grasp.rollout
-# = true (the lead developer adds the planner switch and sets it here).
+# JOIN with task-motion awareness (beyond the paper; issue 11 item 2): Phase 3 rolls the scene's
+# declared task motion forward from every feasible q* (K resolved-rate waypoints through the same
+# Jacobian, inside the same jitted call) and removes the grasps whose rollout leaves the joint
+# limits or drives the base into an obstacle; when no grasp survives at the best base pose, the
+# next ranked poses are tried (base_fallbacks). Everything else as `join`.
 name: join_plus
 base: join
 grasp: join
 weights: [0.30, 0.35, 0.35]
+base_fallbacks: 3
+planner:
+  grasp:
+    rollout: true

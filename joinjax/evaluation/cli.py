@@ -92,12 +92,22 @@ def get_planner(planner_config):
     return _PLANNERS[planner_config]
 
 
+def _deep_merge(base: dict, over: dict) -> dict:
+    """``base`` with ``over``'s values, nested dictionaries merged key by key."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _deep_merge(out.get(k) or {}, v) if isinstance(v, dict) and isinstance(out.get(k, {}), dict) else v
+    return out
+
+
 def trial_settings(cfg) -> dict:
     """The trial-defining part of a composed eval config, as plain data (the key's input)."""
     from omegaconf import OmegaConf
 
     c = OmegaConf.to_container(cfg, resolve=True)
     method = dict(c["method"])
+    # a method may set planner settings (join_plus: planner.grasp.rollout); they join the planner's
+    planner = _deep_merge(dict(c.get("planner") or {}), method.pop("planner", None) or {})
     weights = method.get("weights", [0.30, 0.35, 0.35])
     if c.get("weights") is not None:
         weights = list(c["weights"])
@@ -108,7 +118,7 @@ def trial_settings(cfg) -> dict:
         "scene": c["scene"],
         "method": method,
         "noise": dict(c.get("noise") or {}),
-        "planner": dict(c.get("planner") or {}),
+        "planner": planner,
         "execution": dict(c.get("execution") or {}),
         "adjustment": bool(c.get("adjustment", True)),
         "max_adjust_candidates": int(c.get("max_adjust_candidates", 64)),

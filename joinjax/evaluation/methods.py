@@ -9,8 +9,9 @@ method (configs/     Phase 2: base pose            Phase 3: grasp
 method/<name>.yaml)
 ===================  ============================  =============================================
 join                 argmax S, weights as given    argmax w_task = w_cmb * sigma (the planner's)
-join_plus            as join                       as join, with the planner's task rollout
-                                                   (``planner.grasp.rollout``; its own config)
+join_plus            as join; when Phase 3 finds   as join, with the planner's task rollout
+                     no grasp, the next ranked     (``planner.grasp.rollout``: the scene's task
+                     poses (``base_fallbacks``)    motion rolled forward from every q*)
 no_sd                S with w_d = 0                as join
 no_soee              S with w_oee = 0              as join
 no_sobase            S with w_obase = 0            as join
@@ -86,6 +87,7 @@ class MethodConfig:
     max_bases: int = 8  # base poses ranked (the teleop search; the base adjustment tries the next ones)
     max_grasps: int = 16  # grasps executed per base pose by the teleop oracle
     adjust_bases: int = 3  # after a failed drive, the next base poses the adjustment tries
+    base_fallbacks: int = 0  # when Phase 3 finds no grasp, the next ranked base poses tried (0: the paper's JOIN)
 
     def __post_init__(self):
         if self.base not in BASES:
@@ -99,6 +101,8 @@ class MethodConfig:
         for name in ("max_bases", "max_grasps"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"method.{name} must be >= 1, got {getattr(self, name)}")
+        if self.base_fallbacks < 0:
+            raise ValueError(f"method.base_fallbacks must be >= 0, got {self.base_fallbacks}")
         if self.adjust_bases < 0 or self.adjust_bases >= self.max_bases:
             raise ValueError(f"method.adjust_bases must be in 0 .. max_bases - 1 = {self.max_bases - 1}, got {self.adjust_bases}")
 
@@ -121,7 +125,7 @@ class MethodConfig:
 
 METHODS = {
     "join": MethodConfig(),
-    "join_plus": MethodConfig("join_plus"),
+    "join_plus": MethodConfig("join_plus", base_fallbacks=3),
     "no_sd": MethodConfig("no_sd", weights=(0.0, 0.35, 0.35)),
     "no_soee": MethodConfig("no_soee", weights=(0.30, 0.0, 0.35)),
     "no_sobase": MethodConfig("no_sobase", weights=(0.30, 0.35, 0.0)),
@@ -240,7 +244,15 @@ def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.ra
     (raises NoFeasibleBasePose / NoFeasibleGrasp / AnnotationError / DepthError as the planner
     does). ``observe(q)`` renders the head view at q (with the trial's depth noise)."""
     search = start(method, world, planner, annotator, observe, kin)
-    return propose_at(search, int(search.order[0]), rng)
+    for rank in range(min(method.base_fallbacks, len(search.order) - 1) + 1):
+        try:
+            prop = propose_at(search, int(search.order[rank]), rng)
+        except NoFeasibleGrasp:
+            if rank == min(method.base_fallbacks, len(search.order) - 1):
+                raise
+            continue
+        prop.counts["base_rank"] = rank
+        return prop
 
 
 def propose_at(search: BaseSearch, i: int, rng: np.random.Generator) -> Proposal:
@@ -270,7 +282,12 @@ def propose_at(search: BaseSearch, i: int, rng: np.random.Generator) -> Proposal
         return prop
 
     drive = replace(drive, timings=timings)
-    plan = planner.grasp(close, drive, annotator=annotator)
+    task_motion = None
+    if planner.config.grasp.rollout:  # the rollout follows the task the scene declares
+        from joinjax.scene import resolve_task_motion
+
+        task_motion = resolve_task_motion(world, drive.p_world_target)
+    plan = planner.grasp(close, drive, annotator=annotator, task_motion=task_motion)
     g = plan.extras["grasp"]
     timings = dict(plan.timings)
     t0 = time.perf_counter()
