@@ -7,7 +7,7 @@ name: join_plus
 base: join
 grasp: join
 weights: [0.30, 0.35, 0.35]
-base_fallbacks: 3
+base_fallbacks: 7
 planner:
   grasp:
     rollout: true

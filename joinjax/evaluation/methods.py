@@ -68,7 +68,7 @@ from joinjax.evaluation.kinematics import StretchKinematics
 from joinjax.grasp import TIE_TOL, GripperModel, NoFeasibleGrasp
 from joinjax.planner import cloud_world, stretch_base_transform
 
-__all__ = ["MethodConfig", "Proposal", "BaseSearch", "start", "propose", "propose_at", "rerank", "METHODS"]
+__all__ = ["MethodConfig", "Proposal", "BaseSearch", "start", "propose", "propose_first", "propose_at", "rerank", "METHODS"]
 
 BASES = ("join", "comfortable", "oracle")
 GRASPS = ("join", "isotropic", "no_runway", "random", "geometric", "oracle")
@@ -125,7 +125,7 @@ class MethodConfig:
 
 METHODS = {
     "join": MethodConfig(),
-    "join_plus": MethodConfig("join_plus", base_fallbacks=3),
+    "join_plus": MethodConfig("join_plus", base_fallbacks=7),
     "no_sd": MethodConfig("no_sd", weights=(0.0, 0.35, 0.35)),
     "no_soee": MethodConfig("no_soee", weights=(0.30, 0.0, 0.35)),
     "no_sobase": MethodConfig("no_sobase", weights=(0.30, 0.35, 0.0)),
@@ -243,12 +243,18 @@ def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.ra
     """Run ``method`` on ``world``: Phases 1-3 with the planner at the method's own base pose
     (raises NoFeasibleBasePose / NoFeasibleGrasp / AnnotationError / DepthError as the planner
     does). ``observe(q)`` renders the head view at q (with the trial's depth noise)."""
-    search = start(method, world, planner, annotator, observe, kin)
-    for rank in range(min(method.base_fallbacks, len(search.order) - 1) + 1):
+    return propose_first(start(method, world, planner, annotator, observe, kin), rng)
+
+
+def propose_first(search: BaseSearch, rng: np.random.Generator) -> Proposal:
+    """The proposal at the method's first-ranked base pose or, when Phase 3 finds no grasp there,
+    at the next of the ``base_fallbacks`` ranked after it (``counts["base_rank"]`` says which)."""
+    last = min(search.method.base_fallbacks, len(search.order) - 1)
+    for rank in range(last + 1):
         try:
             prop = propose_at(search, int(search.order[rank]), rng)
         except NoFeasibleGrasp:
-            if rank == min(method.base_fallbacks, len(search.order) - 1):
+            if rank == last:
                 raise
             continue
         prop.counts["base_rank"] = rank

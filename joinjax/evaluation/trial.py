@@ -56,7 +56,7 @@ import time
 import numpy as np
 
 from joinjax.evaluation.execution import ExecutionConfig, ExecutionResult, execute
-from joinjax.evaluation.methods import BaseSearch, MethodConfig, Proposal, propose_at, start
+from joinjax.evaluation.methods import BaseSearch, MethodConfig, Proposal, propose_at, propose_first, start
 from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver
 from joinjax.evaluation.sim import KinematicSim
 from joinjax.evaluation.tasks import task_kind
@@ -225,7 +225,7 @@ def run_trial(trial: TrialConfig, planner, kin=None) -> dict:
 
                 raise NoFeasibleGrasp(f"teleop oracle: no feasible grasp at any of {info['oracle_bases_tried']} base poses", {})
         else:
-            proposal = propose_at(search, int(search.order[0]), rng_method)
+            proposal = propose_first(search, rng_method)
     except (JoinError, ValueError) as err:  # NoFeasibleBasePose / NoFeasibleGrasp / AnnotationError / DepthError
         row.update(_failed("plan", err))
         row["success_adjusted"] = False
