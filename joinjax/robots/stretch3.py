@@ -3,10 +3,22 @@
 The model is generated from the official SE3 URDF of `hello-robot-stretch-urdf` by
 scripts/build_stretch_mjcf.py. The mobile base is three planar joints (x, y, yaw) on the floor;
 the four telescoping arm joints are one joint ``joint_arm`` (their sum, 0-0.52 m).
+
+Joint limits: the URDF's ranges are wider than what Hello Robot's SDK (``stretch_body``) lets the
+joints reach (it clips a target silently to its own range). `load_robot("stretch3")` therefore
+narrows every joint to the intersection of the URDF range and the SDK's (`planner_limits`): the
+robot's own calibration where ``stretch_body`` is importable and its fleet folder is configured
+(``HELLO_FLEET_PATH`` / ``HELLO_FLEET_ID``), else the SE3 template's shipped defaults
+(`SE3_TEMPLATE_PARAMS`). Narrowed from the URDF by the template: wrist yaw [-1.409, 4.0],
+wrist pitch [-1.57, 0.451], wrist roll [-2.911, 2.918], head tilt [-1.53, 0.419] rad.
+``load_robot("stretch3", joint_limits="urdf")`` keeps the generated model's (URDF) ranges.
 """
 
 from __future__ import annotations
 
+import math
+import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,12 +59,121 @@ def stowed(q, joint_names=JOINTS):
     return q
 
 
+# ----------------------------------------------------------------------------- stretch_body limits
+#: joinjax joint -> stretch_body device (its key in the SDK's robot params)
+SDK_DEVICES = {
+    "joint_lift": "lift", "joint_arm": "arm",
+    "joint_wrist_yaw": "wrist_yaw", "joint_wrist_pitch": "wrist_pitch", "joint_wrist_roll": "wrist_roll",
+    "joint_head_pan": "head_pan", "joint_head_tilt": "head_tilt",
+}  # fmt: skip
+#: The parameters of stretch_body 0.7.31's SE3 template (``stretch_body/robot_params_SE3.py``:
+#: ``configuration_params_template``, the ``SE3_*_DW3`` / ``SE3_stretch_gripper_SG3`` device
+#: params and the nominal head params) that fix the joint ranges and the gripper's pct scale.
+#: ``range_m`` (m) bounds the steppers; a Dynamixel's range is ``range_t`` (encoder ticks) read
+#: through ``zero_t``, ``gr`` and ``flip_encoder_polarity`` (`dynamixel_ticks_to_rad`). The head's
+#: and the wrist yaw's / gripper's ``range_t`` / ``zero_t`` are per-robot calibration: a real
+#: robot's fleet folder overrides them (`read_sdk_params`).
+SE3_TEMPLATE_PARAMS = {
+    "lift": {"range_m": [0.0, 1.1]},
+    "arm": {"range_m": [0.0, 0.52]},
+    "wrist_yaw": {"range_t": [0, 9340], "zero_t": 7136, "gr": 2.4, "flip_encoder_polarity": 1},
+    "wrist_pitch": {"range_t": [730, 2048], "zero_t": 1024, "gr": 1.0, "flip_encoder_polarity": 1},
+    "wrist_roll": {"range_t": [150, 3950], "zero_t": 2048, "gr": 1.0, "flip_encoder_polarity": 0},
+    "head_pan": {"range_t": [0, 3827], "zero_t": 1250, "gr": 1.0, "flip_encoder_polarity": 1},
+    "head_tilt": {"range_t": [1775, 3150], "zero_t": 2048, "gr": 1.0, "flip_encoder_polarity": 1},
+    "stretch_gripper": {
+        "range_t": [0, 9102], "zero_t": 3279, "gr": 1.0, "flip_encoder_polarity": 0,
+        "gripper_conversion": {
+            "finger_length_m": 0.171, "open_aperture_m": 0.09, "closed_aperture_m": 0.0,
+            "open_robotis": 70.0, "closed_robotis": 0.0,
+        },
+    },
+}  # fmt: skip
+JOINT_LIMIT_SOURCES = ("sdk", "template", "urdf")
+
+
+def dynamixel_ticks_to_rad(ticks: float, device: Mapping) -> float:
+    """A Dynamixel joint's angle (rad) at encoder ``ticks``, as stretch_body converts it:
+
+        theta = s (ticks - zero_t) (2 pi / 4096) / gr,    s = -1 if flip_encoder_polarity else +1
+    """
+    sign = -1.0 if device["flip_encoder_polarity"] else 1.0
+    return sign * (float(ticks) - float(device["zero_t"])) * (2.0 * math.pi / 4096.0) / float(device["gr"])
+
+
+def sdk_joint_limits(params: Mapping) -> dict[str, tuple[float, float]]:
+    """The SDK's hard range ``{joint: (lower, upper)}`` (m or rad) of the seven limited joints,
+    from a stretch_body robot-params dict (`SE3_TEMPLATE_PARAMS` or a robot's own, the shape of
+    ``RobotParams.get_params()[1]``): ``range_m`` for lift and arm, `dynamixel_ticks_to_rad` of
+    both ends of ``range_t`` (sorted) for the wrist and head joints."""
+    out = {}
+    for joint, device in SDK_DEVICES.items():
+        if device not in params:
+            raise KeyError(f"stretch_body params have no {device!r} entry (joint {joint}); keys: {sorted(params)}")
+        p = params[device]
+        if "range_m" in p:
+            lo, hi = (float(v) for v in p["range_m"])
+        else:
+            lo, hi = sorted(dynamixel_ticks_to_rad(t, p) for t in p["range_t"])
+        out[joint] = (lo, hi)
+    return out
+
+
+def read_sdk_params() -> dict | None:
+    """This robot's stretch_body params (``RobotParams.get_params()[1]``: template, fleet
+    configuration and user YAML merged), or ``None`` where stretch_body is not importable or no
+    fleet folder is configured (``HELLO_FLEET_PATH`` / ``HELLO_FLEET_ID`` with the two YAML files;
+    stretch_body itself exits the process when they are missing, hence the check first)."""
+    path, fleet = os.environ.get("HELLO_FLEET_PATH"), os.environ.get("HELLO_FLEET_ID")
+    if not path or not fleet:
+        return None
+    folder = os.path.join(path, fleet)
+    if not all(os.path.isfile(os.path.join(folder, f)) for f in ("stretch_user_params.yaml", "stretch_configuration_params.yaml")):
+        return None
+    try:
+        from stretch_body.robot_params import RobotParams
+    except (ImportError, SystemExit):
+        return None
+    return RobotParams.get_params()[1]
+
+
+def planner_limits(model_limits: Mapping[str, tuple[float, float]], sdk_limits: Mapping[str, tuple[float, float]]):
+    """Per joint the intersection [max(lo_model, lo_sdk), min(hi_model, hi_sdk)]: ranges the
+    model's geometry allows AND the SDK will reach. An empty intersection is a `ValueError`."""
+    out = dict(model_limits)
+    for joint, (lo_s, hi_s) in sdk_limits.items():
+        lo_m, hi_m = model_limits[joint]
+        lo, hi = max(lo_m, lo_s), min(hi_m, hi_s)
+        if not lo < hi:
+            raise ValueError(f"{joint}: the model range [{lo_m}, {hi_m}] and the SDK's [{lo_s}, {hi_s}] do not overlap")
+        out[joint] = (lo, hi)
+    return out
+
+
+def _edit(spec, *, joint_limits: str = "sdk") -> None:
+    """Narrow the MjSpec's joint ranges to `planner_limits` (before compile).
+
+    ``joint_limits``: ``"sdk"`` (this robot's stretch_body params where available, else the SE3
+    template), ``"template"`` (`SE3_TEMPLATE_PARAMS`), ``"urdf"`` (the generated model as is).
+    """
+    if joint_limits not in JOINT_LIMIT_SOURCES:
+        raise ValueError(f"joint_limits must be one of {JOINT_LIMIT_SOURCES}, got {joint_limits!r}")
+    if joint_limits == "urdf":
+        return
+    params = read_sdk_params() if joint_limits == "sdk" else None
+    sdk = sdk_joint_limits(params if params is not None else SE3_TEMPLATE_PARAMS)
+    model = {j: tuple(float(v) for v in spec.joint(j).range) for j in sdk}
+    for joint, (lo, hi) in planner_limits(model, sdk).items():
+        spec.joint(joint).range = [lo, hi]
+
+
 SPEC = RobotSpec(
     name=NAME,
     asset="stretch3.xml",
     home=HOME,
     tool_frame="link_grasp_center",
     velocity_limit=VELOCITY_LIMIT,
+    edit=_edit,
 )
 
 
