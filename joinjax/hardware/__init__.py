@@ -27,7 +27,14 @@ from joinjax.hardware.base import (
     stop_on_error,
     stops_on_error,
 )
-from joinjax.hardware.errors import MissingSDKError, MotionTimeout, PlanExecutionError, RobotStateError, SafetyError
+from joinjax.hardware.errors import (
+    MissingSDKError,
+    MotionTimeout,
+    PlanExecutionError,
+    RobotNotReady,
+    RobotStateError,
+    SafetyError,
+)
 from joinjax.hardware.execute import (
     STAGES,
     Command,
@@ -63,6 +70,7 @@ __all__ = [
     "MujocoComplement",
     "PlanExecutionError",
     "RealSenseCamera",
+    "RobotNotReady",
     "RobotStateError",
     "SafetyError",
     "SafetyLimits",

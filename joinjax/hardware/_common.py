@@ -1,5 +1,10 @@
 """What the complement adapters share: safety checks of each call, default speeds, the stopped /
-handed-back state, and the head camera pose by FK."""
+shut-down / handed-back state, and the head camera pose by FK.
+
+Two ways to stop: `ComplementAdapter.stop` is a safe HALT (every joint holds where it is, the
+grasp is kept, the SDK session stays open; `resume` allows motions again), used on every error;
+`ComplementAdapter.shutdown` ends the SDK session for good (for the Stretch: ``Robot.stop()``,
+which relaxes the gripper, wrist yaw and head)."""
 
 from __future__ import annotations
 
@@ -30,17 +35,24 @@ class ComplementAdapter:
         self.log = log or (lambda message: None)
         self._kinematics = kinematics
         self.stopped = False
+        self.shut_down = False
         self.handed_back = False
 
     # ----------------------------------------------------------------- state
     def _require_active(self, what: str) -> None:
+        if self.shut_down:
+            raise RobotStateError(f"{what} refused: the robot's SDK session was shut down; start a new one to move it")
         if self.stopped:
-            raise RobotStateError(f"{what} refused: the robot was stopped; create a new adapter to move it again")
+            raise RobotStateError(
+                f"{what} refused: the robot was stopped (halted, torque held); call resume() once it is safe to move again"
+            )
         if self.handed_back:
             raise RobotStateError(f"{what} refused: control was handed back to the operator")
 
     def stop(self) -> None:
-        """Halt every motion (once; later calls do nothing). Never raises: failures are logged."""
+        """Halt every motion now, holding position and grasp, keeping the SDK session (a safe
+        halt, not a shutdown). Motions are refused until `resume`. Never raises (failures are
+        logged); a second call while stopped does nothing."""
         if self.stopped:
             return
         self.stopped = True
@@ -49,8 +61,29 @@ class ComplementAdapter:
         except Exception as exc:  # noqa: BLE001 - stop() is called while handling other errors
             self.log(f"stop failed: {type(exc).__name__}: {exc}")
 
+    def resume(self) -> None:
+        """Allow motions again after `stop` (the session was kept). Not after `shutdown`."""
+        if self.shut_down:
+            raise RobotStateError("resume refused: the robot's SDK session was shut down; start a new one")
+        self.stopped = False
+
+    def shutdown(self) -> None:
+        """Halt, then end the SDK session (threads, ports; the SDK may relax some joints). The
+        adapter refuses everything afterwards. Never raises; safe to call more than once."""
+        if self.shut_down:
+            return
+        self.stop()
+        self.shut_down = True
+        try:
+            self._shutdown()
+        except Exception as exc:  # noqa: BLE001
+            self.log(f"shutdown failed: {type(exc).__name__}: {exc}")
+
     def _halt(self) -> None:  # pragma: no cover - subclasses implement
         raise NotImplementedError
+
+    def _shutdown(self) -> None:
+        """End the SDK session; nothing to do unless the subclass holds one."""
 
     def hand_back(self) -> None:
         """End autonomous control; the robot keeps its pose and grasp for the operator's teleoperation."""

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from joinjax.errors import JoinError
 
-__all__ = ["SafetyError", "MotionTimeout", "MissingSDKError", "RobotStateError", "PlanExecutionError"]
+__all__ = [
+    "SafetyError", "MotionTimeout", "MissingSDKError", "RobotStateError", "RobotNotReady", "PlanExecutionError",
+]
 
 
 class SafetyError(JoinError, ValueError):
@@ -60,6 +62,33 @@ class MissingSDKError(JoinError, ImportError):
 class RobotStateError(JoinError, RuntimeError):
     """The robot is in a state that does not allow the request (not started, not homed, stopped,
     a reading outside the model's joint ranges)."""
+
+
+class RobotNotReady(RobotStateError):
+    """The SDK would ignore the command (it logs a warning and does nothing): raised instead of
+    waiting for a motion that will never start, before moving or as soon as it shows mid-motion.
+
+    ``reason`` is one of `REASONS`: ``"not started"`` (``Robot.startup()`` was not called),
+    ``"not homed"``, ``"runstop"`` (the runstop button is pressed), ``"collision stop"`` (the
+    SDK's self-collision manager blocks a joint in the commanded direction); ``joints`` names the
+    joints concerned where known.
+    """
+
+    REASONS = ("not started", "not homed", "runstop", "collision stop")
+
+    def __init__(self, message: str, *, reason: str, joints: tuple[str, ...] = ()):
+        if reason not in self.REASONS:
+            raise ValueError(f"RobotNotReady reason must be one of {self.REASONS}, got {reason!r}")
+        self.reason = reason
+        self.joints = tuple(joints)
+        super().__init__(message)
+
+    def __reduce__(self):
+        return (_rebuild_not_ready, (str(self), self.reason, self.joints))
+
+
+def _rebuild_not_ready(message, reason, joints):
+    return RobotNotReady(message, reason=reason, joints=joints)
 
 
 class PlanExecutionError(JoinError, ValueError):

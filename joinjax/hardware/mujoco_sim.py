@@ -286,10 +286,6 @@ class MujocoComplement(ComplementAdapter):
     def _halt(self) -> None:
         pass  # kinematic: nothing moves between steps
 
-    def resume(self) -> None:
-        """Clear the stopped state (simulation only: a real robot needs a new adapter)."""
-        self.stopped = False
-
 
 class MujocoAnchor:
     """`AnchorRobot` on a MuJoCo model holding the Gen3 (joints ``<prefix>joint_1..7``), read-only."""

@@ -3,25 +3,43 @@
 ``stretch_body`` (PyPI ``hello-robot-stretch-body``, the ``stretch`` extra of joinjax) is
 imported only when an adapter is made without a robot object; it runs on the Stretch's own
 computer. Units are stretch_body's: metres for the base, lift and arm, radians for the wrist and
-head, and the gripper's unitless "pct" (about -100 closed to +50 open).
+head, and the gripper's unitless "pct" (-100 fully closed, 0 fingers just touching, about 178
+fully open on an SG3).
 
 Joint mapping (joinjax name -> stretch_body call / status):
 
     base_x, base_y, base_yaw  robot.base.translate_by(x_m, v_m) / rotate_by(x_r, v_r), relative
                               motions computed from the odometry status['base'] x, y, theta
+                              (theta in [0, 2 pi) there; wrapped into [-pi, pi) here)
     joint_lift                robot.lift.move_to(x_m, v_m)             status['lift']['pos']
     joint_arm                 robot.arm.move_to(x_m, v_m)  (total telescoping extension)  status['arm']['pos']
     joint_wrist_yaw/pitch/roll robot.end_of_arm.move_to('wrist_yaw' | 'wrist_pitch' | 'wrist_roll', x_r, v_r)
                                                        status['end_of_arm'][name]['pos']
-    gripper                   robot.end_of_arm.move_to('stretch_gripper', pct)
+    gripper                   robot.end_of_arm.move_to('stretch_gripper', pct)   status[...]['pos_pct']
     joint_head_pan/tilt       robot.head.move_to('head_pan' | 'head_tilt', x_r, v_r)   status['head'][name]['pos']
 
-Each motion queues its commands, calls ``robot.push_command()``, then waits: first
-``robot.wait_command(timeout)`` when the SDK has it, then polling the status until every moved
-joint is within tolerance of its target. Not there by the deadline: `MotionTimeout`, after
-``stop()``. ``stop()`` calls ``robot.stop()``, stretch_body's documented way to halt: it also ends
-the SDK's threads and (by its ``disable_torque_on_stop`` parameter) relaxes the Dynamixel joints,
-so the gripper may let go; the adapter refuses motions afterwards.
+The steppers (base, lift, arm) move at ``robot.push_command()``; the Dynamixels (wrist, gripper,
+head) move at once. Each motion queues its commands, calls ``push_command()``, then waits: first
+``robot.wait_command(timeout)``, then polling the status until every moved joint is within
+tolerance of its target. Not there by the deadline: `MotionTimeout`, after ``stop()``.
+
+What stretch_body silently ignores is checked here instead, before and while moving, as a
+`RobotNotReady` naming the reason: a robot not started (``startup()``), not homed, its runstop
+pressed (``status['pimu']['runstop_event']``), a joint in collision stop in the commanded
+direction (the device's ``in_collision_stop``). Targets outside the SDK's range, which it would
+clip, are refused by the safety limits (narrowed to the live robot's ``soft_motion_limits``);
+non-finite targets are refused too.
+
+Stopping: ``stop()`` (used on every error) is a safe halt: base velocity zero, lift / arm /
+wrist / head commanded to where they are, gripper left as commanded (a grasp stays squeezed),
+the session kept; ``resume()`` allows motions again. ``shutdown()`` ends the session with
+``robot.stop()``, which also ends the SDK's threads and (by ``disable_torque_on_stop``) relaxes
+the gripper, wrist yaw and head: the grasp may drop. An adapter that made its own robot shuts it
+down in ``close()`` (or at the end of a ``with`` block); one given a robot leaves that to its caller.
+
+Gripper: "open" is the opening the Phase-3 gripper model assumes (``GraspConfig.open_width``,
+0.10 m), converted to pct by the SDK's own calibration (`gripper_pct_for_aperture`: the device's
+``gripper_conversion``), at most its full opening (`gripper_max_open_pct`).
 
 World frame: the planner's world frame is the odometry frame unless ``world_from_odom`` (the
 odometry frame's planar pose in the world) says otherwise.
@@ -53,9 +71,17 @@ from joinjax.hardware.base import (
     stop_on_error,
     wrap_angle,
 )
-from joinjax.hardware.errors import MissingSDKError, MotionTimeout, RobotStateError
+from joinjax.hardware.errors import MissingSDKError, MotionTimeout, RobotNotReady, RobotStateError
+from joinjax.robots.stretch3 import SDK_DEVICES, SE3_TEMPLATE_PARAMS
 
-__all__ = ["StretchBodyAdapter", "StretchTolerances", "RealSenseCamera", "import_stretch_body"]
+__all__ = [
+    "StretchBodyAdapter",
+    "StretchTolerances",
+    "RealSenseCamera",
+    "import_stretch_body",
+    "gripper_pct_for_aperture",
+    "gripper_max_open_pct",
+]
 
 INSTALL_STRETCH = (
     "pip install 'joinjax[stretch]' (Hello Robot's hello-robot-stretch-body SDK) on the Stretch's computer"
@@ -64,6 +90,8 @@ INSTALL_STRETCH = (
 EOA_NAMES = {"joint_wrist_yaw": "wrist_yaw", "joint_wrist_pitch": "wrist_pitch", "joint_wrist_roll": "wrist_roll"}
 HEAD_NAMES = {"joint_head_pan": "head_pan", "joint_head_tilt": "head_tilt"}
 GRIPPER = "stretch_gripper"
+#: what a started robot's status must hold (an unstarted Robot() has empty head / end_of_arm dicts)
+STARTED_KEYS = {"end_of_arm": (*EOA_NAMES.values(), GRIPPER), "head": tuple(HEAD_NAMES.values())}
 
 
 def import_stretch_body():
@@ -75,6 +103,26 @@ def import_stretch_body():
             f"StretchBodyAdapter needs stretch_body, which is not installed ({exc}); {INSTALL_STRETCH}"
         ) from exc
     return robot_module
+
+
+# --------------------------------------------------------------------------- gripper pct
+def gripper_pct_for_aperture(aperture_m: float, conversion: Mapping) -> float:
+    """stretch_body's gripper pct for an opening of ``aperture_m`` (its ``GripperConversion``,
+    linear between the calibrated closed and open points):
+
+        pct = closed_robotis + (aperture - closed_aperture_m) (open_robotis - closed_robotis)
+                               / (open_aperture_m - closed_aperture_m)
+    """
+    c = conversion
+    slope = (float(c["open_aperture_m"]) - float(c["closed_aperture_m"])) / (float(c["open_robotis"]) - float(c["closed_robotis"]))
+    return float(c["closed_robotis"]) + (float(aperture_m) - float(c["closed_aperture_m"])) / slope
+
+
+def gripper_max_open_pct(device: Mapping) -> float:
+    """The SDK's fully open pct (``StretchGripper.pct_max_open``) from the device's ``range_t`` /
+    ``zero_t``: pct = 100 range_t[1] / (zero_t - range_t[0]) - 100 (about 177.6 on an SG3)."""
+    lo, hi = (float(t) for t in device["range_t"])
+    return 100.0 * hi / (float(device["zero_t"]) - lo) - 100.0
 
 
 @dataclass(frozen=True)
@@ -99,13 +147,18 @@ class StretchBodyAdapter(ComplementAdapter):
 
     Args:
         robot: a started ``stretch_body.robot.Robot`` (or a test double of one); ``None`` makes
-            one and calls ``startup()`` (importing stretch_body here, not before).
+            one and calls ``startup()`` (importing stretch_body here, not before); the adapter
+            then owns it and ``close()`` shuts it down.
         safety: limits every call is checked against (default: the Stretch 3 model's joint
-            limits and velocity caps, `SafetyLimits.for_stretch`).
+            limits, already narrowed to the SDK's, and velocity caps, `SafetyLimits.for_stretch`);
+            narrowed further to the live robot's ``soft_motion_limits['current']`` where it has them.
         camera: head RGB-D source (see the module docstring); needed only by `head_rgbd`.
         world_from_odom: (x, y, theta) of the odometry frame in the planner's world frame.
         speed_fraction: default commanded speed as a fraction of the caps.
-        gripper_open / gripper_closed: stretch_body gripper pct for open / closed.
+        open_width: the gripper opening (m) `open_gripper` goes to (default: the Phase-3 gripper
+            model's, ``GraspConfig.open_width``); converted to pct by the robot's calibration.
+        gripper_open / gripper_closed: explicit pct for open / closed (``gripper_open`` overrides
+            ``open_width``).
         clock, sleep: time source and sleeper (tests pass fakes); poll_interval (s).
     """
 
@@ -118,7 +171,8 @@ class StretchBodyAdapter(ComplementAdapter):
         world_from_odom: Sequence[float] = (0.0, 0.0, 0.0),
         tolerances: StretchTolerances = StretchTolerances(),
         speed_fraction: float = 0.5,
-        gripper_open: float = 50.0,
+        open_width: float | None = None,
+        gripper_open: float | None = None,
         gripper_closed: float = -100.0,
         poll_interval: float = 0.05,
         clock: Callable[[], float] = time.monotonic,
@@ -127,8 +181,7 @@ class StretchBodyAdapter(ComplementAdapter):
         kinematics=None,
     ):
         super().__init__(safety=safety, camera=camera, speed_fraction=speed_fraction, log=log, kinematics=kinematics)
-        if not -100.0 <= gripper_closed < gripper_open <= 100.0:
-            raise ValueError(f"gripper pct must satisfy -100 <= closed < open <= 100, got {gripper_closed}, {gripper_open}")
+        self._owns_robot = robot is None
         if robot is None:
             robot = import_stretch_body().Robot()
             if not robot.startup():
@@ -139,25 +192,113 @@ class StretchBodyAdapter(ComplementAdapter):
         for attr in ("base", "lift", "arm", "end_of_arm", "head", "push_command", "get_status", "stop"):
             if not hasattr(robot, attr):
                 raise TypeError(f"robot object {type(robot).__name__} has no {attr!r}: not a stretch_body Robot")
-        homed = getattr(robot, "is_homed", None) or getattr(robot, "is_calibrated", None)
-        if homed is not None and not homed():
-            raise RobotStateError("the Stretch is not homed: run stretch_robot_home.py first")
         self.robot = robot
         self.world_from_odom = np.asarray(world_from_odom, dtype=np.float64).reshape(3)
         self.tol = tolerances
-        self.gripper_open_pct = float(gripper_open)
-        self.gripper_closed_pct = float(gripper_closed)
         self.poll_interval = float(poll_interval)
         self._clock, self._sleep = clock, sleep
+        self._require_started()
+        self._require_homed()
+        self.safety = self._narrowed_to_sdk(self.safety)
+        gripper_params = self._gripper_params()
+        self.gripper_max_pct = gripper_max_open_pct(gripper_params)
+        if gripper_open is None:
+            if open_width is None:
+                from joinjax.grasp import GraspConfig
+
+                open_width = GraspConfig().open_width
+            gripper_open = gripper_pct_for_aperture(open_width, gripper_params["gripper_conversion"])
+        if not -100.0 <= gripper_closed < gripper_open <= self.gripper_max_pct + 1e-9:
+            raise ValueError(
+                f"gripper pct must satisfy -100 <= closed < open <= {self.gripper_max_pct:.1f} (the SDK's full "
+                f"opening), got closed {gripper_closed}, open {gripper_open:.1f}"
+                + (f" (from open_width {open_width} m)" if open_width is not None else "")
+            )
+        self.gripper_open_pct = float(gripper_open)
+        self.gripper_closed_pct = float(gripper_closed)
+
+    # ----------------------------------------------------------------- SDK state
+    def _device(self, joint: str):
+        """The stretch_body device of a joinjax joint (``lift``, ``arm``, an end_of_arm / head motor)."""
+        if joint == "joint_lift":
+            return self.robot.lift
+        if joint == "joint_arm":
+            return self.robot.arm
+        if joint in EOA_NAMES:
+            return self.robot.end_of_arm.get_joint(EOA_NAMES[joint])
+        if joint == GRIPPER:
+            return self.robot.end_of_arm.get_joint(GRIPPER)
+        return self.robot.head.get_joint(HEAD_NAMES[joint])
+
+    def _gripper_params(self) -> Mapping:
+        device = self._device(GRIPPER)
+        params = getattr(device, "params", None)
+        return params if params is not None and "gripper_conversion" in params else SE3_TEMPLATE_PARAMS[GRIPPER]
+
+    def _narrowed_to_sdk(self, safety: SafetyLimits) -> SafetyLimits:
+        """``safety`` with each joint's range intersected with the device's live
+        ``soft_motion_limits['current']`` (what the SDK clips to), where the device has them."""
+        lower, upper = safety.lower.copy(), safety.upper.copy()
+        for joint in SDK_DEVICES:
+            limits = getattr(self._device(joint), "soft_motion_limits", None)
+            if not limits or None in limits.get("current", (None, None)):
+                continue
+            lo, hi = (float(v) for v in limits["current"])
+            i = safety.index(joint)
+            lower[i], upper[i] = max(lower[i], lo), min(upper[i], hi)
+            if not lower[i] < upper[i]:
+                raise RobotStateError(
+                    f"{joint}: the safety range and the SDK's soft motion limits [{lo:.4f}, {hi:.4f}] do not overlap"
+                )
+        return safety.replace(lower=lower, upper=upper)
+
+    def _require_started(self) -> None:
+        s = self._status()
+        missing = [f"{part}.{k}" for part, keys in STARTED_KEYS.items() for k in keys if k not in (s.get(part) or {})]
+        if missing:
+            raise RobotNotReady(
+                f"the Stretch is not started (its status has no {', '.join(missing)}): call robot.startup() "
+                "before making the adapter, or pass robot=None and the adapter starts it",
+                reason="not started",
+            )
+
+    def _require_homed(self) -> None:
+        homed = getattr(self.robot, "is_homed", None)
+        if homed is not None and not homed():
+            raise RobotNotReady("the Stretch is not homed: run stretch_robot_home.py first", reason="not homed")
+
+    def _check_ready(self, what: str, targets: Mapping[str, float] | None = None) -> None:
+        """`RobotNotReady` when the SDK would ignore ``what``: runstop pressed, or a joint of
+        ``targets`` in collision stop in the direction of its target (also: not homed, checked
+        before a motion is sent, when ``targets`` is given)."""
+        s = self._status()
+        if (s.get("pimu") or {}).get("runstop_event"):
+            raise RobotNotReady(
+                f"{what}: the runstop is pressed (status['pimu']['runstop_event']); release it, then resume()",
+                reason="runstop",
+            )
+        blocked = []
+        for joint, target in (targets or {}).items():
+            stop = getattr(self._device(joint), "in_collision_stop", None) or {}
+            err = target - self._joint_value(joint, s)
+            if (err > 0 and stop.get("pos")) or (err < 0 and stop.get("neg")):
+                blocked.append(joint)
+        if blocked:
+            raise RobotNotReady(
+                f"{what}: stretch_body's collision manager blocks {', '.join(blocked)} in the commanded direction "
+                "(collision stop); move the robot clear by teleoperation",
+                reason="collision stop", joints=tuple(blocked),
+            )
 
     # ----------------------------------------------------------------- status
     def _status(self) -> dict:
         return self.robot.get_status()
 
     def odometry_pose(self) -> np.ndarray:
-        """(x, y, theta) of the base in the odometry frame (stretch_body status['base'])."""
+        """(x, y, theta) of the base in the odometry frame (stretch_body status['base']; theta
+        wrapped into [-pi, pi))."""
         base = self._status()["base"]
-        return np.array([float(base["x"]), float(base["y"]), float(base["theta"])])
+        return np.array([float(base["x"]), float(base["y"]), float(wrap_angle(float(base["theta"])))])
 
     def joint_state(self) -> np.ndarray:
         """The 10 joints in joinjax order: odometry pose mapped to the world, then lift, arm, wrist, head."""
@@ -181,11 +322,17 @@ class StretchBodyAdapter(ComplementAdapter):
             return float(s["arm"]["pos"])
         if name in EOA_NAMES:
             return float(s["end_of_arm"][EOA_NAMES[name]]["pos"])
+        if name == GRIPPER:
+            return float(s["end_of_arm"][GRIPPER]["pos_pct"])
         return float(s["head"][HEAD_NAMES[name]]["pos"])
 
     # ----------------------------------------------------------------- waiting
-    def _wait(self, motion: str, deadline: float, timeout: float, remaining: Callable[[], dict[str, float]]) -> None:
-        """Block until ``remaining()`` (errors beyond tolerance) is empty, or raise `MotionTimeout`."""
+    def _wait(
+        self, motion: str, deadline: float, timeout: float, remaining: Callable[[], dict[str, float]],
+        targets: Mapping[str, float] | None = None,
+    ) -> None:
+        """Block until ``remaining()`` (errors beyond tolerance) is empty, or raise `MotionTimeout`;
+        `RobotNotReady` as soon as the runstop or a collision stop of a moved joint shows."""
         wait_command = getattr(self.robot, "wait_command", None)
         if wait_command is not None:
             wait_command(timeout=max(deadline - self._clock(), 0.1))  # stretch_body needs > 0.1 s
@@ -193,6 +340,7 @@ class StretchBodyAdapter(ComplementAdapter):
             errors = remaining()
             if not errors:
                 return
+            self._check_ready(motion, {k: v for k, v in (targets or {}).items() if k in errors})
             if self._clock() >= deadline:
                 detail = ", ".join(f"{k} off by {v:+.4f}" for k, v in errors.items())
                 raise MotionTimeout(
@@ -221,6 +369,8 @@ class StretchBodyAdapter(ComplementAdapter):
         v, w = self._base_speeds(linear_speed, angular_speed)
         timeout = self.safety.check_timeout(timeout, motion="move_base_to")
         self._require_active("move_base_to")
+        self._require_homed()
+        self._check_ready("move_base_to")
         goal_odom = compose_se2(inverse_se2(self.world_from_odom), goal)
         deadline = self._clock() + timeout
         with stop_on_error(self):
@@ -259,6 +409,9 @@ class StretchBodyAdapter(ComplementAdapter):
         """lift.move_to, arm.move_to, end_of_arm.move_to(wrist ...) for the joints given, one push_command."""
         targets, speeds, timeout = self._checked_arm(joints, velocity, timeout)
         self._require_active("move_arm")
+        what = f"move_arm ({', '.join(targets)})"
+        self._require_homed()
+        self._check_ready(what, targets)
         deadline = self._clock() + timeout
         with stop_on_error(self):
             for name, target in targets.items():
@@ -269,22 +422,26 @@ class StretchBodyAdapter(ComplementAdapter):
                 else:
                     self.robot.end_of_arm.move_to(EOA_NAMES[name], target, v_r=speeds[name])
             self.robot.push_command()
-            self._wait(f"move_arm ({', '.join(targets)})", deadline, timeout, self._joint_errors(targets))
+            self._wait(what, deadline, timeout, self._joint_errors(targets), targets)
 
     def point_head(self, pan: float, tilt: float, *, timeout: float, velocity: Mapping[str, float] | None = None):
         """head.move_to('head_pan', pan), head.move_to('head_tilt', tilt) (rad)."""
         targets, speeds, timeout = self._checked_head(pan, tilt, velocity, timeout)
         self._require_active("point_head")
+        self._require_homed()
+        self._check_ready("point_head", targets)
         deadline = self._clock() + timeout
         with stop_on_error(self):
             for name, target in targets.items():
                 self.robot.head.move_to(HEAD_NAMES[name], target, v_r=speeds[name])
             self.robot.push_command()
-            self._wait("point_head", deadline, timeout, self._joint_errors(targets))
+            self._wait("point_head", deadline, timeout, self._joint_errors(targets), targets)
 
     def _gripper(self, pct: float, check_reached: bool, timeout: float | None, what: str):
         timeout = self.safety.check_timeout(5.0 if timeout is None else timeout, motion=what)
         self._require_active(what)
+        self._require_homed()
+        self._check_ready(what, {GRIPPER: pct})
         deadline = self._clock() + timeout
         with stop_on_error(self):
             self.robot.end_of_arm.move_to(GRIPPER, pct)
@@ -293,10 +450,10 @@ class StretchBodyAdapter(ComplementAdapter):
             def remaining():
                 if not check_reached:
                     return {}
-                err = float(self._status()["end_of_arm"][GRIPPER]["pos_pct"]) - pct
-                return {"gripper_pct": err} if abs(err) > self.tol.gripper_pct else {}
+                err = self._joint_value(GRIPPER) - pct
+                return {GRIPPER: err} if abs(err) > self.tol.gripper_pct else {}
 
-            self._wait(what, deadline, timeout, remaining)
+            self._wait(what, deadline, timeout, remaining, {GRIPPER: pct})
 
     def open_gripper(self, *, timeout: float | None = None):
         """end_of_arm.move_to('stretch_gripper', gripper_open pct); waits until open."""
@@ -307,8 +464,50 @@ class StretchBodyAdapter(ComplementAdapter):
         setpoint, so this waits for the SDK's motion to end (wait_command), not for the setpoint."""
         self._gripper(self.gripper_closed_pct, False, timeout, "close_gripper")
 
+    # ----------------------------------------------------------------- stopping
     def _halt(self) -> None:
+        """Safe halt, the session kept: base velocity zero; lift and arm (at push_command) and the
+        wrist and head Dynamixels (at once) commanded to where they are, holding torque. The
+        gripper keeps its command: re-commanding its position would slacken a grasp. Each command
+        is tried even when an earlier one fails; the failures are raised together at the end."""
+        failures: list[str] = []
+
+        def attempt(what: str, command: Callable[[], Any]) -> None:
+            try:
+                command()
+            except Exception as exc:  # noqa: BLE001 - halt as much of the robot as still answers
+                failures.append(f"{what}: {type(exc).__name__}: {exc}")
+
+        try:
+            s = self._status()
+        except Exception as exc:  # noqa: BLE001
+            s = None
+            failures.append(f"get_status: {type(exc).__name__}: {exc}")
+        attempt("base.set_velocity", lambda: self.robot.base.set_velocity(0.0, 0.0))
+        if s is not None:
+            attempt("lift.move_to", lambda: self.robot.lift.move_to(float(s["lift"]["pos"])))
+            attempt("arm.move_to", lambda: self.robot.arm.move_to(float(s["arm"]["pos"])))
+            for joint, name in EOA_NAMES.items():
+                attempt(f"end_of_arm.move_to({name})", lambda j=joint, n=name: self.robot.end_of_arm.move_to(n, self._joint_value(j, s)))
+            for joint, name in HEAD_NAMES.items():
+                attempt(f"head.move_to({name})", lambda j=joint, n=name: self.robot.head.move_to(n, self._joint_value(j, s)))
+        attempt("push_command", self.robot.push_command)
+        if failures:
+            raise RobotStateError("the halt was incomplete: " + "; ".join(failures))
+
+    def _shutdown(self) -> None:
         self.robot.stop()
+
+    def close(self) -> None:
+        """Shut down the robot this adapter made (``robot=None``); a robot passed in is left running."""
+        if self._owns_robot:
+            self.shutdown()
+
+    def __enter__(self) -> StretchBodyAdapter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 # --------------------------------------------------------------------------- RealSense

@@ -1,10 +1,23 @@
 """TEST DOUBLES of the two robot SDKs (not the SDKs themselves; nothing here talks to hardware).
 
-* `FakeStretchRobot`: a test double of ``stretch_body.robot.Robot`` with ``base`` / ``lift`` /
-  ``arm`` / ``end_of_arm`` / ``head`` objects that record every call (``robot.calls``) and a
-  status dict shaped like stretch_body's (``get_status()``). Queued motions take effect at
-  ``push_command()``, except for joints listed in ``stuck`` (a jammed joint never arrives), and
-  the call named by ``fail_on`` raises (a USB error mid-execution).
+* `FakeStretchRobot`: a test double of ``stretch_body.robot.Robot`` that behaves like stretch_body
+  0.7.31 where the adapter can tell (tests/hardware/test_stretch_sdk_conformance.py checks its
+  signatures, status keys and limits against the real classes when the SDK is installed):
+
+  - ``base`` / ``lift`` / ``arm`` (steppers) move at ``push_command()``; the ``end_of_arm`` and
+    ``head`` Dynamixels move at once, at ``move_to``; an unknown joint name is a ``KeyError``;
+  - targets are clipped, silently, to each device's ``soft_motion_limits['current']`` (the SE3
+    template's hard limits, `SDK_HARD_LIMITS`; the gripper in pct, -100 to about 177.6);
+  - commands are ignored, silently, when the robot is not started, not homed (lift / arm /
+    wrist yaw / gripper), runstopped (``runstop = True``: ``status['pimu']['runstop_event']``),
+    in collision stop in the commanded direction (``in_collision_stop``), or given NaN;
+  - ``status['base']['theta']`` is in [0, 2 pi); an unstarted robot's ``head`` / ``end_of_arm``
+    status dicts are empty;
+  - ``stop()`` ends the session: later commands are ignored and the gripper, wrist yaw and head
+    lose torque (``torque[name]`` False: ``disable_torque_on_stop``).
+
+  Every call is recorded (``robot.calls``); joints in ``stuck`` never arrive (a jam), and the call
+  named by ``fail_on`` raises (a USB error mid-execution).
 * `FakeClock`: a fake monotonic clock; ``sleep`` and ``wait_command`` advance it.
 * `FakeBaseCyclic`: a test double of kortex_api's ``BaseCyclicClient`` whose
   ``RefreshFeedback()`` returns actuator positions in DEGREES, as the real one does; touching any
@@ -20,6 +33,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+#: stretch_body 0.7.31's hard limits with the SE3 template parameters (``soft_motion_limits
+#: ['hard']`` of a ``Robot()`` built from them), in m / rad; the gripper in pct
+SDK_HARD_LIMITS = {
+    "lift": (0.0, 1.1), "arm": (0.0, 0.52),
+    "wrist_yaw": (-1.4087056902083137, 4.561036209313307),
+    "wrist_pitch": (-1.5707963267948966, 0.45099035163837853),
+    "wrist_roll": (-2.9114955354069467, 2.9176314585584895),
+    "head_pan": (-3.953068490381297, 1.9174759848570513),
+    "head_tilt": (-1.6904468282499765, 0.41877675509278006),
+    "stretch_gripper": (-100.0, 177.5846294602013),
+}  # fmt: skip
+#: the devices stretch_body homes (``req_calibration``) and those it relaxes on stop()
+NEEDS_HOMING = ("lift", "arm", "wrist_yaw", "stretch_gripper")
+TORQUE_OFF_ON_STOP = ("wrist_yaw", "stretch_gripper", "head_pan", "head_tilt")
+#: the SG3 gripper's device params as in the SE3 template (the subset the adapter reads)
+GRIPPER_PARAMS = {
+    "range_t": [0, 9102], "zero_t": 3279, "gr": 1.0, "flip_encoder_polarity": 0,
+    "gripper_conversion": {"finger_length_m": 0.171, "open_aperture_m": 0.09, "closed_aperture_m": 0.0,
+                           "open_robotis": 70.0, "closed_robotis": 0.0},
+}  # fmt: skip
+
 
 class FakeClock:
     def __init__(self):
@@ -32,38 +66,112 @@ class FakeClock:
         self.now += dt
 
 
-class _Part:
-    def __init__(self, robot: FakeStretchRobot, name: str):
+def _soft_limits(lo, hi) -> dict:
+    return {"collision": [None, None], "user": [None, None], "hard": [lo, hi], "current": [lo, hi]}
+
+
+class _Device:
+    """One joint's device: its status, soft motion limits and collision-stop flags."""
+
+    def __init__(self, robot: FakeStretchRobot, name: str, pos: float):
+        self._robot, self.name = robot, name
+        self.soft_motion_limits = _soft_limits(*SDK_HARD_LIMITS[name])
+        self.in_collision_stop = {"pos": False, "neg": False}
+        self.pos = float(pos)
+        self.params = dict(GRIPPER_PARAMS) if name == "stretch_gripper" else {}
+
+    def _accepts(self, x) -> bool:
+        """Whether stretch_body would act on a move to ``x`` (else it logs and does nothing)."""
+        r = self._robot
+        if not r.session or not r.started or x is None or math.isnan(x) or r.runstop:
+            return False
+        if self.name in NEEDS_HOMING and not r.homed:
+            return False
+        if self.in_collision_stop["pos"] and x > self.pos or self.in_collision_stop["neg"] and x < self.pos:
+            return False
+        return True
+
+    def _clip(self, x: float) -> float:
+        lo, hi = self.soft_motion_limits["current"]
+        return min(max(lo, x), hi)
+
+
+class _Motor(_Device):
+    """A Dynamixel (wrist, gripper, head): moves at once."""
+
+    def move_to(self, x_r, v_r=None, a_r=None):
+        x = float(x_r)
+        if not self._accepts(x):
+            return
+        if self.name in self._robot.stuck:
+            self._robot.jam_next = True  # the next wait_command blocks: this joint never arrives
+        else:
+            self.pos = self._clip(x)
+
+    def status(self) -> dict:
+        if self.name == "stretch_gripper":  # pos in rad by StretchGripper.pct_to_world_rad
+            ticks = (-self.pos - 100.0) * -(GRIPPER_PARAMS["zero_t"] - GRIPPER_PARAMS["range_t"][0]) / 100.0
+            rad = (ticks - GRIPPER_PARAMS["zero_t"]) * 2 * math.pi / 4096
+            return {"pos": rad, "pos_pct": self.pos, "vel": 0.0, "effort": 0.0}
+        return {"pos": self.pos, "vel": 0.0, "effort": 0.0, "temp": 30.0}
+
+
+class _Chain:
+    """``end_of_arm`` / ``head``: Dynamixel chains addressed by joint name."""
+
+    def __init__(self, robot: FakeStretchRobot, name: str, motors: dict[str, float]):
         self._robot, self._name = robot, name
+        self.motors = {j: _Motor(robot, j, pos) for j, pos in motors.items()}
+        self.joints = list(self.motors)
 
-    def _record(self, method: str, *args, **kwargs):
-        call = f"{self._name}.{method}"
-        self._robot._call(call, args, kwargs)
+    def get_joint(self, joint_name):
+        return self.motors[joint_name]
+
+    def move_to(self, joint, x_r, v_r=None, a_r=None):
+        self._robot._call(f"{self._name}.move_to", (joint, x_r), {} if v_r is None else {"v_r": v_r})
+        self.motors[joint].move_to(x_r, v_r, a_r)  # KeyError for an unknown joint, as stretch_body
+
+    def status(self) -> dict:
+        if not self._robot.started:
+            return {}
+        return {j: m.status() for j, m in self.motors.items()}
 
 
-class _Base(_Part):
+class _Prismatic(_Device):
+    """Lift / arm steppers: move at push_command."""
+
+    def move_to(self, x_m, v_m=None, a_m=None):
+        self._robot._call(f"{self.name}.move_to", (x_m,), {"v_m": v_m})
+        x = float(x_m)
+        if self._accepts(x):
+            self._robot.pending.append((self.name, self._clip(x)))
+
+    def status(self) -> dict:
+        return {"pos": self.pos, "vel": 0.0, "force": 0.0, "motor": {"pos_calibrated": int(self._robot.homed)}}
+
+
+class _Base:
+    def __init__(self, robot: FakeStretchRobot):
+        self._robot = robot
+
+    def _accepts(self, x) -> bool:
+        r = self._robot
+        return r.session and r.started and not math.isnan(float(x))
+
     def translate_by(self, x_m, v_m=None, a_m=None):
-        self._record("translate_by", x_m, v_m=v_m)
-        self._robot.pending.append(("translate", float(x_m)))
+        self._robot._call("base.translate_by", (x_m,), {"v_m": v_m})
+        if self._accepts(x_m):
+            self._robot.pending.append(("translate", float(x_m)))
 
     def rotate_by(self, x_r, v_r=None, a_r=None):
-        self._record("rotate_by", x_r, v_r=v_r)
-        self._robot.pending.append(("rotate", float(x_r)))
+        self._robot._call("base.rotate_by", (x_r,), {"v_r": v_r})
+        if self._accepts(x_r):
+            self._robot.pending.append(("rotate", float(x_r)))
 
-
-class _Prismatic(_Part):
-    def move_to(self, x_m, v_m=None, a_m=None):
-        self._record("move_to", x_m, v_m=v_m)
-        self._robot.pending.append((self._name, float(x_m)))
-
-
-class _Dynamixels(_Part):
-    def move_to(self, joint, x_r, v_r=None, a_r=None):
-        if v_r is None:
-            self._record("move_to", joint, x_r)
-        else:
-            self._record("move_to", joint, x_r, v_r=v_r)
-        self._robot.pending.append((joint, float(x_r)))
+    def set_velocity(self, v_m, w_r, a=None):
+        self._robot._call("base.set_velocity", (v_m, w_r))
+        if self._accepts(v_m):
+            self._robot.pending = [p for p in self._robot.pending if p[0] not in ("translate", "rotate")]
 
 
 @dataclass
@@ -79,26 +187,27 @@ class FakeStretchRobot:
     MOTION_CALLS = ("base.", "lift.", "arm.", "end_of_arm.", "head.", "push_command")
 
     def __init__(self, q=None, *, stuck=(), fail_on: str | None = None, clock: FakeClock | None = None,
-                 homed: bool = True, started: bool = True):  # fmt: skip
+                 homed: bool = True, started: bool = True, gripper_pct: float = 0.0):  # fmt: skip
         q = np.zeros(10) if q is None else np.asarray(q, dtype=np.float64)
-        self.odom = [float(q[0]), float(q[1]), float(q[2])]
-        self.joints = {
-            "lift": q[3], "arm": q[4], "wrist_yaw": q[5], "wrist_pitch": q[6], "wrist_roll": q[7],
-            "head_pan": q[8], "head_tilt": q[9], "stretch_gripper": 0.0,
-        }  # fmt: skip
+        self.odom = [float(q[0]), float(q[1]), float(q[2]) % (2 * math.pi)]
         self.calls: list[Call] = []
         self.pending: list = []
         self.stuck = set(stuck)
         self.jammed = False
+        self.jam_next = False
         self.fail_on = fail_on
         self.clock = clock or FakeClock()
-        self._homed = homed
+        self.homed = homed
         self.started = started
-        self.base = _Base(self, "base")
-        self.lift = _Prismatic(self, "lift")
-        self.arm = _Prismatic(self, "arm")
-        self.end_of_arm = _Dynamixels(self, "end_of_arm")
-        self.head = _Dynamixels(self, "head")
+        self.session = True  # False after stop(): threads ended, ports closed
+        self.runstop = False
+        self.torque = {name: True for name in SDK_HARD_LIMITS}
+        self.base = _Base(self)
+        self.lift = _Prismatic(self, "lift", q[3])
+        self.arm = _Prismatic(self, "arm", q[4])
+        self.end_of_arm = _Chain(self, "end_of_arm", {"wrist_pitch": q[6], "wrist_roll": q[7], "wrist_yaw": q[5],
+                                                      "stretch_gripper": gripper_pct})  # fmt: skip
+        self.head = _Chain(self, "head", {"head_pan": q[8], "head_tilt": q[9]})
 
     # ---- recording
     def _call(self, name, args=(), kwargs=None):
@@ -110,55 +219,63 @@ class FakeStretchRobot:
         return [c for c in self.calls if c.name.startswith(self.MOTION_CALLS)]
 
     # ---- the stretch_body Robot surface the adapter uses
-    def startup(self):
+    def startup(self, start_non_dxl_thread=True, start_dxl_thread=True, start_sys_mon_thread=True):
         self._call("startup")
         self.started = True
         return True
 
     def is_homed(self):
-        return self._homed
+        return self.started and self.homed
 
     def push_command(self):
         self._call("push_command")
-        kinds = {"base" if kind in ("translate", "rotate") else kind for kind, _ in self.pending}
-        self.jammed = bool(kinds & self.stuck)
-        for kind, value in self.pending:
+        pending, self.pending = self.pending, []
+        jam_dxl, self.jam_next = self.jam_next, False
+        if not self.session or self.runstop:  # the steppers ignore commands while runstopped
+            return
+        kinds = {"base" if kind in ("translate", "rotate") else kind for kind, _ in pending}
+        self.jammed = bool(kinds & self.stuck) or jam_dxl
+        for kind, value in pending:
             if kind == "translate" and "base" not in self.stuck:
                 x, y, th = self.odom
                 self.odom = [x + value * math.cos(th), y + value * math.sin(th), th]
             elif kind == "rotate" and "base" not in self.stuck:
-                self.odom[2] = (self.odom[2] + value + math.pi) % (2 * math.pi) - math.pi
-            elif kind not in ("translate", "rotate") and kind not in self.stuck:
-                self.joints[kind] = value
-        self.pending.clear()
+                self.odom[2] = (self.odom[2] + value) % (2 * math.pi)
+            elif kind in ("lift", "arm") and kind not in self.stuck:
+                getattr(self, kind).pos = value
 
-    def wait_command(self, timeout=15.0):
+    def wait_command(self, timeout=15.0, use_motion_generator=True):
         self._call("wait_command", (), {"timeout": timeout})
         # a motion that cannot arrive blocks for the whole timeout, as the real call would
         self.clock.sleep(timeout if self.jammed else 0.1)
         return not self.jammed
 
     def get_status(self):
-        j = self.joints
         x, y, th = self.odom
         return {
-            "base": {"x": x, "y": y, "theta": th},
-            "lift": {"pos": j["lift"]},
-            "arm": {"pos": j["arm"]},
-            "end_of_arm": {
-                "wrist_yaw": {"pos": j["wrist_yaw"]}, "wrist_pitch": {"pos": j["wrist_pitch"]},
-                "wrist_roll": {"pos": j["wrist_roll"]}, "stretch_gripper": {"pos_pct": j["stretch_gripper"]},
-            },
-            "head": {"head_pan": {"pos": j["head_pan"]}, "head_tilt": {"pos": j["head_tilt"]}},
-        }  # fmt: skip
+            "pimu": {"runstop_event": self.runstop, "voltage": 12.0, "at_cliff": [False] * 4},
+            "base": {"x": x, "y": y, "theta": th, "x_vel": 0.0, "theta_vel": 0.0},
+            "lift": self.lift.status(),
+            "arm": self.arm.status(),
+            "end_of_arm": self.end_of_arm.status(),
+            "head": self.head.status(),
+        }
 
     def stop(self):
         self._call("stop")
+        self.session = False
+        for name in TORQUE_OFF_ON_STOP:
+            self.torque[name] = False
 
     def q(self) -> np.ndarray:
-        j = self.joints
-        return np.array([*self.odom, j["lift"], j["arm"], j["wrist_yaw"], j["wrist_pitch"], j["wrist_roll"],
-                         j["head_pan"], j["head_tilt"]])  # fmt: skip
+        e, h = self.end_of_arm.motors, self.head.motors
+        theta = (self.odom[2] + math.pi) % (2 * math.pi) - math.pi
+        return np.array([self.odom[0], self.odom[1], theta, self.lift.pos, self.arm.pos, e["wrist_yaw"].pos,
+                         e["wrist_pitch"].pos, e["wrist_roll"].pos, h["head_pan"].pos, h["head_tilt"].pos])  # fmt: skip
+
+    @property
+    def gripper_pct(self) -> float:
+        return self.end_of_arm.motors["stretch_gripper"].pos
 
 
 # --------------------------------------------------------------------------- kortex

@@ -1,9 +1,12 @@
 """StretchBodyAdapter against a TEST DOUBLE of stretch_body.robot.Robot (tests/hardware/fakes.py).
 
-The double records every SDK call; these tests check that a plan becomes the expected calls,
-in order and in stretch_body's units (m, rad, m/s, rad/s, gripper pct), that out-of-limit
-commands are refused before any call, that errors and timeouts stop the robot, and that the
-SDK is imported only when the adapter has to make its own Robot.
+The double records every SDK call and behaves like stretch_body where the adapter can tell
+(clips, ignores, moves Dynamixels at once, theta in [0, 2 pi), stop() ends the session). These
+tests check that a plan becomes the expected calls, in order and in stretch_body's units (m, rad,
+m/s, rad/s, gripper pct), that out-of-limit commands are refused before any call, that what the
+SDK would silently ignore is a `RobotNotReady` saying why, that errors and timeouts HALT the
+robot (grasp and session kept) while `shutdown` ends the session, and that the SDK is imported
+only when the adapter has to make its own Robot.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from joinjax.hardware import (
     ExecutionConfig,
     MissingSDKError,
     MotionTimeout,
+    RobotNotReady,
     RobotStateError,
     SafetyError,
     StretchBodyAdapter,
@@ -27,7 +31,30 @@ from joinjax.hardware import (
     plan_commands,
 )
 
-from .fakes import FakeClock, FakeStretchRobot
+from .fakes import SDK_HARD_LIMITS, FakeClock, FakeStretchRobot
+
+#: the SG3's calibration in stretch_body's SE3 template: 0.09 m of aperture at 70 pct, 0 m at 0 pct
+PCT_PER_M = 70.0 / 0.09
+#: the Dynamixel joints the halt commands to where they are (the gripper is left alone)
+HALT_DXL = ["wrist_yaw", "wrist_pitch", "wrist_roll", "head_pan", "head_tilt"]
+
+
+def halt_calls(fake, since: int = 0) -> list[str]:
+    """The calls a safe halt makes, as names, among ``fake.calls[since:]``."""
+    return [f"{c.name}:{c.args[0]}" if c.name.startswith(("end_of_arm.", "head.")) else c.name
+            for c in fake.calls[since:] if c.name != "wait_command"]  # fmt: skip
+
+
+def assert_halted_not_shut_down(fake, adapter, since: int = 0):
+    names = halt_calls(fake, since)
+    assert "base.set_velocity" in names
+    tail = names[names.index("base.set_velocity"):]
+    assert tail == ["base.set_velocity", "lift.move_to", "arm.move_to"] + [
+        f"{'head' if j.startswith('head') else 'end_of_arm'}.move_to:{j}" for j in HALT_DXL
+    ] + ["push_command"]
+    assert "stop" not in [c.name for c in fake.calls]  # robot.stop() would end the session
+    assert fake.session and all(fake.torque.values())
+    assert adapter.stopped and not adapter.shut_down
 from .plans import Q_GRASP, Q_START, make_plan
 
 
@@ -65,7 +92,8 @@ def test_plan_becomes_ordered_sdk_calls_in_sdk_units(stretch, safety):
     assert pushes.count("push_command") == len([c for c in commands if c.name not in ("hand_back",)])
 
     # units: gripper pct, head in rad with rad/s, base rotate in rad, translate in m, lift in m with m/s
-    assert calls[0].args == ("stretch_gripper", 50.0)
+    # open to the Phase-3 gripper model's 0.10 m, in pct by the SDK's calibration (not "50 pct")
+    assert calls[0].args == ("stretch_gripper", pytest.approx(0.10 * PCT_PER_M))
     assert calls[1].args == ("head_pan", pytest.approx(Q_GRASP[8])) and calls[1].kwargs["v_r"] == pytest.approx(0.5)
     x_pre, y_pre = commands[3].args["x"], commands[3].args["y"]
     bearing = math.atan2(y_pre, x_pre)
@@ -110,15 +138,20 @@ def test_world_from_odom_turns_world_goals_into_odometry_motions(stretch, safety
 
 def test_joint_state_reads_status_in_our_order():
     q = np.arange(10) / 10.0
-    adapter = StretchBodyAdapter(FakeStretchRobot(q))
-    np.testing.assert_allclose(adapter.joint_state(), q)
+    q[2] = -0.3  # stretch_body reports theta in [0, 2 pi): 2 pi - 0.3
+    fake = FakeStretchRobot(q)
+    assert fake.get_status()["base"]["theta"] == pytest.approx(2 * math.pi - 0.3)
+    adapter = StretchBodyAdapter(fake)
+    np.testing.assert_allclose(adapter.joint_state(), q, atol=1e-12)
 
 
 @pytest.mark.parametrize(
     ("change", "quantity", "limit"),
     [
         ({"joint_lift": 1.3}, "joint_lift", 1.1),  # above the lift's 1.1 m
-        ({"joint_wrist_pitch": 0.9}, "joint_wrist_pitch", 0.56),
+        ({"joint_wrist_pitch": 0.5}, "joint_wrist_pitch", SDK_HARD_LIMITS["wrist_pitch"][1]),  # URDF 0.56
+        ({"joint_wrist_yaw": -1.6}, "joint_wrist_yaw", SDK_HARD_LIMITS["wrist_yaw"][0]),  # URDF -1.75
+        ({"joint_head_tilt": 0.6}, "joint_head_tilt", SDK_HARD_LIMITS["head_tilt"][1]),  # URDF 0.79
         ({"base_x": 5.0}, "base_x", 3.0),  # outside the default 6 m workspace square
     ],
 )
@@ -151,16 +184,26 @@ def test_adapter_refuses_bad_single_commands_before_any_call(safety):
     assert fake.motion_calls() == []
 
 
-def test_exception_mid_execution_stops_the_robot(stretch, safety):
+def test_exception_mid_execution_halts_the_robot_and_keeps_the_session(stretch, safety):
     fake = FakeStretchRobot(Q_START, fail_on="arm.move_to")
-    adapter = make_adapter(fake, safety)
+    lines = []
+    adapter = make_adapter(fake, safety, log=lines.append)
     with pytest.raises(RuntimeError, match="simulated USB error"):
         execute_plan(make_plan(stretch), adapter, safety=safety, dry_run=False, log=lambda s: None)
     names = [c.name for c in fake.calls]
-    assert names.count("stop") == 1  # the adapter's and execute_plan's guards stop it once
-    assert names.index("stop") == len(names) - 1  # nothing was sent after stopping
-    with pytest.raises(RobotStateError, match="stopped"):
+    first_fail = names.index("arm.move_to")
+    # one halt (the adapter's and execute_plan's guards halt once), every joint tried although
+    # arm.move_to fails again inside it, and nothing sent after it
+    assert names.count("base.set_velocity") == 1 and names[-1] == "push_command"
+    assert "base.set_velocity" in names[first_fail:]
+    assert "stop" not in names and fake.session and all(fake.torque.values())
+    assert any("halt was incomplete" in line and "arm.move_to" in line for line in lines)
+    with pytest.raises(RobotStateError, match="stopped.*resume"):
         adapter.move_arm({"joint_lift": 0.5}, timeout=10.0)
+    fake.fail_on = None  # the USB error cleared: the same session moves again after resume()
+    adapter.resume()
+    adapter.move_arm({"joint_lift": 0.5}, timeout=10.0)
+    assert fake.lift.pos == pytest.approx(0.5)
 
 
 def test_keyboard_interrupt_stops_the_robot(stretch, safety):
@@ -170,10 +213,21 @@ def test_keyboard_interrupt_stops_the_robot(stretch, safety):
                 raise KeyboardInterrupt
             super().push_command()
 
-    fake = Interrupting(Q_START)
+    class InterruptingOnce(FakeStretchRobot):
+        interrupted = False
+
+        def push_command(self):
+            if not self.interrupted and any(c.name.startswith("base.") for c in self.calls):
+                self.interrupted = True
+                raise KeyboardInterrupt
+            super().push_command()
+
+    fake = InterruptingOnce(Q_START)
+    adapter = make_adapter(fake, safety)
     with pytest.raises(KeyboardInterrupt):
-        execute_plan(make_plan(stretch), make_adapter(fake, safety), safety=safety, dry_run=False, log=lambda s: None)
-    assert [c.name for c in fake.calls][-1] == "stop"
+        execute_plan(make_plan(stretch), adapter, safety=safety, dry_run=False, log=lambda s: None)
+    assert_halted_not_shut_down(fake, adapter)
+    assert halt_calls(fake)[-1] == "push_command"
 
 
 def test_motion_over_its_timeout_raises_and_stops(stretch, safety):
@@ -185,7 +239,7 @@ def test_motion_over_its_timeout_raises_and_stops(stretch, safety):
     err = info.value
     assert err.motion == "move_arm (joint_lift)" and "joint_lift" in err.errors
     assert err.errors["joint_lift"] < -0.1  # the jammed lift is still at its start, below the target
-    assert [c.name for c in fake.calls][-1] == "stop"
+    assert_halted_not_shut_down(fake, adapter)
     lift_command = next(c for c in plan_commands(make_plan(stretch), Q_START, safety=safety) if "joint_lift" in c.args)
     assert clock.now >= lift_command.timeout  # it waited the whole timeout (fake time), no longer
     assert clock.now < lift_command.timeout + 30.0
@@ -197,9 +251,10 @@ def test_gripper_open_waits_for_the_opening_and_close_does_not(safety):
     adapter = make_adapter(fake, safety)
     adapter.close_gripper(timeout=3.0)  # a grasp stalls before the setpoint: no timeout
     assert not adapter.stopped
+    n = len(fake.calls)
     with pytest.raises(MotionTimeout, match="open_gripper"):
         adapter.open_gripper(timeout=3.0)
-    assert fake.calls[-1].name == "stop"
+    assert_halted_not_shut_down(fake, adapter, since=n)
 
 
 def test_head_rgbd_uses_the_camera_source_and_fk(stretch):
@@ -229,8 +284,13 @@ def test_stretch_body_is_imported_only_to_make_a_robot(monkeypatch):
     mod.Robot, pkg.robot = Robot, mod
     monkeypatch.setitem(sys.modules, "stretch_body", pkg)
     monkeypatch.setitem(sys.modules, "stretch_body.robot", mod)
-    adapter = StretchBodyAdapter()
-    assert made and made[0].calls[0].name == "startup" and adapter.robot is made[0]
+    with StretchBodyAdapter() as adapter:
+        assert made and made[0].calls[0].name == "startup" and adapter.robot is made[0]
+    assert made[0].calls[-1].name == "stop" and adapter.shut_down  # the adapter made it: it shuts it down
+    # a robot passed in is its caller's: close() leaves it running
+    fake = FakeStretchRobot(Q_START)
+    StretchBodyAdapter(fake).close()
+    assert "stop" not in [c.name for c in fake.calls]
 
 
 def test_missing_stretch_body_says_how_to_install(monkeypatch):
@@ -241,8 +301,116 @@ def test_missing_stretch_body_says_how_to_install(monkeypatch):
 
 
 def test_unhomed_robot_is_refused():
-    with pytest.raises(RobotStateError, match="not homed"):
+    with pytest.raises(RobotNotReady, match="not homed: run stretch_robot_home.py") as info:
         StretchBodyAdapter(FakeStretchRobot(Q_START, homed=False))
+    assert info.value.reason == "not homed"
+
+
+def test_unstarted_robot_says_not_started_not_unhomed():
+    # an unstarted Robot(): empty head / end_of_arm status, is_homed() False
+    with pytest.raises(RobotNotReady, match=r"not started.*robot.startup\(\)") as info:
+        StretchBodyAdapter(FakeStretchRobot(Q_START, started=False))
+    assert info.value.reason == "not started" and "head.head_pan" in str(info.value)
+
+
+def test_safe_halt_keeps_grasp_torque_and_session_shutdown_ends_it(safety):
+    fake = FakeStretchRobot(Q_START)
+    adapter = make_adapter(fake, safety)
+    adapter.close_gripper(timeout=3.0)
+    grip = fake.gripper_pct
+    n = len(fake.calls)
+    adapter.stop()
+    assert_halted_not_shut_down(fake, adapter, since=n)
+    assert fake.gripper_pct == grip  # the gripper was not re-commanded: the grasp keeps its squeeze
+    np.testing.assert_allclose(fake.q(), Q_START, atol=1e-12)  # everything held where it was
+    adapter.stop()  # a second stop while stopped does nothing
+    assert len([c for c in fake.calls[n:] if c.name == "base.set_velocity"]) == 1
+
+    adapter.shutdown()
+    assert fake.calls[-1].name == "stop" and not fake.session
+    assert not fake.torque["stretch_gripper"] and adapter.shut_down  # what robot.stop() does: hence not on errors
+    with pytest.raises(RobotStateError, match="shut down"):
+        adapter.resume()
+    with pytest.raises(RobotStateError, match="shut down"):
+        adapter.point_head(0.0, -0.5, timeout=5.0)
+
+
+def test_runstop_is_reported_before_moving_not_after_the_timeout(safety):
+    clock = FakeClock()
+    fake = FakeStretchRobot(Q_START, clock=clock)
+    fake.runstop = True
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(RobotNotReady, match="runstop is pressed") as info:
+        adapter.move_arm({"joint_lift": 0.8}, timeout=20.0)
+    assert info.value.reason == "runstop"
+    assert [c.name for c in fake.calls if c.name == "lift.move_to"] == []  # nothing was sent
+    assert clock.now == 0.0
+
+
+def test_runstop_pressed_mid_motion_raises_at_once(safety):
+    class PressedWhileMoving(FakeStretchRobot):
+        def push_command(self):
+            self.runstop = True  # pressed as the command goes out: the steppers ignore it
+            super().push_command()
+
+    clock = FakeClock()
+    fake = PressedWhileMoving(Q_START, clock=clock)
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(RobotNotReady, match="runstop") as info:
+        adapter.move_arm({"joint_lift": 0.8}, timeout=20.0)
+    assert info.value.reason == "runstop"
+    assert clock.now < 1.0  # not the 20 s timeout
+    assert adapter.stopped and fake.session
+
+
+@pytest.mark.parametrize(("direction", "target", "blocked"), [("pos", 0.9, True), ("pos", 0.3, False), ("neg", 0.3, True)])
+def test_collision_stop_in_the_commanded_direction_is_named(safety, direction, target, blocked):
+    fake = FakeStretchRobot(Q_START)  # lift at Q_START[3]
+    fake.lift.in_collision_stop[direction] = True
+    adapter = make_adapter(fake, safety)
+    if not blocked:
+        adapter.move_arm({"joint_lift": target}, timeout=20.0)
+        assert fake.lift.pos == pytest.approx(target)
+        return
+    with pytest.raises(RobotNotReady, match="collision stop") as info:
+        adapter.move_arm({"joint_lift": target, "joint_arm": 0.2}, timeout=20.0)
+    assert info.value.reason == "collision stop" and info.value.joints == ("joint_lift",)
+    assert [c.name for c in fake.calls if c.name.endswith("move_to")] == []
+
+
+def test_nan_targets_are_refused_before_any_call(safety):
+    fake = FakeStretchRobot(Q_START)
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(SafetyError, match="not a finite number"):
+        adapter.move_arm({"joint_wrist_pitch": float("nan")}, timeout=10.0)
+    with pytest.raises(SafetyError, match="not a finite number"):
+        adapter.point_head(float("nan"), 0.0, timeout=10.0)
+    assert fake.motion_calls() == []
+
+
+def test_safety_follows_the_live_sdk_soft_limits(safety):
+    fake = FakeStretchRobot(Q_START)
+    fake.end_of_arm.get_joint("wrist_pitch").soft_motion_limits["current"] = [-1.0, 0.3]  # a user limit
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(SafetyError) as info:
+        adapter.move_arm({"joint_wrist_pitch": 0.4}, timeout=10.0)
+    assert info.value.limit == pytest.approx(0.3)
+    # without the narrowing the SDK would clip to 0.3 and the adapter wait for 0.4 until its timeout
+    fake.end_of_arm.get_joint("wrist_pitch").move_to(0.4)
+    assert fake.end_of_arm.get_joint("wrist_pitch").pos == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("width", [0.05, 0.10, 0.20])
+def test_gripper_opens_to_the_requested_aperture_in_sdk_pct(safety, width):
+    fake = FakeStretchRobot(Q_START)
+    adapter = make_adapter(fake, safety, open_width=width)
+    adapter.open_gripper(timeout=3.0)
+    assert fake.gripper_pct == pytest.approx(width * PCT_PER_M)  # 0.20 m: 155.6 pct, still below full open
+
+
+def test_gripper_wider_than_the_sdk_full_open_is_refused(safety):
+    with pytest.raises(ValueError, match="177.6"):  # the SG3's full opening: 9102 / 3279 * 100 - 100 pct
+        make_adapter(FakeStretchRobot(Q_START), safety, open_width=0.25)
 
 
 def test_realsense_camera_returns_rgb_depth_in_metres_and_intrinsics(monkeypatch):
