@@ -81,6 +81,10 @@ __all__ = [
     "import_stretch_body",
     "gripper_pct_for_aperture",
     "gripper_max_open_pct",
+    "sdk_soft_limits",
+    "sdk_gripper_params",
+    "missing_status",
+    "joint_state_from_status",
 ]
 
 INSTALL_STRETCH = (
@@ -123,6 +127,73 @@ def gripper_max_open_pct(device: Mapping) -> float:
     ``zero_t``: pct = 100 range_t[1] / (zero_t - range_t[0]) - 100 (about 177.6 on an SG3)."""
     lo, hi = (float(t) for t in device["range_t"])
     return 100.0 * hi / (float(device["zero_t"]) - lo) - 100.0
+
+
+# --------------------------------------------------------------------------- reading the SDK
+def _device(robot, joint: str):
+    """The stretch_body device of a joinjax joint (``lift``, ``arm``, an end_of_arm / head motor)."""
+    if joint == "joint_lift":
+        return robot.lift
+    if joint == "joint_arm":
+        return robot.arm
+    if joint in EOA_NAMES:
+        return robot.end_of_arm.get_joint(EOA_NAMES[joint])
+    if joint == GRIPPER:
+        return robot.end_of_arm.get_joint(GRIPPER)
+    return robot.head.get_joint(HEAD_NAMES[joint])
+
+
+def sdk_soft_limits(robot) -> dict[str, tuple[float, float]]:
+    """``{joint: (lower, upper)}``: each device's ``soft_motion_limits['current']`` (what
+    stretch_body clips a target to: its hard range, narrowed by user and collision limits), for
+    the devices that have them. Works on an unstarted ``Robot()`` (the devices exist)."""
+    out = {}
+    for joint in SDK_DEVICES:
+        limits = getattr(_device(robot, joint), "soft_motion_limits", None)
+        current = (limits or {}).get("current", (None, None))
+        if None not in current:
+            out[joint] = (float(current[0]), float(current[1]))
+    return out
+
+
+def sdk_gripper_params(robot) -> Mapping:
+    """The gripper device's params (``range_t``, ``zero_t``, ``gripper_conversion``), or the SE3
+    template's where the robot object has none."""
+    params = getattr(_device(robot, GRIPPER), "params", None)
+    return params if params is not None and "gripper_conversion" in params else SE3_TEMPLATE_PARAMS[GRIPPER]
+
+
+def missing_status(status: Mapping) -> list[str]:
+    """The ``part.joint`` entries a started robot's status has and this one lacks (an unstarted
+    ``Robot()`` has empty ``head`` and ``end_of_arm`` dicts)."""
+    return [f"{part}.{k}" for part, keys in STARTED_KEYS.items() for k in keys if k not in (status.get(part) or {})]
+
+
+def _not_started(missing: list[str]) -> RobotNotReady:
+    return RobotNotReady(
+        f"the Stretch is not started (its status has no {', '.join(missing)}): call robot.startup() "
+        "before making the adapter, or pass robot=None and the adapter starts it",
+        reason="not started",
+    )
+
+
+def joint_state_from_status(status: Mapping, world_from_odom: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """The 10 joints in joinjax order from a stretch_body status: the odometry pose mapped to
+    the world (theta wrapped into [-pi, pi)), lift, arm, wrist yaw / pitch / roll, head pan / tilt.
+    `RobotNotReady` ("not started") when the wrist or head entries are missing."""
+    missing = missing_status(status)
+    if missing:
+        raise _not_started(missing)
+    base = status["base"]
+    pose = compose_se2(world_from_odom, (base["x"], base["y"], base["theta"]))
+    eoa, head = status["end_of_arm"], status["head"]
+    values = [
+        *pose,
+        status["lift"]["pos"], status["arm"]["pos"],
+        eoa["wrist_yaw"]["pos"], eoa["wrist_pitch"]["pos"], eoa["wrist_roll"]["pos"],
+        head["head_pan"]["pos"], head["head_tilt"]["pos"],
+    ]  # fmt: skip
+    return np.asarray(values, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -200,7 +271,7 @@ class StretchBodyAdapter(ComplementAdapter):
         self._require_started()
         self._require_homed()
         self.safety = self._narrowed_to_sdk(self.safety)
-        gripper_params = self._gripper_params()
+        gripper_params = sdk_gripper_params(self.robot)
         self.gripper_max_pct = gripper_max_open_pct(gripper_params)
         if gripper_open is None:
             if open_width is None:
@@ -219,31 +290,12 @@ class StretchBodyAdapter(ComplementAdapter):
 
     # ----------------------------------------------------------------- SDK state
     def _device(self, joint: str):
-        """The stretch_body device of a joinjax joint (``lift``, ``arm``, an end_of_arm / head motor)."""
-        if joint == "joint_lift":
-            return self.robot.lift
-        if joint == "joint_arm":
-            return self.robot.arm
-        if joint in EOA_NAMES:
-            return self.robot.end_of_arm.get_joint(EOA_NAMES[joint])
-        if joint == GRIPPER:
-            return self.robot.end_of_arm.get_joint(GRIPPER)
-        return self.robot.head.get_joint(HEAD_NAMES[joint])
-
-    def _gripper_params(self) -> Mapping:
-        device = self._device(GRIPPER)
-        params = getattr(device, "params", None)
-        return params if params is not None and "gripper_conversion" in params else SE3_TEMPLATE_PARAMS[GRIPPER]
+        return _device(self.robot, joint)
 
     def _narrowed_to_sdk(self, safety: SafetyLimits) -> SafetyLimits:
-        """``safety`` with each joint's range intersected with the device's live
-        ``soft_motion_limits['current']`` (what the SDK clips to), where the device has them."""
+        """``safety`` with each joint's range intersected with `sdk_soft_limits` (what the SDK clips to)."""
         lower, upper = safety.lower.copy(), safety.upper.copy()
-        for joint in SDK_DEVICES:
-            limits = getattr(self._device(joint), "soft_motion_limits", None)
-            if not limits or None in limits.get("current", (None, None)):
-                continue
-            lo, hi = (float(v) for v in limits["current"])
+        for joint, (lo, hi) in sdk_soft_limits(self.robot).items():
             i = safety.index(joint)
             lower[i], upper[i] = max(lower[i], lo), min(upper[i], hi)
             if not lower[i] < upper[i]:
@@ -253,14 +305,9 @@ class StretchBodyAdapter(ComplementAdapter):
         return safety.replace(lower=lower, upper=upper)
 
     def _require_started(self) -> None:
-        s = self._status()
-        missing = [f"{part}.{k}" for part, keys in STARTED_KEYS.items() for k in keys if k not in (s.get(part) or {})]
+        missing = missing_status(self._status())
         if missing:
-            raise RobotNotReady(
-                f"the Stretch is not started (its status has no {', '.join(missing)}): call robot.startup() "
-                "before making the adapter, or pass robot=None and the adapter starts it",
-                reason="not started",
-            )
+            raise _not_started(missing)
 
     def _require_homed(self) -> None:
         homed = getattr(self.robot, "is_homed", None)
@@ -301,18 +348,8 @@ class StretchBodyAdapter(ComplementAdapter):
         return np.array([float(base["x"]), float(base["y"]), float(wrap_angle(float(base["theta"])))])
 
     def joint_state(self) -> np.ndarray:
-        """The 10 joints in joinjax order: odometry pose mapped to the world, then lift, arm, wrist, head."""
-        s = self._status()
-        base = s["base"]
-        pose = compose_se2(self.world_from_odom, (base["x"], base["y"], base["theta"]))
-        eoa, head = s["end_of_arm"], s["head"]
-        values = [
-            *pose,
-            s["lift"]["pos"], s["arm"]["pos"],
-            eoa["wrist_yaw"]["pos"], eoa["wrist_pitch"]["pos"], eoa["wrist_roll"]["pos"],
-            head["head_pan"]["pos"], head["head_tilt"]["pos"],
-        ]  # fmt: skip
-        return np.asarray(values, dtype=np.float64)
+        """The 10 joints in joinjax order (`joint_state_from_status`)."""
+        return joint_state_from_status(self._status(), self.world_from_odom)
 
     def _joint_value(self, name: str, status: dict | None = None) -> float:
         s = status or self._status()

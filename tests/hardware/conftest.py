@@ -14,3 +14,10 @@ def stretch():
 @pytest.fixture(scope="module")
 def safety(stretch):
     return SafetyLimits.from_robot(stretch)
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers",
+        "stretch_sdk: checks against the real stretch_body SDK (pip install 'joinjax[stretch]'); skipped without it",
+    )

@@ -99,8 +99,8 @@ class _Device:
 class _Motor(_Device):
     """A Dynamixel (wrist, gripper, head): moves at once."""
 
-    def move_to(self, x_r, v_r=None, a_r=None):
-        x = float(x_r)
+    def move_to(self, x_des, v_des=None, a_des=None):
+        x = float(x_des)
         if not self._accepts(x):
             return
         if self.name in self._robot.stuck:
