@@ -16,8 +16,9 @@ Safety
 `SafetyLimits` holds the joint limits (from the robot model), velocity caps, a box the base must
 stay in, and the longest any one motion may take. Its ``check_*`` methods raise `SafetyError`
 naming the joint, the value and the limit; adapters call them before anything reaches the SDK.
-`stop_on_error` (a context manager) and `stops_on_error` (a method decorator) call ``stop()`` on
-ANY exception, KeyboardInterrupt included, then re-raise it.
+`stop_on_error` (a context manager) and `stops_on_error` (a method decorator) call ``stop()`` (a
+safe halt: joints held, grasp and SDK session kept) on ANY exception, KeyboardInterrupt
+included, then re-raise it.
 """
 
 from __future__ import annotations
@@ -116,7 +117,8 @@ class ComplementRobot(Protocol):
     def head_rgbd(self) -> HeadFrame: ...
 
     def stop(self) -> None:
-        """Halt every motion now. Must not raise; safe to call more than once."""
+        """Halt every motion now, holding position and grasp and keeping the session (not a
+        shutdown). Must not raise; safe to call more than once."""
 
     def hand_back(self) -> None:
         """End autonomous control: the operator teleoperates from here (the robot keeps its grasp)."""
@@ -278,7 +280,8 @@ class SafetyLimits:
 
     @classmethod
     def for_stretch(cls, **kwargs) -> SafetyLimits:
-        """`from_robot` of ``load_robot("stretch3")``."""
+        """`from_robot` of ``load_robot("stretch3")``: its joint limits are the URDF's narrowed to
+        stretch_body's (`joinjax.robots.stretch3.planner_limits`), so nothing the SDK would clip passes."""
         from joinjax.robots import load_robot
 
         return cls.from_robot(load_robot("stretch3"), **kwargs)

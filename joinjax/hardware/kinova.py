@@ -1,9 +1,27 @@
 """`KortexAnchorAdapter`: READ the Kinova Gen3 anchor's joint angles through Kinova's ``kortex_api``.
 
 The anchor is the user's own arm: joinjax never moves it. This adapter opens a session, reads the
-BaseCyclic feedback (``BaseCyclicClient.RefreshFeedback()``; ``feedback.actuators[i].position``
-is joint i+1's angle in DEGREES, in [0, 360)) and converts it to radians wrapped into the joint
-ranges of joinjax's Gen3 model (`degrees_to_joint_angles`). It sends no command, ever.
+BaseCyclic feedback (``BaseCyclicClient.RefreshFeedback()``; Kinova documents
+``feedback.actuators[i].position`` as joint i+1's angle in DEGREES, reported in [0, 360), and
+``.velocity`` in degrees per second) and converts it to radians wrapped into the joint ranges of
+joinjax's Gen3 model (`degrees_to_joint_angles`). It sends no command, ever.
+
+Reviewed against Kinova's kortex_api documentation (Kinova-kortex2_Gen3_G3L, api_python/doc):
+
+* Units: BaseCyclic positions deg, velocities deg/s; ``CreateSessionInfo``'s two timeouts in
+  milliseconds (``connection_inactivity_timeout`` is how long before the arm stops movements
+  initiated from this session: none here).
+* The anchor grasp is FK of the joint angles, so a reading is only taken while the arm holds
+  still: a joint faster than ``max_speed`` (deg/s) is a `RobotStateError` (the user is moving the
+  arm), and so is an arm reporting ``ARMSTATE_IN_FAULT`` in ``feedback.base.active_state``
+  (its brakes hold, but its state is the user's controller's to clear, not joinjax's).
+* Moving and stopping: Kinova's pattern for motion is an action (``Base.ExecuteAction``) and a
+  wait for its ``ACTION_END`` / ``ACTION_ABORT`` through ``OnNotificationActionTopic``;
+  ``StopAction`` ends the current action, ``ApplyEmergencyStop`` stops all movement and leaves the
+  arm faulted until ``ClearFaults``. joinjax calls none of them on the anchor: stopping the user's
+  arm from here would fault their assistive device while it holds the object; the anchor's safety
+  stays with the user's controller. An adapter that ever moves the Gen3 must use that pattern
+  (and StopAction on errors, ApplyEmergencyStop only for emergencies).
 
 ``kortex_api`` is not on PyPI: it is a wheel (``kortex_api-<version>-py3-none-any.whl``)
 distributed through Kinova's artifactory; download it and ``pip install`` the file. It is
@@ -27,6 +45,10 @@ INSTALL_KORTEX = (
     "from Kinova's artifactory and pip install that file"
 )
 TCP_PORT = 10000
+#: Kinova's Common.ArmState value for an arm in fault
+ARMSTATE_IN_FAULT = 4
+#: default largest joint speed (deg/s) at which the anchor counts as holding still
+MAX_HOLD_SPEED_DEG_S = 2.0
 #: how far (rad) a reading may lie outside the model's joint range and still be clipped into it
 RANGE_SLACK = 0.02
 
@@ -89,6 +111,8 @@ class KortexAnchorAdapter:
             ``RefreshFeedback()``); when given nothing is imported and no session is opened.
         robot: the joinjax Gen3 model whose joint ranges the angles are wrapped into (default
             ``load_robot("kinova_gen3")``).
+        max_speed: largest joint speed (deg/s) at which a reading is accepted (the arm holds
+            still); ``None`` accepts any.
 
     Use as a context manager (or call `close`) to end the session.
     """
@@ -96,7 +120,11 @@ class KortexAnchorAdapter:
     def __init__(
         self, ip: str = "192.168.1.10", *, port: int = TCP_PORT, username: str = "admin", password: str = "admin",
         base_cyclic: Any = None, robot=None, session_timeout_ms: int = 60000,
+        max_speed: float | None = MAX_HOLD_SPEED_DEG_S,
     ):
+        if max_speed is not None and not max_speed > 0:
+            raise ValueError(f"max_speed must be > 0 deg/s or None, got {max_speed}")
+        self.max_speed = max_speed
         self._transport = self._session = None
         if base_cyclic is None:
             kortex = import_kortex_api()
@@ -123,13 +151,28 @@ class KortexAnchorAdapter:
         self.joint_names = GEN3_JOINTS
 
     def joint_degrees(self) -> np.ndarray:
-        """The 7 raw actuator positions (deg) of one BaseCyclic feedback."""
+        """The 7 raw actuator positions (deg) of one BaseCyclic feedback, checked: 7 actuators,
+        the arm not in fault, no joint faster than ``max_speed`` (deg/s)."""
         feedback = self.base_cyclic.RefreshFeedback()
         actuators = feedback.actuators
         if len(actuators) != len(GEN3_JOINTS):
             raise RobotStateError(
                 f"Kortex feedback has {len(actuators)} actuators; the Gen3 anchor model has {len(GEN3_JOINTS)}"
             )
+        base = getattr(feedback, "base", None)
+        if base is not None and int(getattr(base, "active_state", 0)) == ARMSTATE_IN_FAULT:
+            raise RobotStateError(
+                f"the anchor arm is in fault (feedback.base.active_state = ARMSTATE_IN_FAULT, fault_bank_a = "
+                f"{int(getattr(base, 'fault_bank_a', 0)):#x}): clear it from the arm's own controller; joinjax only reads it"
+            )
+        if self.max_speed is not None:
+            speeds = np.array([abs(float(getattr(actuators[i], "velocity", 0.0))) for i in range(len(GEN3_JOINTS))])
+            fast = int(np.argmax(speeds))
+            if speeds[fast] > self.max_speed:
+                raise RobotStateError(
+                    f"the anchor arm is moving (joint_{fast + 1} at {speeds[fast]:.1f} deg/s > {self.max_speed:.1f} deg/s): "
+                    "the anchor grasp is read by FK and must be held still; wait until the arm stops"
+                )
         return np.array([float(actuators[i].position) for i in range(len(GEN3_JOINTS))])
 
     def joint_angles(self) -> np.ndarray:

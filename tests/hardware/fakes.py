@@ -280,26 +280,41 @@ class FakeStretchRobot:
 
 # --------------------------------------------------------------------------- kortex
 class _Actuator:
-    def __init__(self, position: float):
-        self.position = position
+    """BaseCyclic.ActuatorFeedback: position (deg, in [0, 360)), velocity (deg/s)."""
+
+    def __init__(self, position: float, velocity: float = 0.0):
+        self.position = position % 360.0
+        self.velocity = velocity
+
+
+class _BaseFeedback:
+    """BaseCyclic.BaseFeedback: active_state (Common.ArmState; 7 = SERVOING_READY), fault_bank_a."""
+
+    def __init__(self, active_state: int, fault_bank_a: int):
+        self.active_state, self.fault_bank_a = active_state, fault_bank_a
 
 
 class _Feedback:
-    def __init__(self, degrees):
-        self.actuators = [_Actuator(float(d)) for d in degrees]
+    def __init__(self, degrees, velocities, active_state, fault_bank_a):
+        self.actuators = [_Actuator(float(d), float(v)) for d, v in zip(degrees, velocities)]
+        self.base = _BaseFeedback(active_state, fault_bank_a)
 
 
 class FakeBaseCyclic:
-    """TEST DOUBLE of kortex_api's ``BaseCyclicClient``: ``RefreshFeedback()`` only, in degrees."""
+    """TEST DOUBLE of kortex_api's ``BaseCyclicClient``: ``RefreshFeedback()`` only, positions in
+    degrees in [0, 360), velocities in deg/s, the arm state in ``feedback.base.active_state``."""
 
-    def __init__(self, degrees, router=None):
+    def __init__(self, degrees, router=None, *, velocities=None, active_state: int = 7, fault_bank_a: int = 0):
         object.__setattr__(self, "degrees", list(degrees))
+        object.__setattr__(self, "velocities", list(velocities) if velocities is not None else [0.0] * len(degrees))
+        object.__setattr__(self, "active_state", active_state)
+        object.__setattr__(self, "fault_bank_a", fault_bank_a)
         object.__setattr__(self, "refreshes", 0)
         object.__setattr__(self, "router", router)
 
     def RefreshFeedback(self):  # noqa: N802 - the kortex_api name
         object.__setattr__(self, "refreshes", self.refreshes + 1)
-        return _Feedback(self.degrees)
+        return _Feedback(self.degrees, self.velocities, self.active_state, self.fault_bank_a)
 
     def __getattr__(self, name):  # anything but RefreshFeedback: the adapter tried to do more than read
         raise AssertionError(f"the anchor adapter touched BaseCyclicClient.{name}: it must only read feedback")

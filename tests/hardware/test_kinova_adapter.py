@@ -72,6 +72,25 @@ def test_adapter_only_reads(gen3):
     assert not any(hasattr(adapter, name) for name in ("move", "move_to", "set_joint_angles", "stop"))
 
 
+def test_a_moving_anchor_is_not_read(gen3):
+    # the anchor grasp is FK of the angles: a reading while the user moves the arm is refused
+    fake = FakeBaseCyclic([10.0] * 7, velocities=[0.0, 0.0, 0.0, -12.5, 0.0, 0.0, 0.0])
+    with pytest.raises(RobotStateError, match=r"moving \(joint_4 at 12.5 deg/s > 2.0 deg/s\)"):
+        KortexAnchorAdapter(base_cyclic=fake, robot=gen3).joint_angles()
+    fake = FakeBaseCyclic([10.0] * 7, velocities=[1.5] * 7)  # sensor noise of a still arm: read
+    np.testing.assert_allclose(KortexAnchorAdapter(base_cyclic=fake, robot=gen3).joint_angles(), np.radians([10.0] * 7))
+    fake = FakeBaseCyclic([10.0] * 7, velocities=[0.0, 0.0, 0.0, -12.5, 0.0, 0.0, 0.0])
+    assert KortexAnchorAdapter(base_cyclic=fake, robot=gen3, max_speed=None).joint_angles().shape == (7,)
+
+
+def test_an_anchor_in_fault_is_reported_not_cleared(gen3):
+    fake = FakeBaseCyclic([10.0] * 7, active_state=4, fault_bank_a=0x20)  # Common.ArmState ARMSTATE_IN_FAULT
+    with pytest.raises(RobotStateError, match="in fault.*0x20.*only reads"):
+        KortexAnchorAdapter(base_cyclic=fake, robot=gen3).joint_angles()
+    # and the adapter has no way to clear or stop the arm (FakeBaseCyclic fails on any other call)
+    assert not any(hasattr(KortexAnchorAdapter, name) for name in ("ClearFaults", "ApplyEmergencyStop", "stop"))
+
+
 def test_wrong_actuator_count_is_an_error(gen3):
     with pytest.raises(RobotStateError, match="6 actuators"):
         KortexAnchorAdapter(base_cyclic=FakeBaseCyclic([0.0] * 6), robot=gen3).joint_angles()
