@@ -316,12 +316,11 @@ class StretchBodyAdapter(ComplementAdapter):
 
     def _check_ready(self, what: str, targets: Mapping[str, float] | None = None) -> None:
         """`RobotNotReady` when the SDK would ignore ``what``: runstop pressed, or a joint of
-        ``targets`` in collision stop in the direction of its target (also: not homed, checked
-        before a motion is sent, when ``targets`` is given)."""
+        ``targets`` in collision stop in the direction of its target (homing: `_require_homed`)."""
         s = self._status()
         if (s.get("pimu") or {}).get("runstop_event"):
             raise RobotNotReady(
-                f"{what}: the runstop is pressed (status['pimu']['runstop_event']); release it, then resume()",
+                f"{what}: the runstop is pressed (status['pimu']['runstop_event']); release it (then resume() if the motion was under way)",
                 reason="runstop",
             )
         blocked = []

@@ -42,8 +42,10 @@ class PinocchioStretch:
         expected = list(stretch3.JOINTS[3:])
         if names[1:] != expected or self.model.idx_qs[1] != 0 or self.model.nqs[1] != 3:
             raise ValueError(f"unexpected Pinocchio joint order {names} for {path}")
-        self.lower = np.array(self.model.lowerPositionLimit, np.float64)
-        self.upper = np.array(self.model.upperPositionLimit, np.float64)
+        # the MJCF's (URDF) ranges narrowed to stretch_body's, as load_robot("stretch3") narrows them
+        self.lower, self.upper = stretch3.narrow_limits(
+            stretch3.JOINTS, self.model.lowerPositionLimit, self.model.upperPositionLimit
+        )
         self._frames: dict[tuple[str, int], int] = {}
 
     def frame_id(self, name: str, kind=pin.OP_FRAME) -> int:

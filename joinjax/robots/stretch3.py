@@ -150,18 +150,45 @@ def planner_limits(model_limits: Mapping[str, tuple[float, float]], sdk_limits: 
     return out
 
 
-def _edit(spec, *, joint_limits: str = "sdk") -> None:
+def _sdk_limits(joint_limits: str) -> dict[str, tuple[float, float]] | None:
+    """The SDK ranges of the ``joint_limits`` source (``None`` for ``"urdf"``)."""
+    if joint_limits not in JOINT_LIMIT_SOURCES:
+        raise ValueError(f"joint_limits must be one of {JOINT_LIMIT_SOURCES}, got {joint_limits!r}")
+    if joint_limits == "urdf":
+        return None
+    params = read_sdk_params() if joint_limits == "sdk" else None
+    return sdk_joint_limits(params if params is not None else SE3_TEMPLATE_PARAMS)
+
+
+def narrow_limits(joint_names, lower, upper, *, joint_limits: str = "sdk") -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` arrays (in ``joint_names`` order) narrowed to `planner_limits`, the way
+    `load_robot` narrows the model: for consumers that read the MJCF themselves (the Pinocchio
+    reference), so that every model of the Stretch has the same ranges."""
+    lower, upper = np.array(lower, np.float64), np.array(upper, np.float64)
+    sdk = _sdk_limits(joint_limits)
+    if sdk is None:
+        return lower, upper
+    names = list(joint_names)
+    model = {j: (float(lower[names.index(j)]), float(upper[names.index(j)])) for j in sdk}
+    for joint, (lo, hi) in planner_limits(model, sdk).items():
+        lower[names.index(joint)], upper[names.index(joint)] = lo, hi
+    return lower, upper
+
+
+def _edit(spec, *, joint_limits: str = "sdk", **unknown) -> None:
     """Narrow the MjSpec's joint ranges to `planner_limits` (before compile).
 
     ``joint_limits``: ``"sdk"`` (this robot's stretch_body params where available, else the SE3
     template), ``"template"`` (`SE3_TEMPLATE_PARAMS`), ``"urdf"`` (the generated model as is).
     """
-    if joint_limits not in JOINT_LIMIT_SOURCES:
-        raise ValueError(f"joint_limits must be one of {JOINT_LIMIT_SOURCES}, got {joint_limits!r}")
-    if joint_limits == "urdf":
+    if unknown:
+        raise TypeError(
+            f"robot {NAME!r} has no load options other than joint_limits ({' | '.join(JOINT_LIMIT_SOURCES)}); "
+            f"got {sorted(unknown)}"
+        )
+    sdk = _sdk_limits(joint_limits)
+    if sdk is None:
         return
-    params = read_sdk_params() if joint_limits == "sdk" else None
-    sdk = sdk_joint_limits(params if params is not None else SE3_TEMPLATE_PARAMS)
     model = {j: tuple(float(v) for v in spec.joint(j).range) for j in sdk}
     for joint, (lo, hi) in planner_limits(model, sdk).items():
         spec.joint(joint).range = [lo, hi]
