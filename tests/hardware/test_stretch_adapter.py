@@ -32,6 +32,7 @@ from joinjax.hardware import (
 )
 
 from .fakes import SDK_HARD_LIMITS, FakeClock, FakeStretchRobot
+from .plans import Q_GRASP, Q_START, make_plan
 
 #: the SG3's calibration in stretch_body's SE3 template: 0.09 m of aperture at 70 pct, 0 m at 0 pct
 PCT_PER_M = 70.0 / 0.09
@@ -55,7 +56,7 @@ def assert_halted_not_shut_down(fake, adapter, since: int = 0):
     assert "stop" not in [c.name for c in fake.calls]  # robot.stop() would end the session
     assert fake.session and all(fake.torque.values())
     assert adapter.stopped and not adapter.shut_down
-from .plans import Q_GRASP, Q_START, make_plan
+
 
 
 def make_adapter(fake, safety, **kwargs):
