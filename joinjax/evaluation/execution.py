@@ -489,7 +489,9 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
     sim.base_travel = 0.0
     _run_task(sim, task, out, cfg)
     out.task_base_travel = float(sim.base_travel)
-    out.success = out.stage == "" and out.completion >= 1.0 - 1e-9
-    if out.success:
-        out.completion = 1.0
+    if out.stage == "":
+        out.success, out.completion = True, 1.0
+    elif out.stage == "motion" and out.motion_collision_free and out.completion >= task.success_fraction - 1e-9:
+        # the scene's success rule: this much of the main motion, without a collision
+        out.success, out.stage = True, ""
     return out
