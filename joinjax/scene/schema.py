@@ -98,10 +98,10 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
+from joinjax import untrusted
 from joinjax.robots import stretch3
 from joinjax.scene.errors import SceneError
 from joinjax.vlm.schema import Mode, MotionType, requires_angular, requires_linear
@@ -130,6 +130,7 @@ __all__ = [
     "Variation",
     "SceneConfig",
     "load_scene",
+    "check_plausible",
     "scenes_dir",
     "scene_names",
 ]
@@ -149,7 +150,8 @@ DIRECTION_FRAMES = ("world", "table", "wheelchair", "anchor_base")
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # allow_inf_nan=False: a NaN / inf number anywhere in a scene is refused, naming the field
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _custom(field: str, message: str) -> PydanticCustomError:
@@ -611,9 +613,14 @@ def scene_names() -> tuple[str, ...]:
 def load_scene(scene: SceneConfig | Mapping | str | os.PathLike) -> SceneConfig:
     """A validated `SceneConfig` from a scene name, a YAML path, a dict or a Hydra DictConfig.
 
+    The input is bounded before it is validated (`joinjax.untrusted`): a file of at most
+    ``MAX_SCENE_BYTES`` of UTF-8, nesting, size after YAML alias expansion and duplicate keys
+    checked; every number finite; and the layout plausible (`check_plausible`: the wheelchair,
+    the table and the summon pose on the floor). See ``docs/inputs.md``.
+
     Raises:
-        SceneError: unknown name, unreadable YAML, or a field that does not validate (the
-            message names the field and says what would be valid).
+        SceneError: unknown name, unreadable / binary / oversized / malformed YAML, or a field
+            that does not validate (the message names the field and says what would be valid).
     """
     if isinstance(scene, SceneConfig):
         return scene
@@ -621,26 +628,68 @@ def load_scene(scene: SceneConfig | Mapping | str | os.PathLike) -> SceneConfig:
     if isinstance(scene, (str, os.PathLike)):
         path = Path(scene)
         if path.suffix not in (".yaml", ".yml"):
+            _check_scene_name(str(scene))
             path = scenes_dir() / f"{scene}.yaml"
             if not path.is_file():
                 raise SceneError(
-                    f"unknown scene {str(scene)!r}; scenes in {scenes_dir()}: {', '.join(scene_names())}",
-                    scene=str(scene),
+                    f"unknown scene {_short(str(scene))}; scenes in {scenes_dir()}: {', '.join(scene_names())}",
+                    scene=_short(str(scene)),
                 )
         source = str(path)
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except (OSError, yaml.YAMLError) as err:
-            raise SceneError(f"cannot read {path}: {err}", scene=source) from None
+            data = untrusted.load_yaml(untrusted.read_text(path, what="scene file", max_bytes=MAX_SCENE_BYTES),
+                                       source=source)  # fmt: skip
+        except untrusted.InputError as err:
+            raise SceneError(f"cannot read {err}", field=err.field, scene=source) from None
     else:
         data = _to_plain(scene)
+        try:
+            untrusted.check_tree(data, source="scene")
+        except untrusted.InputError as err:
+            raise SceneError(str(err), scene=None) from None
     if not isinstance(data, Mapping):
         raise SceneError(f"a scene must be a mapping of fields, got {type(data).__name__}", scene=source)
-    label = source or str(data.get("name", "<dict>"))
+    label = source or _short(str(data.get("name", "<dict>")))
     try:
-        return SceneConfig.model_validate(dict(data))
+        config = SceneConfig.model_validate(dict(data))
     except ValidationError as err:
         raise _to_scene_error(err, label) from None
+    except (OverflowError, RecursionError, TypeError, ValueError) as err:  # numbers too large for a float, ...
+        raise SceneError(f"a value cannot be read: {untrusted.cut(str(err), 200)}", scene=label) from None
+    check_plausible(config, label)
+    return config
+
+
+#: largest scene file read (bytes); the shipped scenes are under 10 kB
+MAX_SCENE_BYTES = 1024 * 1024
+
+
+def _check_scene_name(name: str) -> None:
+    try:
+        untrusted.check_name(name, what="scene name")
+    except untrusted.InputError as err:
+        raise SceneError(f"{err}; give a scene name from {scenes_dir()} or a .yaml path", scene=None) from None
+
+
+def check_plausible(config: SceneConfig, label: str | None = None) -> None:
+    """Refuse a layout that validates field by field but cannot be a room: the wheelchair, the
+    table centre and the summon pose must stand on the floor, ``|x| <= floor_size[0] / 2`` and
+    ``|y| <= floor_size[1] / 2`` (the floor is centred on the world origin).
+
+    Raises:
+        SceneError: naming the field and the floor's extent.
+    """
+    hx, hy = (0.5 * s for s in config.room.floor_size)
+    for field, (x, y) in (
+        ("wheelchair.pose.xy", config.wheelchair.pose.xy),
+        ("table.center", config.table.center),
+        ("summon.base.xy", config.summon.base.xy),
+    ):
+        if abs(x) > hx or abs(y) > hy:
+            raise SceneError(
+                f"{field}: ({x:g}, {y:g}) m is outside the room (the floor spans x in [{-hx:g}, {hx:g}], "
+                f"y in [{-hy:g}, {hy:g}] m; see room.floor_size)", field=field, scene=label,
+            )
 
 
 def _to_plain(obj: Any) -> Any:
@@ -732,8 +781,8 @@ def _message(error: dict) -> tuple[str, str]:
 
 
 def _short(value: Any, limit: int = 80) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    # bounded: a plain repr of an expanded alias structure would never finish
+    return untrusted.short_repr(value, limit)
 
 
 def _to_scene_error(err: ValidationError, scene: str) -> SceneError:

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from joinjax.errors import JoinError
+from joinjax.vlm.redact import redact
 
 __all__ = [
     "AnnotationError",
@@ -39,7 +40,7 @@ class AnnotationError(JoinError, ValueError):
             msg += f", got {_short(got)}"
         if detail:
             msg += f" ({detail})"
-        super().__init__(msg)
+        super().__init__(redact(msg))
 
     def __reduce__(self) -> Any:  # picklable despite the keyword-only constructor
         return (_rebuild_annotation_error, (self.field, self.expected, self.got, str(self)))
@@ -53,7 +54,14 @@ def _rebuild_annotation_error(field: str, expected: str, got: Any, message: str)
 
 
 class VLMError(JoinError, RuntimeError):
-    """Base class of the errors raised while talking to a VLM service."""
+    """Base class of the errors raised while talking to a VLM service (messages redacted:
+    an API key a server echoes back never reaches the message or a traceback)."""
+
+    def __init__(self, message: object = "", *args: object):
+        super().__init__(redact(message), *args)
+
+    def __str__(self) -> str:
+        return redact(super().__str__())
 
 
 class MissingAPIKeyError(VLMError):
@@ -88,7 +96,11 @@ class VLMTimeoutError(VLMError, TimeoutError):
 class ReplayError(JoinError, LookupError):
     """A replay directory or record is missing, malformed, exhausted, or does not match the call."""
 
+    def __init__(self, message: object = "", *args: object):
+        super().__init__(redact(message), *args)
+
 
 def _short(value: Any, limit: int = 120) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    from joinjax.untrusted import short_repr  # bounded: a reply may be huge or deeply nested
+
+    return short_repr(value, limit)

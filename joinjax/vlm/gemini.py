@@ -22,6 +22,7 @@ only one.
 from __future__ import annotations
 
 import dataclasses
+import math
 import datetime as _dt
 import logging
 import os
@@ -35,10 +36,13 @@ import numpy as np
 from google.genai import errors as genai_errors
 from google.genai import types
 
-from joinjax.vlm.errors import MissingAPIKeyError, VLMRequestError, VLMTimeoutError
+from joinjax import untrusted
+from joinjax.untrusted import cut
+from joinjax.vlm.errors import MissingAPIKeyError, ReplayError, VLMRequestError, VLMTimeoutError
 from joinjax.vlm.image import check_image_rgb, encode_image, resize_image, resized_size, sha256_hex
 from joinjax.vlm.prompts import PROMPT_VERSION, build_prompt, response_schema
 from joinjax.vlm.replay import Exchange, RequestSummary
+from joinjax.vlm.redact import get_logger, redact
 from joinjax.vlm.schema import Annotation
 
 __all__ = [
@@ -53,7 +57,7 @@ __all__ = [
     "retry_delay_s",
 ]
 
-log = logging.getLogger(__name__)
+log = get_logger(__name__)
 
 DEFAULT_MODEL = "gemini-robotics-er-1.6-preview"
 API_KEY_ENV_VARS = ("GOOGLE_API_KEY", "GEMINI_API_KEY")  # the SDK's precedence
@@ -205,9 +209,13 @@ def _parse_duration_s(value: Any) -> float | None:
         match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*s?\s*", value)
         return float(match.group(1)) if match else None
     if isinstance(value, dict):
-        seconds = float(value.get("seconds", 0) or 0)
-        nanos = float(value.get("nanos", 0) or 0)
-        return seconds + nanos * 1e-9
+        try:
+            seconds = float(value.get("seconds", 0) or 0)
+            nanos = float(value.get("nanos", 0) or 0)
+        except (TypeError, ValueError, OverflowError):  # a hint we cannot read: no hint
+            return None
+        total = seconds + nanos * 1e-9
+        return total if math.isfinite(total) else None
     return None
 
 
@@ -327,23 +335,42 @@ class GeminiAnnotator:
             try:
                 response = self._transport(request.model, request.contents, request.config)
             except genai_errors.APIError as err:
+                _scrub(err)
                 code = err.code
                 if not _is_retryable_code(code):
                     raise VLMRequestError(
-                        f"Gemini request failed with {code} {err.status}: {err.message} "
+                        f"Gemini request failed with {code} {err.status}: {cut(str(err.message), 300)} "
                         f"(not retried; model={request.model!r})",
                         code=code, status=err.status, attempts=attempt,
-                    ) from err
+                    ) from _clean_cause(err)
                 failure, server_delay = err, retry_delay_s(err)
                 reason = f"{code} {err.status}"
             except _TIMEOUT_EXC as err:
+                _scrub(err)
                 failure, server_delay, reason = err, None, f"timeout after {cfg.timeout_s} s"
             except _CONNECT_EXC as err:
+                _scrub(err)
                 failure, server_delay, reason = err, None, f"connection failed ({type(err).__name__})"
+            except Exception as err:  # noqa: BLE001 - e.g. a 200 whose body is not JSON: typed, not retried
+                _scrub(err)
+                raise VLMRequestError(
+                    f"Gemini request failed: the answer could not be read ({type(err).__name__}: "
+                    f"{cut(str(err), 200)}); not retried; model={request.model!r}",
+                    code=getattr(err, "code", None) if isinstance(getattr(err, "code", None), int) else None,
+                    status=None, attempts=attempt,
+                ) from _clean_cause(err)
             else:
                 elapsed = self._clock() - start
                 log.info("Gemini %s answered in %.2f s (%d attempt(s))", request.model, elapsed, attempt)
-                return _exchange(request, response, attempt, elapsed, name)
+                try:
+                    return _exchange(request, response, attempt, elapsed, name)
+                except Exception as err:  # noqa: BLE001 - a response object whose fields cannot be read
+                    _scrub(err)
+                    raise VLMRequestError(
+                        f"Gemini answered, but the response could not be read ({type(err).__name__}: "
+                        f"{cut(str(err), 200)}); model={request.model!r}",
+                        code=None, status=None, attempts=attempt,
+                    ) from _clean_cause(err)
 
             elapsed = self._clock() - start
             if attempt > cfg.max_retries:
@@ -351,6 +378,8 @@ class GeminiAnnotator:
             delay = cfg.backoff_s(attempt - 1)
             if server_delay is not None:
                 delay = max(delay, server_delay)
+            if not math.isfinite(delay) or delay < 0:
+                delay = cfg.backoff_s(attempt - 1)  # a server hint that is not a usable number
             if cfg.deadline_s is not None and elapsed + delay > cfg.deadline_s:
                 self._give_up(
                     failure, reason, attempt, elapsed,
@@ -366,11 +395,11 @@ class GeminiAnnotator:
     def _give_up(self, failure: BaseException, reason: str, attempts: int, elapsed: float, why: str) -> None:
         message = f"Gemini request failed after {attempts} attempt(s) in {elapsed:.1f} s: {reason}; {why}"
         if isinstance(failure, _TIMEOUT_EXC):
-            raise VLMTimeoutError(message, attempts=attempts, elapsed_s=elapsed) from failure
+            raise VLMTimeoutError(message, attempts=attempts, elapsed_s=elapsed) from _clean_cause(failure)
         code = getattr(failure, "code", None)
         raise VLMRequestError(
             message, code=code, status=getattr(failure, "status", None), attempts=attempts
-        ) from failure
+        ) from _clean_cause(failure)
 
     # ------------------------------------------------------------------ Annotator
     def annotate(
@@ -390,13 +419,50 @@ class GeminiAnnotator:
 
     def _record(self, exchange: Exchange) -> Path:
         directory = Path(self.config.record_dir)  # type: ignore[arg-type]
+        try:  # the name may come from a caller: it stays inside record_dir
+            untrusted.check_name(exchange.name, what="exchange name")
+        except untrusted.InputError as err:
+            raise ReplayError(f"{err}; record_dir={str(directory)!r}") from None
         path = exchange.save(directory / f"{exchange.name}.json")
         log.info("recorded the exchange to %s", path)
         return path
 
 
+def _redact_tree(value: Any) -> Any:
+    if isinstance(value, str):
+        return redact(value)
+    if isinstance(value, dict):
+        return {k: _redact_tree(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_redact_tree(v) for v in value)
+    return value
+
+
+def _scrub(err: BaseException) -> None:
+    """Redact secrets from an exception in place (its args, message and details), so that a
+    chained traceback cannot show a key the server echoed back."""
+    try:
+        err.args = tuple(_redact_tree(a) for a in err.args)
+        for attr in ("message", "status", "details"):
+            if hasattr(err, attr) and not callable(getattr(err, attr)):
+                setattr(err, attr, _redact_tree(getattr(err, attr)))
+    except Exception:  # noqa: BLE001 - an exception type with read-only fields
+        pass
+
+
+def _clean_cause(err: BaseException) -> BaseException | None:
+    """``err`` to chain from, or None when its rendering still holds a secret."""
+    try:
+        text = str(err)
+    except Exception:  # noqa: BLE001
+        return None
+    return err if redact(text) == text else None
+
+
 def _exchange(request: GeminiRequest, response: Any, attempts: int, elapsed: float, name: str | None) -> Exchange:
     text = getattr(response, "text", None)
+    if isinstance(text, str):
+        text = redact(text)
     finish_reason = None
     candidates = getattr(response, "candidates", None)
     if candidates:

@@ -15,18 +15,24 @@ the annotation.
 from __future__ import annotations
 
 import json
-import logging
 import math
 import re
 from typing import Any
 
+from joinjax import untrusted
 from joinjax.vlm.errors import AnnotationError
+from joinjax.vlm.redact import get_logger
 from joinjax.vlm.image import normalized_to_pixel
 from joinjax.vlm.schema import Annotation, Mode, MotionType, requires_angular, requires_linear
 
 __all__ = ["parse_reply", "extract_json", "normalize_enum_name"]
 
-log = logging.getLogger(__name__)
+log = get_logger(__name__)
+
+#: longest reply parsed (characters); a Phase 1 answer is a few hundred
+MAX_REPLY_CHARS = 100_000
+#: how many ``{`` / ``[`` positions are tried as the start of the JSON value in prose
+MAX_JSON_STARTS = 64
 
 _FENCE = re.compile(r"```[ \t]*([A-Za-z0-9_-]*)[ \t]*\n?(.*?)```", re.DOTALL)
 
@@ -59,23 +65,34 @@ def extract_json(text: str | None) -> dict[str, Any]:
         AnnotationError: field ``"reply"``, when no JSON object is found (empty reply,
             refusal, truncated output).
     """
+    if text is not None and not isinstance(text, str):
+        raise AnnotationError("reply", "the reply text (a string)", type(text).__name__)
     if text is None or not text.strip():
         raise AnnotationError("reply", "a JSON object with the Phase 1 fields", None,
                               detail="the reply is empty")
+    if len(text) > MAX_REPLY_CHARS:
+        raise AnnotationError("reply", f"a reply of at most {MAX_REPLY_CHARS} characters", None,
+                              detail=f"the reply has {len(text)}; refusing to parse it")
     candidates = [text.strip()] + [m.group(2).strip() for m in _FENCE.finditer(text)]
     for candidate in candidates:
         try:
-            value = json.loads(candidate)
-        except json.JSONDecodeError:
+            value = untrusted.load_json(candidate, source="reply", allow_nan=True)
+        except untrusted.InputError as err:
+            if "nested deeper" in str(err) or "more than" in str(err) or "duplicate key" in str(err):
+                raise AnnotationError("reply", "a flat JSON object with the Phase 1 fields", None,
+                                      detail=str(err)) from None  # fmt: skip
             continue
         obj = _as_object(value)
         if obj is not None:
             return obj
     decoder = json.JSONDecoder()
-    for match in re.finditer(r"[\[{]", text):
+    for k, match in enumerate(re.finditer(r"[\[{]", text)):
+        if k >= MAX_JSON_STARTS:
+            break
         try:
             value, _ = decoder.raw_decode(text, match.start())
-        except json.JSONDecodeError:
+            untrusted.check_tree(value, source="reply")
+        except (json.JSONDecodeError, RecursionError, ValueError):
             continue
         obj = _as_object(value)
         if obj is not None:
@@ -118,10 +135,24 @@ def _is_number(x: Any) -> bool:
 
 
 def _read_point(raw: Any, sent_size: tuple[int, int], image_size: tuple[int, int], field: str) -> tuple[float, float]:
+    """Gemini's ``[y, x]`` on 0..1000 -> pixel (u, v).
+
+    Detected and refused: a point normalised to 0..1 (both coordinates in [0, 1] and not both
+    integers: on 0..1000 that is the top-left pixel, almost surely a different convention);
+    a mapping is read by its keys (``{"y": .., "x": ..}`` whatever their order). Not detectable
+    and so trusted: an ``[x, y]`` pair inside 0..1000 (the prompt asks for [y, x]).
+    """
+    if isinstance(raw, dict):
+        keys = {str(k).strip().lower(): v for k, v in raw.items()}
+        if "x" in keys and "y" in keys:
+            raw = [keys["y"], keys["x"]]
     if not (isinstance(raw, (list, tuple)) and len(raw) == 2 and all(_is_number(c) for c in raw)):
         raise AnnotationError(field, _POINT_EXPECTED, raw)
     if not all(math.isfinite(c) and 0.0 <= c <= 1000.0 for c in raw):
         raise AnnotationError(field, _POINT_EXPECTED, raw, detail="value out of range")
+    if all(0.0 <= c <= 1.0 for c in raw) and not all(float(c).is_integer() for c in raw):
+        raise AnnotationError(field, _POINT_EXPECTED, raw,
+                              detail="it looks normalised to 0..1; multiply by 1000")  # fmt: skip
     return normalized_to_pixel(raw, sent_size, image_size)
 
 
@@ -130,6 +161,8 @@ def _read_vector(raw: Any, field: str, required: bool) -> tuple[float, float, fl
         return None
     if not (isinstance(raw, (list, tuple)) and len(raw) == 3 and all(_is_number(c) for c in raw)):
         raise AnnotationError(field, "reply key '%s' as [x, y, z] numbers or null" % field, raw)
+    if not all(math.isfinite(float(c)) for c in raw):
+        raise AnnotationError(field, "a finite camera-frame 3-vector (no NaN / inf)", raw)
     if not required and all(c == 0 for c in raw):
         log.info("%s is [0, 0, 0] for a motion type that does not use it: read as absent", field)
         return None

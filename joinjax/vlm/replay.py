@@ -18,7 +18,6 @@ never part of a request summary.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,10 +25,12 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from joinjax import untrusted
 from joinjax.vlm.errors import AnnotationError, ReplayError
 from joinjax.vlm.image import check_image_rgb
 from joinjax.vlm.parse import parse_reply
 from joinjax.vlm.prompts import PROMPT_VERSION
+from joinjax.vlm.redact import redact
 from joinjax.vlm.schema import Annotation
 
 __all__ = ["RequestSummary", "Exchange", "ReplayAnnotator", "load_exchange"]
@@ -74,20 +75,28 @@ class Exchange(BaseModel):
         return parse_reply(self.reply_text, image_size=size, sent_size=self.request.sent_size)
 
     def save(self, path: str | Path) -> Path:
-        """Write the exchange as indented JSON; returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.model_dump_json(indent=2, exclude_none=False) + "\n", encoding="utf-8")
-        return path
+        """Write the exchange as indented JSON, atomically and with secrets redacted; returns the path.
+
+        Raises:
+            ReplayError: the folder cannot be created or the file cannot be written (names the path).
+        """
+        text = redact(self.model_dump_json(indent=2, exclude_none=False)) + "\n"
+        try:
+            return untrusted.atomic_write_text(path, text, what="exchange file")
+        except untrusted.InputError as err:
+            raise ReplayError(str(err)) from None
 
 
 def load_exchange(path: str | Path) -> Exchange:
     """Read one exchange file (raises `ReplayError` naming the file when malformed)."""
     path = Path(path)
     try:
-        return Exchange.model_validate(json.loads(path.read_text(encoding="utf-8")))
-    except (OSError, json.JSONDecodeError, ValidationError) as err:
-        raise ReplayError(f"cannot read exchange file {path}: {err}") from err
+        data = untrusted.load_json(untrusted.read_text(path, what="exchange file"), source=str(path))
+        return Exchange.model_validate(data)
+    except untrusted.InputError as err:
+        raise ReplayError(f"cannot read exchange file {err}") from None
+    except (ValidationError, ValueError, TypeError) as err:
+        raise ReplayError(f"cannot read exchange file {path}: {untrusted.cut(str(err), 300)}") from None
 
 
 class ReplayAnnotator:

@@ -206,10 +206,18 @@ class Annotation(BaseModel):
     def _normalise(cls, value: tuple[float, float, float] | None, info: Any) -> Any:
         if value is None:
             return None
-        v = np.asarray(value, dtype=np.float64)
+        try:
+            v = np.asarray(value, dtype=np.float64)
+        except OverflowError:  # integers beyond float64
+            raise _custom(info.field_name, "a finite camera-frame 3-vector (numbers within float range)", value) from None
         if not np.all(np.isfinite(v)):
             raise _custom(info.field_name, "a finite camera-frame 3-vector (no NaN / inf)", value)
+        # scale by the largest component first: |v| of (1e200, 1e200, 0) overflows to inf,
+        # and v / inf would silently become the zero vector
         norm = float(np.linalg.norm(v))
+        if not math.isfinite(norm):
+            v = v / float(np.max(np.abs(v)))
+            norm = float(np.linalg.norm(v))
         if norm < _ZERO_NORM:
             raise _custom(info.field_name, "a nonzero camera-frame 3-vector", value)
         return tuple(float(c) for c in v / norm)
