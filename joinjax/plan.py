@@ -8,12 +8,36 @@ full joint vector (its base joints included) that realises it, i.e. q*.
 
 from __future__ import annotations
 
+import difflib
 import json
-from dataclasses import asdict, dataclass, field
+import math
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from joinjax import untrusted
+from joinjax.errors import JoinError
+
+
+class PlanFileError(JoinError, ValueError):
+    """A plan file that cannot be read or written, or a field of it that does not validate.
+
+    Attributes: ``path`` (the file), ``field`` (the offending field, or ``None``).
+    """
+
+    def __init__(self, message: str, *, field: str | None = None, path: str | None = None):
+        self.field = field
+        self.path = path
+        super().__init__(message)
+
+    def __reduce__(self):
+        return (_rebuild_plan_error, (self.args[0], self.field, self.path))
+
+
+def _rebuild_plan_error(message, field, path):
+    return PlanFileError(message, field=field, path=path)
 
 
 @dataclass(frozen=True)
@@ -47,25 +71,50 @@ class Plan:
             out[key] = _jsonable(value)
         return out
 
-    def save(self, path: str | Path) -> Path:
-        """Write the plan as JSON (atomically: a temporary file, then a rename)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
-        tmp.replace(path)
-        return path
+    def save(self, path: str | Path, *, inside: str | Path | None = None) -> Path:
+        """Write the plan as JSON atomically (a per-process temporary file, then a rename; the
+        temporary file is removed on failure). Non-finite numbers are written as ``null``.
+
+        ``inside``: the folder ``path`` (relative to it) must stay in; without it a path with a
+        ``..`` component is refused (it would leave the run folder it was joined to).
+
+        Raises:
+            PlanFileError: the path leaves its folder, its folder cannot be created (a file is in
+                the way, no permission) or the write fails; the message names the path.
+        """
+        try:
+            if inside is not None:
+                path = untrusted.resolve_inside(inside, path, what="plan path")
+            elif ".." in Path(path).parts:
+                raise untrusted.InputError(
+                    f"plan path {str(path)!r} has a '..' component; give a path inside the run folder",
+                    field="out",
+                )  # fmt: skip
+            text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+            return untrusted.atomic_write_text(path, text, what="plan file")
+        except untrusted.InputError as err:
+            raise PlanFileError(str(err), field=err.field, path=str(path)) from None
 
     @staticmethod
     def load(path: str | Path) -> "Plan":
-        data = json.loads(Path(path).read_text())
-        arrays = {"p_world_target", "p_world_target_refined", "d_world_linear", "d_world_angular", "base_pose_world",
-                  "q_view", "T_world_grasp", "T_base_grasp", "q_grasp", "approach_world"}  # fmt: skip
-        for key in arrays:
-            if data.get(key) is not None:
-                data[key] = np.asarray(data[key], dtype=float)
-        data["joint_names"] = tuple(data.get("joint_names", ()))
-        return Plan(**data)
+        """Read a plan file written by `save`, checked field by field (`Plan.from_dict`).
+
+        Raises:
+            PlanFileError: unreadable / truncated / not JSON, an unknown or missing field, a
+                string where a number belongs, a wrong shape, a non-finite value or a transform
+                that is not rigid; the message names the file and the field.
+        """
+        source = str(path)
+        try:
+            data = untrusted.load_json(untrusted.read_text(path, what="plan file"), source=source)
+        except untrusted.InputError as err:
+            raise PlanFileError(str(err), field=err.field, path=source) from None
+        return Plan.from_dict(data, source=source)
+
+    @staticmethod
+    def from_dict(data: Any, *, source: str = "plan") -> "Plan":
+        """A `Plan` from `to_dict`'s output, validated (see `load`)."""
+        return Plan(**_validated(data, source))
 
     def summary(self) -> str:
         """A few human-readable lines."""
@@ -89,11 +138,132 @@ class Plan:
 
 def _jsonable(value):
     if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None  # JSON has no NaN / inf; null reads back as NaN
     if isinstance(value, dict):
         return {k: _jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_jsonable(v) for v in value]
     return value
+
+
+# ---------------------------------------------------------------------------- validation
+_VECTORS = {"p_world_target": 3, "p_world_target_refined": 3, "base_pose_world": 3, "approach_world": 3}
+_OPTIONAL_VECTORS = {"d_world_linear": 3, "d_world_angular": 3}
+_JOINTS = ("q_view", "q_grasp")
+_TRANSFORMS = ("T_world_grasp", "T_base_grasp")
+_STRINGS = ("task", "mode", "motion_type", "target_description")
+_RIGID_TOL = 1e-4
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _array(value: Any, shape: tuple[int, ...], name: str, source: str) -> np.ndarray:
+    def bad(what: str) -> PlanFileError:
+        return PlanFileError(f"{source}: {name}: expected {what}, got {untrusted.short_repr(value)}", field=name, path=source)
+
+    def flat(v: Any, depth: int) -> list:
+        if depth == 0:
+            if not _number(v):
+                raise bad("numbers (not strings, booleans or null)")
+            return [v]
+        if not isinstance(v, list):
+            raise bad(f"a nested list of shape {list(shape)}")
+        return [x for item in v for x in flat(item, depth - 1)]
+
+    numbers = flat(value, len(shape))
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (ValueError, OverflowError):
+        raise bad(f"numbers of shape {list(shape)}") from None
+    if arr.shape != shape and not (shape == (-1,) and arr.ndim == 1):
+        raise bad(f"shape {list(shape)} (got {list(arr.shape)})")
+    if len(numbers) != arr.size or not np.all(np.isfinite(arr)):
+        raise bad("finite numbers")
+    return arr
+
+
+def _check_rigid(T: np.ndarray, name: str, source: str) -> None:
+    R = T[:3, :3]
+    ok = (np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=_RIGID_TOL)
+          and np.allclose(R.T @ R, np.eye(3), atol=_RIGID_TOL) and abs(np.linalg.det(R) - 1.0) < _RIGID_TOL)  # fmt: skip
+    if not ok:
+        raise PlanFileError(f"{source}: {name}: expected a rigid transform (orthonormal rotation, det +1, "
+                            "bottom row [0, 0, 0, 1])", field=name, path=source)  # fmt: skip
+
+
+def _validated(data: Any, source: str) -> dict:
+    if not isinstance(data, dict):
+        raise PlanFileError(f"{source}: a plan must be a JSON object, got {type(data).__name__}", path=source)
+    names = [f.name for f in fields(Plan) if f.name != "extras"]
+    required = [f.name for f in fields(Plan) if f.name not in ("extras", "joint_names")]
+    for key in data:
+        if key not in names:
+            close = difflib.get_close_matches(str(key), names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise PlanFileError(f"{source}: unknown field {untrusted.short_repr(key)}{hint}; valid: {', '.join(names)}",
+                                field=str(key), path=source)  # fmt: skip
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise PlanFileError(f"{source}: missing field(s) {', '.join(missing)}", field=missing[0], path=source)
+    out: dict[str, Any] = {}
+    for key in _STRINGS:
+        if not isinstance(data[key], str):
+            raise PlanFileError(f"{source}: {key}: expected a string, got {untrusted.short_repr(data[key])}",
+                                field=key, path=source)  # fmt: skip
+        out[key] = data[key]
+    for key, n in _VECTORS.items():
+        out[key] = _array(data[key], (n,), key, source)
+    for key, n in _OPTIONAL_VECTORS.items():
+        out[key] = None if data[key] is None else _array(data[key], (n,), key, source)
+    for key in _JOINTS:
+        out[key] = _array(data[key], (-1,), key, source)
+    if out["q_view"].shape != out["q_grasp"].shape:
+        raise PlanFileError(f"{source}: q_view has {out['q_view'].size} joints but q_grasp {out['q_grasp'].size}",
+                            field="q_view", path=source)  # fmt: skip
+    for key in _TRANSFORMS:
+        out[key] = _array(data[key], (4, 4), key, source)
+        _check_rigid(out[key], key, source)
+    joint_names = data.get("joint_names", [])
+    if not (isinstance(joint_names, list) and all(isinstance(n, str) for n in joint_names)):
+        raise PlanFileError(f"{source}: joint_names: expected a list of strings", field="joint_names", path=source)
+    if joint_names and len(joint_names) != out["q_grasp"].size:
+        raise PlanFileError(f"{source}: joint_names has {len(joint_names)} names but q_grasp {out['q_grasp'].size} values",
+                            field="joint_names", path=source)  # fmt: skip
+    out["joint_names"] = tuple(joint_names)
+
+    def mapping(key: str, check) -> dict:
+        value = data[key]
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise PlanFileError(f"{source}: {key}: expected an object", field=key, path=source)
+        return {k: check(f"{key}.{k}", v) for k, v in value.items()}
+
+    def score(name: str, v: Any) -> float:
+        if v is None:
+            return float("nan")  # written for a non-finite score
+        if not _number(v):
+            raise PlanFileError(f"{source}: {name}: expected a number or null, got {untrusted.short_repr(v)}",
+                                field=name, path=source)  # fmt: skip
+        return float(v)
+
+    def count(name: str, v: Any) -> int:
+        if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+            raise PlanFileError(f"{source}: {name}: expected a count (integer >= 0), got {untrusted.short_repr(v)}",
+                                field=name, path=source)  # fmt: skip
+        return v
+
+    out["scores"] = mapping("scores", score)
+    out["timings"] = mapping("timings", score)
+    out["counts"] = mapping("counts", lambda name, v: {k: count(f"{name}.{k}", c) for k, c in _obj(v, name, source).items()})
+    return out
+
+
+def _obj(v: Any, name: str, source: str) -> dict:
+    if not isinstance(v, dict):
+        raise PlanFileError(f"{source}: {name}: expected an object", field=name, path=source)
+    return v
