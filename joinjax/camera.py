@@ -31,6 +31,11 @@ from joinjax.errors import JoinError
 __all__ = [
     "Intrinsics",
     "DepthError",
+    "CameraError",
+    "check_rigid",
+    "check_depth_image",
+    "MAX_FOCAL_PX",
+    "MAX_IMAGE_SIDE",
     "project",
     "deproject",
     "robust_depth",
@@ -54,8 +59,70 @@ class DepthError(JoinError, ValueError):
         super().__init__(message)
 
 
+class CameraError(JoinError, ValueError):
+    """Camera data that cannot be right: implausible intrinsics, a transform that is not rigid,
+    a depth image in the wrong unit. The message names the field and what would be valid."""
+
+
+#: plausible pinhole focal lengths (pixels): a D435 colour camera has about 600 at 640 wide
+MIN_FOCAL_PX, MAX_FOCAL_PX = 1.0, 1.0e5
+#: largest image side accepted (pixels)
+MAX_IMAGE_SIDE = 16384
+#: tolerance of `check_rigid` on R^T R = I, det R = 1 and the bottom row (float32 poses pass)
+RIGID_TOL = 1e-4
+#: a depth image whose median valid value exceeds this (m) is in another unit (millimetres)
+MAX_MEDIAN_DEPTH = 50.0
+
+
 def _is_concrete_number(x: Any) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating))
+
+
+def check_rigid(T: Any, name: str = "T") -> np.ndarray:
+    """``T`` as a float64 [4, 4] array if it is a finite rigid transform, else `CameraError`.
+
+    Rigid: the rotation block R satisfies |R^T R - I| <= RIGID_TOL and |det R - 1| <= RIGID_TOL
+    (no scale, shear or reflection), and the bottom row is [0, 0, 0, 1].
+    """
+    try:
+        A = np.asarray(T, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise CameraError(f"{name}: expected a 4x4 rigid transform of numbers") from None
+    if A.shape != (4, 4):
+        raise CameraError(f"{name}: expected a 4x4 rigid transform, got shape {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise CameraError(f"{name}: has non-finite values")
+    if not np.allclose(A[3], [0.0, 0.0, 0.0, 1.0], atol=RIGID_TOL, rtol=0.0):
+        raise CameraError(f"{name}: bottom row must be [0, 0, 0, 1], got {A[3].tolist()}")
+    R = A[:3, :3]
+    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    det = float(np.linalg.det(R))
+    if err > RIGID_TOL or abs(det - 1.0) > RIGID_TOL:
+        what = "a reflection" if det < 0 else "scaled or sheared"
+        raise CameraError(f"{name}: rotation block is not a rotation ({what}: max |R^T R - I| = {err:.2e}, "
+                          f"det R = {det:.4f}); give a rigid transform")  # fmt: skip
+    return A
+
+
+def check_depth_image(depth: Any, name: str = "depth") -> np.ndarray:
+    """A depth image in metres as float32 [H, W], or `CameraError`.
+
+    Refused: integer images (a D435 gives uint16 millimetres: convert with ``depth * 0.001``
+    first, or pass ``depth_scale`` to `robust_depth`), and float images whose median valid
+    (finite, > 0) value exceeds ``MAX_MEDIAN_DEPTH`` m (millimetres stored as floats).
+    """
+    raw = np.asarray(depth)
+    if raw.dtype.kind in "iub":
+        raise CameraError(f"{name}: is {raw.dtype}, expected float metres (a uint16 D435 image is in "
+                          "millimetres: pass depth * 0.001)")  # fmt: skip
+    if raw.dtype.kind != "f":
+        raise CameraError(f"{name}: is {raw.dtype}, expected float metres")
+    out = raw.astype(np.float32, copy=False)
+    valid = out[np.isfinite(out) & (out > 0)]
+    if valid.size and float(np.median(valid)) > MAX_MEDIAN_DEPTH:
+        raise CameraError(f"{name}: median depth {float(np.median(valid)):.1f} m is implausible (> {MAX_MEDIAN_DEPTH} m); "
+                          "is the image in millimetres? pass depth * 0.001")  # fmt: skip
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,13 +143,26 @@ class Intrinsics:
         # Checked only for concrete numbers: jax rebuilds the pytree with tracers.
         if _is_concrete_number(self.width) and _is_concrete_number(self.height):
             if self.width <= 0 or self.height <= 0:
-                raise ValueError(
+                raise CameraError(
                     f"Intrinsics: width and height must be > 0, got {self.width}x{self.height}"
                 )
+            for name in ("width", "height"):
+                value = getattr(self, name)
+                if isinstance(value, (bool, np.bool_)) or float(value) != int(value) or value > MAX_IMAGE_SIDE:
+                    raise CameraError(f"Intrinsics.{name} must be a whole number of pixels in [1, {MAX_IMAGE_SIDE}], got {value}")
         for name in ("fx", "fy"):
             value = getattr(self, name)
             if _is_concrete_number(value) and not (math.isfinite(value) and value > 0):
-                raise ValueError(f"Intrinsics: {name} must be finite and > 0, got {value}")
+                raise CameraError(f"Intrinsics: {name} must be finite and > 0, got {value}")
+            if _is_concrete_number(value) and not MIN_FOCAL_PX <= value <= MAX_FOCAL_PX:
+                raise CameraError(f"Intrinsics.{name} = {value} px is implausible; a pinhole focal length is in "
+                                  f"[{MIN_FOCAL_PX:g}, {MAX_FOCAL_PX:g}] px (fx = (W / 2) / tan(fovx / 2))")  # fmt: skip
+        for name, side in (("cx", self.width), ("cy", self.height)):
+            value = getattr(self, name)
+            if _is_concrete_number(value) and _is_concrete_number(side):
+                if not (math.isfinite(value) and -0.5 <= value <= side - 0.5):
+                    raise CameraError(f"Intrinsics.{name} = {value} must be finite and on the image "
+                                      f"([-0.5, {side - 0.5}] px)")  # fmt: skip
 
     @classmethod
     def from_fov(
@@ -207,6 +287,9 @@ def robust_depth(
         DepthError: the pixel is off the image, or the patch holds no valid depth.
     """
     depth_image = np.asarray(depth_image)
+    if depth_image.dtype.kind in "iub" and depth_scale == 1.0:
+        raise CameraError(f"robust_depth: depth image is {depth_image.dtype} with depth_scale=1 (read as metres); "
+                          "a uint16 D435 image is in millimetres: pass depth_scale=0.001")  # fmt: skip
     if depth_image.ndim != 2:
         raise ValueError(f"robust_depth: depth_image must be [H, W], got shape {depth_image.shape}")
     if window < 1 or window % 2 == 0:
@@ -288,6 +371,8 @@ def transform_points(T_a_b: Any, p_b: Any) -> Any:
     T = _asfloat(xp, T_a_b)
     p = _asfloat(xp, p_b)
     _check_transform(T, "transform_points")
+    if xp is np and T.ndim == 2:
+        check_rigid(T, "transform_points: T_a_b")
     if p.shape[-1:] != (3,):
         raise ValueError(f"transform_points: p_b must have shape [..., 3], got {p.shape}")
     R, t = T[..., :3, :3], T[..., :3, 3]
@@ -315,6 +400,13 @@ def transform_directions(R_a_b: Any, d_b: Any) -> Any:
         )
     if d.shape[-1:] != (3,):
         raise ValueError(f"transform_directions: d_b must have shape [..., 3], got {d.shape}")
+    if xp is np and R.ndim == 2:
+        R4 = np.eye(4)
+        R4[:3, :3] = R
+        check_rigid(R4, "transform_directions: R_a_b")
+        # scale first so that a direction of huge components (1e200) does not overflow to inf
+        scale = np.max(np.abs(d), axis=-1, keepdims=True)
+        d = d / np.where(scale > 0, scale, 1.0)
     d_a = (R @ d[..., None])[..., 0]
     norm = xp.linalg.norm(d_a, axis=-1, keepdims=True)
     return d_a / xp.where(norm > 0, norm, xp.nan)
@@ -325,6 +417,8 @@ def invert_transform(T_a_b: Any) -> Any:
     xp = _xp(T_a_b)
     T = _asfloat(xp, T_a_b)
     _check_transform(T, "invert_transform")
+    if xp is np and T.ndim == 2:
+        check_rigid(T, "invert_transform: T_a_b")
     R_t = xp.swapaxes(T[..., :3, :3], -1, -2)
     t = -(R_t @ T[..., :3, 3][..., None])[..., 0]
     top = xp.concatenate([R_t, t[..., None]], axis=-1)

@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-from joinjax.camera import Intrinsics
+from joinjax.camera import Intrinsics, check_depth_image, check_rigid
 from joinjax.errors import ShapeError
 
 __all__ = ["Observation"]
@@ -51,6 +51,8 @@ class Observation:
         as_float("T_world_anchor_base", (4, 4))
         as_float("q_complement", (10,))
         as_float("T_world_cam", (4, 4))
+        for name in ("T_world_anchor_base", "T_world_cam"):  # scaled / reflected / sheared poses distort p*
+            check_rigid(getattr(self, name), f"Observation.{name}")
         if not isinstance(self.intrinsics, Intrinsics):
             raise TypeError(f"Observation.intrinsics must be an Intrinsics, got {type(self.intrinsics).__name__}")
         H, W = self.intrinsics.height, self.intrinsics.width
@@ -60,7 +62,7 @@ class Observation:
                 f"Observation.rgb must be a [{H}, {W}, 3] uint8 image (the intrinsics' size), "
                 f"got {rgb.shape} {rgb.dtype}"
             )
-        depth = np.asarray(self.depth, dtype=np.float32)
+        depth = check_depth_image(self.depth, "Observation.depth")  # float metres, not uint16 mm
         if depth.shape != (H, W):
             raise ShapeError(f"Observation.depth must have shape ({H}, {W}), got {depth.shape}")
         object.__setattr__(self, "rgb", rgb)

@@ -33,6 +33,7 @@ import numpy as np
 from joinjax import camera, geometry
 from joinjax.base_pose import BasePoseConfig, BasePosePlanner, BasePoseResult, make_problem
 from joinjax.collision import CollisionWorld
+from joinjax.config_checks import ConfigError, check_planner_config, check_planner_dict
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
 from joinjax.robots import kinova_gen3, load_robot, stretch3
@@ -58,18 +59,38 @@ class PlannerConfig:
     depth_window: int = 7
     tool_offset: float = kinova_gen3.TOOL_OFFSET
 
+    def __post_init__(self):
+        # every range checked here, naming the field (`joinjax.config_checks`); weights that
+        # do not sum to 1 are normalised with a logged note
+        weights = check_planner_config(self)
+        if tuple(weights) != tuple(self.base_pose.weights):
+            object.__setattr__(self, "base_pose", replace(self.base_pose, weights=weights))
+
     @staticmethod
     def from_dict(d: dict | None) -> "PlannerConfig":
-        """From a plain (e.g. Hydra) dictionary; unknown keys are an error naming them."""
+        """From a plain (e.g. Hydra) dictionary; unknown keys and out-of-range values are a
+        `ConfigError` naming them."""
+        if d is not None and not isinstance(d, dict):
+            raise ConfigError(f"expected a mapping of settings, got {type(d).__name__}", field="planner")
         d = dict(d or {})
         _no_unknown(d, PlannerConfig, "planner")
-        base = dict(d.pop("base_pose", None) or {})
-        grasp = dict(d.pop("grasp", None) or {})
+        base = d.pop("base_pose", None) or {}
+        grasp = d.pop("grasp", None) or {}
+        for name, sub in (("planner.base_pose", base), ("planner.grasp", grasp)):
+            if not isinstance(sub, dict):
+                raise ConfigError(f"expected a mapping of settings, got {type(sub).__name__}", field=name)
+        base, grasp = dict(base), dict(grasp)
         _no_unknown(base, BasePoseConfig, "planner.base_pose")
         _no_unknown(grasp, GraspConfig, "planner.grasp")
         base = {k: _tuples(v) for k, v in base.items()}
         grasp = {k: _tuples(v) for k, v in grasp.items()}
-        return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp), **d)
+        check_planner_dict(d, base, grasp)
+        try:
+            return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp), **d)
+        except ConfigError:
+            raise
+        except (TypeError, ValueError) as err:  # the phase configs' own checks
+            raise ConfigError(str(err), field="planner") from None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -77,9 +98,9 @@ class PlannerConfig:
 
 def _no_unknown(d: dict, cls, where: str) -> None:
     names = {f.name for f in fields(cls)}
-    unknown = sorted(set(d) - names)
+    unknown = sorted(set(d) - names, key=str)
     if unknown:
-        raise ValueError(f"{where}: unknown setting(s) {unknown}; valid: {sorted(names)}")
+        raise ConfigError(f"unknown setting(s) {unknown}; valid: {sorted(names)}", field=where)
 
 
 def _tuples(v):
@@ -137,7 +158,16 @@ class JoinPlanner:
 
     # ------------------------------------------------------------------ phase 1 helpers
     def locate(self, obs, annotation):
-        """(p_world_target, d_world_linear, d_world_angular) of an annotation of ``obs``."""
+        """(p_world_target, d_world_linear, d_world_angular) of an annotation of ``obs``.
+
+        Raises `AnnotationError` when the annotation was made for an image of another size
+        (its pixels would point elsewhere)."""
+        size = getattr(annotation, "image_size", None)
+        if size is not None and tuple(size) != tuple(obs.image_size):
+            from joinjax.vlm.errors import AnnotationError
+
+            raise AnnotationError("image_size", f"the observation's image size {tuple(obs.image_size)} (width, height)",
+                                  tuple(size), detail="the annotation was made for another image")  # fmt: skip
         p_cam = camera.deproject_pixel(obs.depth, annotation.uv, obs.intrinsics, window=self.config.depth_window)
         p_world = np.asarray(camera.transform_points(obs.T_world_cam, np.asarray(p_cam)), dtype=np.float64)
         R = obs.T_world_cam[:3, :3]
@@ -242,12 +272,17 @@ def stretch_base_transform(pose) -> np.ndarray:
         return np.asarray(geometry.T_world_base_from_pose(np.asarray(pose, np.float64)), np.float64)
 
 
+#: depths beyond this (m) are left out of the Phase-3 cloud (a D435 sees up to about 10 m;
+#: farther values are sensor outliers that would only fill the point bucket)
+MAX_CLOUD_DEPTH = 10.0
+
+
 def cloud_world(obs) -> np.ndarray:
-    """World-frame points [P, 3] of every valid depth pixel of ``obs``."""
+    """World-frame points [P, 3] of every valid depth pixel of ``obs`` (finite, in (0, MAX_CLOUD_DEPTH] m)."""
     H, W = obs.depth.shape
     v, u = np.mgrid[0:H, 0:W]
     depth = obs.depth.astype(np.float64)
-    ok = np.isfinite(depth) & (depth > 0)
+    ok = np.isfinite(depth) & (depth > 0) & (depth <= MAX_CLOUD_DEPTH)
     uv = np.stack([u[ok], v[ok]], axis=-1).astype(np.float64)
     p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]

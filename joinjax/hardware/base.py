@@ -313,7 +313,7 @@ class SafetyLimits:
         """``value`` if within ``name``'s limits, else `SafetyError` naming joint, value and limit."""
         i = self.index(name)
         unit = self.units[i]
-        value = float(value)
+        value = _real(value, name)
         if not math.isfinite(value):
             raise SafetyError(f"refused: {name} target {value} is not a finite number", quantity=name, value=value)
         lo, hi = float(self.lower[i]), float(self.upper[i])
@@ -355,6 +355,8 @@ class SafetyLimits:
 
     def check_base_pose(self, pose: Sequence[float]) -> np.ndarray:
         """``pose`` (x, y, theta) if finite and (x, y) is inside the workspace box, else `SafetyError`."""
+        if isinstance(pose, (str, bytes)) or any(isinstance(v, (str, bytes, bool)) for v in np.asarray(pose, dtype=object).reshape(-1)):
+            raise SafetyError(f"refused: base pose must be 3 numbers (x, y, theta), got {pose!r:.120}", quantity="base", value=None)
         pose = np.asarray(pose, dtype=np.float64).reshape(-1)
         if pose.shape != (3,) or not np.all(np.isfinite(pose)):
             raise SafetyError(f"refused: base pose must be 3 finite numbers (x, y, theta), got {pose}", quantity="base", value=pose)
@@ -381,6 +383,14 @@ class SafetyLimits:
                 quantity="timeout", value=timeout, limit=self.motion_timeout,
             )
         return timeout
+
+
+def _real(value, name: str) -> float:
+    """``value`` as a float, refusing strings and booleans (``"0.5"`` is not a joint target)."""
+    if isinstance(value, (str, bytes, bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        if not (isinstance(value, np.ndarray) and value.shape == () and np.issubdtype(value.dtype, np.number)):
+            raise SafetyError(f"refused: {name} target {value!r:.60} is not a number", quantity=name, value=None)
+    return float(value)
 
 
 # --------------------------------------------------------------------------- stop on error

@@ -48,7 +48,7 @@ from joinjax.hardware.base import (
     stop_on_error,
     wrap_angle,
 )
-from joinjax.hardware.errors import PlanExecutionError
+from joinjax.hardware.errors import PlanExecutionError, RobotStateError
 
 __all__ = [
     "STAGES",
@@ -61,7 +61,13 @@ __all__ = [
     "execute_drive",
     "run_command",
     "run_commands",
+    "check_reading",
+    "READING_SLACK",
 ]
+
+#: how far (m or rad) a joint reading may sit outside its position limits before it is refused
+#: as implausible (encoders settle a little past a limit; a NaN or a metre past it is a fault)
+READING_SLACK = 0.05
 
 GRASP_FRAME = "link_grasp_center"
 STAGES = ("prepare", "drive", "reach", "approach", "grasp", "handback")
@@ -138,6 +144,40 @@ class ExecutionConfig:
             value = getattr(self, name)
             if not 0 < value <= 1:
                 raise ValueError(f"ExecutionConfig.{name} must be in (0, 1] (a fraction of the caps), got {value}")
+
+
+# --------------------------------------------------------------------------- readings
+def check_reading(q, safety: SafetyLimits, *, slack: float = READING_SLACK) -> np.ndarray:
+    """A joint reading (`STRETCH_JOINTS` order) if physically plausible, else `RobotStateError`.
+
+    Plausible: 10 real numbers, every one finite, each joint within its position limits
+    widened by ``slack`` (m or rad), and the base (x, y) inside ``safety.workspace`` widened
+    by ``slack``. Commands computed from an implausible reading would be nonsense (a NaN lift
+    turns every timeout and waypoint into NaN), so execution stops before the next command.
+    """
+    try:
+        q = np.asarray(q, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError, OverflowError):
+        raise RobotStateError(f"joint reading {q!r:.120} is not numbers; nothing more is sent") from None
+    if q.shape != (len(STRETCH_JOINTS),):
+        raise RobotStateError(f"joint reading has {q.size} values, expected the {len(STRETCH_JOINTS)} Stretch joints")
+    bad = [name for name, v in zip(STRETCH_JOINTS, q) if not math.isfinite(v)]
+    if bad:
+        raise RobotStateError(f"joint reading of {', '.join(bad)} is not finite ({q.tolist()}); nothing more is sent "
+                              "(check the sensor / driver, then home the robot)")  # fmt: skip
+    for name, v in zip(STRETCH_JOINTS, q):
+        if name not in safety.joint_names:
+            continue
+        i = safety.index(name)
+        lo, hi = float(safety.lower[i]), float(safety.upper[i])
+        if not lo - slack <= v <= hi + slack:
+            raise RobotStateError(f"joint reading {name} = {v:.4f} {safety.units[i]} is outside its range [{lo:.4f}, "
+                                  f"{hi:.4f}] (+-{slack}); nothing more is sent")  # fmt: skip
+    x0, y0, x1, y1 = safety.workspace
+    if not (x0 - slack <= q[0] <= x1 + slack and y0 - slack <= q[1] <= y1 + slack):
+        raise RobotStateError(f"base reading ({q[0]:.3f}, {q[1]:.3f}) m is outside the workspace x in [{x0}, {x1}], "
+                              f"y in [{y0}, {y1}] m; nothing more is sent")  # fmt: skip
+    return q
 
 
 # --------------------------------------------------------------------------- plan checks
@@ -291,6 +331,7 @@ def plan_commands(
     q_start = np.asarray(q_start, dtype=np.float64).reshape(-1)
     if q_start.shape != (len(STRETCH_JOINTS),):
         raise PlanExecutionError(f"q_start must hold the {len(STRETCH_JOINTS)} Stretch joints, got {q_start.shape[0]}")
+    q_start = check_reading(q_start, safety)
     q_grasp, q_view = _check_plan(plan)
     q_pre, standoff, dq = pregrasp_configuration(plan, robot, config.standoff)
     cfg = config
@@ -349,8 +390,13 @@ def run_command(command: Command, complement) -> None:
 
 
 def run_commands(commands: Sequence[Command], complement, *, dry_run: bool = True,
-                 log: Callable[[str], Any] = print) -> list[Command]:  # fmt: skip
-    """Log ``commands`` and, unless ``dry_run``, send them in order inside `stop_on_error`."""
+                 log: Callable[[str], Any] = print, safety: SafetyLimits | None = None) -> list[Command]:  # fmt: skip
+    """Log ``commands`` and, unless ``dry_run``, send them in order inside `stop_on_error`.
+
+    With ``safety``, the robot's ``joint_state()`` is read before every command and checked by
+    `check_reading`: a non-finite or out-of-range reading stops the robot and raises
+    `RobotStateError` before the next command is sent.
+    """
     commands = list(commands)
     header = "DRY RUN (nothing moves; pass dry_run=False / --execute to move)" if dry_run else "EXECUTING"
     log(f"{header}: {len(commands)} commands")
@@ -360,6 +406,8 @@ def run_commands(commands: Sequence[Command], complement, *, dry_run: bool = Tru
         return commands
     with stop_on_error(complement, log=log):
         for i, command in enumerate(commands, 1):
+            if safety is not None:
+                check_reading(complement.joint_state(), safety)
             log(f"  {i:2d}. [{command.stage}] {command.describe()}")
             run_command(command, complement)
     if any(c.name == "hand_back" for c in commands):
@@ -392,7 +440,7 @@ def execute_plan(
     commands = plan_commands(plan, complement.joint_state(), safety=safety, config=config, robot=robot)
     if stages is not None:
         commands = [c for c in commands if c.stage in stages]
-    return run_commands(commands, complement, dry_run=dry_run, log=log)
+    return run_commands(commands, complement, dry_run=dry_run, log=log, safety=safety)
 
 
 def drive_commands(
@@ -405,7 +453,9 @@ def drive_commands(
     plan Phase 3, then `execute_plan` the grasp (its drive stage is then a small correction).
     """
     q_view = np.asarray(q_view, dtype=np.float64).reshape(-1)
-    b = _Builder(np.asarray(q_start, dtype=np.float64).reshape(-1), safety, config)
+    if q_view.shape != (len(STRETCH_JOINTS),) or not np.all(np.isfinite(q_view)):
+        raise PlanExecutionError(f"q_view must be {len(STRETCH_JOINTS)} finite joint values, got {q_view}")
+    b = _Builder(check_reading(q_start, safety), safety, config)
     head = {"joint_head_pan": q_view[_I["joint_head_pan"]], "joint_head_tilt": q_view[_I["joint_head_tilt"]]}
     b.joints("point_head", head, config.speed_fraction, "prepare", "aim the head at the target (Phase-2 view)")
     b.base(base_pose_world, config.speed_fraction, "drive", "drive to the Phase-2 base pose")
@@ -418,4 +468,4 @@ def execute_drive(
 ) -> list[Command]:
     """`drive_commands` from the complement's current state, run (or, by default, only logged)."""
     commands = drive_commands(base_pose_world, q_view, complement.joint_state(), safety=safety, config=config)
-    return run_commands(commands, complement, dry_run=dry_run, log=log)
+    return run_commands(commands, complement, dry_run=dry_run, log=log, safety=safety)

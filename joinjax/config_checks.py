@@ -1,0 +1,177 @@
+"""Range checks of the planner's settings, run when a `PlannerConfig` is constructed.
+
+Each rule names its field (``planner.base_pose.spacing``) and what would be valid, and every
+failure is a `ConfigError`. What is refused (see ``docs/inputs.md``):
+
+* non-finite numbers (NaN / inf) anywhere;
+* integer fields given anything but an ``int`` (``n_headings=2.5``, ``True``, ``"12"``);
+* negative iteration counts, tolerances, damping, margins; ``n_seeds`` and the other counts
+  below 1; ``min_depth >= max_depth``; a depth window that is not odd;
+* a Phase-2 grid of more than `MAX_GRID_CANDIDATES` candidates (``spacing`` too small for the
+  ``extent``), a Phase-3 candidate set of more than `MAX_GRASP_CANDIDATES`;
+* weights that are negative, non-finite or all zero.
+
+Weights that do not sum to 1 are NORMALISED (w / sum w) with a logged note: S is a weighted
+sum whose argmax does not depend on the scale, and the paper's weights are on the simplex, so
+the normalised weights give the same base pose and scores on the paper's scale.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import fields
+from typing import Any
+
+from joinjax.errors import JoinError
+
+__all__ = ["ConfigError", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict"]
+
+log = logging.getLogger(__name__)
+
+#: most Phase-2 candidates (n_xy^2 x n_headings) one solve may evaluate; the default grid has 5,292
+MAX_GRID_CANDIDATES = 1_000_000
+#: most Phase-3 candidates (n_directions x n_rolls)
+MAX_GRASP_CANDIDATES = 65_536
+
+
+class ConfigError(JoinError, ValueError):
+    """A planner setting out of its range; ``field`` is its dotted path."""
+
+    def __init__(self, message: str, *, field: str):
+        self.field = field
+        super().__init__(f"{field}: {message}")
+
+    def __reduce__(self):
+        return (_rebuild, (self.args[0], self.field))
+
+
+def _rebuild(message: str, field: str) -> ConfigError:
+    err = ConfigError.__new__(ConfigError)
+    err.field = field
+    ValueError.__init__(err, message)
+    return err
+
+
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _real(where: str, value: Any, *, lo: float | None = None, hi: float | None = None,
+          lo_open: bool = False) -> float:  # fmt: skip
+    if not _is_real(value):
+        raise ConfigError(f"expected a number, got {value!r:.60}", field=where)
+    if not math.isfinite(value):
+        raise ConfigError(f"must be finite, got {value}", field=where)
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise ConfigError(f"must be {'>' if lo_open else '>='} {lo:g}, got {value}", field=where)
+    if hi is not None and value > hi:
+        raise ConfigError(f"must be <= {hi:g}, got {value}", field=where)
+    return float(value)
+
+
+def _int(where: str, value: Any, *, lo: int) -> int:
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise ConfigError(f"expected an integer, got {value!r:.60} ({type(value).__name__})", field=where)
+    if value < lo:
+        raise ConfigError(f"must be >= {lo}, got {value}", field=where)
+    return value
+
+
+# field -> rule; ("real", lo, lo_open) / ("int", lo)
+_BASE_RULES = {
+    "extent": ("real", 0.0, True), "spacing": ("real", 0.0, True), "n_headings": ("int", 1),
+    "delta_star": ("real", 0.0, False), "sigma_d": ("real", 0.0, True), "reach_tol": ("real", 0.0, True),
+    "ik_iterations": ("int", 0), "ik_damping_floor": ("real", 0.0, False), "head_iterations": ("int", 0),
+    "margin": ("real", 0.0, False), "image_margin": ("real", 0.0, False), "min_depth": ("real", 0.0, False),
+    "max_depth": ("real", 0.0, True), "refine_top_k": ("int", 1), "refine_steps": ("int", 0),
+    "refine_lr": ("real", 0.0, True),
+}  # fmt: skip
+_GRASP_RULES = {
+    "n_directions": ("int", 1), "n_rolls": ("int", 1), "roll_range": ("real", 0.0, True), "n_seeds": ("int", 1),
+    "point_bucket": ("int", 1), "open_width": ("real", 0.0, True), "collision_margin": ("real", 0.0, False),
+    "max_colliding_points": ("int", 0), "ik_iterations": ("int", 0), "ik_damping": ("real", 0.0, False),
+    "rot_weight": ("real", 0.0, False), "pos_tol": ("real", 0.0, True), "rot_tol": ("real", 0.0, True),
+    "runway_t": ("real", 0.0, True), "runway_damping": ("real", 0.0, False),
+}  # fmt: skip
+_TOP_RULES = {
+    "n_boxes": ("int", 0), "n_capsules": ("int", 0), "n_body_boxes": ("int", 0), "n_body_capsules": ("int", 0),
+    "depth_window": ("int", 1), "tool_offset": ("real", 0.0, False),
+}  # fmt: skip
+
+
+def _apply(obj: Any, rules: dict, where: str) -> None:
+    values = dict(obj) if isinstance(obj, dict) else {f.name: getattr(obj, f.name) for f in fields(obj)}
+    for name, rule in rules.items():
+        if name not in values:  # not given, or a field another version of the config does not have
+            continue
+        value = values[name]
+        if rule[0] == "int":
+            _int(f"{where}.{name}", value, lo=rule[1])
+        else:
+            _real(f"{where}.{name}", value, lo=rule[1], lo_open=rule[2])
+
+
+def _weights(where: str, weights: Any) -> tuple[float, float, float]:
+    if not isinstance(weights, (tuple, list)) or len(weights) != 3:
+        raise ConfigError(f"expected three weights (w_d, w_oee, w_obase), got {weights!r:.80}", field=where)
+    w = tuple(_real(f"{where}[{i}]", v, lo=0.0) for i, v in enumerate(weights))
+    total = sum(w)
+    if total <= 0.0:
+        raise ConfigError("all three weights are zero: S would be 0 for every candidate; give at least one > 0",
+                          field=where)  # fmt: skip
+    if abs(total - 1.0) > 1e-9:
+        normalised = tuple(v / total for v in w)
+        log.info("%s = %s sum to %g, not 1: normalised to %s", where, w, total, tuple(round(v, 6) for v in normalised))
+        return normalised
+    return w
+
+
+def check_planner_dict(top: dict, base: dict, grasp: dict, where: str = "planner") -> None:
+    """The per-field rules on plain dictionaries (before the config classes are built, whose
+    own checks raise plain ``ValueError`` / ``TypeError``)."""
+    _apply(top, _TOP_RULES, where)
+    _apply(base, _BASE_RULES, f"{where}.base_pose")
+    _apply(grasp, _GRASP_RULES, f"{where}.grasp")
+    if "weights" in base:
+        _weights(f"{where}.base_pose.weights", base["weights"])
+
+
+def check_planner_config(config: Any, where: str = "planner") -> tuple[float, float, float]:
+    """Check every range of a `PlannerConfig`; returns its weights, normalised to sum 1.
+
+    Raises:
+        ConfigError: naming the first field out of range.
+    """
+    _apply(config, _TOP_RULES, where)
+    if config.depth_window % 2 == 0:
+        raise ConfigError(f"must be odd (a window centred on the pixel), got {config.depth_window}",
+                          field=f"{where}.depth_window")  # fmt: skip
+    b, g = config.base_pose, config.grasp
+    _apply(b, _BASE_RULES, f"{where}.base_pose")
+    if b.min_depth >= b.max_depth:
+        raise ConfigError(f"min_depth ({b.min_depth}) must be below max_depth ({b.max_depth})",
+                          field=f"{where}.base_pose.min_depth")  # fmt: skip
+    n_xy = 2 * b.extent / b.spacing + 1
+    n = n_xy * n_xy * b.n_headings
+    if not math.isfinite(n) or n > MAX_GRID_CANDIDATES:
+        raise ConfigError(
+            f"spacing {b.spacing} m over extent {b.extent} m with {b.n_headings} headings gives ~{n:.3g} Phase-2 "
+            f"candidates, more than the budget of {MAX_GRID_CANDIDATES:,}; use a larger spacing",
+            field=f"{where}.base_pose.spacing",
+        )
+    cam = b.camera
+    if not (isinstance(cam, (tuple, list)) and len(cam) == 6):
+        raise ConfigError("expected (fx, fy, cx, cy, width, height)", field=f"{where}.base_pose.camera")
+    for i, name in enumerate(("fx", "fy", "cx", "cy")):
+        _real(f"{where}.base_pose.camera[{i}] ({name})", cam[i], lo=0.0, lo_open=name in ("fx", "fy"))
+    for i, name in ((4, "width"), (5, "height")):
+        _int(f"{where}.base_pose.camera[{i}] ({name})", cam[i], lo=1)
+    _apply(g, _GRASP_RULES, f"{where}.grasp")
+    if g.n_directions * g.n_rolls > MAX_GRASP_CANDIDATES:
+        raise ConfigError(f"n_directions x n_rolls = {g.n_directions * g.n_rolls} is more than the budget of "
+                          f"{MAX_GRASP_CANDIDATES:,} Phase-3 candidates", field=f"{where}.grasp.n_directions")  # fmt: skip
+    for i, limits in enumerate(g.virtual_limits):
+        for j, v in enumerate(limits):
+            _real(f"{where}.grasp.virtual_limits[{i}][{j}]", v)
+    return _weights(f"{where}.base_pose.weights", b.weights)
