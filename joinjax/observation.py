@@ -21,6 +21,7 @@ import numpy as np
 
 from joinjax.camera import Intrinsics, check_depth_image, check_rigid
 from joinjax.errors import ShapeError
+from joinjax.untrusted import InputError
 
 __all__ = ["Observation"]
 
@@ -44,7 +45,7 @@ class Observation:
             if a.shape != shape:
                 raise ShapeError(f"Observation.{name} must have shape {shape}, got {a.shape}")
             if not np.all(np.isfinite(a)):
-                raise ValueError(f"Observation.{name} has non-finite values")
+                raise InputError(f"Observation.{name} has non-finite values", field=name)
             object.__setattr__(self, name, a)
 
         as_float("q_anchor", (7,))
@@ -68,7 +69,7 @@ class Observation:
         object.__setattr__(self, "rgb", rgb)
         object.__setattr__(self, "depth", depth)
         if not isinstance(self.task, str) or not self.task.strip():
-            raise ValueError("Observation.task must be a non-empty string")
+            raise InputError("Observation.task must be a non-empty string", field="task")
 
     @property
     def image_size(self) -> tuple[int, int]:

@@ -281,8 +281,9 @@ def load_json(text: str | bytes, *, source: str | None = None, max_depth: int = 
     except RecursionError:
         raise InputError(f"nested deeper than {max_depth} levels", source=source) from None
     except json.JSONDecodeError as err:
-        hint = " (the file ends early: truncated?)" if err.pos >= len(text.rstrip()) else ""
-        raise InputError(f"not valid JSON: {err.msg} at line {err.lineno} column {err.colno}{hint}",
+        ends_early = err.pos >= len(text.rstrip()) or err.msg.startswith("Unterminated string")
+        hint = "; the text ends early: truncated?" if ends_early and text.strip() else ""
+        raise InputError(f"not valid JSON: {err.msg} (line {err.lineno}, column {err.colno}){hint}",
                          source=source) from None  # fmt: skip
     except ValueError as err:  # NaN tokens, integers with too many digits
         raise InputError(f"not valid JSON: {cut(str(err), 200)}", source=source) from None

@@ -1,0 +1,755 @@
+"""Hostile and careless inputs at every public boundary (issue 12), one test group per class.
+
+Each class is parametrised over several inputs; each input is something a user or an attacker
+could hand the project. A test passes only when the boundary refuses it with a typed
+`JoinError` naming the field or the file (or, for the accepted ones, returns what an
+independent computation says). Class 6 (one-line CLI errors) is the CLI's, tested there.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import json
+import logging
+import math
+import os
+import signal
+import traceback
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from joinjax import camera, untrusted
+from joinjax.config_checks import MAX_GRID_CANDIDATES, ConfigError
+from joinjax.errors import JoinError
+from joinjax.evaluation import results
+from joinjax.evaluation.results import ResultsError, RowStore, collect, load_table
+from joinjax.plan import Plan, PlanFileError
+from joinjax.planner import PlannerConfig
+from joinjax.scene.errors import SceneError
+from joinjax.scene.schema import load_scene, scenes_dir
+from joinjax.vlm.errors import AnnotationError, ReplayError, VLMRequestError
+from joinjax.vlm.parse import parse_reply
+
+SCENE_TEXT = (scenes_dir() / "box_lift.yaml").read_text()
+IMAGE = (640, 360)
+GOOD_REPLY = {"mode": "same_object", "point": [500, 250], "label": "the left wall", "motion_type": "linear",
+              "d_cam_linear": [0.0, -1.0, 0.0], "d_cam_angular": None}  # fmt: skip
+
+
+@contextlib.contextmanager
+def watchdog(seconds: int = 60):
+    """Fail (instead of hanging the suite) if the body does not return: a hang guard, not a timing."""
+
+    def boom(signum, frame):
+        raise AssertionError(f"did not return within {seconds} s: the input is not bounded")
+
+    old = signal.signal(signal.SIGALRM, boom)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def write(tmp_path: Path, name: str, data: str | bytes) -> Path:
+    path = tmp_path / name
+    path.write_bytes(data if isinstance(data, bytes) else data.encode())
+    return path
+
+
+def plan_dict() -> dict:
+    T = np.eye(4)
+    T[:3, 3] = [1.0, 0.2, 0.8]
+    return {
+        "task": "lift", "mode": "same_object", "motion_type": "linear", "target_description": "left side",
+        "p_world_target": [1.0, 0.2, 0.8], "p_world_target_refined": [1.0, 0.2, 0.8], "d_world_linear": [0, 0, 1.0],
+        "d_world_angular": None, "base_pose_world": [0.5, 0.0, 0.1], "q_view": [0.0] * 10, "T_world_grasp": T.tolist(),
+        "T_base_grasp": T.tolist(), "q_grasp": [0.1] * 10, "approach_world": [1.0, 0, 0], "scores": {"S": 0.5},
+        "counts": {"phase2": {"reach": 3}}, "timings": {"total": 0.1}, "joint_names": [f"j{i}" for i in range(10)],
+    }  # fmt: skip
+
+
+def billion_laughs(levels: int = 9) -> str:
+    text = 'a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n'
+    for i in range(1, levels + 1):
+        text += f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]\n"
+    return text + f"name: *a{levels}\n"
+
+
+# ================================================================ 1. hang / resource exhaustion
+HUGE = [
+    ("billion_laughs.yaml", billion_laughs(), "expands to more than"),
+    ("deep_list.yaml", "name: " + "[" * 5000 + "]" * 5000 + "\n", "nested deeper"),
+    ("deep_map.yaml", "".join("  " * i + f"k{i}:\n" for i in range(200)) + "  " * 200 + "v: 1\n", "nested deeper"),
+    ("recursive.yaml", "name: &x [*x]\n", "recursive"),
+    ("big.yaml", "name: x\n" + "# pad\n" * 300_000, "limit"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name,text,why", HUGE, ids=[h[0] for h in HUGE])
+def test_scene_files_that_expand_nest_or_grow_without_bound_are_refused(tmp_path, name, text, why):
+    path = write(tmp_path, name, text)
+    with watchdog(), pytest.raises(SceneError, match=why) as info:
+        load_scene(path)
+    assert str(path) in str(info.value)
+    assert len(str(info.value)) < 1000  # the message never renders the expanded input
+
+
+@pytest.mark.parametrize("text", ["[" * 100_000, '{"a":' * 100_000 + "1" + "}" * 100_000, "x" * 200_000,
+                                  "{" * 3000 + " prose " * 10_000])  # fmt: skip
+def test_replies_that_nest_deeply_or_are_huge_give_annotation_errors(text):
+    with watchdog(), pytest.raises(AnnotationError) as info:
+        parse_reply(text, image_size=IMAGE)
+    assert info.value.field == "reply" and len(str(info.value)) < 1000
+
+
+def test_a_scene_dict_with_shared_references_is_bounded_too():
+    leaf = ["x"] * 9
+    for _ in range(9):
+        leaf = [leaf] * 9  # 9**10 values when expanded, a few hundred objects in memory
+    with watchdog(), pytest.raises(SceneError, match="more than"):
+        load_scene({"name": leaf})
+
+
+def test_bounded_repr_of_an_expanded_structure_is_short_and_immediate():
+    leaf = ["x"] * 9
+    for _ in range(30):
+        leaf = [leaf] * 9
+    with watchdog():
+        text = untrusted.short_repr(leaf, 80)
+    assert len(text) <= 80 and text.startswith("[[")
+
+
+# ================================================================ 2. untyped errors escaping
+def _scene_with(old: str, new: str) -> str:
+    assert old in SCENE_TEXT
+    return SCENE_TEXT.replace(old, new, 1)
+
+
+UNREADABLE_SCENES = [
+    ("binary.yaml", b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe", "not UTF-8"),
+    ("latin1.yaml", SCENE_TEXT.replace("box_lift", "bo\xeete").encode("latin-1"), "not UTF-8"),
+    ("overflow_int.yaml", _scene_with("height: 0.75", "height: 1" + "0" * 400), "height"),
+    ("overflow_float.yaml", _scene_with("height: 0.75", "height: 1.0e400"), "height"),
+    ("not_a_mapping.yaml", "- just\n- a list\n", "mapping"),
+    ("python_tag.yaml", "name: !!python/object/apply:os.system ['echo pwned']\n", "not valid YAML"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name,data,why", UNREADABLE_SCENES, ids=[u[0] for u in UNREADABLE_SCENES])
+def test_unreadable_scene_files_raise_scene_errors_naming_the_file(tmp_path, name, data, why):
+    path = write(tmp_path, name, data)
+    with pytest.raises(SceneError, match=why) as info:
+        load_scene(path)
+    assert str(path) in str(info.value)
+
+
+BROKEN_PLANS = [
+    ("truncated", json.dumps(plan_dict())[:-40], "truncated"),
+    ("empty", "", "not valid JSON"),
+    ("binary", "\udcff", "not UTF-8"),
+    ("a list", "[1, 2, 3]", "JSON object"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("what,text,why", BROKEN_PLANS, ids=[b[0] for b in BROKEN_PLANS])
+def test_broken_plan_files_raise_plan_file_errors_naming_the_file(tmp_path, what, text, why):
+    path = tmp_path / "plan.json"
+    path.write_bytes(text.encode("utf-8", "surrogateescape"))
+    with pytest.raises(PlanFileError, match=why) as info:
+        Plan.load(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("content", ['{"key": "abc", "seed"', "\x00\x01\x02", "[]", "NaN"])
+def test_a_corrupt_row_read_or_collected_raises_a_results_error_naming_the_file(tmp_path, content):
+    store = RowStore(tmp_path)
+    store.rows_dir.mkdir(parents=True)
+    store.path("abc").write_text(content)
+    for call in (lambda: store.read("abc") if content != "[]" else store.rows(), lambda: collect(tmp_path, progress=False)):
+        with pytest.raises(ResultsError) as info:
+            call()
+        assert "abc.json" in str(info.value)
+
+
+@pytest.mark.parametrize("name,content", [("trials.parquet", b"PAR1 this is not parquet"),
+                                          ("trials.parquet", b""), ("trials.csv", b"a,b\n1,2,3\n4\n")])  # fmt: skip
+def test_a_corrupt_results_table_raises_a_results_error_naming_the_file(tmp_path, name, content):
+    path = write(tmp_path, name, content)
+    with pytest.raises(ResultsError) as info:
+        load_table(path)
+    assert name in str(info.value)
+
+
+class _Raises:
+    def __init__(self, exc):
+        self.exc = exc
+
+    def __call__(self, model, contents, config):
+        raise self.exc
+
+
+@pytest.mark.parametrize("exc", [json.JSONDecodeError("Expecting value", "<html>oops</html>", 0),
+                                 ValueError("response has no candidates"), KeyError("candidates"),
+                                 UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte")])  # fmt: skip
+def test_a_200_whose_body_cannot_be_read_is_a_vlm_request_error(exc):
+    from joinjax.vlm.gemini import GeminiAnnotator
+
+    annotator = GeminiAnnotator(transport=_Raises(exc), sleep=lambda s: None)
+    with pytest.raises(VLMRequestError, match="could not be read") as info:
+        annotator.annotate(np.zeros((36, 64, 3), np.uint8), "lift the box")
+    assert info.value.attempts == 1  # not retried
+
+
+# ================================================================ 3. silent acceptance of nonsense
+NONSENSE_SCENES = [
+    ("nan position", "center: [0.0, 0.0]", "center: [.nan, 0.0]", "table.center"),
+    ("inf pose", "pose: {xy: [0.0, -0.72], yaw_deg: 90}", "pose: {xy: [0.0, -0.72], yaw_deg: .inf}", "wheelchair.pose"),
+    ("nan size", "top_size: [1.2, 0.8]", "top_size: [.nan, 0.8]", "table.top_size"),
+    ("duplicate key", "  height: 0.75\n", "  height: 0.75\n  height: 0.5\n", "duplicate key 'height'"),
+    ("wheelchair outside the room", "xy: [0.0, -0.72]", "xy: [0.0, -40.0]", "wheelchair.pose.xy"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("what,old,new,field", NONSENSE_SCENES, ids=[n[0] for n in NONSENSE_SCENES])
+def test_scenes_with_non_finite_numbers_duplicate_keys_or_impossible_layouts_are_refused(tmp_path, what, old, new, field):
+    path = write(tmp_path, "scene.yaml", _scene_with(old, new))
+    with pytest.raises(SceneError, match=field.replace("[", r"\[")):
+        load_scene(path)
+
+
+def test_a_summon_pose_outside_the_room_is_refused():
+    scene = load_scene("box_lift").model_dump(mode="json")
+    hx = scene["room"]["floor_size"][0] / 2
+    scene["summon"]["base"]["xy"] = [hx + 0.5, 0.0]
+    with pytest.raises(SceneError, match=r"summon\.base\.xy.*outside the room"):
+        load_scene(scene)
+    scene["summon"]["base"]["xy"] = [hx - 0.5, 0.0]  # just inside: accepted
+    assert load_scene(scene).summon.base.xy == (hx - 0.5, 0.0)
+
+
+BAD_PLANNER = [
+    ({"base_pose": {"weights": [float("nan"), 0.5, 0.5]}}, "base_pose.weights[0]"),
+    ({"base_pose": {"weights": [0.0, 0.0, 0.0]}}, "base_pose.weights"),
+    ({"base_pose": {"weights": [0.5, float("inf"), 0.5]}}, "base_pose.weights[1]"),
+    ({"base_pose": {"n_headings": 2.5}}, "base_pose.n_headings"),
+    ({"base_pose": {"n_headings": True}}, "base_pose.n_headings"),
+    ({"grasp": {"n_directions": "64"}}, "grasp.n_directions"),
+    ({"base_pose": {"spacing": 1e-4}}, "base_pose.spacing"),
+    ({"base_pose": {"reach_tol": float("nan")}}, "base_pose.reach_tol"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("settings,field", BAD_PLANNER, ids=[b[1] + str(i) for i, b in enumerate(BAD_PLANNER)])
+def test_nonsense_planner_settings_are_refused_naming_the_field(settings, field):
+    with pytest.raises(ConfigError, match=field.replace("[", r"\[")) as info:
+        PlannerConfig.from_dict(settings)
+    assert info.value.field.endswith(field.split("[")[0].split(".")[-1]) or "[" in field
+
+
+def test_the_grid_budget_is_the_documented_one():
+    # spacing s over extent e with h headings: (2e/s + 1)^2 h candidates
+    e, h = 1.0, 12
+    s_ok = 2 * e / (math.sqrt(MAX_GRID_CANDIDATES / h) - 1) * 1.01
+    assert PlannerConfig.from_dict({"base_pose": {"spacing": s_ok, "extent": e, "n_headings": h}})
+    with pytest.raises(ConfigError, match="budget"):
+        PlannerConfig.from_dict({"base_pose": {"spacing": s_ok / 1.1, "extent": e, "n_headings": h}})
+
+
+@pytest.mark.parametrize("weights", [(1.0, 1.0, 0.0), (3.0, 1.0, 1.0), (0.0, 0.35, 0.35)])
+def test_weights_that_do_not_sum_to_one_are_normalised_with_a_note(weights, caplog):
+    with caplog.at_level(logging.INFO, logger="joinjax.config_checks"):
+        config = PlannerConfig.from_dict({"base_pose": {"weights": list(weights)}})
+    total = sum(weights)
+    np.testing.assert_allclose(config.base_pose.weights, [w / total for w in weights], rtol=1e-12)
+    assert "normalised" in caplog.text
+
+
+@pytest.mark.parametrize("point,why", [([0.5, 0.25], "normalised to 0..1"), ([0.1, 0.9], "normalised to 0..1"),
+                                       ([1200, 300], "out of range"), (["500", "250"], "point")])  # fmt: skip
+def test_target_points_in_another_convention_are_detected(point, why):
+    with pytest.raises(AnnotationError, match=why):
+        parse_reply(json.dumps({**GOOD_REPLY, "point": point}), image_size=IMAGE)
+
+
+def test_a_point_given_by_name_is_read_by_its_keys_not_its_order():
+    by_list = parse_reply(json.dumps(GOOD_REPLY), image_size=IMAGE)
+    by_name = parse_reply(json.dumps({**GOOD_REPLY, "point": {"x": 250, "y": 500}}), image_size=IMAGE)
+    assert by_name.target_pixel == by_list.target_pixel
+    # [y, x] on 0..1000 -> u = x / 1000 * W - 0.5, v = y / 1000 * H - 0.5 (pixel centres), independently
+    assert by_list.target_pixel == pytest.approx((250 / 1000 * 640 - 0.5, 500 / 1000 * 360 - 0.5), abs=0.51)
+
+
+@pytest.mark.parametrize("value", ["0.5", b"0.5", True, None, [0.5]])
+def test_robot_command_targets_that_are_not_numbers_are_refused(stretch_safety, value):
+    from joinjax.hardware.errors import SafetyError
+
+    with pytest.raises(SafetyError, match="joint_lift"):
+        stretch_safety.check_joint("joint_lift", value)
+
+
+@pytest.mark.parametrize("pose", [("1", 0, 0), "abc", (True, 0.0, 0.0)])
+def test_base_poses_that_are_not_numbers_are_refused(stretch_safety, pose):
+    from joinjax.hardware.errors import SafetyError
+
+    with pytest.raises(SafetyError, match="base pose"):
+        stretch_safety.check_base_pose(pose)
+
+
+# ================================================================ 4. secrets
+FAKE_KEY = "AIzaSyD" + "k3yV4lu3-th4t_must_n3v3r_l3ak0"  # 39 characters, the Google key shape
+
+
+def _api_error(message: str, code: int = 403):
+    from google.genai import errors as genai_errors
+
+    status = {400: "INVALID_ARGUMENT", 403: "PERMISSION_DENIED", 503: "UNAVAILABLE"}[code]
+    return genai_errors.APIError(code, {"error": {"code": code, "message": message, "status": status}})
+
+
+ECHOES = [
+    ("env key echoed", lambda k: f"API key {k} not valid. Please pass a valid API key.", 403, True),
+    ("key= in a url", lambda k: f"GET https://x.googleapis.com/v1?key={k}&alt=json failed", 400, True),
+    ("google key shape, not from env", lambda k: "invalid key AIzaSyB" + "x" * 32, 403, False),
+    ("echo on a retried 503", lambda k: f"backend for {k} unavailable", 503, True),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("what,message,code,from_env", ECHOES, ids=[e[0] for e in ECHOES])
+def test_an_api_key_echoed_by_the_server_never_reaches_a_message_traceback_or_log(
+        monkeypatch, caplog, what, message, code, from_env):  # fmt: skip
+    from joinjax.vlm.gemini import GeminiAnnotator, GeminiConfig
+
+    if from_env:
+        monkeypatch.setenv("GEMINI_API_KEY", FAKE_KEY)
+    err = _api_error(message(FAKE_KEY), code)
+    secret = FAKE_KEY if from_env else "AIzaSyB" + "x" * 32
+    annotator = GeminiAnnotator(GeminiConfig(max_retries=1), transport=_Raises(err), sleep=lambda s: None)
+    with caplog.at_level(logging.DEBUG), pytest.raises(VLMRequestError) as info:
+        annotator.annotate(np.zeros((36, 64, 3), np.uint8), "lift the box")
+    rendered = "".join(traceback.format_exception(info.value))  # the whole chain, as a traceback prints it
+    assert secret not in rendered and secret not in repr(info.value) and secret not in caplog.text
+    assert "[REDACTED]" in rendered
+
+
+def test_a_reply_that_holds_the_key_is_saved_redacted(monkeypatch, tmp_path):
+    from joinjax.vlm.gemini import GeminiAnnotator, GeminiConfig
+
+    monkeypatch.setenv("GOOGLE_API_KEY", FAKE_KEY)
+    reply = json.dumps({**GOOD_REPLY, "label": f"the left wall (key {FAKE_KEY})"})
+    annotator = GeminiAnnotator(GeminiConfig(record_dir=str(tmp_path)),
+                                transport=lambda m, c, k: SimpleNamespace(text=reply), sleep=lambda s: None)  # fmt: skip
+    annotation = annotator.annotate(np.zeros((36, 64, 3), np.uint8), "lift the box")
+    saved = [p.read_text() for p in tmp_path.glob("*.json")]
+    assert len(saved) == 1 and FAKE_KEY not in saved[0] and "[REDACTED]" in saved[0]
+    assert FAKE_KEY not in annotation.target_description
+
+
+# ================================================================ 5. data integrity
+def test_a_nan_score_is_written_as_null_and_read_back_as_nan(tmp_path):
+    plan = Plan.from_dict(plan_dict())
+    plan = Plan(**{**plan.__dict__, "scores": {"S": float("nan"), "w_task": float("inf"), "S_d": 0.25}})
+    path = plan.save(tmp_path / "plan.json")
+    strict = json.loads(path.read_text(), parse_constant=lambda c: pytest.fail(f"{c} written"))
+    assert strict["scores"] == {"S": None, "w_task": None, "S_d": 0.25}
+    back = Plan.load(path)
+    assert math.isnan(back.scores["S"]) and back.scores["S_d"] == 0.25
+
+
+@pytest.mark.parametrize("row", [{"score": {"nested": float("nan")}}, {"xs": [1.0, float("-inf")]},
+                                 {"a": np.float32("nan")}])  # fmt: skip
+def test_rows_never_hold_a_bare_nan_token(tmp_path, row):
+    path = RowStore(tmp_path).write("k1", row)
+    json.loads(path.read_text(), parse_constant=lambda c: pytest.fail(f"{c} written"))
+
+
+def _row(key: str) -> dict:
+    return {c: "x" for c in results.REQUIRED_COLUMNS} | {"key": key, "sweep": "s", "seed": 0, "success": True}
+
+
+@pytest.mark.parametrize("corruption", ["truncated", "empty", "not an object", "another key", "missing columns", "binary"])
+def test_a_corrupt_row_is_not_finished_and_is_moved_aside_on_resume(tmp_path, corruption):
+    store = RowStore(tmp_path)
+    store.write("k1", _row("k1"))
+    assert store.has("k1")
+    text = store.path("k1").read_text()
+    broken = {"truncated": text[: len(text) // 2], "empty": "", "not an object": "[1]",
+              "another key": json.dumps(_row("k2")), "missing columns": json.dumps({"key": "k1"}),
+              "binary": "\x00\xff"}[corruption]  # fmt: skip
+    store.path("k1").write_bytes(broken.encode("utf-8", "surrogateescape"))
+    assert not store.has("k1")  # the trial is redone
+    assert not store.path("k1").exists() and store.path("k1").with_name("k1.json.corrupt").exists()
+
+
+def test_rows_made_by_other_code_are_not_reused():
+    settings = {"scene": "box_lift", "method": {"name": "join"}}
+    assert results.trial_key(settings, 0, code="rev-a") != results.trial_key(settings, 0, code="rev-b")
+    assert results.trial_key(settings, 0) == results.trial_key(settings, 0, code=results.code_revision())
+
+
+@pytest.mark.parametrize("breaker", ["unserialisable score", "folder is a file"])
+def test_plan_save_leaves_no_temporary_file_on_failure(tmp_path, breaker):
+    plan = Plan.from_dict(plan_dict())
+    if breaker == "unserialisable score":
+        plan = Plan(**{**plan.__dict__, "scores": {"S": object()}})
+        target = tmp_path / "plan.json"
+    else:
+        (tmp_path / "run").write_text("a file, not a folder")
+        target = tmp_path / "run" / "plan.json"
+    with pytest.raises((PlanFileError, TypeError)):
+        plan.save(target)
+    assert not [p for p in tmp_path.rglob("*") if ".tmp" in p.name] and not (tmp_path / "plan.json").exists()
+
+
+# ================================================================ 7. physical plausibility
+class Recorder:
+    """A ComplementRobot that records motion calls and serves scripted joint readings."""
+
+    def __init__(self, readings):
+        self.readings = list(readings)
+        self.calls: list[str] = []
+        self.stopped = False
+
+    def joint_state(self):
+        return np.array(self.readings.pop(0) if len(self.readings) > 1 else self.readings[0], float)
+
+    def move_base_to(self, *a, **k):
+        self.calls.append("move_base")
+
+    def move_arm(self, *a, **k):
+        self.calls.append("move_arm")
+
+    def point_head(self, *a, **k):
+        self.calls.append("point_head")
+
+    def open_gripper(self, **k):
+        self.calls.append("open_gripper")
+
+    def close_gripper(self, **k):
+        self.calls.append("close_gripper")
+
+    def hand_back(self):
+        self.calls.append("hand_back")
+
+    def stop(self):
+        self.stopped = True
+
+
+@pytest.fixture(scope="module")
+def stretch():
+    from joinjax.robots import load_robot
+
+    return load_robot("stretch3")
+
+
+@pytest.fixture(scope="module")
+def stretch_safety(stretch):
+    from joinjax.hardware import SafetyLimits
+
+    return SafetyLimits.from_robot(stretch)
+
+
+def _bad(q, index, value):
+    q = np.array(q, float)
+    q[index] = value
+    return q
+
+
+@pytest.mark.parametrize("index,value", [(3, np.nan), (4, np.inf), (3, 7.5), (0, 50.0), (9, -np.inf)],
+                         ids=["nan lift", "inf arm", "lift 7.5 m", "base 50 m away", "-inf tilt"])  # fmt: skip
+def test_an_implausible_reading_at_the_start_sends_nothing(stretch, stretch_safety, index, value):
+    from joinjax.hardware import execute_plan
+    from joinjax.hardware.errors import RobotStateError
+
+    from hardware.plans import Q_START, make_plan
+
+    robot = Recorder([_bad(Q_START, index, value)])
+    with pytest.raises(RobotStateError, match="reading"):
+        execute_plan(make_plan(stretch), robot, safety=stretch_safety, dry_run=False, log=lambda s: None)
+    assert robot.calls == []
+
+
+@pytest.mark.parametrize("after", [1, 3, 6])
+def test_a_reading_that_turns_non_finite_mid_execution_stops_before_the_next_command(stretch, stretch_safety, after):
+    from joinjax.hardware import execute_plan
+    from joinjax.hardware.errors import RobotStateError
+
+    from hardware.plans import Q_START, make_plan
+
+    # reading 0 builds the commands; readings 1..after precede the first `after` commands
+    robot = Recorder([Q_START] * (after + 1) + [_bad(Q_START, 3, np.nan)])
+    with pytest.raises(RobotStateError, match="joint_lift"):
+        execute_plan(make_plan(stretch), robot, safety=stretch_safety, dry_run=False, log=lambda s: None)
+    assert len(robot.calls) == after and robot.stopped
+
+
+def _rigid(seed=0):
+    T = np.eye(4)
+    T[:3, :3] = Rotation.random(random_state=seed).as_matrix()
+    T[:3, 3] = [0.3, -1.2, 1.1]
+    return T
+
+
+NOT_RIGID = {
+    "scaled": lambda T: T @ np.diag([1.05, 1.05, 1.05, 1.0]),
+    "reflected": lambda T: T @ np.diag([1.0, -1.0, 1.0, 1.0]),
+    "sheared": lambda T: T @ np.array([[1, 0.2, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]),
+    "bad bottom row": lambda T: T + np.array([[0, 0, 0, 0]] * 3 + [[0, 0.1, 0, 0]]),
+    "nan": lambda T: T * np.where(np.eye(4) == 1, np.nan, 1.0),
+}
+
+
+@pytest.mark.parametrize("kind", NOT_RIGID)
+def test_camera_and_base_transforms_that_are_not_rigid_are_refused(kind):
+    T = NOT_RIGID[kind](_rigid())
+    for call in (lambda: camera.transform_points(T, [0.1, 0.2, 0.3]), lambda: camera.invert_transform(T),
+                 lambda: camera.check_rigid(T, "T_world_cam"), lambda: _observation(T_world_cam=T),
+                 lambda: _observation(T_world_anchor_base=T)):  # fmt: skip
+        with pytest.raises(JoinError):
+            call()
+    # a rigid one passes and inverts exactly: T^-1 T = I (an independent inverse: numpy's)
+    np.testing.assert_allclose(camera.invert_transform(_rigid(1)), np.linalg.inv(_rigid(1)), atol=1e-12)
+
+
+def _observation(**changes):
+    from joinjax.observation import Observation
+
+    K = camera.Intrinsics(100.0, 100.0, 31.5, 17.5, 64, 36)
+    fields = dict(q_anchor=np.zeros(7), T_world_anchor_base=np.eye(4), q_complement=np.zeros(10),
+                  rgb=np.zeros((36, 64, 3), np.uint8), depth=np.full((36, 64), 1.5, np.float32), intrinsics=K,
+                  T_world_cam=_rigid(), task="lift")  # fmt: skip
+    return Observation(**{**fields, **changes})
+
+
+@pytest.mark.parametrize("depth", [np.full((36, 64), 1500, np.uint16), np.full((36, 64), 1500.0, np.float32),
+                                   np.full((36, 64), 2, np.int32)], ids=["uint16 mm", "float mm", "int32"])  # fmt: skip
+def test_depth_in_millimetres_is_refused_not_read_as_metres(depth):
+    with pytest.raises(camera.CameraError, match="millimetres|float metres"):
+        _observation(depth=depth)
+
+
+def test_robust_depth_reads_uint16_millimetres_only_with_a_scale():
+    depth = np.full((9, 9), 1234, np.uint16)
+    with pytest.raises(camera.CameraError, match="depth_scale=0.001"):
+        camera.robust_depth(depth, (4, 4))
+    assert camera.robust_depth(depth, (4, 4), depth_scale=0.001) == pytest.approx(1.234)
+
+
+def test_points_kilometres_away_stay_out_of_the_phase3_cloud():
+    from joinjax.planner import MAX_CLOUD_DEPTH, cloud_world
+
+    depth = np.full((36, 64), 1.5, np.float32)
+    depth[:4, :5] = 3000.0  # 20 outliers, 3 km away
+    depth[10, 10] = MAX_CLOUD_DEPTH  # the limit itself is kept
+    cloud = cloud_world(_observation(depth=depth))
+    assert len(cloud) == 36 * 64 - 20
+    assert np.max(np.linalg.norm(cloud - _rigid()[:3, 3], axis=1)) <= MAX_CLOUD_DEPTH * np.sqrt(3) + 1e-6
+
+
+@pytest.mark.parametrize("fx,fy,cx,cy", [(1e-9, 100, 31.5, 17.5), (100, 1e9, 31.5, 17.5), (100, 100, 5000, 17.5),
+                                         (100, 100, 31.5, float("nan")), (float("inf"), 100, 31.5, 17.5)])  # fmt: skip
+def test_implausible_intrinsics_are_refused(fx, fy, cx, cy):
+    with pytest.raises(camera.CameraError):
+        camera.Intrinsics(fx, fy, cx, cy, 64, 36)
+
+
+@pytest.mark.parametrize("v", [(1e200, 1e200, 0.0), (-1e300, 0.0, 1e300), (1e308, 1e308, 1e308)])
+def test_directions_whose_norm_overflows_stay_directions(v):
+    from joinjax.vlm.schema import Annotation
+
+    expected = np.sign(v) * (np.abs(v) == np.max(np.abs(v)))  # the components of largest magnitude
+    expected = expected / np.linalg.norm(expected)
+    a = Annotation(image_size=IMAGE, mode="same_object", target_pixel=(10.0, 10.0), target_description="x",
+                   motion_type="linear", d_cam_linear=v)  # fmt: skip
+    np.testing.assert_allclose(a.d_cam_linear, expected, atol=1e-12)
+    np.testing.assert_allclose(camera.transform_directions(np.eye(3), v), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("size", [(1280, 720), (64, 36), (360, 640)])
+def test_an_annotation_made_for_another_image_size_is_refused(size):
+    from joinjax.planner import JoinPlanner
+    from joinjax.vlm.schema import Annotation
+
+    obs = _observation()  # 64 x 36
+    ann = Annotation(image_size=size, mode="same_object", target_pixel=(10.0, 10.0), target_description="x",
+                     motion_type="linear", d_cam_linear=(0.0, 0.0, 1.0))  # fmt: skip
+    host = SimpleNamespace(config=PlannerConfig())
+    if tuple(size) == obs.image_size:
+        p, _, _ = JoinPlanner.locate(host, obs, ann)
+        # p_cam = z ((u - cx) / fx, (v - cy) / fy, 1) at z = 1.5, then T_world_cam (independently)
+        p_cam = 1.5 * np.array([(10 - 31.5) / 100, (10 - 17.5) / 100, 1.0])
+        np.testing.assert_allclose(p, _rigid()[:3, :3] @ p_cam + _rigid()[:3, 3], atol=1e-9)
+    else:
+        with pytest.raises(AnnotationError, match="image_size"):
+            JoinPlanner.locate(host, obs, ann)
+
+
+# ================================================================ 8. paths stay inside their folders
+@pytest.mark.parametrize("out", ["../x/plan.json", "../../plan.json", "a/../../plan.json", "/tmp/elsewhere/plan.json"])
+def test_plan_paths_cannot_leave_the_run_folder(tmp_path, out):
+    run = tmp_path / "run"
+    run.mkdir()
+    plan = Plan.from_dict(plan_dict())
+    with pytest.raises(PlanFileError, match="plan path|leaves"):
+        plan.save(out, inside=run)
+    if not out.startswith("/"):
+        with pytest.raises(PlanFileError, match=r"'\.\.'"):
+            plan.save(run / out)  # joined by a caller: '..' refused
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["run"]
+
+
+@pytest.mark.parametrize("key", ["../evil", "/etc/passwd", "a/b", "..", "", "k" * 65, "a\x00b"])
+def test_row_keys_cannot_leave_the_rows_folder(tmp_path, key):
+    with pytest.raises(ResultsError, match="key"):
+        RowStore(tmp_path / "res").write(key, {"x": 1})
+    assert not list(tmp_path.rglob("*.json"))
+
+
+@pytest.mark.parametrize("sweep", ["../../x", "a/b", "..", "/abs"])
+def test_sweep_names_cannot_leave_the_results_root(tmp_path, sweep):
+    with pytest.raises(ResultsError, match="sweep"):
+        results.provenance(sweep)
+    with pytest.raises(ResultsError, match="sweep"):
+        RowStore(tmp_path / "res").write("k1", {"sweep": sweep})
+    if sweep != "a/b":  # a folder inside the root is allowed there (but not as a sweep name)
+        with pytest.raises(ResultsError, match="leaves|relative"):
+            RowStore(sweep, root=tmp_path)
+    assert not list(tmp_path.rglob("*.json"))
+
+
+def test_rows_and_tables_are_never_written_through_links_that_leave_the_folder(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    res = tmp_path / "res"
+    RowStore(res).write("k1", _row("k1"))
+    (outside / "victim.csv").write_text("precious\n")
+    (res / "trials.csv").symlink_to(outside / "victim.csv")
+    collect(res, progress=False)
+    assert (outside / "victim.csv").read_text() == "precious\n"
+    assert not (res / "trials.csv").is_symlink() and "k1" in (res / "trials.csv").read_text()
+    # a rows folder that is a link out of the results folder
+    res2 = tmp_path / "res2"
+    res2.mkdir()
+    (res2 / "rows").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(ResultsError, match="leaves"):
+        RowStore(res2).write("k1", _row("k1"))
+    assert not list(outside.glob("*.json"))
+
+
+@pytest.mark.parametrize("name", ["../escape", "a/b", ".."])
+def test_exchange_names_stay_inside_record_dir(tmp_path, name):
+    from joinjax.vlm.gemini import GeminiAnnotator, GeminiConfig
+
+    annotator = GeminiAnnotator(GeminiConfig(record_dir=str(tmp_path / "rec")),
+                                transport=lambda m, c, k: SimpleNamespace(text=json.dumps(GOOD_REPLY)))  # fmt: skip
+    request = annotator.build_request(np.zeros((36, 64, 3), np.uint8), "lift")
+    with pytest.raises(ReplayError, match="exchange name"):
+        annotator._record(annotator.send(request, name=name))
+    assert not list(tmp_path.rglob("*.json"))
+
+
+@pytest.mark.parametrize("blocker", ["file", "file_parent"])
+def test_output_folders_that_are_files_give_one_line_naming_the_path(tmp_path, blocker):
+    (tmp_path / "x").write_text("I am a file")
+    target = tmp_path / "x" / "plan.json" if blocker == "file" else tmp_path / "x" / "deeper" / "plan.json"
+    with pytest.raises(PlanFileError) as info:
+        Plan.from_dict(plan_dict()).save(target)
+    assert str(tmp_path / "x") in str(info.value) and "\n" not in str(info.value)
+    with pytest.raises(ResultsError) as info:
+        RowStore(tmp_path / "x").write("k1", {"a": 1})
+    assert str(tmp_path / "x") in str(info.value) and "\n" not in str(info.value)
+
+
+# ================================================================ 9. atomic writes, validated plan files
+def test_a_failed_collect_leaves_the_previous_tables_and_no_temporaries(tmp_path, monkeypatch):
+    import pyarrow.csv as pcsv
+
+    store = RowStore(tmp_path)
+    store.write("k1", _row("k1"))
+    collect(tmp_path, progress=False)
+    before = {p.name: p.read_bytes() for p in tmp_path.glob("trials.*")}
+    store.write("k2", _row("k2"))
+
+    def full_disk(table, where, *a, **k):
+        Path(where).write_text("half a tab")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pcsv, "write_csv", full_disk)
+    with pytest.raises(ResultsError, match="No space left"):
+        collect(tmp_path, progress=False)
+    assert {p.name: p.read_bytes() for p in tmp_path.glob("trials.*")} == before  # parquet and CSV still agree
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_temporary_names_are_per_process_and_per_call(tmp_path):
+    names = {untrusted._tmp_name(tmp_path / "trials.csv").name for _ in range(50)}
+    assert len(names) == 50 and all(f".{os.getpid()}." in n for n in names)
+
+
+BAD_PLAN_FIELDS = [
+    ("unknown field", lambda d: d | {"q_graps": d["q_grasp"]}, "q_graps"),
+    ("missing field", lambda d: {k: v for k, v in d.items() if k != "T_world_grasp"}, "T_world_grasp"),
+    ("string numbers", lambda d: d | {"q_grasp": ["0.1"] * 10}, "q_grasp"),
+    ("wrong-shaped transform", lambda d: d | {"T_world_grasp": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}, "T_world_grasp"),
+    ("non-rigid transform", lambda d: d | {"T_base_grasp": (2 * np.eye(4)).tolist()}, "T_base_grasp"),
+    ("joint count mismatch", lambda d: d | {"q_view": [0.0] * 9}, "q_view"),
+    ("boolean number", lambda d: d | {"base_pose_world": [True, 0.0, 0.0]}, "base_pose_world"),
+    ("string count", lambda d: d | {"counts": {"phase2": {"reach": "3"}}}, "counts.phase2.reach"),
+    ("null position", lambda d: d | {"p_world_target": None}, "p_world_target"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("what,change,field", BAD_PLAN_FIELDS, ids=[b[0] for b in BAD_PLAN_FIELDS])
+def test_plan_files_with_bad_fields_fail_at_load_naming_the_field(tmp_path, what, change, field):
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(change(plan_dict())))
+    with pytest.raises(PlanFileError, match=field) as info:
+        Plan.load(path)
+    assert info.value.field == field and str(path) in str(info.value)
+
+
+def test_a_valid_plan_file_round_trips_exactly(tmp_path):
+    plan = Plan.from_dict(plan_dict())
+    back = Plan.load(plan.save(tmp_path / "plan.json"))
+    assert back.to_dict() == plan.to_dict() == {**plan_dict(), "q_view": [0.0] * 10}
+
+
+# ================================================================ 10. config ranges
+BAD_RANGES = [
+    ({"base_pose": {"ik_iterations": -1}}, "planner.base_pose.ik_iterations"),
+    ({"grasp": {"ik_iterations": -3}}, "planner.grasp.ik_iterations"),
+    ({"grasp": {"pos_tol": -1e-3}}, "planner.grasp.pos_tol"),
+    ({"grasp": {"rot_tol": 0.0}}, "planner.grasp.rot_tol"),
+    ({"grasp": {"ik_damping": -0.01}}, "planner.grasp.ik_damping"),
+    ({"base_pose": {"ik_damping_floor": -1e-5}}, "planner.base_pose.ik_damping_floor"),
+    ({"base_pose": {"min_depth": 4.0, "max_depth": 3.0}}, "planner.base_pose.min_depth"),
+    ({"grasp": {"n_seeds": 0}}, "planner.grasp.n_seeds"),
+    ({"grasp": {"n_seeds": -2}}, "planner.grasp.n_seeds"),
+    ({"depth_window": 4}, "planner.depth_window"),
+    ({"base_pose": {"refine_steps": -1}}, "planner.base_pose.refine_steps"),
+    ({"base_pose": {"margin": -0.1}}, "planner.base_pose.margin"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("settings,field", BAD_RANGES, ids=[b[1] for b in BAD_RANGES])
+def test_out_of_range_settings_are_refused_at_construction_naming_the_field(settings, field):
+    with pytest.raises(ConfigError) as info:
+        PlannerConfig.from_dict(settings)
+    assert info.value.field == field and str(info.value).startswith(field)
+
+
+def test_direct_construction_is_checked_too():
+    from joinjax.base_pose import BasePoseConfig
+    from joinjax.grasp import GraspConfig
+
+    with pytest.raises(ConfigError, match="planner.grasp.ik_iterations"):
+        PlannerConfig(grasp=GraspConfig(ik_iterations=-1))
+    with pytest.raises(ConfigError, match="planner.base_pose.n_headings"):
+        PlannerConfig(base_pose=BasePoseConfig(n_headings=2.5))
+    assert PlannerConfig().base_pose.weights == pytest.approx((0.30, 0.35, 0.35))
