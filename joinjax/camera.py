@@ -175,13 +175,13 @@ class Intrinsics:
         cx = (W - 1) / 2, cy = (H - 1) / 2 in the pixel-centre convention of this module.
         """
         if not 0.0 < fovy_deg < 180.0:
-            raise ValueError(f"Intrinsics.from_fov: fovy_deg must be in (0, 180), got {fovy_deg}")
+            raise CameraError(f"Intrinsics.from_fov: fovy_deg must be in (0, 180), got {fovy_deg}")
         fy = (height / 2.0) / math.tan(math.radians(fovy_deg) / 2.0)
         if fovx_deg is None:
             fx = fy
         else:
             if not 0.0 < fovx_deg < 180.0:
-                raise ValueError(
+                raise CameraError(
                     f"Intrinsics.from_fov: fovx_deg must be in (0, 180), got {fovx_deg}"
                 )
             fx = (width / 2.0) / math.tan(math.radians(fovx_deg) / 2.0)
@@ -192,7 +192,7 @@ class Intrinsics:
         """Intrinsics from a 3x3 camera matrix ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``."""
         K = np.asarray(K, dtype=np.float64)
         if K.shape != (3, 3):
-            raise ValueError(f"Intrinsics.from_matrix: K must be 3x3, got shape {K.shape}")
+            raise CameraError(f"Intrinsics.from_matrix: K must be 3x3, got shape {K.shape}")
         return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), width, height)
 
     @property
@@ -239,7 +239,7 @@ def project(p_cam: Any, intrinsics: Intrinsics) -> Any:
     xp = _xp(p_cam, *_intrinsics_leaves(intrinsics))
     p = _asfloat(xp, p_cam)
     if p.shape[-1:] != (3,):
-        raise ValueError(f"project: p_cam must have shape [..., 3], got {p.shape}")
+        raise CameraError(f"project: p_cam must have shape [..., 3], got {p.shape}")
     z = p[..., 2]
     z_safe = xp.where(z > 0, z, xp.nan)
     u = intrinsics.fx * p[..., 0] / z_safe + intrinsics.cx
@@ -260,7 +260,7 @@ def deproject(uv: Any, depth: Any, intrinsics: Intrinsics) -> Any:
     xp = _xp(uv, depth, *_intrinsics_leaves(intrinsics))
     uv = _asfloat(xp, uv)
     if uv.shape[-1:] != (2,):
-        raise ValueError(f"deproject: uv must have shape [..., 2], got {uv.shape}")
+        raise CameraError(f"deproject: uv must have shape [..., 2], got {uv.shape}")
     z = _asfloat(xp, depth)
     x = z * (uv[..., 0] - intrinsics.cx) / intrinsics.fx
     y = z * (uv[..., 1] - intrinsics.cy) / intrinsics.fy
@@ -291,9 +291,9 @@ def robust_depth(
         raise CameraError(f"robust_depth: depth image is {depth_image.dtype} with depth_scale=1 (read as metres); "
                           "a uint16 D435 image is in millimetres: pass depth_scale=0.001")  # fmt: skip
     if depth_image.ndim != 2:
-        raise ValueError(f"robust_depth: depth_image must be [H, W], got shape {depth_image.shape}")
+        raise CameraError(f"robust_depth: depth_image must be [H, W], got shape {depth_image.shape}")
     if window < 1 or window % 2 == 0:
-        raise ValueError(f"robust_depth: window must be an odd integer >= 1, got {window}")
+        raise CameraError(f"robust_depth: window must be an odd integer >= 1, got {window}")
     height, width = depth_image.shape
     u, v = (float(c) for c in np.asarray(uv, dtype=np.float64).reshape(2))
     if not (math.isfinite(u) and math.isfinite(v)):
@@ -345,7 +345,7 @@ def deproject_pixel(
     """
     depth_image = np.asarray(depth_image)
     if depth_image.shape != (intrinsics.height, intrinsics.width):
-        raise ValueError(
+        raise CameraError(
             f"deproject_pixel: depth image is {depth_image.shape[::-1]} (W, H) but the "
             f"intrinsics are for {intrinsics.width}x{intrinsics.height}"
         )
@@ -358,7 +358,7 @@ def deproject_pixel(
 
 def _check_transform(T: Any, name: str) -> None:
     if T.shape[-2:] != (4, 4):
-        raise ValueError(f"{name}: T_a_b must have shape [..., 4, 4], got {T.shape}")
+        raise CameraError(f"{name}: T_a_b must have shape [..., 4, 4], got {T.shape}")
 
 
 def transform_points(T_a_b: Any, p_b: Any) -> Any:
@@ -374,7 +374,7 @@ def transform_points(T_a_b: Any, p_b: Any) -> Any:
     if xp is np and T.ndim == 2:
         check_rigid(T, "transform_points: T_a_b")
     if p.shape[-1:] != (3,):
-        raise ValueError(f"transform_points: p_b must have shape [..., 3], got {p.shape}")
+        raise CameraError(f"transform_points: p_b must have shape [..., 3], got {p.shape}")
     R, t = T[..., :3, :3], T[..., :3, 3]
     return (R @ p[..., None])[..., 0] + t
 
@@ -395,11 +395,11 @@ def transform_directions(R_a_b: Any, d_b: Any) -> Any:
     if R.shape[-2:] == (4, 4):
         R = R[..., :3, :3]
     if R.shape[-2:] != (3, 3):
-        raise ValueError(
+        raise CameraError(
             f"transform_directions: R_a_b must have shape [..., 3, 3] or [..., 4, 4], got {R.shape}"
         )
     if d.shape[-1:] != (3,):
-        raise ValueError(f"transform_directions: d_b must have shape [..., 3], got {d.shape}")
+        raise CameraError(f"transform_directions: d_b must have shape [..., 3], got {d.shape}")
     if xp is np and R.ndim == 2:
         R4 = np.eye(4)
         R4[:3, :3] = R

@@ -40,9 +40,9 @@ import hashlib
 import json
 import math
 import os
+import re
 import socket
 import subprocess
-import re
 from pathlib import Path
 
 import numpy as np

@@ -22,9 +22,8 @@ only one.
 from __future__ import annotations
 
 import dataclasses
-import math
 import datetime as _dt
-import logging
+import math
 import os
 import re
 import time
@@ -38,6 +37,7 @@ from google.genai import types
 
 from joinjax import untrusted
 from joinjax.untrusted import cut
+from joinjax.errors import JoinError
 from joinjax.vlm.errors import MissingAPIKeyError, ReplayError, VLMRequestError, VLMTimeoutError
 from joinjax.vlm.image import check_image_rgb, encode_image, resize_image, resized_size, sha256_hex
 from joinjax.vlm.prompts import PROMPT_VERSION, build_prompt, response_schema
@@ -49,6 +49,7 @@ __all__ = [
     "DEFAULT_MODEL",
     "API_KEY_ENV_VARS",
     "GeminiConfig",
+    "GeminiConfigError",
     "GeminiRequest",
     "GeminiAnnotator",
     "Transport",
@@ -61,6 +62,10 @@ log = get_logger(__name__)
 
 DEFAULT_MODEL = "gemini-robotics-er-1.6-preview"
 API_KEY_ENV_VARS = ("GOOGLE_API_KEY", "GEMINI_API_KEY")  # the SDK's precedence
+
+class GeminiConfigError(JoinError, ValueError):
+    """A `GeminiConfig` setting out of range (the message lists every problem)."""
+
 
 Transport = Callable[[str, list[types.Content], types.GenerateContentConfig], Any]
 
@@ -121,27 +126,38 @@ class GeminiConfig:
     record_dir: str | None = None
 
     def __post_init__(self) -> None:
+        def real(x) -> bool:
+            return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+        def whole(x) -> bool:
+            return isinstance(x, int) and not isinstance(x, bool)
+
         problems = []
-        if not self.model.strip():
+        if not isinstance(self.model, str) or not self.model.strip():
             problems.append("model must be a non-empty model id")
-        if not 0.0 <= self.temperature <= 2.0:
+        if not (real(self.temperature) and 0.0 <= self.temperature <= 2.0):
             problems.append(f"temperature must be in [0, 2], got {self.temperature}")
-        if self.thinking_budget is not None and self.thinking_budget < -1:
-            problems.append(f"thinking_budget must be >= -1 or None, got {self.thinking_budget}")
-        if self.max_side is not None and self.max_side < 16:
-            problems.append(f"max_side must be >= 16 or None, got {self.max_side}")
-        if self.image_format.lower() not in ("png", "jpeg", "jpg"):
+        if self.thinking_budget is not None and not (whole(self.thinking_budget) and self.thinking_budget >= -1):
+            problems.append(f"thinking_budget must be an integer >= -1 or None, got {self.thinking_budget}")
+        if self.max_output_tokens is not None and not (whole(self.max_output_tokens) and self.max_output_tokens >= 1):
+            problems.append(f"max_output_tokens must be an integer >= 1 or None, got {self.max_output_tokens}")
+        if self.max_side is not None and not (whole(self.max_side) and self.max_side >= 16):
+            problems.append(f"max_side must be an integer >= 16 or None, got {self.max_side}")
+        if not isinstance(self.image_format, str) or self.image_format.lower() not in ("png", "jpeg", "jpg"):
             problems.append(f"image_format must be 'png' or 'jpeg', got {self.image_format!r}")
-        if self.timeout_s <= 0:
-            problems.append(f"timeout_s must be > 0, got {self.timeout_s}")
-        if self.deadline_s is not None and self.deadline_s <= 0:
-            problems.append(f"deadline_s must be > 0 or None, got {self.deadline_s}")
-        if self.max_retries < 0:
-            problems.append(f"max_retries must be >= 0, got {self.max_retries}")
-        if self.backoff_initial_s < 0 or self.backoff_max_s < 0 or self.backoff_multiplier < 1:
-            problems.append("backoff needs initial_s >= 0, max_s >= 0 and multiplier >= 1")
+        if not (whole(self.jpeg_quality) and 1 <= self.jpeg_quality <= 100):
+            problems.append(f"jpeg_quality must be an integer in [1, 100], got {self.jpeg_quality}")
+        if not (real(self.timeout_s) and self.timeout_s > 0):
+            problems.append(f"timeout_s must be a finite number > 0, got {self.timeout_s}")
+        if self.deadline_s is not None and not (real(self.deadline_s) and self.deadline_s > 0):
+            problems.append(f"deadline_s must be a finite number > 0 or None, got {self.deadline_s}")
+        if not (whole(self.max_retries) and self.max_retries >= 0):
+            problems.append(f"max_retries must be an integer >= 0, got {self.max_retries}")
+        if not (real(self.backoff_initial_s) and real(self.backoff_max_s) and real(self.backoff_multiplier)
+                and self.backoff_initial_s >= 0 and self.backoff_max_s >= 0 and self.backoff_multiplier >= 1):  # fmt: skip
+            problems.append("backoff needs finite initial_s >= 0, max_s >= 0 and multiplier >= 1")
         if problems:
-            raise ValueError("GeminiConfig: " + "; ".join(problems))
+            raise GeminiConfigError("GeminiConfig: " + "; ".join(problems))
 
     def backoff_s(self, retry_index: int) -> float:
         """Wait before retry ``retry_index`` (0-based): min(max, initial * multiplier**k)."""

@@ -15,6 +15,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from joinjax.errors import ShapeError  # a ValueError: callers catching ValueError still do
+
 __all__ = [
     "check_image_rgb",
     "resized_size",
@@ -33,13 +35,13 @@ def check_image_rgb(image_rgb: np.ndarray) -> tuple[int, int]:
     if not isinstance(image_rgb, np.ndarray):
         raise TypeError(f"image_rgb must be a numpy array, got {type(image_rgb).__name__}")
     if image_rgb.ndim != 3 or image_rgb.shape[2] != 3 or image_rgb.dtype != np.uint8:
-        raise ValueError(
+        raise ShapeError(
             f"image_rgb must be an [H, W, 3] uint8 RGB array, got shape {image_rgb.shape} "
             f"dtype {image_rgb.dtype}"
         )
     height, width = image_rgb.shape[:2]
     if width == 0 or height == 0:
-        raise ValueError(f"image_rgb is empty: shape {image_rgb.shape}")
+        raise ShapeError(f"image_rgb is empty: shape {image_rgb.shape}")
     return int(width), int(height)
 
 
@@ -53,7 +55,7 @@ def resized_size(size: tuple[int, int], max_side: int | None) -> tuple[int, int]
     if max_side is None or max(width, height) <= max_side:
         return width, height
     if max_side < 1:
-        raise ValueError(f"max_side must be >= 1 or None, got {max_side}")
+        raise ShapeError(f"max_side must be >= 1 or None, got {max_side}")
     scale = max_side / max(width, height)
     return max(1, round(width * scale)), max(1, round(height * scale))
 
@@ -78,7 +80,7 @@ def encode_image(image_rgb: np.ndarray, image_format: str = "png", jpeg_quality:
     if fmt == "jpg":
         fmt = "jpeg"
     if fmt not in _MIME:
-        raise ValueError(f"image_format must be 'png' or 'jpeg', got {image_format!r}")
+        raise ShapeError(f"image_format must be 'png' or 'jpeg', got {image_format!r}")
     buffer = io.BytesIO()
     pil = Image.fromarray(np.ascontiguousarray(image_rgb))
     if fmt == "png":
@@ -114,7 +116,7 @@ def pixel_to_normalized(uv: Sequence[float], size: tuple[int, int]) -> tuple[flo
     u, v = (float(c) for c in uv)
     width, height = size
     if not (math.isfinite(u) and math.isfinite(v)):
-        raise ValueError(f"pixel_to_normalized: pixel must be finite, got {(u, v)}")
+        raise ShapeError(f"pixel_to_normalized: pixel must be finite, got {(u, v)}")
     return (v + 0.5) / height * 1000.0, (u + 0.5) / width * 1000.0
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from joinjax.vlm.errors import AnnotationError
 from joinjax.vlm.schema import Mode, MotionType
 
 if TYPE_CHECKING:  # google-genai is the optional `vlm` extra; imported where used
@@ -69,9 +70,11 @@ _FORMAT = """Answer with one JSON object and nothing else, in exactly this shape
 
 def build_prompt(task: str, refine_description: str | None = None) -> str:
     """The text part of the Phase 1 request (the image goes in its own part)."""
+    if not isinstance(task, str):
+        raise AnnotationError("task", "the task text (a string)", type(task).__name__)
     task = task.strip()
     if not task:
-        raise ValueError("build_prompt: task must be a non-empty instruction")
+        raise AnnotationError("task", "a non-empty instruction (the task text)", task)
     parts = [_ROLE, f'Task: "{task}"']
     if refine_description is not None:
         parts.append(
