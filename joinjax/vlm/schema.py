@@ -214,7 +214,8 @@ class Annotation(BaseModel):
             raise _custom(info.field_name, "a finite camera-frame 3-vector (no NaN / inf)", value)
         # scale by the largest component first: |v| of (1e200, 1e200, 0) overflows to inf,
         # and v / inf would silently become the zero vector
-        norm = float(np.linalg.norm(v))
+        with np.errstate(over="ignore"):  # an overflowing norm is handled just below
+            norm = float(np.linalg.norm(v))
         if not math.isfinite(norm):
             v = v / float(np.max(np.abs(v)))
             norm = float(np.linalg.norm(v))
