@@ -226,8 +226,9 @@ def load_yaml(text: str | bytes, *, source: str | None = None, max_depth: int = 
             duplicate key.
     """
     text = _check_text(text, source, max_bytes)
-    loader = _BoundedLoader(text)
+    loader = None
     try:
+        loader = _BoundedLoader(text)  # the reader refuses control characters here
         node = loader.get_single_node()
         if node is None:
             return None
@@ -242,7 +243,8 @@ def load_yaml(text: str | bytes, *, source: str | None = None, max_depth: int = 
     except (ValueError, OverflowError) as err:  # e.g. an integer with too many digits
         raise InputError(f"a value cannot be read: {cut(str(err), 200)}", source=source) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def _no_duplicates(source: str | None) -> Callable[[list[tuple[str, Any]]], dict]:

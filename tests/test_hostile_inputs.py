@@ -21,6 +21,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from joinjax import camera, untrusted
@@ -205,6 +207,52 @@ def test_a_200_whose_body_cannot_be_read_is_a_vlm_request_error(exc):
     with pytest.raises(VLMRequestError, match="could not be read") as info:
         annotator.annotate(np.zeros((36, 64, 3), np.uint8), "lift the box")
     assert info.value.attempts == 1  # not retried
+
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.floats(allow_nan=True) | st.integers() | st.text(max_size=20),
+    lambda children: st.lists(children, max_size=5) | st.dictionaries(st.text(max_size=12), children, max_size=5),
+    max_leaves=30,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(st.text(max_size=300), json_values.map(lambda v: json.dumps(v)),
+                 st.dictionaries(st.sampled_from(list(GOOD_REPLY) + ["x"]), json_values, max_size=8).map(json.dumps)))
+def test_any_reply_text_gives_an_annotation_or_an_annotation_error(text):
+    try:
+        annotation = parse_reply(text, image_size=IMAGE)
+    except AnnotationError:
+        return
+    assert 0 <= annotation.target_pixel[0] <= IMAGE[0] and 0 <= annotation.target_pixel[1] <= IMAGE[1]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(max_size=300))
+def test_any_scene_text_gives_a_scene_or_a_scene_error(tmp_path_factory, text):
+    path = tmp_path_factory.mktemp("fuzz") / "scene.yaml"
+    path.write_bytes(text.encode("utf-8", "replace"))
+    with pytest.raises(SceneError):
+        load_scene(path)  # no random text is a complete scene
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(st.binary(max_size=200), json_values.map(lambda v: json.dumps(v).encode()),
+                 st.dictionaries(st.sampled_from(list(plan_dict())), json_values, max_size=19)
+                 .map(lambda d: json.dumps(plan_dict() | d).encode())))  # fmt: skip
+def test_any_plan_file_gives_a_plan_or_a_plan_file_error_and_any_row_a_verdict(tmp_path_factory, data):
+    folder = tmp_path_factory.mktemp("fuzz")
+    (folder / "plan.json").write_bytes(data)
+    try:
+        plan = Plan.load(folder / "plan.json")
+    except PlanFileError:
+        pass
+    else:  # what loads is finite and rigid
+        assert np.all(np.isfinite(plan.q_grasp)) and camera.check_rigid(plan.T_world_grasp) is not None
+    store = RowStore(folder)
+    store.rows_dir.mkdir()
+    store.path("k1").write_bytes(data)
+    assert store.has("k1") is False  # none of these is a complete row
 
 
 # ================================================================ 3. silent acceptance of nonsense
@@ -702,6 +750,8 @@ BAD_PLAN_FIELDS = [
     ("boolean number", lambda d: d | {"base_pose_world": [True, 0.0, 0.0]}, "base_pose_world"),
     ("string count", lambda d: d | {"counts": {"phase2": {"reach": "3"}}}, "counts.phase2.reach"),
     ("null position", lambda d: d | {"p_world_target": None}, "p_world_target"),
+    ("integer beyond float", lambda d: d | {"q_grasp": [10**400] * 10}, "q_grasp"),
+    ("nested list as a number", lambda d: d | {"approach_world": [[1.0], 0.0, 0.0]}, "approach_world"),
 ]  # fmt: skip
 
 
@@ -742,6 +792,15 @@ def test_out_of_range_settings_are_refused_at_construction_naming_the_field(sett
     with pytest.raises(ConfigError) as info:
         PlannerConfig.from_dict(settings)
     assert info.value.field == field and str(info.value).startswith(field)
+
+
+@pytest.mark.parametrize("changes", [{"timeout_s": float("nan")}, {"max_retries": -1}, {"backoff_multiplier": float("inf")},
+                                     {"max_side": 10.5}, {"jpeg_quality": 0}, {"deadline_s": -1.0}])  # fmt: skip
+def test_gemini_settings_out_of_range_are_refused_naming_them(changes):
+    from joinjax.vlm.gemini import GeminiConfig, GeminiConfigError
+
+    with pytest.raises(GeminiConfigError, match=next(iter(changes)).split("_")[0]):
+        GeminiConfig(**changes)
 
 
 def test_direct_construction_is_checked_too():
