@@ -120,7 +120,9 @@ class CollisionWorld:
     def padded(self, n_boxes: int, n_capsules: int) -> "CollisionWorld":
         """Pad with invalid entries to exactly ``n_boxes`` / ``n_capsules`` (fixed shapes for jit)."""
         if self.n_boxes > n_boxes or self.n_capsules > n_capsules:
-            raise ValueError(
+            from joinjax.errors import ShapeError  # typed (a ValueError): JoinPlanner.plan raises JoinErrors only
+
+            raise ShapeError(
                 f"world has {self.n_boxes} boxes and {self.n_capsules} capsules; it does not fit the "
                 f"bucket ({n_boxes}, {n_capsules}): raise the planner's collision bucket sizes"
             )

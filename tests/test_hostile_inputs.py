@@ -262,6 +262,8 @@ NONSENSE_SCENES = [
     ("nan size", "top_size: [1.2, 0.8]", "top_size: [.nan, 0.8]", "table.top_size"),
     ("duplicate key", "  height: 0.75\n", "  height: 0.75\n  height: 0.5\n", "duplicate key 'height'"),
     ("wheelchair outside the room", "xy: [0.0, -0.72]", "xy: [0.0, -40.0]", "wheelchair.pose.xy"),
+    ("a table 1e300 m high", "height: 0.75", "height: 1.0e300", "table.height"),
+    ("a number that is text", "height: 0.75", "height: 0.75.1", "table.height"),
 ]  # fmt: skip
 
 

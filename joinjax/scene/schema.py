@@ -671,14 +671,38 @@ def _check_scene_name(name: str) -> None:
         raise SceneError(f"{err}; give a scene name from {scenes_dir()} or a .yaml path", scene=None) from None
 
 
+#: largest magnitude of any number in a scene (m, degrees, counts): 10 km is no room
+MAX_SCENE_MAGNITUDE = 1.0e4
+
+
+def _numbers(value: Any, path: str):
+    """(dotted path, number) of every number in a dumped scene, iteratively."""
+    stack = [(path, value)]
+    while stack:
+        where, item = stack.pop()
+        if isinstance(item, bool):
+            continue
+        if isinstance(item, (int, float)):
+            yield where or "<scene>", float(item)
+        elif isinstance(item, Mapping):
+            stack.extend((f"{where}.{k}" if where else str(k), v) for k, v in item.items())
+        elif isinstance(item, (list, tuple)):
+            stack.extend((f"{where}[{i}]", v) for i, v in enumerate(item))
+
+
 def check_plausible(config: SceneConfig, label: str | None = None) -> None:
-    """Refuse a layout that validates field by field but cannot be a room: the wheelchair, the
-    table centre and the summon pose must stand on the floor, ``|x| <= floor_size[0] / 2`` and
-    ``|y| <= floor_size[1] / 2`` (the floor is centred on the world origin).
+    """Refuse a scene that validates field by field but cannot be a room: any number beyond
+    ``MAX_SCENE_MAGNITUDE`` (1e4), and a wheelchair, table centre or summon pose off the floor,
+    ``|x| > floor_size[0] / 2`` or ``|y| > floor_size[1] / 2`` (the floor is centred on the world
+    origin).
 
     Raises:
         SceneError: naming the field and the floor's extent.
     """
+    for field, value in _numbers(config.model_dump(mode="python"), ""):
+        if abs(value) > MAX_SCENE_MAGNITUDE:
+            raise SceneError(f"{field}: {value:g} is implausible (every length, angle and count of a scene is within "
+                             f"+-{MAX_SCENE_MAGNITUDE:g})", field=field, scene=label)  # fmt: skip
     hx, hy = (0.5 * s for s in config.room.floor_size)
     for field, (x, y) in (
         ("wheelchair.pose.xy", config.wheelchair.pose.xy),
