@@ -18,14 +18,17 @@ the normalised weights give the same base pose and scores on the paper's scale.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import fields
 from typing import Any
 
 from joinjax.errors import JoinError
 
-__all__ = ["ConfigError", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict"]
+__all__ = ["ConfigError", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict",
+           "checked_settings"]
 
 log = logging.getLogger(__name__)
 
@@ -175,3 +178,30 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
         for j, v in enumerate(limits):
             _real(f"{where}.grasp.virtual_limits[{i}][{j}]", v)
     return _weights(f"{where}.base_pose.weights", b.weights)
+
+
+def checked_settings(from_dict: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """Wrap a ``from_dict(d)``: the settings' types and ranges are checked on the plain
+    dictionaries first (`check_planner_dict`), and any ``TypeError`` / ``ValueError`` the
+    config classes raise becomes a `ConfigError`, so a bad setting never escapes untyped."""
+
+    @functools.wraps(from_dict)
+    def wrapper(d: Any) -> Any:
+        if d is not None and not isinstance(d, dict):
+            raise ConfigError(f"expected a mapping of settings, got {type(d).__name__}", field="planner")
+        subs = {}
+        for name in ("base_pose", "grasp"):
+            sub = (d or {}).get(name)
+            if sub is not None and not isinstance(sub, dict):
+                raise ConfigError(f"expected a mapping of settings, got {type(sub).__name__}", field=f"planner.{name}")
+            subs[name] = dict(sub or {})
+        top = {k: v for k, v in (d or {}).items() if not isinstance(v, dict)}
+        check_planner_dict(top, subs["base_pose"], subs["grasp"])
+        try:
+            return from_dict(d)
+        except JoinError:
+            raise
+        except (TypeError, ValueError) as err:  # the phase configs' own checks
+            raise ConfigError(str(err), field="planner") from None
+
+    return wrapper

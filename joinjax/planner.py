@@ -33,7 +33,7 @@ import numpy as np
 from joinjax import camera, geometry
 from joinjax.base_pose import BasePoseConfig, BasePosePlanner, BasePoseResult, make_problem
 from joinjax.collision import CollisionWorld
-from joinjax.config_checks import ConfigError, check_planner_config, check_planner_dict
+from joinjax.config_checks import ConfigError, check_planner_config, checked_settings
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
 from joinjax.robots import kinova_gen3, load_robot, stretch3
@@ -67,30 +67,18 @@ class PlannerConfig:
             object.__setattr__(self, "base_pose", replace(self.base_pose, weights=weights))
 
     @staticmethod
+    @checked_settings  # ranges and types checked, every error a ConfigError naming the field
     def from_dict(d: dict | None) -> "PlannerConfig":
-        """From a plain (e.g. Hydra) dictionary; unknown keys and out-of-range values are a
-        `ConfigError` naming them."""
-        if d is not None and not isinstance(d, dict):
-            raise ConfigError(f"expected a mapping of settings, got {type(d).__name__}", field="planner")
+        """From a plain (e.g. Hydra) dictionary; unknown keys are an error naming them."""
         d = dict(d or {})
         _no_unknown(d, PlannerConfig, "planner")
-        base = d.pop("base_pose", None) or {}
-        grasp = d.pop("grasp", None) or {}
-        for name, sub in (("planner.base_pose", base), ("planner.grasp", grasp)):
-            if not isinstance(sub, dict):
-                raise ConfigError(f"expected a mapping of settings, got {type(sub).__name__}", field=name)
-        base, grasp = dict(base), dict(grasp)
+        base = dict(d.pop("base_pose", None) or {})
+        grasp = dict(d.pop("grasp", None) or {})
         _no_unknown(base, BasePoseConfig, "planner.base_pose")
         _no_unknown(grasp, GraspConfig, "planner.grasp")
         base = {k: _tuples(v) for k, v in base.items()}
         grasp = {k: _tuples(v) for k, v in grasp.items()}
-        check_planner_dict(d, base, grasp)
-        try:
-            return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp), **d)
-        except ConfigError:
-            raise
-        except (TypeError, ValueError) as err:  # the phase configs' own checks
-            raise ConfigError(str(err), field="planner") from None
+        return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp), **d)
 
     def to_dict(self) -> dict:
         return asdict(self)
