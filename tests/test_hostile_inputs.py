@@ -255,6 +255,17 @@ def test_any_plan_file_gives_a_plan_or_a_plan_file_error_and_any_row_a_verdict(t
     assert store.has("k1") is False  # none of these is a complete row
 
 
+@pytest.mark.parametrize("removed_by", [[1, 2, 2, 4, 3], [], [3]])
+def test_a_phase2_target_nothing_can_reach_is_no_feasible_base_pose_with_counts(removed_by):
+    from joinjax.base_pose import FILTERS, NoFeasibleBasePose
+    from joinjax.evaluation.baseline import proximity_index
+
+    candidates = np.zeros((len(removed_by), 3))
+    with pytest.raises(NoFeasibleBasePose) as info:
+        proximity_index(candidates, np.asarray(removed_by, int), np.array([1.0, 0.0, 0.8]))
+    assert info.value.counts == {name: removed_by.count(i) for i, name in enumerate(FILTERS)}
+
+
 # ================================================================ 3. silent acceptance of nonsense
 NONSENSE_SCENES = [
     ("nan position", "center: [0.0, 0.0]", "center: [.nan, 0.0]", "table.center"),

@@ -178,6 +178,12 @@ def proximity_index(candidates: np.ndarray, removed_by: np.ndarray, p_world_targ
     """The feasible Phase-2 candidate nearest the target (XY): the baseline's base pose."""
     d = np.linalg.norm(np.asarray(candidates)[:, :2] - np.asarray(p_world_target)[:2], axis=1)
     d = np.where(np.asarray(removed_by) == 0, d, np.inf)
-    if not np.isfinite(d).any():
-        raise ValueError("no feasible base pose to choose from")
+    if not np.isfinite(d).any():  # also for an empty grid: numpy's argmin would fail untyped
+        from joinjax.base_pose import FILTERS, NoFeasibleBasePose
+
+        removed = np.asarray(removed_by).reshape(-1)
+        counts = {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
+        detail = ", ".join(f"{k}: {v}" for k, v in counts.items() if k != "feasible")
+        raise NoFeasibleBasePose(f"no feasible base pose among {removed.size} candidates for the proximity "
+                                 f"baseline; removed by {detail}", counts)  # fmt: skip
     return int(np.argmin(d))
