@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import cKDTree
 
+from joinjax.base_pose import FILTERS, NoFeasibleBasePose
 from joinjax.grasp import GripperModel, gripper_collision
 
 __all__ = ["SamplerConfig", "GraspSet", "estimate_normals", "sample_grasps", "proximity_index"]
@@ -174,16 +175,18 @@ def sample_grasps(object_points, scene_points, viewpoint, gripper: GripperModel,
     return GraspSet(R, p, quality, n_between, collision, fits)
 
 
+class NoFeasibleProximityPose(NoFeasibleBasePose, ValueError):
+    """`NoFeasibleBasePose` of the proximity baseline (still a ``ValueError``, as it was)."""
+
+
 def proximity_index(candidates: np.ndarray, removed_by: np.ndarray, p_world_target: np.ndarray) -> int:
     """The feasible Phase-2 candidate nearest the target (XY): the baseline's base pose."""
     d = np.linalg.norm(np.asarray(candidates)[:, :2] - np.asarray(p_world_target)[:2], axis=1)
     d = np.where(np.asarray(removed_by) == 0, d, np.inf)
     if not np.isfinite(d).any():  # also for an empty grid: numpy's argmin would fail untyped
-        from joinjax.base_pose import FILTERS, NoFeasibleBasePose
-
         removed = np.asarray(removed_by).reshape(-1)
         counts = {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
         detail = ", ".join(f"{k}: {v}" for k, v in counts.items() if k != "feasible")
-        raise NoFeasibleBasePose(f"no feasible base pose among {removed.size} candidates for the proximity "
+        raise NoFeasibleProximityPose(f"no feasible base pose among {removed.size} candidates for the proximity "
                                  f"baseline; removed by {detail}", counts)  # fmt: skip
     return int(np.argmin(d))
