@@ -34,6 +34,7 @@ from joinjax import camera, geometry
 from joinjax import free_space as fs
 from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
+from joinjax.config_checks import ConfigError, check_planner_config, checked_settings
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
 from joinjax.robots import kinova_gen3, load_robot, stretch3
@@ -61,7 +62,15 @@ class PlannerConfig:
     depth_window: int = 7
     tool_offset: float = kinova_gen3.TOOL_OFFSET
 
+    def __post_init__(self):
+        # every range checked here, naming the field (`joinjax.config_checks`); weights that
+        # do not sum to 1 are normalised with a logged note
+        weights = check_planner_config(self)
+        if tuple(weights) != tuple(self.base_pose.weights):
+            object.__setattr__(self, "base_pose", replace(self.base_pose, weights=weights))
+
     @staticmethod
+    @checked_settings  # ranges and types checked, every error a ConfigError naming the field
     def from_dict(d: dict | None) -> "PlannerConfig":
         """From a plain (e.g. Hydra) dictionary; unknown keys are an error naming them."""
         d = dict(d or {})
@@ -83,9 +92,9 @@ class PlannerConfig:
 
 def _no_unknown(d: dict, cls, where: str) -> None:
     names = {f.name for f in fields(cls)}
-    unknown = sorted(set(d) - names)
+    unknown = sorted(set(d) - names, key=str)
     if unknown:
-        raise ValueError(f"{where}: unknown setting(s) {unknown}; valid: {sorted(names)}")
+        raise ConfigError(f"unknown setting(s) {unknown}; valid: {sorted(names)}", field=where)
 
 
 def _tuples(v):
@@ -162,7 +171,16 @@ class JoinPlanner:
 
     # ------------------------------------------------------------------ phase 1 helpers
     def locate(self, obs, annotation):
-        """(p_world_target, d_world_linear, d_world_angular) of an annotation of ``obs``."""
+        """(p_world_target, d_world_linear, d_world_angular) of an annotation of ``obs``.
+
+        Raises `AnnotationError` when the annotation was made for an image of another size
+        (its pixels would point elsewhere)."""
+        size = getattr(annotation, "image_size", None)
+        if size is not None and tuple(size) != tuple(obs.image_size):
+            from joinjax.vlm.errors import AnnotationError
+
+            raise AnnotationError("image_size", f"the observation's image size {tuple(obs.image_size)} (width, height)",
+                                  tuple(size), detail="the annotation was made for another image")  # fmt: skip
         p_cam = camera.deproject_pixel(obs.depth, annotation.uv, obs.intrinsics, window=self.config.depth_window)
         p_world = np.asarray(camera.transform_points(obs.T_world_cam, np.asarray(p_cam)), dtype=np.float64)
         R = obs.T_world_cam[:3, :3]
@@ -320,12 +338,17 @@ def stretch_base_transform(pose) -> np.ndarray:
         return np.asarray(geometry.T_world_base_from_pose(np.asarray(pose, np.float64)), np.float64)
 
 
+#: depths beyond this (m) are left out of the Phase-3 cloud (a D435 sees up to about 10 m;
+#: farther values are sensor outliers that would only fill the point bucket)
+MAX_CLOUD_DEPTH = 10.0
+
+
 def cloud_world(obs) -> np.ndarray:
-    """World-frame points [P, 3] of every valid depth pixel of ``obs``."""
+    """World-frame points [P, 3] of every valid depth pixel of ``obs`` (finite, in (0, MAX_CLOUD_DEPTH] m)."""
     H, W = obs.depth.shape
     v, u = np.mgrid[0:H, 0:W]
     depth = obs.depth.astype(np.float64)
-    ok = np.isfinite(depth) & (depth > 0)
+    ok = np.isfinite(depth) & (depth > 0) & (depth <= MAX_CLOUD_DEPTH)
     uv = np.stack([u[ok], v[ok]], axis=-1).astype(np.float64)
     p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]

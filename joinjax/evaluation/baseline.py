@@ -68,6 +68,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import cKDTree
 
+from joinjax.base_pose import FILTERS, NoFeasibleBasePose
 from joinjax.grasp import GripperModel, gripper_collision
 
 __all__ = [
@@ -337,11 +338,19 @@ def comfortable_base_order(candidates, removed_by, p_world_target, p_world_start
     return order
 
 
+class NoFeasibleProximityPose(NoFeasibleBasePose, ValueError):
+    """`NoFeasibleBasePose` of the proximity baseline (still a ``ValueError``, as it was)."""
+
+
 def proximity_index(candidates: np.ndarray, removed_by: np.ndarray, p_world_target: np.ndarray) -> int:
     """The feasible Phase-2 candidate nearest the target (XY): the old baseline's base pose (it
     parks under the table top; `comfortable_base_order` replaced it)."""
     d = np.linalg.norm(np.asarray(candidates)[:, :2] - np.asarray(p_world_target)[:2], axis=1)
     d = np.where(np.asarray(removed_by) == 0, d, np.inf)
-    if not np.isfinite(d).any():
-        raise ValueError("no feasible base pose to choose from")
+    if not np.isfinite(d).any():  # also for an empty grid: numpy's argmin would fail untyped
+        removed = np.asarray(removed_by).reshape(-1)
+        counts = {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
+        detail = ", ".join(f"{k}: {v}" for k, v in counts.items() if k != "feasible")
+        raise NoFeasibleProximityPose(f"no feasible base pose among {removed.size} candidates for the proximity "
+                                 f"baseline; removed by {detail}", counts)  # fmt: skip
     return int(np.argmin(d))

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import logging
+import math
 import os
 import re
 import time
@@ -35,16 +35,21 @@ import numpy as np
 from google.genai import errors as genai_errors
 from google.genai import types
 
-from joinjax.vlm.errors import MissingAPIKeyError, VLMRequestError, VLMTimeoutError
+from joinjax import untrusted
+from joinjax.untrusted import cut
+from joinjax.errors import JoinError
+from joinjax.vlm.errors import MissingAPIKeyError, ReplayError, VLMRequestError, VLMTimeoutError
 from joinjax.vlm.image import check_image_rgb, encode_image, resize_image, resized_size, sha256_hex
 from joinjax.vlm.prompts import PROMPT_VERSION, build_prompt, response_schema
 from joinjax.vlm.replay import Exchange, RequestSummary
+from joinjax.vlm.redact import get_logger, redact
 from joinjax.vlm.schema import Annotation
 
 __all__ = [
     "DEFAULT_MODEL",
     "API_KEY_ENV_VARS",
     "GeminiConfig",
+    "GeminiConfigError",
     "GeminiRequest",
     "GeminiAnnotator",
     "Transport",
@@ -53,10 +58,14 @@ __all__ = [
     "retry_delay_s",
 ]
 
-log = logging.getLogger(__name__)
+log = get_logger(__name__)
 
 DEFAULT_MODEL = "gemini-robotics-er-1.6-preview"
 API_KEY_ENV_VARS = ("GOOGLE_API_KEY", "GEMINI_API_KEY")  # the SDK's precedence
+
+class GeminiConfigError(JoinError, ValueError):
+    """A `GeminiConfig` setting out of range (the message lists every problem)."""
+
 
 Transport = Callable[[str, list[types.Content], types.GenerateContentConfig], Any]
 
@@ -117,27 +126,38 @@ class GeminiConfig:
     record_dir: str | None = None
 
     def __post_init__(self) -> None:
+        def real(x) -> bool:
+            return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+        def whole(x) -> bool:
+            return isinstance(x, int) and not isinstance(x, bool)
+
         problems = []
-        if not self.model.strip():
+        if not isinstance(self.model, str) or not self.model.strip():
             problems.append("model must be a non-empty model id")
-        if not 0.0 <= self.temperature <= 2.0:
+        if not (real(self.temperature) and 0.0 <= self.temperature <= 2.0):
             problems.append(f"temperature must be in [0, 2], got {self.temperature}")
-        if self.thinking_budget is not None and self.thinking_budget < -1:
-            problems.append(f"thinking_budget must be >= -1 or None, got {self.thinking_budget}")
-        if self.max_side is not None and self.max_side < 16:
-            problems.append(f"max_side must be >= 16 or None, got {self.max_side}")
-        if self.image_format.lower() not in ("png", "jpeg", "jpg"):
+        if self.thinking_budget is not None and not (whole(self.thinking_budget) and self.thinking_budget >= -1):
+            problems.append(f"thinking_budget must be an integer >= -1 or None, got {self.thinking_budget}")
+        if self.max_output_tokens is not None and not (whole(self.max_output_tokens) and self.max_output_tokens >= 1):
+            problems.append(f"max_output_tokens must be an integer >= 1 or None, got {self.max_output_tokens}")
+        if self.max_side is not None and not (whole(self.max_side) and self.max_side >= 16):
+            problems.append(f"max_side must be an integer >= 16 or None, got {self.max_side}")
+        if not isinstance(self.image_format, str) or self.image_format.lower() not in ("png", "jpeg", "jpg"):
             problems.append(f"image_format must be 'png' or 'jpeg', got {self.image_format!r}")
-        if self.timeout_s <= 0:
-            problems.append(f"timeout_s must be > 0, got {self.timeout_s}")
-        if self.deadline_s is not None and self.deadline_s <= 0:
-            problems.append(f"deadline_s must be > 0 or None, got {self.deadline_s}")
-        if self.max_retries < 0:
-            problems.append(f"max_retries must be >= 0, got {self.max_retries}")
-        if self.backoff_initial_s < 0 or self.backoff_max_s < 0 or self.backoff_multiplier < 1:
-            problems.append("backoff needs initial_s >= 0, max_s >= 0 and multiplier >= 1")
+        if not (whole(self.jpeg_quality) and 1 <= self.jpeg_quality <= 100):
+            problems.append(f"jpeg_quality must be an integer in [1, 100], got {self.jpeg_quality}")
+        if not (real(self.timeout_s) and self.timeout_s > 0):
+            problems.append(f"timeout_s must be a finite number > 0, got {self.timeout_s}")
+        if self.deadline_s is not None and not (real(self.deadline_s) and self.deadline_s > 0):
+            problems.append(f"deadline_s must be a finite number > 0 or None, got {self.deadline_s}")
+        if not (whole(self.max_retries) and self.max_retries >= 0):
+            problems.append(f"max_retries must be an integer >= 0, got {self.max_retries}")
+        if not (real(self.backoff_initial_s) and real(self.backoff_max_s) and real(self.backoff_multiplier)
+                and self.backoff_initial_s >= 0 and self.backoff_max_s >= 0 and self.backoff_multiplier >= 1):  # fmt: skip
+            problems.append("backoff needs finite initial_s >= 0, max_s >= 0 and multiplier >= 1")
         if problems:
-            raise ValueError("GeminiConfig: " + "; ".join(problems))
+            raise GeminiConfigError("GeminiConfig: " + "; ".join(problems))
 
     def backoff_s(self, retry_index: int) -> float:
         """Wait before retry ``retry_index`` (0-based): min(max, initial * multiplier**k)."""
@@ -205,9 +225,13 @@ def _parse_duration_s(value: Any) -> float | None:
         match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*s?\s*", value)
         return float(match.group(1)) if match else None
     if isinstance(value, dict):
-        seconds = float(value.get("seconds", 0) or 0)
-        nanos = float(value.get("nanos", 0) or 0)
-        return seconds + nanos * 1e-9
+        try:
+            seconds = float(value.get("seconds", 0) or 0)
+            nanos = float(value.get("nanos", 0) or 0)
+        except (TypeError, ValueError, OverflowError):  # a hint we cannot read: no hint
+            return None
+        total = seconds + nanos * 1e-9
+        return total if math.isfinite(total) else None
     return None
 
 
@@ -327,23 +351,42 @@ class GeminiAnnotator:
             try:
                 response = self._transport(request.model, request.contents, request.config)
             except genai_errors.APIError as err:
+                _scrub(err)
                 code = err.code
                 if not _is_retryable_code(code):
                     raise VLMRequestError(
-                        f"Gemini request failed with {code} {err.status}: {err.message} "
+                        f"Gemini request failed with {code} {err.status}: {cut(str(err.message), 300)} "
                         f"(not retried; model={request.model!r})",
                         code=code, status=err.status, attempts=attempt,
-                    ) from err
+                    ) from _clean_cause(err)
                 failure, server_delay = err, retry_delay_s(err)
                 reason = f"{code} {err.status}"
             except _TIMEOUT_EXC as err:
+                _scrub(err)
                 failure, server_delay, reason = err, None, f"timeout after {cfg.timeout_s} s"
             except _CONNECT_EXC as err:
+                _scrub(err)
                 failure, server_delay, reason = err, None, f"connection failed ({type(err).__name__})"
+            except Exception as err:  # noqa: BLE001 - e.g. a 200 whose body is not JSON: typed, not retried
+                _scrub(err)
+                raise VLMRequestError(
+                    f"Gemini request failed: the answer could not be read ({type(err).__name__}: "
+                    f"{cut(str(err), 200)}); not retried; model={request.model!r}",
+                    code=getattr(err, "code", None) if isinstance(getattr(err, "code", None), int) else None,
+                    status=None, attempts=attempt,
+                ) from _clean_cause(err)
             else:
                 elapsed = self._clock() - start
                 log.info("Gemini %s answered in %.2f s (%d attempt(s))", request.model, elapsed, attempt)
-                return _exchange(request, response, attempt, elapsed, name)
+                try:
+                    return _exchange(request, response, attempt, elapsed, name)
+                except Exception as err:  # noqa: BLE001 - a response object whose fields cannot be read
+                    _scrub(err)
+                    raise VLMRequestError(
+                        f"Gemini answered, but the response could not be read ({type(err).__name__}: "
+                        f"{cut(str(err), 200)}); model={request.model!r}",
+                        code=None, status=None, attempts=attempt,
+                    ) from _clean_cause(err)
 
             elapsed = self._clock() - start
             if attempt > cfg.max_retries:
@@ -351,6 +394,8 @@ class GeminiAnnotator:
             delay = cfg.backoff_s(attempt - 1)
             if server_delay is not None:
                 delay = max(delay, server_delay)
+            if not math.isfinite(delay) or delay < 0:
+                delay = cfg.backoff_s(attempt - 1)  # a server hint that is not a usable number
             if cfg.deadline_s is not None and elapsed + delay > cfg.deadline_s:
                 self._give_up(
                     failure, reason, attempt, elapsed,
@@ -366,11 +411,11 @@ class GeminiAnnotator:
     def _give_up(self, failure: BaseException, reason: str, attempts: int, elapsed: float, why: str) -> None:
         message = f"Gemini request failed after {attempts} attempt(s) in {elapsed:.1f} s: {reason}; {why}"
         if isinstance(failure, _TIMEOUT_EXC):
-            raise VLMTimeoutError(message, attempts=attempts, elapsed_s=elapsed) from failure
+            raise VLMTimeoutError(message, attempts=attempts, elapsed_s=elapsed) from _clean_cause(failure)
         code = getattr(failure, "code", None)
         raise VLMRequestError(
             message, code=code, status=getattr(failure, "status", None), attempts=attempts
-        ) from failure
+        ) from _clean_cause(failure)
 
     # ------------------------------------------------------------------ Annotator
     def annotate(
@@ -390,13 +435,50 @@ class GeminiAnnotator:
 
     def _record(self, exchange: Exchange) -> Path:
         directory = Path(self.config.record_dir)  # type: ignore[arg-type]
+        try:  # the name may come from a caller: it stays inside record_dir
+            untrusted.check_name(exchange.name, what="exchange name")
+        except untrusted.InputError as err:
+            raise ReplayError(f"{err}; record_dir={str(directory)!r}") from None
         path = exchange.save(directory / f"{exchange.name}.json")
         log.info("recorded the exchange to %s", path)
         return path
 
 
+def _redact_tree(value: Any) -> Any:
+    if isinstance(value, str):
+        return redact(value)
+    if isinstance(value, dict):
+        return {k: _redact_tree(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_redact_tree(v) for v in value)
+    return value
+
+
+def _scrub(err: BaseException) -> None:
+    """Redact secrets from an exception in place (its args, message and details), so that a
+    chained traceback cannot show a key the server echoed back."""
+    try:
+        err.args = tuple(_redact_tree(a) for a in err.args)
+        for attr in ("message", "status", "details"):
+            if hasattr(err, attr) and not callable(getattr(err, attr)):
+                setattr(err, attr, _redact_tree(getattr(err, attr)))
+    except Exception:  # noqa: BLE001 - an exception type with read-only fields
+        pass
+
+
+def _clean_cause(err: BaseException) -> BaseException | None:
+    """``err`` to chain from, or None when its rendering still holds a secret."""
+    try:
+        text = str(err)
+    except Exception:  # noqa: BLE001
+        return None
+    return err if redact(text) == text else None
+
+
 def _exchange(request: GeminiRequest, response: Any, attempts: int, elapsed: float, name: str | None) -> Exchange:
     text = getattr(response, "text", None)
+    if isinstance(text, str):
+        text = redact(text)
     finish_reason = None
     candidates = getattr(response, "candidates", None)
     if candidates:
