@@ -525,10 +525,10 @@ def _bad(q, index, value):
 @pytest.mark.parametrize("index,value", [(3, np.nan), (4, np.inf), (3, 7.5), (0, 50.0), (9, -np.inf)],
                          ids=["nan lift", "inf arm", "lift 7.5 m", "base 50 m away", "-inf tilt"])  # fmt: skip
 def test_an_implausible_reading_at_the_start_sends_nothing(stretch, stretch_safety, index, value):
+    from hardware.plans import Q_START, make_plan
+
     from joinjax.hardware import execute_plan
     from joinjax.hardware.errors import RobotStateError
-
-    from hardware.plans import Q_START, make_plan
 
     robot = Recorder([_bad(Q_START, index, value)])
     with pytest.raises(RobotStateError, match="reading"):
@@ -538,10 +538,10 @@ def test_an_implausible_reading_at_the_start_sends_nothing(stretch, stretch_safe
 
 @pytest.mark.parametrize("after", [1, 3, 6])
 def test_a_reading_that_turns_non_finite_mid_execution_stops_before_the_next_command(stretch, stretch_safety, after):
+    from hardware.plans import Q_START, make_plan
+
     from joinjax.hardware import execute_plan
     from joinjax.hardware.errors import RobotStateError
-
-    from hardware.plans import Q_START, make_plan
 
     # reading 0 builds the commands; readings 1..after precede the first `after` commands
     robot = Recorder([Q_START] * (after + 1) + [_bad(Q_START, 3, np.nan)])

@@ -36,13 +36,13 @@ from google.genai import errors as genai_errors
 from google.genai import types
 
 from joinjax import untrusted
-from joinjax.untrusted import cut
 from joinjax.errors import JoinError
+from joinjax.untrusted import cut
 from joinjax.vlm.errors import MissingAPIKeyError, ReplayError, VLMRequestError, VLMTimeoutError
 from joinjax.vlm.image import check_image_rgb, encode_image, resize_image, resized_size, sha256_hex
 from joinjax.vlm.prompts import PROMPT_VERSION, build_prompt, response_schema
-from joinjax.vlm.replay import Exchange, RequestSummary
 from joinjax.vlm.redact import get_logger, redact
+from joinjax.vlm.replay import Exchange, RequestSummary
 from joinjax.vlm.schema import Annotation
 
 __all__ = [

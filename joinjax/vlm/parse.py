@@ -21,8 +21,8 @@ from typing import Any
 
 from joinjax import untrusted
 from joinjax.vlm.errors import AnnotationError
-from joinjax.vlm.redact import get_logger
 from joinjax.vlm.image import normalized_to_pixel
+from joinjax.vlm.redact import get_logger
 from joinjax.vlm.schema import Annotation, Mode, MotionType, requires_angular, requires_linear
 
 __all__ = ["parse_reply", "extract_json", "normalize_enum_name"]
