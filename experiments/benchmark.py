@@ -1,8 +1,8 @@
 """Benchmark: the JAX planner against its numpy + Pinocchio reference (`joinjax.reference`), side by side.
 
     python experiments/benchmark.py [--max-phase2 1e6] [--chunk 16384] [--repeats 5] [--x64]
-                                    [--only phase2,phase3,end_to_end,cold_start,recompiles,ablations]
-                                    [--scene pour --seed 0] [--out FILE] [--docs docs/benchmarks.md]
+                                    [--only phase2,phase3,end_to_end,weight_sweep,cold_start,recompiles,ablations]
+                                    [--scene pour --seed 0] [--out-dir DIR] [--out FILE] [--docs FILE]
 
 Measured in one run, on one simulated scene (`joinjax.scene.build_world`), with the problems the
 `joinjax.planner.JoinPlanner` builds for it (captured on a first plan):
@@ -19,14 +19,21 @@ Measured in one run, on one simulated scene (`joinjax.scene.build_world`), with 
   persistent compilation cache (a first run fills a new cache, a second one is timed);
 * recompiles: compilations across 10 scenes of the same buckets (the planner's jitted phases
   by ``_cache_size()``, every XLA compilation by JAX's compile log);
+* weight_sweep: the best Phase-2 pose of ``--sweep-divisions`` simplex weight vectors (1035 at
+  44) and of ``--sweep-densities`` sub-grid densities in one jitted call (`joinjax.weight_sweep`),
+  against Phase 2 planned once per weight vector (``--sweep-sample`` of them timed, the rest
+  extrapolated; their choices checked against the sweep's);
 * ablations: Phase 2 / Phase 3 at the default densities with parts switched off (by config
   where possible, else by substituting a kernel for this run), to show what bounds them.
 
 Every time is a median over repeats (``block_until_ready``); the load average is recorded,
 since other work on the machine moves the numbers. Writes JSON (machine, device, versions,
-rows, ratios, targets) to ``experiments/results/benchmark_<platform>.json`` and rewrites the
-generated part of ``docs/benchmarks.md`` from every benchmark JSON found there. Pure CLI, no
-display; for a GPU run e.g. ``--max-phase2 1e8 --chunk 262144``.
+rows, ratios, targets) and the markdown tables of the run into the run's folder,
+``outputs/bench/<date>_<time>/`` (``--out-dir``), leaving the committed results alone;
+``--out experiments/results/benchmark_<platform>.json --docs docs/benchmarks.md`` updates those
+(the docs' generated part is rewritten from every benchmark JSON in the folder of ``--out``).
+Pure CLI, no display; for a GPU run e.g. ``--max-phase2 1e8 --chunk 262144``. ``main(argv)``
+is the entry point (``joinjax bench`` calls it).
 """
 
 from __future__ import annotations
@@ -47,7 +54,7 @@ from dataclasses import replace
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SECTIONS = ("phase2", "phase3", "end_to_end", "cold_start", "recompiles", "ablations")
+SECTIONS = ("phase2", "phase3", "end_to_end", "weight_sweep", "cold_start", "recompiles", "ablations")
 #: grid shapes per decade: (spacing m, headings) at extent 1 m -> n_xy^2 * headings candidates
 GRIDS = {3: (0.2, 8), 4: (0.1, 24), 5: (0.05, 60), 6: (0.02, 98), 7: (0.01, 248), 8: (0.004, 398)}
 TARGETS = {
@@ -58,6 +65,7 @@ TARGETS = {
         "cold_start_s": ("<=", 10.0, "cold start: import + first plan (s)"),
         "cold_start_cached_s": ("<=", 3.0, "cold start with the persistent compilation cache (s)"),
         "recompiles_after_first": ("<=", 0, "phase recompiles over 10 scenes after the first"),
+        "weight_sweep_speedup": (">=", 100.0, "weight sweep (>= 1000 weights) in one call vs Phase-2 plans one by one"),
     },
     "gpu": {
         "phase2_throughput": (">=", 1e8, "Phase-2 candidates / s (max over grids)"),
@@ -383,6 +391,63 @@ def bench_end_to_end(ctx: Context, args, phase2_rows, phase3_rows) -> dict:
     return row
 
 
+# ============================================================================ weight sweep
+def sweep_strides(cfg, n: int) -> list[tuple[int, int]]:
+    """Up to ``n`` (k_xy, k_heading) sub-grid strides of ``cfg``'s grid, finest first."""
+    ks_xy = [k for k in range(1, cfg.n_xy) if (cfg.n_xy - 1) % k == 0 and (cfg.n_xy - 1) // k >= 2]
+    ks_h = [k for k in range(1, cfg.n_headings + 1) if cfg.n_headings % k == 0]
+    pairs = sorted(((a, b) for a in ks_xy for b in ks_h), key=lambda p: (p[0] * p[0] * p[1], p))
+    return pairs[:n]
+
+
+def bench_weight_sweep(ctx: Context, args, end_to_end=None) -> dict:
+    """The sweep in one call vs Phase 2 planned per weight vector at the full density only (the
+    sweep's coarser densities come on top: the ratio is conservative)."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from joinjax.weight_sweep import WeightSweeper, density_masks, simplex_weights
+
+    phase2 = ctx.planner.phase2
+    problem = ctx.phase2_problem
+    weights = simplex_weights(args.sweep_divisions)
+    strides = sweep_strides(phase2.cfg, args.sweep_densities)
+    masks = density_masks(phase2.cfg, strides)
+    sweeper = WeightSweeper(phase2)
+    compile_s = first_call(lambda: sweeper(problem, weights, masks))
+    warm, times = median_time(lambda: sweeper(problem, weights, masks), args.repeats, args.budget_s)
+    result, sweep = sweeper(problem, weights, masks)
+    best = np.asarray(sweep.best)  # [D, W]; row 0 is the full grid (stride (1, 1))
+    # Phase 2 planned once per weight vector, on a sample of the weights (the rest extrapolated)
+    sample = np.unique(np.linspace(0, len(weights) - 1, min(args.sweep_sample, len(weights))).round().astype(int))
+    phase2.plan(replace(problem, weights=jnp.asarray(weights[0], problem.weights.dtype)))  # warm
+    per, agree = [], []
+    for k in sample:
+        wk = replace(problem, weights=jnp.asarray(weights[k], problem.weights.dtype))
+        t0 = time.perf_counter()
+        planned = jax.device_get(phase2.plan(wk))
+        per.append(time.perf_counter() - t0)
+        agree.append(int(planned.best) == int(best[0, k]))
+    one_by_one_s = statistics.median(per) * len(weights)
+    row = {
+        "n_weights": len(weights), "n_densities": len(strides), "strides": strides,
+        "n_candidates": phase2.cfg.n_candidates, "candidates_per_density": masks.sum(axis=1).tolist(),
+        "compile_s": compile_s, "sweep_ms": warm * 1e3, "sweep_times_ms": [t * 1e3 for t in times],
+        "plan_ms": statistics.median(per) * 1e3, "plans_timed": len(sample),
+        "one_by_one_s_extrapolated": one_by_one_s, "speedup": one_by_one_s / warm,
+        "agreement_sampled": float(np.mean(agree)), "distinct_choices": int(len(np.unique(best[0]))),
+    }  # fmt: skip
+    if end_to_end:
+        row["end_to_end_one_by_one_s"] = end_to_end["ms"] * 1e-3 * len(weights)
+        row["speedup_vs_end_to_end"] = row["end_to_end_one_by_one_s"] / warm
+    print(f"weight sweep: {len(weights)} weights x {len(strides)} densities in one call {warm * 1e3:.1f} ms "
+          f"(compile {compile_s:.1f} s); Phase 2 one by one {row['plan_ms']:.1f} ms each -> "
+          f"{one_by_one_s:.1f} s (extrapolated from {len(sample)}), x{row['speedup']:.0f}; "
+          f"same choice on {np.mean(agree):.0%} of the timed weights", flush=True)  # fmt: skip
+    return row
+
+
 # ============================================================================ cold start
 def cold_child(args) -> None:
     """In a fresh interpreter: import, build the planner, plan once (compiling), plan again."""
@@ -623,6 +688,9 @@ def targets(result: dict) -> dict:
         values["cold_start_cached_s"] = cold["cache"]["total_s"]
     if result.get("recompiles"):
         values["recompiles_after_first"] = result["recompiles"]["phase_compiles_after_first"]
+    ws = result.get("weight_sweep")
+    if ws and ws["n_weights"] >= 1000:
+        values["weight_sweep_speedup"] = ws["speedup"]
     out = {}
     for key, (op, bound, what) in spec.items():
         v = values.get(key)
@@ -694,6 +762,16 @@ def tables(result: dict) -> str:
                 lines.append(f"| {k} | {r['import_s']:.1f} | {r['build_s']:.2f} | {r['first_plan_s']:.1f} | {r['total_s']:.1f} "
                              f"| {r['process_wall_s']:.1f} | {r['second_plan_s'] * 1e3:.0f} |")  # fmt: skip
         lines.append("")
+    ws = result.get("weight_sweep")
+    if ws:
+        lines += [f"Weight sweep (`joinjax.weight_sweep`): the best of {ws['n_candidates']} Phase-2 candidates for "
+                  f"{ws['n_weights']} simplex weight vectors x {ws['n_densities']} grid densities "
+                  f"({min(ws['candidates_per_density'])}..{max(ws['candidates_per_density'])} candidates each) in one "
+                  f"jitted call: **{ws['sweep_ms']:.1f} ms** (compile {ws['compile_s']:.1f} s); Phase 2 planned one by "
+                  f"one {ws['plan_ms']:.1f} ms each, {ws['one_by_one_s_extrapolated']:.0f} s for all (extrapolated from "
+                  f"{ws['plans_timed']}), **x{ws['speedup']:.0f}**"
+                  + (f" (x{ws['speedup_vs_end_to_end']:.0f} vs whole plans)" if "speedup_vs_end_to_end" in ws else "")
+                  + f"; same choice as the plan on {ws['agreement_sampled']:.0%} of the timed weights.", ""]  # fmt: skip
     rc = result.get("recompiles")
     if rc:
         lines += [f"Recompiles over {len(rc['scenes'])} scenes of the same buckets: phases {rc['phase_compiles_first']} "
@@ -715,12 +793,12 @@ def tables(result: dict) -> str:
     return "\n".join(lines)
 
 
-def kinematics_tables(results_dir: Path) -> str:
+def kinematics_tables(results_dir: Path, rel: Path = Path("../experiments/results")) -> str:
     lines = []
     for path in sorted(results_dir.glob("bench_kinematics_*.json")):
         d = json.loads(path.read_text())
         env = d["environment"]
-        lines += [f"Kinematics (FK + Jacobian), {env['device']}, {env['date']} ([{path.name}](../experiments/results/{path.name})):", ""]
+        lines += [f"Kinematics (FK + Jacobian), {env['device']}, {env['date']} ([{path.name}]({(rel / path.name).as_posix()})):", ""]
         lines += ["| robot | implementation | batch | per config (us) | vs Pinocchio |", "|---|---|---:|---:|---:|"]
         for r in d["rows"]:
             lines.append(f"| {r['robot']} | {r['impl']} | {r['batch']} | {r['per_config_us']:.3f} "
@@ -750,9 +828,10 @@ rewritten by every run from all `experiments/results/benchmark_*.json`; the note
 
 def write_docs(docs: Path, results_dir: Path) -> None:
     parts = [BEGIN, ""]
+    rel = Path(os.path.relpath(results_dir.resolve(), docs.parent.resolve()))
     for path in sorted(results_dir.glob("benchmark_*.json")):
-        parts += [tables(json.loads(path.read_text())), f"(raw: [{path.name}](../experiments/results/{path.name}))", ""]
-    parts += [kinematics_tables(results_dir), END]
+        parts += [tables(json.loads(path.read_text())), f"(raw: [{path.name}]({(rel / path.name).as_posix()}))", ""]
+    parts += [kinematics_tables(results_dir, rel), END]
     block = "\n".join(parts)
     if docs.exists() and BEGIN in docs.read_text() and END in docs.read_text():
         text = docs.read_text()
@@ -786,8 +865,15 @@ def parse(argv=None):
     ap.add_argument("--n-scenes", type=int, default=10, help="scenes for the recompile count")
     ap.add_argument("--trace-dir", default=None, help="also write a jax.profiler trace of one Phase-2 call here")
     ap.add_argument("--no-reference", action="store_true", help="skip the reference (e.g. where Pinocchio is absent)")
-    ap.add_argument("--out", default=None, help="JSON path (default experiments/results/benchmark_<platform>.json)")
-    ap.add_argument("--docs", default=str(REPO / "docs" / "benchmarks.md"), help="markdown to update ('' to skip)")
+    ap.add_argument("--sweep-divisions", type=int, default=44, help="weight simplex step 1/n: (n+1)(n+2)/2 weights")
+    ap.add_argument("--sweep-densities", type=int, default=10, help="sub-grid densities of the weight sweep")
+    ap.add_argument("--sweep-sample", type=int, default=10, help="weight vectors planned one by one (timed, checked)")
+    ap.add_argument("--out-dir", default=None, help="the run's folder (default outputs/bench/<date>_<time>)")
+    ap.add_argument("--out", default=None, help="JSON path (default <out-dir>/benchmark_<platform>.json); "
+                    "experiments/results/benchmark_<platform>.json updates the committed one")
+    ap.add_argument("--docs", default=None, help="markdown whose generated part is rewritten from the benchmark JSONs "
+                    "next to --out (default <out-dir>/benchmarks.md; docs/benchmarks.md updates the committed one; "
+                    "'' to skip)")
     ap.add_argument("--cold-child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--cache", default=None, help=argparse.SUPPRESS)
     return ap.parse_args(argv)
@@ -825,6 +911,8 @@ def main(argv=None) -> dict:
         result["phase3"] = bench_phase3(ctx, args, use_ref=ref_robot is not None)
     if "end_to_end" in only:
         result["end_to_end"] = bench_end_to_end(ctx, args, result.get("phase2", []), result.get("phase3", []))
+    if "weight_sweep" in only:
+        result["weight_sweep"] = bench_weight_sweep(ctx, args, result.get("end_to_end"))
     if "cold_start" in only:
         result["cold_start"] = bench_cold_start(ctx, args)
     if "recompiles" in only:
@@ -835,14 +923,16 @@ def main(argv=None) -> dict:
     result["targets"] = targets(result)
 
     tag = env["platform"]
-    out = Path(args.out or REPO / "experiments" / "results" / f"benchmark_{tag}.json")
+    run_dir = Path(args.out_dir) if args.out_dir else REPO / "outputs" / "bench" / time.strftime("%Y-%m-%d_%H-%M-%S")
+    out = Path(args.out) if args.out else run_dir / f"benchmark_{tag}.json"
+    docs = run_dir / "benchmarks.md" if args.docs is None else (Path(args.docs) if args.docs else None)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2, default=_json_default) + "\n")
     print(f"\nwrote {out}\n")
     print(tables(result))
-    if args.docs:
-        write_docs(Path(args.docs), out.parent)
-        print(f"updated {args.docs}")
+    if docs is not None:
+        write_docs(docs, out.parent)
+        print(f"updated {docs}")
     return result
 
 

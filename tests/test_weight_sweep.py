@@ -128,3 +128,33 @@ def test_refinement_and_bad_shapes_are_errors(join_planner, scene_problem, sweep
         sweeper(scene_problem[2], np.ones(3))
     with pytest.raises(WeightSweepError, match="n_divisions"):
         simplex_weights(0)
+
+
+def test_density_masks_are_the_coarser_grids_and_sweep_them(join_planner, scene_problem, sweeper):
+    from joinjax.base_pose import candidate_grid
+    from joinjax.weight_sweep import density_masks, sweep_result
+
+    _, _, problem = scene_problem
+    cfg = join_planner.phase2.cfg  # 11 x 11 points, 6 headings
+    strides = ((1, 1), (2, 1), (5, 2), (10, 3), (2, 6))
+    masks = density_masks(cfg, strides)
+    fine = np.asarray(candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg))
+    for (k_xy, k_h), mask in zip(strides, masks):
+        coarse = replace(cfg, spacing=cfg.spacing * k_xy, n_headings=cfg.n_headings // k_h)
+        grid = np.asarray(candidate_grid(problem.p_world_target, problem.T_world_anchor, coarse))
+        np.testing.assert_allclose(fine[mask], grid, atol=1e-5)  # the same candidates, in the same order
+    result, _ = sweeper(problem, W6)
+    sweep = sweep_result(result, W6, masks)
+    terms = np.stack([np.asarray(result.s_d), np.asarray(result.s_oee), np.asarray(result.s_obase)], axis=-1)
+    for d, mask in enumerate(masks):
+        ok = (np.asarray(result.removed_by) == 0) & mask
+        best, score = _numpy_best(terms, ok, W6)
+        chosen = np.asarray(sweep.best[d])
+        assert np.all(ok[chosen])  # in this sub-grid and feasible
+        np.testing.assert_allclose(np.einsum("wk,wk->w", W6, terms[chosen]), score, atol=1e-6)
+        S = np.where(ok, W6 @ terms.T, -np.inf)
+        gap = np.sort(S, axis=1)[:, -1] - np.sort(S, axis=1)[:, -2]
+        clear = gap > 1e-5  # float32 sums vs float64: the same index wherever the winner is clear
+        np.testing.assert_array_equal(chosen[clear], best[clear])
+    with pytest.raises(WeightSweepError, match="must divide n_xy - 1 = 10"):
+        density_masks(cfg, ((3, 1),))
