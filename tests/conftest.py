@@ -1,9 +1,97 @@
-"""Test-suite set-up: float64 JAX (the kinematics tolerances are float64 ones), CPU only."""
+"""Test-suite set-up, shared by every test directory.
 
+* CPU only; JAX's float32 (the planner's own precision) by default. A test that compares against
+  a float64 oracle (Pinocchio, the numpy reference, closed forms at tight tolerance) is marked
+  ``@pytest.mark.x64`` (or its module sets ``pytestmark = pytest.mark.x64``): float64 is on
+  while its fixtures are set up and while it runs, and off again after it.
+* JAX's persistent compilation cache in a temporary folder of this session (never the user's
+  home): the multirun test's worker processes load what this process compiled. Set
+  JOINJAX_TEST_JAX_CACHE to keep one across sessions.
+* One planner for the session at test densities (`join_planner`, the `smoke` experiment's coarse
+  grid) for every test that needs "a planner", and every (scene, seed) world built once
+  (`get_world`). Tests that mutate a world (execution moves ``world.data``) build their own.
+"""
+
+from __future__ import annotations
+
+import atexit
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
+if os.environ.get("JOINJAX_TEST_JAX_CACHE"):
+    os.environ["JOINJAX_JAX_CACHE"] = os.environ["JOINJAX_TEST_JAX_CACHE"]
+else:
+    _cache = tempfile.mkdtemp(prefix="joinjax-test-jax-cache-")
+    os.environ["JOINJAX_JAX_CACHE"] = _cache
+    atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 
 import jax  # noqa: E402
+import pytest  # noqa: E402
 
-jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_enable_x64", False)
+
+#: the session planner's densities: the `smoke` experiment's (configs/experiment/smoke.yaml)
+TEST_PLANNER = {
+    "base_pose": {"spacing": 0.2, "n_headings": 6},
+    "grasp": {"n_seeds": 2, "point_bucket": 2048},
+}
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "x64: run this test (and set up its fixtures) with JAX's float64 on")
+
+
+def _x64(item) -> bool:
+    return item.get_closest_marker("x64") is not None
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item):
+    jax.config.update("jax_enable_x64", _x64(item))
+    return (yield)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    jax.config.update("jax_enable_x64", _x64(item))
+    return (yield)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_teardown(item, nextitem):
+    jax.config.update("jax_enable_x64", _x64(item))
+    try:
+        return (yield)
+    finally:
+        jax.config.update("jax_enable_x64", False)
+
+
+@pytest.fixture(scope="session")
+def join_planner():
+    """The session's `JoinPlanner` at `TEST_PLANNER` densities, float32, compiled once."""
+    if jax.config.jax_enable_x64:
+        raise RuntimeError("join_planner is float32: a test marked x64 must build its own planner")
+    from joinjax.cli import enable_compilation_cache
+    from joinjax.planner import JoinPlanner, PlannerConfig
+
+    enable_compilation_cache()
+    return JoinPlanner(PlannerConfig.from_dict(TEST_PLANNER)).warmup()
+
+
+@pytest.fixture(scope="session")
+def get_world():
+    """``get_world(name, seed=0)``: the scene's `World`, built once per session (and precision).
+    Read-only by convention: a test that executes motion in a world builds its own."""
+    from joinjax.scene import build_world
+
+    cache = {}
+
+    def get(name: str, seed=0):
+        key = (name, seed, bool(jax.config.jax_enable_x64))
+        if key not in cache:
+            cache[key] = build_world(name, seed)
+        return cache[key]
+
+    return get

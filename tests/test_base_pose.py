@@ -17,6 +17,8 @@ from joinjax import base_pose, scores
 from joinjax.base_pose import BasePoseConfig, BasePosePlanner, NoFeasibleBasePose, make_problem
 from joinjax.collision import CollisionWorld
 
+pytestmark = pytest.mark.x64  # closed forms, Pinocchio IK and the formulas at float64 tolerances
+
 CFG = BasePoseConfig(extent=1.0, spacing=0.125, n_headings=8)
 
 

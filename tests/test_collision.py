@@ -10,6 +10,8 @@ from joinjax.collision import (
     sphere_box_distance, sphere_capsule_distance, sphere_world_distance, spheres_for_box,
 )  # fmt: skip
 
+pytestmark = pytest.mark.x64  # distances against closed forms at float64 tolerances
+
 
 def yaw(a):
     c, s = np.cos(a), np.sin(a)

@@ -6,31 +6,32 @@ import numpy as np
 import pytest
 
 import joinjax
-from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+from joinjax.planner import PlannerConfig, plan_scene
 from joinjax.scene import build_world, scene_names
 
 SEEDS = (0, 1, 2)
 
 
 @pytest.fixture(scope="module")
-def planner():
-    return JoinPlanner().warmup()
+def planner(join_planner):
+    """The session's planner (tests/conftest.py: test densities, compiled once)."""
+    return join_planner
 
 
 @pytest.fixture(scope="module")
-def plans(planner):
+def plans(planner, get_world):
     compiled = planner.compile_count
-    out = {(name, seed): plan_scene(build_world(name, seed=seed), planner) for name in scene_names() for seed in SEEDS}
+    out = {(name, seed): plan_scene(get_world(name, seed), planner) for name in scene_names() for seed in SEEDS}
     return out, compiled
 
 
-def test_every_scene_and_seed_plans_and_never_recompiles(plans, planner):
+def test_every_scene_and_seed_plans_and_never_recompiles(plans, planner, get_world):
     out, compiled_after_warmup = plans
     assert len(out) == len(scene_names()) * len(SEEDS) >= 18
     assert planner.compile_count == compiled_after_warmup  # 18 scenes, 0 new compilations
     for (name, seed), plan in out.items():
         assert plan.counts["phase2"]["feasible"] > 0 and plan.counts["phase3"]["feasible"] > 0, (name, seed)
-        world = build_world(name, seed=seed)
+        world = get_world(name, seed)
         # the grasp is on the target: within the oracle's deprojection error of the true point
         assert np.linalg.norm(plan.T_world_grasp[:3, 3] - world.truth.p_world_target) < 0.06, (name, seed)
         # q* puts the complement's grasp frame exactly on the selected pose
@@ -61,8 +62,8 @@ def test_plan_round_trips_through_json(plans, tmp_path):
     assert not list(tmp_path.glob("*.tmp"))
 
 
-def test_weights_reach_phase_two_without_recompiling(planner):
-    world = build_world("pour", seed=0)
+def test_weights_reach_phase_two_without_recompiling(planner, get_world):
+    world = get_world("pour", 0)
     before = planner.compile_count
     plan = plan_scene(world, planner, weights=(1.0, 0.0, 0.0))
     assert planner.compile_count == before

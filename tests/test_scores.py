@@ -11,6 +11,8 @@ from hypothesis import strategies as st
 
 from joinjax import scores
 
+pytestmark = pytest.mark.x64  # closed-form scores at float64 tolerances
+
 
 def yaw_T(yaw, t=(0.0, 0.0, 0.0)):
     c, s = np.cos(yaw), np.sin(yaw)

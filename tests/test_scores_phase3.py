@@ -14,6 +14,8 @@ from hypothesis import strategies as st
 from joinjax import scores
 from joinjax.grasp import rank_grasp
 
+pytestmark = pytest.mark.x64  # closed-form scores at float64 tolerances
+
 LAMBDA = 1e-3  # scores' default damping
 
 

@@ -16,8 +16,7 @@ import pytest
 
 from joinjax import base_pose, grasp
 from joinjax.errors import ShapeError
-from joinjax.planner import JoinPlanner, plan_scene, stretch_base_transform
-from joinjax.scene import build_world
+from joinjax.planner import plan_scene, stretch_base_transform
 from joinjax.viz import ENTITY_PATHS, VizError, _stretch_urdf, log_plan
 
 SCENE, SEED = "pour", 0
@@ -73,9 +72,9 @@ class Recording:
 
 # ---------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
-def planned():
-    world = build_world(SCENE, seed=SEED)
-    plan = plan_scene(world, JoinPlanner())
+def planned(join_planner, get_world):
+    world = get_world(SCENE, SEED)
+    plan = plan_scene(world, join_planner)
     return world, plan
 
 

@@ -59,8 +59,12 @@ class TrialConfig:
 
 
 def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
-    c = (np.trace(Ra.T @ Rb) - 1.0) / 2.0
-    return float(math.acos(float(np.clip(c, -1.0, 1.0))))
+    """angle(Ra^T Rb) = atan2(|vee(M - M^T)| / 2, (tr M - 1) / 2), M = Ra^T Rb: the same angle as
+    acos((tr M - 1) / 2), without its loss near 0 (acos turns a 1e-7 departure from
+    orthonormality, e.g. a float32 rotation, into ~0.03 deg between two copies of it)."""
+    M = np.asarray(Ra, np.float64).T @ np.asarray(Rb, np.float64)
+    s = 0.5 * math.hypot(M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1])
+    return float(math.atan2(s, (np.trace(M) - 1.0) / 2.0))
 
 
 def grasp_adjustment(world, proposal: Proposal, cfg: ExecutionConfig, sim: KinematicSim, first: ExecutionResult,

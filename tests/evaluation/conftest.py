@@ -1,40 +1,33 @@
-"""Shared fixtures of the evaluation tests: one coarse planner and one planned scene per session.
+"""Shared fixtures of the evaluation tests: the session's planner and one planned scene per session.
 
-The planner uses the `smoke` experiment's coarse density (configs/experiment/smoke.yaml), so
-its first compilation is short, and JAX's persistent compilation cache, so later sessions (and
-the multirun test's worker processes) load it instead of compiling.
+The planner is tests/conftest.py's `join_planner`, at the `smoke` experiment's coarse density
+(configs/experiment/smoke.yaml), so its compilation is short and the multirun test's worker
+processes (same config, float32) load it from the session's compilation cache.
 """
 
 import numpy as np
 import pytest
 
-SMOKE_PLANNER = {
-    "base_pose": {"spacing": 0.2, "n_headings": 6},
-    "grasp": {"n_seeds": 2, "point_bucket": 2048},
-}
 SCENE, SEED = "box_lift", 0
 
 
 @pytest.fixture(scope="session")
-def planner():
-    from joinjax.cli import enable_compilation_cache
+def planner(join_planner):
+    """(JoinPlanner, StretchKinematics) of the session."""
     from joinjax.evaluation.kinematics import StretchKinematics
-    from joinjax.planner import JoinPlanner, PlannerConfig
 
-    enable_compilation_cache()
-    p = JoinPlanner(PlannerConfig.from_dict(SMOKE_PLANNER))
-    return p, StretchKinematics(p.complement)
+    return join_planner, StretchKinematics(join_planner.complement)
 
 
 @pytest.fixture(scope="session")
-def planned(planner):
+def planned(planner, get_world):
     """(world, proposal) of JOIN on the test scene."""
     from joinjax.evaluation.methods import METHODS, propose
     from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver
-    from joinjax.scene import OracleAnnotator, build_world
+    from joinjax.scene import OracleAnnotator
 
     p, kin = planner
-    world = build_world(SCENE, SEED)
+    world = get_world(SCENE, SEED)
     rng = np.random.default_rng(0)
     ann = NoisyAnnotator(OracleAnnotator(world), NoiseConfig(), rng)
     proposal = propose(METHODS["join"], world, p, ann, NoisyObserver(world, NoiseConfig(), rng), rng, kin)

@@ -78,6 +78,7 @@ def test_method_table_matches_the_configs():
         MethodConfig(grasp="anygrasp")
 
 
+@pytest.mark.x64  # a float64 numpy oracle at float64 tolerance
 def test_numpy_jacobian_matches_the_jax_robot(kin):
     rng = np.random.default_rng(3)
     r = kin.robot

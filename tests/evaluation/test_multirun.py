@@ -1,7 +1,7 @@
 """`joinjax eval -m` end to end: a 2-scene x 2-seed multirun through the joblib launcher.
 
-The worker processes load the planner the session fixture compiled (same coarse config, float64,
-JAX's persistent compilation cache), so this stays fast.
+The worker processes load the planner the session fixture compiled (same coarse config, float32,
+the session's persistent compilation cache, JOINJAX_JAX_CACHE: tests/conftest.py), so this stays fast.
 """
 
 import re
@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
     cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=smoke", f"results_root={tmp_path}",
-           f"hydra.sweep.dir={tmp_path / 'hydra'}", "adjustment=false", "x64=true", "hydra.launcher.n_jobs=2"]  # fmt: skip
+           f"hydra.sweep.dir={tmp_path / 'hydra'}", "adjustment=false", "hydra.launcher.n_jobs=2"]  # fmt: skip
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     table = pq.read_table(tmp_path / "smoke" / "trials.parquet")

@@ -50,6 +50,7 @@ def test_drive_is_rotate_translate_rotate_with_consistent_waypoints(stretch, saf
     assert second[2] == pytest.approx(first[2]) and third[:2] == pytest.approx(second[:2])
 
 
+@pytest.mark.x64  # a float64 numpy oracle at float64 tolerance
 def test_pregrasp_is_the_standoff_back_along_the_approach(stretch):
     plan = make_plan(stretch)
     q_pre, s, _ = pregrasp_configuration(plan, stretch, 0.08)

@@ -167,18 +167,17 @@ def stowed_close_view(world):
     return close_view
 
 
-def test_planned_scene_executes_to_the_grasp(box_lift):
+def test_planned_scene_executes_to_the_grasp(box_lift, join_planner):
     """A scene planned by JoinPlanner (oracle annotator) and executed: the grasp frame ends at the
     plan's T_world_grasp. Skipped (with the planner's reason) when the planner finds no plan: that
     is the planner's tests' business, not the adapter's."""
     from joinjax.errors import JoinError
-    from joinjax.planner import JoinPlanner
     from joinjax.scene import OracleAnnotator
 
     world = box_lift
     world.set_state(world.data)  # back at the summon configuration
     try:
-        plan = JoinPlanner().plan(world.observe(), obstacles=world.collision_world(include_target=True),
+        plan = join_planner.plan(world.observe(), obstacles=world.collision_world(include_target=True),
                                   close_view=stowed_close_view(world), annotator=OracleAnnotator(world))  # fmt: skip
     except JoinError as exc:
         pytest.skip(f"JoinPlanner cannot plan {world.name!r} at present ({type(exc).__name__}: {str(exc)[:200]})")

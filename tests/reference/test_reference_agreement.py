@@ -27,6 +27,8 @@ import joinjax
 from joinjax.base_pose import FILTERS, BasePoseConfig, BasePosePlanner, make_problem
 from joinjax.reference import ReferenceBasePose, ReferenceGrasp, ReferenceGraspModel, ReferenceStretch
 
+pytestmark = pytest.mark.x64  # the float64 numpy + Pinocchio reference, scores to 1e-5
+
 TOL = 1e-5  # score agreement
 EDGE = 1e-6  # a verdict may differ only this close to its threshold
 NOISE = 1e-13  # Jacobian noise of the conditioning probe

@@ -17,6 +17,8 @@ import joinjax
 from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
 from joinjax.robots import kinova_gen3
 
+pytestmark = pytest.mark.x64  # FK and Jacobians against Pinocchio / pykinovagen3 / finite differences at float64 tolerances
+
 ROBOTS = ("kinova_gen3", "stretch3")
 
 
@@ -203,7 +205,7 @@ def test_jit_vmap_and_grad_compose(name):
 def test_float32_by_default_and_float64_with_x64():
     robot = joinjax.load_robot("kinova_gen3")
     q = np.asarray(robot.home)
-    assert robot.fk(q, "tcp")[0].dtype == jnp.float64  # the suite runs with x64 on
+    assert robot.fk(q, "tcp")[0].dtype == jnp.float64  # this module runs with x64 on (pytestmark)
     jax.config.update("jax_enable_x64", False)
     try:
         p, R = robot.fk(q, "tcp")

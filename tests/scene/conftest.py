@@ -1,27 +1,13 @@
-"""Shared, lazily built worlds: each (scene, seed) is built once per test session."""
+"""Shared, lazily built captures of the session's worlds (`get_world` is tests/conftest.py's)."""
 
 from __future__ import annotations
 
+import jax
 import pytest
-
-from joinjax.scene import build_world
 
 #: the scenes the issue asks for (the paper's four tasks and two more ADLs)
 SCENES = ("box_lift", "stir_pot", "pour", "open_bottle", "tray_lift", "open_jar")
 SEEDS = (0, 1, 2)
-
-
-@pytest.fixture(scope="session")
-def get_world():
-    cache = {}
-
-    def get(name: str, seed=0):
-        key = (name, seed)
-        if key not in cache:
-            cache[key] = build_world(name, seed)
-        return cache[key]
-
-    return get
 
 
 @pytest.fixture(scope="session")
@@ -30,7 +16,7 @@ def get_capture(get_world):
     cache = {}
 
     def get(name: str, seed=0):
-        key = (name, seed)
+        key = (name, seed, bool(jax.config.jax_enable_x64))
         if key not in cache:
             cache[key] = get_world(name, seed).capture()
         return cache[key]
