@@ -2,8 +2,9 @@
 
 * CPU only; JAX's float32 (the planner's own precision) by default. A test that compares against
   a float64 oracle (Pinocchio, the numpy reference, closed forms at tight tolerance) is marked
-  ``@pytest.mark.x64`` (or its module sets ``pytestmark = pytest.mark.x64``): float64 is on
-  while its fixtures are set up and while it runs, and off again after it.
+  ``@pytest.mark.x64`` (or its module sets ``pytestmark = pytest.mark.x64``; ``x64(False)``
+  exempts one of its tests): float64 is on while its fixtures are set up and while it runs,
+  and off again after it.
 * JAX's persistent compilation cache in a temporary folder of this session (never the user's
   home): the multirun test's worker processes load what this process compiled. Set
   JOINJAX_TEST_JAX_CACHE to keep one across sessions.
@@ -31,6 +32,9 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", False)
+# what `joinjax.cli.enable_compilation_cache` sets, for every compilation of the session
+jax.config.update("jax_compilation_cache_dir", os.environ["JOINJAX_JAX_CACHE"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 #: the session planner's densities: the `smoke` experiment's (configs/experiment/smoke.yaml)
 TEST_PLANNER = {
@@ -44,7 +48,10 @@ def pytest_configure(config):
 
 
 def _x64(item) -> bool:
-    return item.get_closest_marker("x64") is not None
+    """``@pytest.mark.x64`` (or ``x64(True)``) on the test, its class or module; the closest
+    one wins, so ``x64(False)`` exempts a test of an x64 module."""
+    mark = item.get_closest_marker("x64")
+    return mark is not None and bool(mark.args[0] if mark.args else True)
 
 
 @pytest.hookimpl(wrapper=True)
@@ -66,6 +73,9 @@ def pytest_runtest_teardown(item, nextitem):
         return (yield)
     finally:
         jax.config.update("jax_enable_x64", False)
+# what `joinjax.cli.enable_compilation_cache` sets, for every compilation of the session
+jax.config.update("jax_compilation_cache_dir", os.environ["JOINJAX_JAX_CACHE"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
 @pytest.fixture(scope="session")

@@ -112,6 +112,7 @@ def _single(stretch, world, T_a, p_target, p_anchor_ee, pose):
     return int(_KERNELS[stretch](problem, jnp.asarray(pose, float))[4])
 
 
+@pytest.mark.x64(False)  # filter verdicts and properties, no float64 oracle: the planner's float32
 def test_known_answers_for_single_candidates(stretch):
     world, T_a, p_target, p_anchor_ee = tabletop()
     # the arm (base -y) points at the target from 0.6 m: feasible
@@ -233,6 +234,7 @@ def test_reach_filter_agrees_with_pinocchio_ik(result, stretch):
     assert checked >= 20
 
 
+@pytest.mark.x64(False)  # filter verdicts and properties, no float64 oracle: the planner's float32
 def test_optax_refinement_never_returns_a_worse_or_infeasible_pose(stretch):
     from dataclasses import replace
 

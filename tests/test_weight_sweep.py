@@ -136,7 +136,7 @@ def test_density_masks_are_the_coarser_grids_and_sweep_them(join_planner, scene_
 
     _, _, problem = scene_problem
     cfg = join_planner.phase2.cfg  # 11 x 11 points, 6 headings
-    strides = ((1, 1), (2, 1), (5, 2), (10, 3), (2, 6))
+    strides = ((1, 1), (2, 1), (1, 2), (1, 3), (5, 2), (10, 3))
     masks = density_masks(cfg, strides)
     fine = np.asarray(candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg))
     for (k_xy, k_h), mask in zip(strides, masks):
@@ -148,6 +148,10 @@ def test_density_masks_are_the_coarser_grids_and_sweep_them(join_planner, scene_
     terms = np.stack([np.asarray(result.s_d), np.asarray(result.s_oee), np.asarray(result.s_obase)], axis=-1)
     for d, mask in enumerate(masks):
         ok = (np.asarray(result.removed_by) == 0) & mask
+        assert int(sweep.feasible_count[d]) == int(ok.sum())
+        if not ok.any():  # a sparse sub-grid may hold no feasible pose: nothing is chosen
+            assert np.all(np.isneginf(np.asarray(sweep.score[d])))
+            continue
         best, score = _numpy_best(terms, ok, W6)
         chosen = np.asarray(sweep.best[d])
         assert np.all(ok[chosen])  # in this sub-grid and feasible
@@ -156,5 +160,6 @@ def test_density_masks_are_the_coarser_grids_and_sweep_them(join_planner, scene_
         gap = np.sort(S, axis=1)[:, -1] - np.sort(S, axis=1)[:, -2]
         clear = gap > 1e-5  # float32 sums vs float64: the same index wherever the winner is clear
         np.testing.assert_array_equal(chosen[clear], best[clear])
+    assert int(np.sum(np.asarray(sweep.feasible_count) > 0)) >= 3  # and the sparsest rows hold none here
     with pytest.raises(WeightSweepError, match="must divide n_xy - 1 = 10"):
         density_masks(cfg, ((3, 1),))
