@@ -32,6 +32,8 @@ from joinjax.grasp import (
 )
 from joinjax.vlm.errors import AnnotationError
 
+pytestmark = pytest.mark.x64  # Pinocchio on the official URDF and closed forms at float64 tolerances
+
 URDF = os.path.join(os.path.dirname(stretch_urdf.__file__), "SE3", "stretch_description_SE3_eoa_wrist_dw3_tool_sg3.urdf")
 ARM_L = ("joint_arm_l3", "joint_arm_l2", "joint_arm_l1", "joint_arm_l0")
 TARGET = np.array([0.0, -0.6, 0.9])  # in front of the arm (which extends along the base's -y)
