@@ -17,6 +17,8 @@ from joinjax import base_pose, scores
 from joinjax.base_pose import BasePoseConfig, BasePosePlanner, NoFeasibleBasePose, make_problem
 from joinjax.collision import CollisionWorld
 
+pytestmark = pytest.mark.x64  # closed forms, Pinocchio IK and the formulas at float64 tolerances
+
 CFG = BasePoseConfig(extent=1.0, spacing=0.125, n_headings=8)
 
 
@@ -110,6 +112,7 @@ def _single(stretch, world, T_a, p_target, p_anchor_ee, pose):
     return int(_KERNELS[stretch](problem, jnp.asarray(pose, float))[4])
 
 
+@pytest.mark.x64(False)  # filter verdicts and properties, no float64 oracle: the planner's float32
 def test_known_answers_for_single_candidates(stretch):
     world, T_a, p_target, p_anchor_ee = tabletop()
     # the arm (base -y) points at the target from 0.6 m: feasible
@@ -231,6 +234,7 @@ def test_reach_filter_agrees_with_pinocchio_ik(result, stretch):
     assert checked >= 20
 
 
+@pytest.mark.x64(False)  # filter verdicts and properties, no float64 oracle: the planner's float32
 def test_optax_refinement_never_returns_a_worse_or_infeasible_pose(stretch):
     from dataclasses import replace
 
