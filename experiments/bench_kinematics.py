@@ -97,6 +97,14 @@ def bench_pinocchio(name: str, n: int) -> dict:
     }  # fmt: skip
 
 
+def _revision() -> dict:
+    """The code that made the numbers (`joinjax.evaluation.results.git_state`)."""
+    from joinjax.evaluation.results import git_state
+
+    rev, dirty = git_state(Path(__file__).resolve().parents[1])
+    return {"git_rev": rev, "git_dirty": dirty}
+
+
 def environment() -> dict:
     import mujoco
 
@@ -106,7 +114,7 @@ def environment() -> dict:
         "cpu_count": os.cpu_count(), "device": f"{dev.platform}:{dev.device_kind}",
         "python": platform.python_version(), "jax": jax.__version__, "mujoco": mujoco.__version__,
         "joinjax": joinjax.__version__, "x64": bool(jax.config.jax_enable_x64),
-        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"), **_revision(),
     }  # fmt: skip
 
 

@@ -113,6 +113,14 @@ def grid_config(n: float, base=None):
     return replace(base or BasePoseConfig(), extent=1.0, spacing=spacing, n_headings=headings)
 
 
+def _revision() -> dict:
+    """The code that made the numbers (`joinjax.evaluation.results.git_state`)."""
+    from joinjax.evaluation.results import git_state
+
+    rev, dirty = git_state(REPO)
+    return {"git_rev": rev, "git_dirty": dirty}
+
+
 def environment(args) -> dict:
     import jax
     import mujoco
@@ -133,7 +141,7 @@ def environment(args) -> dict:
         "jaxlib": getattr(jax.lib, "__version__", jax.__version__), "mujoco": mujoco.__version__,
         "pinocchio": pin_version, "numpy": __import__("numpy").__version__, "joinjax": joinjax.__version__,
         "x64": bool(jax.config.jax_enable_x64), "precision": "float64" if jax.config.jax_enable_x64 else "float32",
-        "reference_precision": "float64", "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "reference_precision": "float64", "date": time.strftime("%Y-%m-%d %H:%M:%S"), **_revision(),
         "loadavg_start": os.getloadavg(), "argv": sys.argv[1:],
     }  # fmt: skip
 

@@ -21,7 +21,9 @@ def planner(join_planner):
 @pytest.fixture(scope="module")
 def plans(planner, get_world):
     compiled = planner.compile_count
-    out = {(name, seed): plan_scene(get_world(name, seed), planner) for name in scene_names() for seed in SEEDS}
+    # where Phase 3 finds no grasp at the best pose, the planner tries the next-best ones
+    out = {(name, seed): plan_scene(get_world(name, seed), planner, base_fallbacks=3)
+           for name in scene_names() for seed in SEEDS}  # fmt: skip
     return out, compiled
 
 
@@ -44,9 +46,28 @@ def test_every_scene_and_seed_plans_and_never_recompiles(plans, planner, get_wor
         assert plan.mode == world.truth.mode.value and plan.motion_type == world.truth.motion_type.value
 
 
+def test_ranked_drive_results_follow_the_phase2_score(planner, get_world):
+    from joinjax.scene import OracleAnnotator
+
+    world = get_world("pour", 0)
+    drive = planner.drive(world.observe(), obstacles=world.collision_world(include_target=True),
+                          annotator=OracleAnnotator(world))  # fmt: skip
+    score = np.asarray(drive.base.score)
+    n = int(np.isfinite(score).sum())
+    picks = [drive.ranked(r) for r in range(min(n, 5))]
+    assert int(picks[0].base.best) == int(drive.base.best)
+    s = [float(score[int(p.base.best)]) for p in picks]
+    assert s == sorted(s, reverse=True) and len({int(p.base.best) for p in picks}) == len(picks)
+    for p in picks:  # each pick is self-consistent: pose and view configuration of its candidate
+        i = int(p.base.best)
+        np.testing.assert_array_equal(p.base_pose_world, np.asarray(drive.base.candidates[i], np.float64))
+        np.testing.assert_array_equal(p.q_view, np.asarray(drive.base.q_reach[i], np.float64))
+    assert drive.ranked(n) is None
+
+
 def test_the_same_seed_gives_the_same_plan(plans, planner):
     out, _ = plans
-    again = plan_scene(build_world("stir_pot", seed=1), planner)
+    again = plan_scene(build_world("stir_pot", seed=1), planner, base_fallbacks=3)
     first = out[("stir_pot", 1)]
     np.testing.assert_array_equal(again.base_pose_world, first.base_pose_world)
     np.testing.assert_array_equal(again.T_world_grasp, first.T_world_grasp)
