@@ -663,9 +663,12 @@ def bench_ablations(ctx: Context, args) -> dict:
         import jax
 
         planner = BasePosePlanner(robot, cfg)
+        grasp = GraspPlanner(robot, gcfg)
         jax.block_until_ready(planner._solve(problem))
-        with jax.profiler.trace(args.trace_dir):
+        jax.block_until_ready(grasp._solve(g_problem))
+        with jax.profiler.trace(args.trace_dir):  # one Phase-2 and one Phase-3 call, warm
             jax.block_until_ready(planner._solve(problem))
+            jax.block_until_ready(grasp._solve(g_problem))
         out["trace_dir"] = args.trace_dir
     return out
 
@@ -871,7 +874,7 @@ def parse(argv=None):
     ap.add_argument("--ref-grasp-full", type=int, default=256, help="reference Phase 3 candidates timed (extrapolated above)")
     ap.add_argument("--ref-repeats", type=int, default=3)
     ap.add_argument("--n-scenes", type=int, default=10, help="scenes for the recompile count")
-    ap.add_argument("--trace-dir", default=None, help="also write a jax.profiler trace of one Phase-2 call here")
+    ap.add_argument("--trace-dir", default=None, help="also write a jax.profiler trace of one Phase-2 and one Phase-3 call here")
     ap.add_argument("--no-reference", action="store_true", help="skip the reference (e.g. where Pinocchio is absent)")
     ap.add_argument("--sweep-divisions", type=int, default=44, help="weight simplex step 1/n: (n+1)(n+2)/2 weights")
     ap.add_argument("--sweep-densities", type=int, default=10, help="sub-grid densities of the weight sweep")
