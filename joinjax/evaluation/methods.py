@@ -88,6 +88,9 @@ class MethodConfig:
     max_grasps: int = 16  # grasps executed per base pose by the teleop oracle
     adjust_bases: int = 3  # after a failed drive, the next base poses the adjustment tries
     base_fallbacks: int = 0  # when Phase 3 finds no grasp, the next ranked base poses tried (0: the paper's JOIN)
+    #: planner settings the method needs (join_plus: {"grasp": {"rollout": True}}); the eval CLI
+    #: merges them into the job's planner config (`joinjax.evaluation.cli.trial_settings`)
+    planner: dict | None = dataclasses.field(default=None, hash=False)
 
     def __post_init__(self):
         if self.base not in BASES:
@@ -125,7 +128,7 @@ class MethodConfig:
 
 METHODS = {
     "join": MethodConfig(),
-    "join_plus": MethodConfig("join_plus", base_fallbacks=7),
+    "join_plus": MethodConfig("join_plus", base_fallbacks=7, planner={"grasp": {"rollout": True}}),
     "no_sd": MethodConfig("no_sd", weights=(0.0, 0.35, 0.35)),
     "no_soee": MethodConfig("no_soee", weights=(0.30, 0.0, 0.35)),
     "no_sobase": MethodConfig("no_sobase", weights=(0.30, 0.35, 0.0)),
