@@ -28,19 +28,20 @@ else:
     os.environ["JOINJAX_JAX_CACHE"] = _cache
     atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 
+from pathlib import Path  # noqa: E402
+
 import jax  # noqa: E402
 import pytest  # noqa: E402
+import yaml  # noqa: E402
 
 jax.config.update("jax_enable_x64", False)
 # what `joinjax.cli.enable_compilation_cache` sets, for every compilation of the session
 jax.config.update("jax_compilation_cache_dir", os.environ["JOINJAX_JAX_CACHE"])
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
-#: the session planner's densities: the `smoke` experiment's (configs/experiment/smoke.yaml)
-TEST_PLANNER = {
-    "base_pose": {"spacing": 0.2, "n_headings": 6},
-    "grasp": {"n_seeds": 2, "point_bucket": 2048},
-}
+#: the session planner's densities: the `smoke` experiment's, read from its config so that the
+#: multirun test's workers (``experiment=smoke``) compile the same planner and load it from the cache
+TEST_PLANNER = yaml.safe_load((Path(__file__).parents[1] / "configs" / "experiment" / "smoke.yaml").read_text())["planner"]
 
 
 def pytest_configure(config):
