@@ -130,6 +130,7 @@ def box_lift():
     return build_world("box_lift", seed=0)
 
 
+@pytest.mark.x64  # FK of the wrapped and the scene's angles compared at float64 tolerance
 def test_executes_in_a_scene_world_and_sees_through_its_camera(stretch, box_lift):
     world = box_lift
     sim, anchor = MujocoComplement.from_world(world), MujocoAnchor.from_world(world)
