@@ -32,3 +32,25 @@ def silence_mjx_warp() -> str:
     for line in text.splitlines():
         log.debug("mujoco.mjx.warp at import: %s", line)
     return text
+
+
+class StderrHandler(logging.StreamHandler):
+    """A `logging.StreamHandler` on whatever ``sys.stderr`` is when a record comes.
+
+    Hydra configures logging once per job and a plain handler keeps the stream it was given:
+    after a wrapper (or a test's capture) swaps ``sys.stderr`` back, it would write to a stale,
+    possibly closed, stream. The command line's console handlers are this one
+    (``configs/hydra/*_logging/joinjax.yaml``).
+    """
+
+    def __init__(self, level=logging.NOTSET):
+        super().__init__(sys.stderr)
+        self.setLevel(level)
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value):  # the current sys.stderr is always used
+        pass

@@ -304,3 +304,35 @@ def test_script_entry_points_call_main_with_argv(monkeypatch, tmp_path, capsys):
     pytest.importorskip("matplotlib")
     assert experiments.report(["results/x"]) == 3
     assert capsys.readouterr().out == "report ['results/x']\n"
+
+
+def test_console_log_handler_writes_to_the_current_stderr_not_a_closed_one():
+    """Regression: Hydra's console handler kept the sys.stderr of the job that configured it; a
+    later command (a later test's capture) then logged into a closed stream and the process lost
+    stderr. `StderrHandler` resolves sys.stderr at every record."""
+    import io
+    import logging
+    import sys
+
+    from joinjax._quiet import StderrHandler
+
+    handler = StderrHandler(logging.WARNING)
+    logger = logging.getLogger("joinjax.test_stderr_handler")
+    logger.addHandler(handler)
+    logger.propagate = False
+    first, second = io.StringIO(), io.StringIO()
+    saved = sys.stderr
+    try:
+        sys.stderr = first
+        logger.warning("one")
+        first.close()
+        sys.stderr = second
+        logger.warning("two")
+        logger.info("quiet")  # below the handler's level
+    finally:
+        sys.stderr = saved
+        logger.removeHandler(handler)
+    assert second.getvalue() == "two\n"
+    for name in ("job_logging", "hydra_logging"):
+        text = (REPO / "configs" / "hydra" / name / "joinjax.yaml").read_text()
+        assert "joinjax._quiet.StderrHandler" in text and "ext://sys.stderr" not in text

@@ -7,9 +7,8 @@ formatters:
     format: "[%(asctime)s][HYDRA] %(message)s"
 handlers:
   console:
-    class: logging.StreamHandler
+    class: joinjax._quiet.StderrHandler  # the current sys.stderr at every record
     formatter: simple
-    stream: ext://sys.stderr
 root:
   level: INFO
   handlers: [console]

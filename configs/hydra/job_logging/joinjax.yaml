@@ -9,9 +9,8 @@ formatters:
     format: '%(name)s: %(levelname)s: %(message)s'
 handlers:
   console:
-    class: logging.StreamHandler
+    class: joinjax._quiet.StderrHandler  # the current sys.stderr at every record
     formatter: brief
-    stream: ext://sys.stderr
     level: WARNING
   file:
     class: logging.FileHandler
