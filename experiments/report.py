@@ -279,9 +279,11 @@ def _reason_kind(reason: str) -> str:
     return " ".join(r.split())[:90]
 
 
-def ablation_table(rows: Rows) -> str:
+def ablation_table(rows: Rows, claims: dict | None = None) -> str:
     """Each ablated term's method against ``join``: success k/n with Wilson 95 % intervals,
-    overall and per task, the difference, and a slot for one sentence per term."""
+    overall and per task, the difference, and one sentence per term: ``claims[method]`` (written by
+    whoever reads the data, kept beside the rows in ``claims.yaml``), else a slot for it."""
+    claims = claims or {}
     sub = nominal(rows)
     if not np.any(sub["method"] == "join"):
         return ""
@@ -309,7 +311,8 @@ def ablation_table(rows: Rows) -> str:
         kp, npair = int(sum(paired)), len(paired)
         delta = 100.0 * (k / n - kp / npair) if n and npair else float("nan")
         lines.append(f"| {term} | {method} | {k}/{n} | {_ci(k, n)} | {kp}/{npair} | {delta:+.0f} | " + " | ".join(cells(m))
-                     + f" | _(to write from the final data: does it support that {claim}?)_ |")  # fmt: skip
+                     + " | " + (" ".join(str(claims[method]).split()) if method in claims else
+                                f"_(to write from the final data: does it support that {claim}?)_") + " |")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -594,6 +597,20 @@ def default_out(paths) -> Path:
     return REPO / "outputs" / "report" / (name or "report")
 
 
+def load_claims(paths) -> dict:
+    """The per-term sentences: ``claims.yaml`` ({method: sentence}) of the first results folder."""
+    import yaml
+
+    for p in paths:
+        f = Path(p) / "claims.yaml" if Path(p).is_dir() else Path(p).parent / "claims.yaml"
+        if f.is_file():
+            data = yaml.safe_load(f.read_text(encoding="utf-8")) or {}
+            if not isinstance(data, dict):
+                raise SystemExit(f"report.py: {f} must map method names to sentences")
+            return {str(k): str(v) for k, v in data.items()}
+    return {}
+
+
 def report(paths, out: Path, command: str | None = None) -> Path:
     """Write report.md and the plots for the results at ``paths`` into ``out``; returns report.md."""
     out = Path(out)
@@ -636,7 +653,7 @@ def report(paths, out: Path, command: str | None = None) -> Path:
         "![where trials failed](failures_by_stage.png)" if main_plots else "",
         "",
     ]
-    abl = ablation_table(rows)
+    abl = ablation_table(rows, load_claims(paths))
     if abl:
         text += ["## Ablations (nominal trials, every task)", "",
                  "Success as proposed, Wilson 95 % intervals; Δ in percentage points against join on the same (task, seed) "

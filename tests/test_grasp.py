@@ -376,8 +376,11 @@ def test_scores_match_pinocchio_jacobian_of_the_urdf(planner, pin_px, robot):
     bv, bw = scores.MOTION_BETAS["mixed_linear"]
     idx = np.where(feasible(res))[0]
     assert len(idx) > 60
-    lower = np.r_[-np.inf, [robot.lower[robot.joint_index(j)] for j in ARM_JOINTS]]
-    upper = np.r_[np.inf, [robot.upper[robot.joint_index(j)] for j in ARM_JOINTS]]
+    # the virtual base-x's runway: its free travel (base_runway), here with no obstacle anywhere
+    # the whole virtual range; the arm joints' limits
+    (v_lo, v_hi), = planner.cfg.virtual_limits
+    lower = np.r_[v_lo, [robot.lower[robot.joint_index(j)] for j in ARM_JOINTS]]
+    upper = np.r_[v_hi, [robot.upper[robot.joint_index(j)] for j in ARM_JOINTS]]
     p_ours, R_ours = map(np.asarray, robot.fk(np.asarray(res.q_star_base), "link_grasp_center"))
     for k in idx:
         q_b = np.asarray(res.q_star_base[k])

@@ -161,7 +161,8 @@ def test_load_robot_and_commands_from_the_wheel_outside_the_checkout(installed, 
     help_ = runs["plan --help"]
     assert help_["rc"] == 0 and help_["stdout"].startswith("usage: joinjax plan"), help_
     assert help_["stdout"].index("Common overrides") < help_["stdout"].index("== Config ==")
-    assert "scene: box_lift, open_bottle, open_jar, pour" in help_["stdout"]  # the groups of the wheel's configs
+    scenes = ", ".join(sorted(p.stem for p in (REPO / "configs" / "scene").glob("*.yaml")))
+    assert f"scene: {scenes}" in help_["stdout"]  # the groups of the wheel's configs
     bad = runs["eval scene=no_such_scene"]
     lines = bad["stderr"].strip().splitlines()
     assert bad["rc"] == 2 and len(lines) == 1, bad

@@ -25,10 +25,12 @@ def scene_problem(join_planner, get_world):
     annotation = OracleAnnotator(world).annotate(obs.rgb, obs.task)
     p_world_target, _, _ = join_planner.locate(obs, annotation)
     c = join_planner.config
+    obstacles = world.collision_world(include_target=True)
     problem = make_problem(p_world_target, join_planner.anchor_tool_point(obs), obs.T_world_anchor_base,
-                           world.collision_world(include_target=True), obs.q_complement,
+                           obstacles, obs.q_complement,
                            buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)),
-                           camera=obs.intrinsics)  # fmt: skip
+                           camera=obs.intrinsics,
+                           free_space=join_planner.free_space(obstacles, obs.q_complement[:2], p_world_target))  # fmt: skip
     return world, obs, problem
 
 

@@ -1,0 +1,8 @@
+# One sentence per ablated term, written after reading the rows of this folder (revision 041571a);
+# experiments/report.py puts them in the ablation table. The numbers they quote are the report's.
+no_sd: "Weakly: without S_d success drops from 102/160 to 94/160 on the same trials (-5 pp, inside both Wilson intervals), all of it on tray_lift (0/20 against 20/20), where the base then parks too far from the handle; elsewhere S_d makes no measurable difference."
+no_soee: "No: removing S_o,ee raises success from 102/160 to 130/160 (+18 pp, intervals apart), almost all on pour (20/20 against 2/20), where end-effector opposition parks the base beside a table leg that the 120-degree tip then drives it into; in simulation the term hurts."
+no_sobase: "No: removing S_o,base raises success from 102/160 to 112/160 (+6 pp, intervals overlapping), mostly on stir_pot (9/20 against 1/20); nowhere does the term help measurably."
+isotropic: "No: Yoshikawa's isotropic manipulability succeeds exactly as often as task-directional w_cmb (102/160 each, the same on every task within 1 trial); in simulation the choice between them does not show."
+no_runway: "Mixed: without sigma success is 106/160 against 102/160 (+3 pp); the runway helps on open_bottle (20/20 against 12/20, the wrist roll's range before the first regrasp) and hurts on laundry_basket (20/20 without it), so the data neither supports nor refutes it overall."
+join_plus: "Yes: rolling the scene's task motion forward in Phase 3 (and trying the next base poses when nothing survives) raises success from 152/240 to 186/240 (+14 pp, intervals apart), on pour 23/30 against 2/30 and stir_pot 9/30 against 1/30, the tasks whose motion drags the base."
