@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -84,9 +85,14 @@ def test_scene_folder_follows_the_configs_override(monkeypatch, tmp_path):
 
 # ---------------------------------------------------------------------- errors and commands
 def _capture(capsys, argv):
-    rc = cli.main(argv)
-    out, err = capsys.readouterr()
-    return rc, out, err
+    """(exit status, stdout, stderr) of ``joinjax <argv>`` in a fresh interpreter: a failing
+    command's Hydra job configures logging and swaps sys.stderr, which must not reach the test
+    process (in the whole suite that once cost pytest its stderr)."""
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-m", "joinjax.cli", *argv], cwd=REPO, capture_output=True, text=True,
+                         timeout=600, env={**os.environ, "JOINJAX_PROGRESS": "0"})  # fmt: skip
+    return out.returncode, out.stdout, out.stderr
 
 
 def test_version_prints_the_package_version(capsys):
