@@ -281,7 +281,7 @@ def test_the_extras_in_pyproject_match_the_modules_that_need_them():
                         ("hello-robot-stretch-urdf", "viz")):  # fmt: skip
         assert dist not in core, dist
         assert any(d.startswith(dist + ">") for d in extras[extra]), (dist, extra)
-    assert "joinjax[reference,report,viz]" in extras["test"]  # make test installs what the tests check against
+    assert "joinjax[reference,report,viz,slurm]" in extras["test"]  # make test installs what the tests check against
 
 
 def test_the_core_commands_import_no_extra():
