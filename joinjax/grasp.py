@@ -37,7 +37,9 @@ Filters, in order (``removed_by`` codes, see ``FILTERS``)
        from `joinjax.task_motion.TaskMotion.world_motions`, here in the base frame) is rolled
        forward from q* by a weighted resolved rate over the IK's joints,
            dq = W^-1 J^T (J W^-1 J^T + lambda I)^-1 e,   W = diag(``rollout_joint_cost``),
-       ``rollout_iterations`` steps per waypoint, clipped to the IK's bounds; a waypoint whose
+       ``rollout_iterations`` steps per waypoint, clipped to the joint limits (the virtual base
+       joints to ``rollout_virtual_limits``, by default none: as in execution, the base may drive
+       as far along its heading as the footprint check lets it, not only the IK's +-0.3 m); a waypoint whose
        tracking error stays above ``rollout_pos_tol`` / ``rollout_rot_tol`` (a joint ran out)
        or whose base footprint meets the body obstacles ends the rollout. The candidate is
        removed unless every main waypoint is reached; ``rollout_completion`` keeps the fraction
@@ -171,6 +173,10 @@ class GraspConfig:
     rollout_pos_tol: float = 0.01
     rollout_rot_tol: float = math.radians(3.0)
     rollout_regrasp_span: float = math.radians(90.0)
+    #: bounds of the virtual joints during the rollout (None: unbounded, the footprint check and
+    #: the floor stop the base, as in `joinjax.evaluation.execution`); ``virtual_limits`` bound
+    #: the IK's reach to the grasp only
+    rollout_virtual_limits: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self):
         if min(self.n_directions, self.n_rolls, self.n_seeds, self.point_bucket) < 1:
@@ -187,6 +193,14 @@ class GraspConfig:
             raise ValueError(f"GraspConfig.virtual_limits need lower <= upper; got {self.virtual_limits}")
         if not 0.0 < self.open_width < 0.2 or self.collision_margin < 0:
             raise ValueError("GraspConfig: open_width must be in (0, 0.2) m and collision_margin >= 0")
+        if self.rollout_virtual_limits is not None and (
+            len(self.rollout_virtual_limits) != len(self.virtual_joints)
+            or any(lo > hi for lo, hi in self.rollout_virtual_limits)
+        ):
+            raise ValueError(
+                f"GraspConfig.rollout_virtual_limits needs one (lower <= upper) pair per virtual joint "
+                f"{self.virtual_joints}, or null for none; got {self.rollout_virtual_limits}"
+            )
         if self.rollout_steps < 1 or self.rollout_iterations < 1:
             raise ValueError("GraspConfig: rollout_steps and rollout_iterations must be >= 1")
         n_active = len(self.virtual_joints) + len(ARM_JOINTS)
@@ -652,6 +666,11 @@ def rollout(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_sta
     lower, upper = jnp.asarray(model.lower, dtype), jnp.asarray(model.upper, dtype)
     w_inv = 1.0 / jnp.asarray(model.joint_cost, dtype)
     n_virtual = len(cfg.virtual_joints)
+    if n_virtual:  # the IK's +-0.3 m bound the reach, not the task: the base drives while the footprint is clear
+        limits = cfg.rollout_virtual_limits or ((-jnp.inf, jnp.inf),) * n_virtual
+        vi = active[:n_virtual]
+        lower = lower.at[vi].set(jnp.asarray([lo for lo, _ in limits], dtype))
+        upper = upper.at[vi].set(jnp.asarray([hi for _, hi in limits], dtype))
     p0, R0, _ = kernel(q_star)
     T0 = geometry.se3(R0, p0)
     eye6 = jnp.eye(6, dtype=dtype)

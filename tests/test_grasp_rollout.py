@@ -62,9 +62,16 @@ def test_a_translation_along_the_arm_needs_no_base(planner):
     assert np.all(np.asarray(res.rollout_base_travel)[ok] < 0.01)  # the base is 10x as expensive
 
 
-def test_a_motion_past_the_virtual_base_limit_is_removed_with_its_completion(planner):
-    # 0.7 m along the heading: more than the virtual base-x's whole range (-0.3 .. +0.3 m)
-    res = solve(planner, task_motion=translations([0.7, 0.0, 0.0]))
+@pytest.fixture(scope="module")
+def bounded_planner(robot):
+    """The rollout's virtual base-x bounded as the IK's (-0.3 .. +0.3 m)."""
+    cfg = GraspConfig(point_bucket=64, n_directions=16, rollout=True, rollout_steps=K, rollout_virtual_limits=((-0.3, 0.3),))
+    return GraspPlanner(robot, cfg)
+
+
+def test_a_motion_past_the_rollout_base_limit_is_removed_with_its_completion(bounded_planner):
+    # 0.7 m along the heading: more than the bounded virtual base-x's whole range (-0.3 .. +0.3 m)
+    res = solve(bounded_planner, task_motion=translations([0.7, 0.0, 0.0]))
     reached = np.asarray(res.ik_converged) & ~np.asarray(res.collision) & (np.asarray(res.removed_by) != FILTERS.index("base_collision"))
     assert reached.sum() > 0
     assert np.all(np.asarray(res.removed_by)[reached] == FILTERS.index("rollout"))
@@ -73,6 +80,30 @@ def test_a_motion_past_the_virtual_base_limit_is_removed_with_its_completion(pla
     q_x = np.asarray(res.q_star_base)[reached, 0]
     # the waypoints k with k/K * 0.7 <= 0.3 - q*_x (+ the 1 cm tracking tolerance) are reached
     np.testing.assert_allclose(done, np.floor(K * (0.3 - q_x) / 0.7 + 1e-6) / K, atol=1.0 / K + 1e-6)
+
+
+def test_by_default_the_base_drives_as_far_as_the_task_needs(planner):
+    # unbounded (as in execution): the IK's +-0.3 m bound the reach, not the task
+    res = solve(planner, task_motion=translations([0.7, 0.0, 0.0]))
+    ok = np.asarray(res.removed_by) == 0
+    assert ok.sum() > 0
+    np.testing.assert_allclose(np.asarray(res.rollout_completion)[ok], 1.0)
+    np.testing.assert_allclose(np.asarray(res.rollout_base_travel)[ok], 0.7, atol=1e-2)
+
+
+def test_an_obstacle_ahead_stops_the_base_where_it_stands(planner):
+    # a post 0.5 m ahead of the base origin (every q* ends 0.4 m or more ahead without it): whatever
+    # q*'s virtual x, the base stops at the same place
+    post = CollisionWorld.build([(np.array([0.5, 0.0, 0.3]), np.eye(3), np.array([0.03, 0.03, 0.3]), "environment")])
+    res = solve(planner, task_motion=translations([0.7, 0.0, 0.0]), obstacles=post)
+    reached = np.asarray(res.ik_converged) & ~np.asarray(res.collision) & (np.asarray(res.removed_by) != FILTERS.index("base_collision"))
+    assert reached.sum() > 1
+    assert np.all(np.asarray(res.removed_by)[reached] == FILTERS.index("rollout"))
+    done = np.asarray(res.rollout_completion)[reached]
+    assert np.all(done < 1.0)
+    stop = np.asarray(res.q_star_base)[reached, 0] + done * 0.7  # the base's virtual x at its last waypoint
+    assert stop.max() - stop.min() <= 0.7 / K + 1e-2  # one waypoint + the tracking tolerance
+    assert stop.max() < 0.5  # short of the post
 
 
 def test_main_mask_counts_only_the_main_waypoints(planner):
