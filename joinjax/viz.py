@@ -731,7 +731,7 @@ class _StretchUrdf:
 
     ``link_poses(q)`` takes the joinjax configuration (`joinjax.robots.stretch3.JOINTS`): the
     planar base (x, y, yaw) places base_link; ``joint_arm`` is shared equally by the four
-    telescoping joints joint_arm_l3..l0 (as in scripts/build_stretch_mjcf.py); every other
+    telescoping joints joint_arm_l3..l0 (as in scripts/build_robot_mjcf.py); every other
     movable URDF joint (wheels, fingers) is at 0.
     """
 

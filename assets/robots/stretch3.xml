@@ -1,10 +1,10 @@
 <!--
   Hello Robot Stretch 3 (DexWrist 3 + SG3 gripper) for joinjax.
-  GENERATED FILE, do not edit: written by scripts/build_stretch_mjcf.py from the official URDF
+  GENERATED FILE, do not edit: written by scripts/build_robot_mjcf.py from the official URDF
     hello-robot-stretch-urdf 0.1.2: stretch_urdf/SE3/stretch_description_SE3_eoa_wrist_dw3_tool_sg3.urdf
     sha256 14ef56041efaa5cae405ce2ae4aa7a6ac45c98cc0bdc0c3ff2a873c6241627f1
   Regenerate (from the repository root, with that package installed):
-    python scripts/build_stretch_mjcf.py
+    python scripts/build_robot_mjcf.py stretch3
 
   Joints (qpos order): base_x base_y base_yaw joint_lift joint_arm
                        joint_wrist_yaw joint_wrist_pitch joint_wrist_roll joint_head_pan joint_head_tilt

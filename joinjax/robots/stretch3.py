@@ -1,7 +1,7 @@
 """Hello Robot Stretch 3 (DexWrist 3 + SG3 gripper): the complement (model: assets/robots/stretch3.xml).
 
 The model is generated from the official SE3 URDF of `hello-robot-stretch-urdf` by
-scripts/build_stretch_mjcf.py. The mobile base is three planar joints (x, y, yaw) on the floor;
+scripts/build_robot_mjcf.py. The mobile base is three planar joints (x, y, yaw) on the floor;
 the four telescoping arm joints are one joint ``joint_arm`` (their sum, 0-0.52 m).
 
 Joint limits: the URDF's ranges are wider than what Hello Robot's SDK (``stretch_body``) lets the

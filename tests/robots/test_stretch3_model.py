@@ -4,7 +4,8 @@
   1e-5 rad geodesic) over random in-limit configurations, with the planar base applied to
   Pinocchio's fixed base and each telescoping joint joint_arm_l* = q_arm / 4;
 * the comparison has teeth: a wrong arm mapping or a flipped joint axis is caught;
-* scripts/build_stretch_mjcf.py regenerates the committed XML byte for byte;
+* scripts/build_robot_mjcf.py regenerates the committed XML (byte for byte up to float round-off
+  in the last digit, which differs between CPUs);
 * joint names, types, ranges and qpos order; collision geometry names / bitmasks / masses, and
   that the boxes enclose the URDF collision geometry (the telescoping arm for q_arm in [0, 0.52]).
 """
@@ -25,7 +26,7 @@ import trimesh
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 XML = os.path.join(REPO, "assets", "robots", "stretch3.xml")
-GENERATOR = os.path.join(REPO, "scripts", "build_stretch_mjcf.py")
+GENERATOR = os.path.join(REPO, "scripts", "build_robot_mjcf.py")
 URDF = os.path.join(
     os.path.dirname(stretch_urdf.__file__), "SE3", "stretch_description_SE3_eoa_wrist_dw3_tool_sg3.urdf"
 )
@@ -259,12 +260,13 @@ def test_facts_arm_and_lift_axes(mj_model):
 # ----------------------------------------------------------------------------- model structure
 
 
-def test_generator_is_deterministic(tmp_path):
+def test_generator_is_deterministic(tmp_path, mjcf_diff):
     out = tmp_path / "stretch3.xml"
-    subprocess.run([sys.executable, GENERATOR, str(out)], check=True, capture_output=True, cwd=tmp_path)
-    with open(XML, "rb") as f:
+    subprocess.run([sys.executable, GENERATOR, "stretch3", str(out)], check=True, capture_output=True, cwd=tmp_path)
+    with open(XML, encoding="utf-8") as f:
         committed = f.read()
-    assert out.read_bytes() == committed, "assets/robots/stretch3.xml is stale: rerun the generator"
+    diff = mjcf_diff(out.read_text(encoding="utf-8"), committed)
+    assert not diff, "assets/robots/stretch3.xml is stale: rerun the generator\n" + "\n".join(diff[:5])
 
 
 def test_joints_names_ranges_order(mj_model, urdf_limits):
