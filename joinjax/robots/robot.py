@@ -25,13 +25,18 @@ import mujoco
 import numpy as np
 
 from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
-from joinjax.robots import kinova_gen3, stretch3
+from joinjax.robots import jaco2, kinova_gen3, stretch3, tiago
 from joinjax.robots.chain import BodyTree, Chain
 from joinjax.robots.mjx_backend import site_pose, site_pose_jacobian
 from joinjax.robots.spec import RobotSpec
 
 BACKENDS = ("chain", "mjx")
-REGISTRY: dict[str, RobotSpec] = {kinova_gen3.NAME: kinova_gen3.SPEC, stretch3.NAME: stretch3.SPEC}
+REGISTRY: dict[str, RobotSpec] = {
+    kinova_gen3.NAME: kinova_gen3.SPEC,
+    stretch3.NAME: stretch3.SPEC,
+    jaco2.NAME: jaco2.SPEC,
+    tiago.NAME: tiago.SPEC,
+}
 
 
 def assets_dir() -> Path:
@@ -192,7 +197,7 @@ def _load(name: str, backend: str, options: tuple) -> Robot:
 
 
 def load_robot(name: str, *, backend: str = "chain", **options) -> Robot:
-    """Load a registered robot (``"kinova_gen3"`` or ``"stretch3"``).
+    """Load a registered robot (``"kinova_gen3"``, ``"stretch3"``, ``"jaco2"`` or ``"tiago"``).
 
     ``backend`` picks the default kinematics backend ("chain" or "mjx"); ``options`` go to the
     robot's spec edit (``kinova_gen3``: ``tool_offset`` in metres). Loaded robots are cached.
