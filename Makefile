@@ -2,7 +2,7 @@
 # Both create .venv if it is missing and install joinjax (editable) with the pinned set in
 # constraints.txt; re-running is a no-op unless pyproject.toml or constraints.txt changed.
 # The `test` extra brings every optional extra the tests check against (reference: Pinocchio,
-# report: matplotlib, viz: the Stretch URDF meshes); `vlm` the Gemini client.
+# report: matplotlib, viz: the Stretch URDF meshes, robots: the JACO2 / TIAGo URDFs); `vlm` the Gemini client.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python

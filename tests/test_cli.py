@@ -278,10 +278,10 @@ def test_the_extras_in_pyproject_match_the_modules_that_need_them():
     core = {re.split(r"[<>=\[;! ]", d)[0] for d in meta["dependencies"]}
     extras = meta["optional-dependencies"]
     for dist, extra in (("pin", "reference"), ("matplotlib", "report"), ("hydra-submitit-launcher", "slurm"),
-                        ("hello-robot-stretch-urdf", "viz")):  # fmt: skip
+                        ("hello-robot-stretch-urdf", "viz"), ("example-robot-data", "robots")):  # fmt: skip
         assert dist not in core, dist
         assert any(d.startswith(dist + ">") for d in extras[extra]), (dist, extra)
-    assert "joinjax[reference,report,viz,slurm]" in extras["test"]  # make test installs what the tests check against
+    assert "joinjax[reference,report,viz,slurm,robots]" in extras["test"]  # make test installs what the tests check against
 
 
 def test_the_core_commands_import_no_extra():
