@@ -43,6 +43,17 @@ FRAMES = (
     "head_1_link", "head_2_link", CAMERA_FRAME, DEPTH_FRAME,
 )  # fmt: skip
 
+#: Phase 2's reach IK and Phase 3's grasp IK: the torso lift and the 7-DoF arm (8 columns,
+#: redundant for a 6-D grasp pose, so no virtual base joint is needed); the head's look-at
+REACH_JOINTS = ("torso_lift_joint", *ARM_JOINTS)
+HEAD_JOINTS = ("head_1_joint", "head_2_joint")
+#: the wrist centre (arm_6 and arm_7 axes meet at arm_7_link's origin): the p_ee of S_o,ee
+WRIST_FRAME = "arm_7_link"
+#: relative cost of moving each joint while tracking a task motion (the weighted resolved rate
+#: of `joinjax.robots.stretch3.TASK_JOINT_COST`): chosen here by the same rule, the base's
+#: translation expensive, the slow torso (0.07 m/s) dearer than the arm
+TASK_JOINT_COST = {"base_x": 10.0, "torso_lift_joint": 2.0, **{j: 1.0 for j in ARM_JOINTS}}
+
 #: PAL's tucked arm ("home" of TIAGo's play_motion): the hand over the base, inside its
 #: footprint, out of the head camera's view of the workspace
 STOW = {"arm_1_joint": 0.20, "arm_2_joint": -1.34, "arm_3_joint": -0.20, "arm_4_joint": 1.94,

@@ -355,6 +355,12 @@ def test_module_facts_match_the_model(name):
     assert mod.CAMERA_FRAME is None or mod.CAMERA_FRAME in robot.frames
     assert tuple(robot.joint_names[i] for i in mod.BASE) == (("base_x", "base_y", "base_yaw") if mod.BASE else ())
     assert sorted(mod.BASE + mod.ARM + getattr(mod, "HEAD", ())) == list(range(robot.nq))
+    for attr in dir(mod):  # every joint set names model joints, every frame is a site
+        value = getattr(mod, attr)
+        if attr.endswith("_JOINTS") or attr in ("STOW", "TASK_JOINT_COST"):
+            assert set(value) <= set(robot.joint_names), attr
+        elif attr.endswith("_FRAME") and value is not None:
+            assert value in robot.frames, attr
     for config in mod.SPEC.named_configurations.values():
         assert bool(robot.within_limits(np.asarray(config)))
     # collision-geom roles: every group-3 box has a role; each role gives spheres on the model
