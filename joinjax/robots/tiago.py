@@ -76,8 +76,8 @@ GRIPPER = GripperGeometry(
 
 #: collision geoms (boxes of group 3) by role, the sources of `RobotSpheres.from_model`, as
 #: the Stretch's: the footprint (base, torso, head: what turns with the base), the arm
-#: (torso shoulder to wrist), the hand, and the head geoms the camera sits in (left out of
-#: depth rendering)
+#: (torso shoulder to wrist), the hand, and the head geoms around the camera (it sits inside
+#: col_head_2; left out of depth rendering)
 COLLISION_GEOMS = {
     "footprint": ("col_base", "col_antennas", "col_torso_fixed", "col_torso_lift", "col_torso_neck",
                   "col_head_1", "col_head_2"),

@@ -403,8 +403,12 @@ def test_tiago_stow_tucks_the_hand_over_the_base():
     ((p, _), (p_base, _)), _ = _sites(m, q, tiago.TOOL_FRAME, tiago.BASE_FRAME)
     assert np.linalg.norm((p - p_base)[:2]) < 0.3 and p[2] > 0.5
     # the head camera at home: above the base, optical z looking forward and down
-    ((p_cam, R_cam),), _ = _sites(m, tiago.HOME, tiago.CAMERA_FRAME)
+    ((p_cam, R_cam),), d = _sites(m, tiago.HOME, tiago.CAMERA_FRAME)
     assert p_cam[2] > 1.0 and R_cam[0, 2] > 0.7 and R_cam[2, 2] < 0.0
+    # it sits inside a "head" geom (which depth rendering must therefore leave out)
+    inside = [np.all(np.abs((p_cam - d.geom_xpos[i]) @ d.geom_xmat[i].reshape(3, 3)) <= m.geom_size[i])
+              for i in (m.geom(g).id for g in tiago.COLLISION_GEOMS["head"])]  # fmt: skip
+    assert any(inside)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
