@@ -199,7 +199,7 @@ def main(argv=None, *, robots: dict | None = None, planner=None, annotator=None,
         raise SystemExit(f"--speed must be in (0, 1], got {args.speed}")
     from joinjax.errors import JoinError
     from joinjax.plan import Plan
-    from joinjax.hardware import ExecutionConfig, SafetyError, execute_drive, execute_plan
+    from joinjax.hardware import ExecutionConfig, SafetyError, drive_waypoints, execute_drive, execute_plan
 
     def confirmed(question: str) -> bool:
         return args.yes or confirm(f"{question} [y/N] ").strip().lower() in ("y", "yes")
@@ -232,9 +232,10 @@ def main(argv=None, *, robots: dict | None = None, planner=None, annotator=None,
                 f"theta={math.degrees(th):+.1f} deg")  # fmt: skip
             if world is not None:  # simulation renders the close view where the robot would take it
                 close = world.observe(close_view_configuration(complement.joint_state(), drive.q_view))
-            else:  # a robot has to be there to look
+            else:  # a robot has to be there to look; it drives the path Phase 2's drive filter checked
+                via = drive_waypoints(drive, complement.joint_state())
                 execute_drive(drive.base_pose_world, drive.q_view, complement, safety=safety, dry_run=True, log=log,
-                              config=config)  # fmt: skip
+                              config=config, waypoints=via)  # fmt: skip
                 if not args.execute:
                     log("dry run: nothing moved. Phase 3 needs the close-range view at this pose: "
                         "pass --execute to drive there, look, and plan the grasp.")  # fmt: skip
@@ -243,7 +244,7 @@ def main(argv=None, *, robots: dict | None = None, planner=None, annotator=None,
                     log("not confirmed: nothing moved.")
                     return 1
                 execute_drive(drive.base_pose_world, drive.q_view, complement, safety=safety, dry_run=False, log=log,
-                              config=config)  # fmt: skip
+                              config=config, waypoints=via)  # fmt: skip
                 close = observe(args, robots, task)
             plan = planner.grasp(close, drive, annotator=annotator)
         if args.save_plan:

@@ -6,7 +6,8 @@ prints them and, only with ``dry_run=False``, sends them to a `ComplementRobot` 
 `stop_on_error`. The sequence (paper Section 4: drive, then grasp, then hand over):
 
     prepare   open_gripper; point_head (the Phase-2 view's pan / tilt, aimed at the target)
-    drive     move_base: rotate to face the pre-grasp base pose, translate, rotate to its heading
+    drive     move_base: along ``waypoints`` when given (rotate to face each, translate), then
+              rotate to face the pre-grasp base pose, translate, rotate to its heading
     reach     move_arm lift; move_arm arm; move_arm wrist yaw / pitch / roll   (pre-grasp)
     approach  ``approach_steps`` waypoints along the approach direction: move_base (when the
               approach has a component along the base's heading) and move_arm lift / arm
@@ -30,6 +31,12 @@ On a robot Phase 3 needs the close-range view taken AT the Phase-2 pose, so the 
 two-step: `execute_drive` (aim the head, drive to ``DriveResult.base_pose_world``), look, plan
 the grasp, then `execute_plan` (whose drive stage is then only the small Phase-3 correction).
 Commands are always computed from the robot's current ``joint_state()``.
+
+Waypoints. `drive_waypoints` turns the Phase-2 drive into the intermediate positions of the
+shortest path through ``DriveResult.free_space`` (the floor's rotation-safe free space, the map
+of Phase 2's ``drive`` filter, `joinjax.free_space.shortest_path`), so the robot drives the path
+the planner checked, as the simulated executor does, not a straight line through a table leg.
+With the filter off (an unrestricted map) there are none and the drive is straight.
 """
 
 from __future__ import annotations
@@ -57,6 +64,7 @@ __all__ = [
     "pregrasp_configuration",
     "plan_commands",
     "drive_commands",
+    "drive_waypoints",
     "execute_plan",
     "execute_drive",
     "run_command",
@@ -287,8 +295,14 @@ class _Builder:
         for joint, value in targets.items():
             self.q[_I[joint]] = value
 
-    def base(self, goal: Sequence[float], fraction: float, stage: str, note: str, position_tol: float | None = None):
-        """Drive to ``goal``: one move_base per rotate / translate segment, each to its waypoint pose."""
+    def base(self, goal: Sequence[float], fraction: float, stage: str, note: str, position_tol: float | None = None,
+             waypoints: Sequence[Sequence[float]] = ()):  # fmt: skip
+        """Drive to ``goal``: through each (x, y) of ``waypoints`` (facing it, then translating), then
+        one move_base per rotate / translate segment to ``goal``, each to its waypoint pose."""
+        for k, (x, y) in enumerate(np.asarray(waypoints, np.float64).reshape(-1, 2)):
+            heading = math.atan2(y - self.q[1], x - self.q[0])
+            if math.hypot(x - self.q[0], y - self.q[1]) > (self.cfg.position_tol if position_tol is None else position_tol):
+                self.base((x, y, heading), fraction, stage, f"{note} (waypoint {k + 1})", position_tol, ())
         goal = self.safety.check_base_pose(goal)
         v = self.safety.check_velocity("base_linear", fraction * self.safety.linear_cap)
         w = self.safety.check_velocity("base_angular", fraction * self.safety.angular_cap)
@@ -443,11 +457,32 @@ def execute_plan(
     return run_commands(commands, complement, dry_run=dry_run, log=log, safety=safety)
 
 
+def drive_waypoints(drive, q_start: Sequence[float]) -> np.ndarray:
+    """The intermediate (x, y) [k, 2] of the shortest drivable path from ``q_start``'s base
+    position to ``drive.base_pose_world`` through ``drive.free_space`` (a `DriveResult`; the
+    goal itself left out). An unrestricted map (the ``drive`` filter off) gives none.
+    Raises `PlanExecutionError` when the start or the goal is off the map's drivable component
+    (re-plan from where the robot is)."""
+    from joinjax import free_space as fs
+
+    free = getattr(drive, "free_space", None)
+    start = np.asarray(q_start, np.float64).reshape(-1)[:2]
+    goal = np.asarray(drive.base_pose_world, np.float64)[:2]
+    if free is None or bool(np.all(np.asarray(free.drivable))):
+        return np.zeros((0, 2))
+    try:
+        path = fs.shortest_path(free, start, goal)
+    except fs.NoDrivePath as err:
+        raise PlanExecutionError(f"drive: {err}; re-plan Phase 2 from the robot's current pose") from err
+    return path[:-1]
+
+
 def drive_commands(
     base_pose_world: Sequence[float], q_view: Sequence[float], q_start: Sequence[float], *, safety: SafetyLimits,
-    config: ExecutionConfig = ExecutionConfig(),
+    config: ExecutionConfig = ExecutionConfig(), waypoints: Sequence[Sequence[float]] = (),
 ) -> list[Command]:
-    """Phase 2's motion alone: aim the head as in ``q_view``, drive to ``base_pose_world``.
+    """Phase 2's motion alone: aim the head as in ``q_view``, drive to ``base_pose_world``
+    (through ``waypoints``, e.g. `drive_waypoints`, when given).
 
     For the robot flow of the paper: drive to the Phase-2 pose, take the close-range view there,
     plan Phase 3, then `execute_plan` the grasp (its drive stage is then a small correction).
@@ -458,14 +493,16 @@ def drive_commands(
     b = _Builder(check_reading(q_start, safety), safety, config)
     head = {"joint_head_pan": q_view[_I["joint_head_pan"]], "joint_head_tilt": q_view[_I["joint_head_tilt"]]}
     b.joints("point_head", head, config.speed_fraction, "prepare", "aim the head at the target (Phase-2 view)")
-    b.base(base_pose_world, config.speed_fraction, "drive", "drive to the Phase-2 base pose")
+    b.base(base_pose_world, config.speed_fraction, "drive", "drive to the Phase-2 base pose", waypoints=waypoints)
     return b.commands
 
 
 def execute_drive(
     base_pose_world, q_view, complement, *, safety: SafetyLimits, dry_run: bool = True,
     log: Callable[[str], Any] = print, config: ExecutionConfig = ExecutionConfig(),
+    waypoints: Sequence[Sequence[float]] = (),
 ) -> list[Command]:
     """`drive_commands` from the complement's current state, run (or, by default, only logged)."""
-    commands = drive_commands(base_pose_world, q_view, complement.joint_state(), safety=safety, config=config)
+    commands = drive_commands(base_pose_world, q_view, complement.joint_state(), safety=safety, config=config,
+                              waypoints=waypoints)  # fmt: skip
     return run_commands(commands, complement, dry_run=dry_run, log=log, safety=safety)

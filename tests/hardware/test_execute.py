@@ -181,3 +181,43 @@ def test_importing_the_robot_package_imports_no_sdk():
         "assert not bad, bad\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)
+
+
+def test_the_robot_drives_the_free_space_path_through_a_door(safety):
+    """A wall with a 1.2 m door between the start and the Phase-2 pose: the drive goes through the
+    door (every translation stays in drivable cells), then turns to the goal heading."""
+    from types import SimpleNamespace
+
+    import jax.numpy as jnp
+
+    from joinjax import free_space as fs
+    from joinjax.collision import CollisionWorld
+    from joinjax.hardware import drive_commands, drive_waypoints
+
+    I3 = np.eye(3)
+    walls = [(np.array(c, float), I3, np.array(h, float), "environment") for c, h in (
+        ([0, 2.05, 1], [2.1, 0.05, 1]), ([0, -2.05, 1], [2.1, 0.05, 1]), ([2.05, 0, 1], [0.05, 2.1, 1]),
+        ([-2.05, 0, 1], [0.05, 2.1, 1]), ([0, 1.3, 1], [0.05, 0.7, 1]), ([0, -1.3, 1], [0.05, 0.7, 1]))]  # fmt: skip
+    start = np.array([-1.2, 1.2, 0.0])
+    goal = np.array([1.2, 1.2, math.pi / 2])
+    free = fs.build_free_space(CollisionWorld.build(walls), np.array([[0.30, 0.0, 0.2], [0.10, 0.0, 1.3]]), start[:2],
+                               fs.FreeSpaceConfig(size=128, resolution=0.05))  # fmt: skip
+    drive = SimpleNamespace(free_space=free, base_pose_world=goal)
+    q_start = np.array(Q_START, float)
+    q_start[:3] = start
+    via = drive_waypoints(drive, q_start)
+    assert len(via) >= 1  # the straight line crosses the wall
+    commands = [c for c in drive_commands(goal, Q_START, q_start, safety=safety, waypoints=via) if c.name == "move_base"]
+    poses = np.array([[c.args["x"], c.args["y"], c.args["theta"]] for c in commands])
+    legs = np.vstack([start[:2], poses[:, :2]])
+    for a, b in zip(legs[:-1], legs[1:]):
+        for t in np.linspace(0.0, 1.0, 40):
+            assert bool(fs.drivable_at(free, jnp.asarray(a + t * (b - a)))), (a, b, t)
+    for c, (a, b) in zip(commands, zip(legs[:-1], legs[1:])):  # a translation moves along the heading it keeps
+        if "translate" in c.note and np.linalg.norm(b - a) > 1e-6:
+            assert math.atan2(*(b - a)[::-1]) == pytest.approx(c.args["theta"], abs=1e-6)
+    np.testing.assert_allclose(poses[-1], goal, atol=1e-9)
+    # no map (the drive filter off): no waypoints, the straight drive
+    assert drive_waypoints(SimpleNamespace(free_space=fs.unrestricted(), base_pose_world=goal), q_start).shape == (0, 2)
+    with pytest.raises(PlanExecutionError, match="re-plan"):
+        drive_waypoints(SimpleNamespace(free_space=free, base_pose_world=np.array([0.0, 1.5, 0.0])), q_start)  # in the wall
