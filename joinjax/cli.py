@@ -22,13 +22,12 @@ plain dataclasses.
 from __future__ import annotations
 
 import logging
-import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
+from joinjax._hydra import compile_planner, enable_compilation_cache, one_line_error, run_hydra
 from joinjax.errors import JoinError
 from joinjax.resources import configs_dir
 
@@ -38,42 +37,6 @@ USAGE = __doc__
 COMMANDS = ("plan", "demo", "eval", "robots", "bench", "bench-kinematics", "report")
 
 log = logging.getLogger("joinjax.cli")
-
-
-# ---------------------------------------------------------------------- errors
-def one_line_error(err: BaseException) -> str:
-    """``err`` as one line: Hydra's multi-line composition errors (option lists, search paths)
-    folded, the OmegaConf cause appended, the HYDRA_FULL_ERROR hint dropped."""
-    lines, options = [], []
-    for raw in str(err).splitlines():
-        line = raw.strip()
-        if not line:
-            continue
-        if line.startswith("Config search path") or line.startswith("provider="):
-            break
-        if raw.startswith("\t"):  # Hydra lists the options of a group one per tab-indented line
-            options.append(line)
-            continue
-        if options:
-            lines[-1] += " " + ", ".join(options)
-            options = []
-        lines.append(line.rstrip(":") + (":" if line.endswith(":") else ""))
-    if options:
-        lines[-1] += " " + ", ".join(options)
-    cause = err.__cause__
-    if cause is not None and str(cause).strip():
-        first = str(cause).strip().splitlines()[0]
-        if not any(first in line for line in lines):
-            lines.append(first)
-    text = "; ".join(s.rstrip(".;") for s in lines) or type(err).__name__
-    return f"{type(err).__name__}: {text}"
-
-
-def _config_errors() -> tuple[type[BaseException], ...]:
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
-    return JoinError, HydraException, OmegaConfBaseException
 
 
 # ---------------------------------------------------------------------- commands
@@ -93,18 +56,6 @@ def robots_summary() -> str:
     return "\n".join(lines)
 
 
-def enable_compilation_cache(path: str | None = None) -> Path:
-    """JAX's persistent compilation cache (default ``~/.cache/joinjax/jax``, or JOINJAX_JAX_CACHE):
-    the second start of the planner loads its compiled phases instead of compiling them."""
-    import jax
-
-    cache = Path(path or os.environ.get("JOINJAX_JAX_CACHE") or Path.home() / ".cache" / "joinjax" / "jax")
-    cache.mkdir(parents=True, exist_ok=True)
-    jax.config.update("jax_compilation_cache_dir", str(cache))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-    return cache
-
-
 def make_annotator(cfg, world):
     """The Phase-1 annotation source named by ``cfg.annotator``."""
     if cfg.annotator == "oracle":
@@ -122,30 +73,6 @@ def make_annotator(cfg, world):
 
         return GeminiAnnotator()
     raise ValueError(f"annotator must be one of oracle, replay, gemini; got {cfg.annotator!r}")
-
-
-def compile_planner(planner, cache: Path | None, *, what: str = "the planner", progress: bool | None = None) -> float:
-    """``planner.warmup()`` behind a "compiling ..." line and a bar whose ETA is the last
-    compile time recorded in ``cache``; returns the seconds it took (compile or cache load)."""
-    import hashlib
-
-    import jax
-
-    from joinjax.progress import expected_duration, record_duration, timed_stage
-
-    digest = hashlib.sha1(repr(planner.config).encode()).hexdigest()[:12]  # str hashes vary per process
-    key = f"warmup:{jax.default_backend()}:{jax.config.jax_enable_x64}:{digest}"
-    expected = expected_duration(cache, key)
-    hint = f"~{expected:.0f} s last time" if expected else "first time: a minute or two on a CPU"
-    print(f"compiling {what} ({hint}; cached in {cache}) ...", file=sys.stderr, flush=True)
-    log.info("compiling %s (expected %s s, cache %s)", what, expected, cache)
-    t0 = time.perf_counter()
-    with timed_stage("compiling", expected, enabled=progress):
-        planner.warmup()
-    seconds = time.perf_counter() - t0
-    record_duration(cache, key, seconds)
-    log.info("compiled %s in %.1f s", what, seconds)
-    return seconds
 
 
 def _timing_lines(summary: str, compile_s: float, compiled_during_plan: bool) -> str:
@@ -212,64 +139,6 @@ def run_plan(cfg, *, header: bool = False) -> int:
     return 0
 
 
-class _StderrWithoutHydraJobLine:
-    """stderr, less the "Error executing job with overrides: [...]" line Hydra writes before it
-    re-raises a job's exception (the one-line error that follows says it all)."""
-
-    PREFIX = "Error executing job with overrides: "
-
-    def __init__(self, stream):
-        self._stream = stream
-
-    def write(self, text: str) -> int:
-        if text.startswith(self.PREFIX):
-            log.debug("%s", text.rstrip())
-            return len(text)
-        return self._stream.write(text)
-
-    def __getattr__(self, name):
-        return getattr(self._stream, name)
-
-
-def _hydra(config_name: str, fn, overrides: list[str], *, command: str | None = None) -> int:
-    """Run ``fn(cfg)`` under Hydra on ``configs/<config_name>.yaml``; configuration errors (a bad
-    override, an unknown option, a JoinError from the task) become one line on stderr and
-    exit status 2. HYDRA_FULL_ERROR=1 keeps Hydra's own full traceback."""
-    import hydra
-
-    command = command or config_name
-    status = {"rc": 0}
-
-    @hydra.main(config_path=str(configs_dir()), config_name=config_name, version_base=None)
-    def _main(cfg):
-        status["rc"] = fn(cfg)
-
-    full_error = bool(os.environ.get("HYDRA_FULL_ERROR"))
-    argv = sys.argv
-    sys.argv = [f"joinjax {command}", *overrides]
-    os.environ["HYDRA_FULL_ERROR"] = "1"  # exceptions reach us instead of Hydra's trimmed traceback
-    stderr = sys.stderr
-    sys.stderr = _StderrWithoutHydraJobLine(stderr) if not full_error else stderr
-    try:
-        _main()
-    except _config_errors() as err:
-        if full_error:
-            raise
-        message = one_line_error(err)
-        if "submitit" in message:  # hydra/launcher=slurm without the plugin
-            message += "; the SLURM launcher is the `slurm` extra: pip install 'joinjax[slurm]'"
-        print(f"joinjax {command}: {message}", file=sys.stderr)
-        return 2
-    except SystemExit as done:  # Hydra's --help, --cfg, --info end with sys.exit
-        return done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
-    finally:
-        sys.argv = argv
-        sys.stderr = stderr
-        if not full_error:
-            os.environ.pop("HYDRA_FULL_ERROR", None)
-    return status["rc"]
-
-
 def version() -> str:
     import joinjax
 
@@ -286,13 +155,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     cmd, rest = argv[0], argv[1:]
     if cmd == "plan":
-        return _hydra("plan", run_plan, rest)
+        return run_hydra("plan", run_plan, rest)
     if cmd == "demo":
-        return _hydra("plan", lambda cfg: run_plan(cfg, header=True), rest, command="demo")
+        return run_hydra("plan", lambda cfg: run_plan(cfg, header=True), rest, command="demo")
     if cmd == "eval":
         from joinjax.evaluation.cli import run_eval
 
-        return _hydra("eval", run_eval, rest)
+        return run_hydra("eval", run_eval, rest)
     if cmd == "robots":
         print(robots_summary())
         return 0

@@ -1,4 +1,12 @@
-"""Frames and rotations: Fibonacci sphere, gripper orientations, SE(2) / SE(3) helpers.
+"""What the Lie-group libraries lack: Fibonacci sphere, gripper orientations, planar base poses,
+one angle wrap.
+
+Rotations and rigid transforms come from libraries: `jaxlie` (``SO3``, ``SE3``, ``SE2``; wxyz
+quaternions, like MuJoCo) inside JAX and `scipy.spatial.transform.Rotation` (xyzw quaternions
+unless ``scalar_first=True``) on the host. This module holds only what they do not offer: a
+planar pose ``(x, y, theta)`` whose heading is NOT wrapped (jaxlie's SE2 stores a unit complex
+number, so composing there would wrap theta into (-pi, pi] and change the joint value of
+``base_yaw``), the 4x4 base transform of such a pose, and `wrap_angle`, the one angle wrap.
 
 Conventions (as in `joinjax.camera`): rotations ``R_a_b`` map b-frame coordinates to a-frame
 ones, ``p_a = R_a_b p_b + t_a_b``; transforms are 4x4 ``T_a_b``. A planar base pose is
@@ -26,6 +34,8 @@ __all__ = [
     "se3",
     "T_world_base_from_pose",
     "compose_planar",
+    "invert_planar",
+    "wrap_angle",
 ]
 
 #: pi (3 - sqrt 5), the golden angle (rad): the azimuth step of the Fibonacci spiral
@@ -143,14 +153,53 @@ def T_world_base_from_pose(pose):
     return se3(rot_z(pose[..., 2]), p)
 
 
-def compose_planar(pose_world_a, pose_a_b):
+def _xp(*arrays):
+    """numpy for host inputs (floats, lists, numpy arrays), jax.numpy when any input is a jax array."""
+    import jax
+
+    return jnp if any(isinstance(a, jax.Array) for a in arrays) else np
+
+
+def wrap_angle(a):
+    """Angle(s) wrapped into [-pi, pi): ``(a + pi) mod 2 pi - pi``.
+
+    Host inputs (floats, lists, numpy) give float64 numpy (a 0-d input gives a numpy float); a
+    jax array gives a jax array of its dtype (traceable: jit / vmap / grad).
+    """
+    xp = _xp(a)
+    a = xp.asarray(a, dtype=np.float64) if xp is np else a
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def compose_planar(pose_world_a, pose_a_b, *, wrap: bool = False):
     """Planar composition ``(x, y, theta)`` of frame b in the world, b given in frame a:
 
         x = x_a + cos(theta_a) x_b - sin(theta_a) y_b,  y = y_a + sin(theta_a) x_b + cos(theta_a) y_b,
-        theta = theta_a + theta_b      (not wrapped)
+        theta = theta_a + theta_b      (``wrap``: `wrap_angle` of it; else not wrapped)
+
+    Broadcasts over leading axes. Host inputs give float64 numpy; jax inputs give jax arrays.
     """
-    pa, pb = jnp.asarray(pose_world_a), jnp.asarray(pose_a_b)
-    c, s = jnp.cos(pa[..., 2]), jnp.sin(pa[..., 2])
+    xp = _xp(pose_world_a, pose_a_b)
+    pa, pb = xp.asarray(pose_world_a), xp.asarray(pose_a_b)
+    if xp is np:
+        pa, pb = pa.astype(np.float64), pb.astype(np.float64)
+    c, s = xp.cos(pa[..., 2]), xp.sin(pa[..., 2])
     x = pa[..., 0] + c * pb[..., 0] - s * pb[..., 1]
     y = pa[..., 1] + s * pb[..., 0] + c * pb[..., 1]
-    return jnp.stack([x, y, pa[..., 2] + pb[..., 2]], axis=-1)
+    theta = pa[..., 2] + pb[..., 2]
+    return xp.stack([x, y, wrap_angle(theta) if wrap else theta], axis=-1)
+
+
+def invert_planar(pose, *, wrap: bool = False):
+    """The inverse planar pose: ``compose_planar(pose, invert_planar(pose)) = (0, 0, 0)``:
+
+        x' = -(cos(theta) x + sin(theta) y),   y' = sin(theta) x - cos(theta) y,   theta' = -theta
+    """
+    xp = _xp(pose)
+    p = xp.asarray(pose)
+    if xp is np:
+        p = p.astype(np.float64)
+    c, s = xp.cos(p[..., 2]), xp.sin(p[..., 2])
+    theta = -p[..., 2]
+    return xp.stack([-(c * p[..., 0] + s * p[..., 1]), s * p[..., 0] - c * p[..., 1],
+                     wrap_angle(theta) if wrap else theta], axis=-1)  # fmt: skip

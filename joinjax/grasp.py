@@ -78,6 +78,7 @@ from dataclasses import dataclass, field
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -92,8 +93,8 @@ from joinjax.robots.ik import _solve_one, so3_log
 FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "rollout")
 
 GRASP_FRAME = "link_grasp_center"
-ARM_JOINTS = ("joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll")
-BASE_JOINTS = ("base_x", "base_y", "base_yaw")
+ARM_JOINTS = stretch3.ARM_JOINTS
+BASE_JOINTS = stretch3.BASE_JOINTS
 GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
 #: the base, mast and head collision geoms (as Phase 2's footprint)
 FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
@@ -248,7 +249,7 @@ class GripperModel:
         center, rot, half = [], [], []
         for name in GRIPPER_GEOMS:
             g = mj_model.geom(name)
-            if int(g.bodyid[0]) != int(site.bodyid[0]) or int(g.type[0]) != 6:  # mjGEOM_BOX
+            if int(g.bodyid[0]) != int(site.bodyid[0]) or int(g.type[0]) != mujoco.mjtGeom.mjGEOM_BOX:
                 raise ValueError(f"gripper geom {name!r} must be a box on the body of site {frame!r}")
             center.append(R_b_g.T @ (np.asarray(g.pos, np.float64) - p_b_g))
             rot.append(R_b_g.T @ quat_to_mat(g.quat))
@@ -419,12 +420,13 @@ class _StretchGrasp:
     runway_upper: np.ndarray
     footprint: RobotSpheres | None = None  # base / mast / head spheres (filters 3 and 4)
     joint_cost: tuple = ()  # rollout cost of each active joint
-    base_idx: tuple = field(default=(0, 1, 2))
-    yaw_idx: int = 5
-    pitch_idx: int = 6
-    roll_idx: int = 7
-    lift_idx: int = 3
-    arm_idx: int = 4
+    #: q indices, looked up by joint name in `grasp_model` (no defaults: no literal index)
+    base_idx: tuple = field(kw_only=True)
+    yaw_idx: int = field(kw_only=True)
+    pitch_idx: int = field(kw_only=True)
+    roll_idx: int = field(kw_only=True)
+    lift_idx: int = field(kw_only=True)
+    arm_idx: int = field(kw_only=True)
 
 
 def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> _StretchGrasp:

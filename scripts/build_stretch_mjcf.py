@@ -42,6 +42,7 @@ import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 URDF_REL = "SE3/stretch_description_SE3_eoa_wrist_dw3_tool_sg3.urdf"
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -116,12 +117,8 @@ CONTYPE, CONAFFINITY, GROUP = 2, 1, 3
 
 
 def rpy_to_mat(rpy) -> np.ndarray:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return rz @ ry @ rx  # URDF: R = Rz(yaw) Ry(pitch) Rx(roll)
+    """URDF: R = Rz(yaw) Ry(pitch) Rx(roll) (scipy's extrinsic "xyz")."""
+    return Rotation.from_euler("xyz", rpy).as_matrix()
 
 
 def make_T(R=None, p=None) -> np.ndarray:
@@ -134,22 +131,8 @@ def make_T(R=None, p=None) -> np.ndarray:
 
 
 def mat_to_quat(R: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) of a rotation matrix (Shepperd), sign fixed so the largest |component| > 0."""
-    m = R
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
+    """(w, x, y, z) of a rotation matrix (scipy's, reordered), sign fixed so the largest |component| > 0."""
+    q = Rotation.from_matrix(R).as_quat(scalar_first=True)
     q /= np.linalg.norm(q)
     if q[int(np.argmax(np.abs(q)))] < 0:
         q = -q

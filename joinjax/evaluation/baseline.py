@@ -69,6 +69,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from joinjax.base_pose import FILTERS, NoFeasibleBasePose
+from joinjax.geometry import wrap_angle
 from joinjax.grasp import GripperModel, gripper_collision
 
 __all__ = [
@@ -318,7 +319,7 @@ def diverse_order(candidates, key, removed_by, k: int, min_separation: float, mi
             break
         far = True
         for j in chosen:
-            dth = abs((c[i, 2] - c[j, 2] + math.pi) % (2 * math.pi) - math.pi)
+            dth = abs(wrap_angle(c[i, 2] - c[j, 2]))
             if np.linalg.norm(c[i, :2] - c[j, :2]) < min_separation and math.degrees(dth) < min_separation_deg:
                 far = False
                 break

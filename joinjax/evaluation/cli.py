@@ -27,6 +27,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 from joinjax.errors import JoinError
+from joinjax.scores import DEFAULT_WEIGHTS
 
 __all__ = ["EvalConfigError", "SweepProgress", "run_eval", "run_trials", "trial_settings", "simplex_weights",
            "simplex_size", "sweep_size", "get_planner", "main"]  # fmt: skip
@@ -82,7 +83,7 @@ def get_planner(planner_config):
     if hasattr(planner, "warmup"):  # compile now, so no trial's planner times include compilation
         from jax import config as jax_config
 
-        from joinjax.cli import compile_planner
+        from joinjax._hydra import compile_planner
 
         cache = jax_config.jax_compilation_cache_dir
         compile_planner(planner, Path(cache) if cache else None, progress=_PROGRESS["enabled"])
@@ -108,7 +109,7 @@ def trial_settings(cfg) -> dict:
     method = dict(c["method"])
     # a method may set planner settings (join_plus: planner.grasp.rollout); they join the planner's
     planner = _deep_merge(dict(c.get("planner") or {}), method.pop("planner", None) or {})
-    weights = method.get("weights", [0.30, 0.35, 0.35])
+    weights = method.get("weights", list(DEFAULT_WEIGHTS))
     if c.get("weights") is not None:
         weights = list(c["weights"])
     if c.get("simplex_index") is not None:
@@ -229,7 +230,7 @@ def run_eval(cfg) -> int:
     """The Hydra task: the trials of one composed config (``joinjax eval``)."""
     import jax
 
-    from joinjax.cli import enable_compilation_cache
+    from joinjax._hydra import enable_compilation_cache
     from joinjax.progress import progress_enabled
 
     logging.getLogger("jax").setLevel(logging.WARNING)
@@ -368,9 +369,9 @@ def _in_multirun() -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m joinjax.evaluation.cli [overrides]``: the same as ``joinjax eval``."""
-    from joinjax.cli import _hydra
+    from joinjax._hydra import run_hydra
 
-    return _hydra("eval", run_eval, list(sys.argv[1:] if argv is None else argv))
+    return run_hydra("eval", run_eval, list(sys.argv[1:] if argv is None else argv))
 
 
 if __name__ == "__main__":

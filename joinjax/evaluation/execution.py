@@ -47,6 +47,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from joinjax import free_space as fs
+from joinjax.geometry import wrap_angle
 from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
 from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
@@ -164,10 +165,6 @@ def _follow(sim: KinematicSim, qs, forgive=None) -> tuple[bool, int, str]:
     return True, len(qs), ""
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
 def _base_path(q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig) -> tuple[list[np.ndarray], float]:
     """Rotate to face each waypoint (driving forward or backward, whichever turns less), translate,
     and finally rotate to ``goal_yaw``: the configurations along it and the distance driven."""
@@ -176,7 +173,7 @@ def _base_path(q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig)
 
     def rotate_to(yaw):
         nonlocal q
-        d = _wrap(yaw - q[BASE_YAW])
+        d = wrap_angle(yaw - q[BASE_YAW])
         n = int(math.ceil(abs(d) / astep))
         for k in range(1, n + 1):
             qk = q.copy()
@@ -191,7 +188,7 @@ def _base_path(q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig)
         if dist < 1e-4:
             continue
         fwd = math.atan2(dy, dx)
-        yaw = fwd if abs(_wrap(fwd - q[BASE_YAW])) <= math.pi / 2 else _wrap(fwd + math.pi)
+        yaw = fwd if abs(wrap_angle(fwd - q[BASE_YAW])) <= math.pi / 2 else wrap_angle(fwd + math.pi)
         rotate_to(yaw)
         n = int(math.ceil(dist / lstep))
         start = q.copy()

@@ -50,12 +50,11 @@ with the arm stowed and the head aimed at p* (``DriveResult.q_look``).
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 
 import numpy as np
 
-from joinjax import camera
+from joinjax import camera, geometry
 from joinjax.evaluation.baseline import (
     BaseRuleConfig,
     SamplerConfig,
@@ -67,6 +66,7 @@ from joinjax.evaluation.baseline import (
 from joinjax.evaluation.kinematics import StretchKinematics
 from joinjax.grasp import TIE_TOL, GripperModel, NoFeasibleGrasp
 from joinjax.planner import cloud_world, stretch_base_transform
+from joinjax.scores import DEFAULT_WEIGHTS
 
 __all__ = ["MethodConfig", "Proposal", "BaseSearch", "start", "propose", "propose_first", "propose_at", "rerank", "METHODS"]
 
@@ -81,7 +81,7 @@ class MethodConfig:
     name: str = "join"
     base: str = "join"
     grasp: str = "join"
-    weights: tuple[float, float, float] = (0.30, 0.35, 0.35)
+    weights: tuple[float, float, float] = DEFAULT_WEIGHTS
     sampler: SamplerConfig = dataclasses.field(default_factory=SamplerConfig)
     base_rule: BaseRuleConfig = dataclasses.field(default_factory=BaseRuleConfig)
     max_bases: int = 8  # base poses ranked (the teleop search; the base adjustment tries the next ones)
@@ -129,9 +129,9 @@ class MethodConfig:
 METHODS = {
     "join": MethodConfig(),
     "join_plus": MethodConfig("join_plus", base_fallbacks=7, planner={"grasp": {"rollout": True}}),
-    "no_sd": MethodConfig("no_sd", weights=(0.0, 0.35, 0.35)),
-    "no_soee": MethodConfig("no_soee", weights=(0.30, 0.0, 0.35)),
-    "no_sobase": MethodConfig("no_sobase", weights=(0.30, 0.35, 0.0)),
+    "no_sd": MethodConfig("no_sd", weights=(0.0, DEFAULT_WEIGHTS[1], DEFAULT_WEIGHTS[2])),
+    "no_soee": MethodConfig("no_soee", weights=(DEFAULT_WEIGHTS[0], 0.0, DEFAULT_WEIGHTS[2])),
+    "no_sobase": MethodConfig("no_sobase", weights=(DEFAULT_WEIGHTS[0], DEFAULT_WEIGHTS[1], 0.0)),
     "isotropic": MethodConfig("isotropic", grasp="isotropic"),
     "no_runway": MethodConfig("no_runway", grasp="no_runway"),
     "random_grasp": MethodConfig("random_grasp", grasp="random"),
@@ -400,17 +400,13 @@ def _propose_geometric(method, world, planner, annotator, drive, close, kin, T_w
             f"collision-free approach, {len(order)} tried by IK)",
             counts,
         )
-    th = float(drive.base_pose_world[2])
     T_all, q_all, a_all = [], [], []
     for k, q in reach:
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = gs.R[k], gs.p[k]
         T_all.append(T_wb @ T)
         qw = q.copy()
-        bx = q[0]
-        qw[0] = drive.base_pose_world[0] + math.cos(th) * bx - math.sin(th) * q[1]
-        qw[1] = drive.base_pose_world[1] + math.sin(th) * bx + math.cos(th) * q[1]
-        qw[2] = th + q[2]
+        qw[:3] = geometry.compose_planar(np.asarray(drive.base_pose_world, np.float64), q[:3])
         q_all.append(qw)
         a_all.append(R_wb @ gs.R[k][:, 0])
     T_all, q_all, a_all = np.array(T_all), np.array(q_all), np.array(a_all)

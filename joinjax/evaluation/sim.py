@@ -31,18 +31,21 @@ from collections.abc import Iterable
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation  # MuJoCo quaternions are (w, x, y, z): scalar_first=True
 
-from joinjax.grasp import GripperModel
-from joinjax.scene.world import ANCHOR_PREFIX, COMPLEMENT_PREFIX
+from joinjax.grasp import GRIPPER_GEOMS, GripperModel
+from joinjax.robots import stretch3
+
+# ANCHOR_HAND_GEOMS: the anchor's hand, the geoms that touch the object the anchor holds
+from joinjax.scene.labels import ANCHOR_HAND_GEOMS, ANCHOR_PREFIX, COMPLEMENT_PREFIX
 
 __all__ = ["KinematicSim", "Contact", "GRASP_SITE", "GRIPPER_GEOMS", "ANCHOR_HAND_GEOMS"]
 
 GRASP_SITE = COMPLEMENT_PREFIX + "link_grasp_center"
-GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
-#: the anchor's hand: the geoms that touch the object the anchor holds
-ANCHOR_HAND_GEOMS = ("col_gripper", "col_bracelet_link", "col_spherical_wrist_2_link")
-#: q indices (joinjax.robots.stretch3.JOINTS order)
-BASE_X, BASE_Y, BASE_YAW, LIFT, ARM, YAW, PITCH, ROLL, PAN, TILT = range(10)
+#: q indices, looked up by name in `joinjax.robots.stretch3.JOINTS`
+BASE_X, BASE_Y, BASE_YAW, LIFT, ARM, YAW, PITCH, ROLL, PAN, TILT = (stretch3.JOINTS.index(n) for n in (
+    "base_x", "base_y", "base_yaw", "joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch",
+    "joint_wrist_roll", "joint_head_pan", "joint_head_tilt"))  # fmt: skip
 
 
 class Contact(tuple):
@@ -55,18 +58,6 @@ class Contact(tuple):
 
     def __str__(self) -> str:
         return f"{self[0]} x {self[1]} ({self[2] * 1000:.1f} mm)"
-
-
-def _mat2quat(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.asarray(R, np.float64).reshape(9))
-    return q
-
-
-def _quat2mat(q) -> np.ndarray:
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, np.asarray(q, np.float64))
-    return R.reshape(3, 3)
 
 
 class KinematicSim:
@@ -104,13 +95,13 @@ class KinematicSim:
     def _opened_fingers(self, robot_model, open_width: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         gm = GripperModel.from_model(robot_model, open_width)
         m = self.model
-        R_body_site = _quat2mat(m.site_quat[self.site])
+        R_body_site = Rotation.from_quat(m.site_quat[self.site], scalar_first=True).as_matrix()
         p_body_site = m.site_pos[self.site].copy()
         out = {}
         for k, g in enumerate(self.gripper_geoms[1:], start=1):
             if int(m.geom_bodyid[g]) != int(m.site_bodyid[self.site]):
                 raise ValueError(f"{self.names[g]} is not on the body of {GRASP_SITE}")
-            out[g] = (p_body_site + R_body_site @ gm.center[k], _mat2quat(R_body_site @ gm.rot[k]))
+            out[g] = (p_body_site + R_body_site @ gm.center[k], Rotation.from_matrix(R_body_site @ gm.rot[k]).as_quat(canonical=True, scalar_first=True))
         return out
 
     def reset(self) -> None:
@@ -158,7 +149,7 @@ class KinematicSim:
                 T_wb[:3, 3] = d.xpos[b]
                 T_bg = np.linalg.inv(T_wb) @ T_wg @ T_gg
                 m.geom_pos[g] = T_bg[:3, 3]
-                m.geom_quat[g] = _mat2quat(T_bg[:3, :3])
+                m.geom_quat[g] = Rotation.from_matrix(T_bg[:3, :3]).as_quat(canonical=True, scalar_first=True)
             mujoco.mj_kinematics(m, d)
 
     def T_world_grasp(self) -> np.ndarray:

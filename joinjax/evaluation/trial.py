@@ -60,6 +60,7 @@ from joinjax.evaluation.methods import BaseSearch, MethodConfig, Proposal, propo
 from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver
 from joinjax.evaluation.sim import KinematicSim
 from joinjax.evaluation.tasks import task_kind
+from joinjax.geometry import wrap_angle
 
 __all__ = ["TrialConfig", "run_trial", "grasp_adjustment", "base_adjustment", "oracle_search", "ROT_SCALE"]
 
@@ -113,7 +114,7 @@ def grasp_adjustment(world, proposal: Proposal, cfg: ExecutionConfig, sim: Kinem
 
 def _base_delta(a, b) -> tuple[float, float]:
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-    dth = (b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi
+    dth = wrap_angle(b[2] - a[2])
     return float(np.linalg.norm(b[:2] - a[:2])), abs(math.degrees(dth))
 
 

@@ -33,7 +33,9 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from joinjax.camera import Intrinsics
+from joinjax.geometry import compose_planar, invert_planar, wrap_angle
 from joinjax.hardware.errors import SafetyError
+from joinjax.robots import kinova_gen3, stretch3
 
 __all__ = [
     "STRETCH_JOINTS",
@@ -55,17 +57,13 @@ __all__ = [
     "arm_targets",
 ]
 
-STRETCH_JOINTS = (
-    "base_x", "base_y", "base_yaw",
-    "joint_lift", "joint_arm",
-    "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll",
-    "joint_head_pan", "joint_head_tilt",
-)  # fmt: skip
-BASE_JOINTS = STRETCH_JOINTS[:3]
+#: the Stretch's joints (`joinjax.robots.stretch3.JOINTS`, the one list)
+STRETCH_JOINTS = stretch3.JOINTS
+BASE_JOINTS = stretch3.BASE_JOINTS
 #: the joints `ComplementRobot.move_arm` moves, in the order a vector argument lists them
-ARM_JOINTS = STRETCH_JOINTS[3:8]
-HEAD_JOINTS = STRETCH_JOINTS[8:]
-GEN3_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
+ARM_JOINTS = stretch3.ARM_JOINTS
+HEAD_JOINTS = stretch3.HEAD_JOINTS
+GEN3_JOINTS = kinova_gen3.JOINTS
 
 
 class HeadFrame(NamedTuple):
@@ -133,24 +131,16 @@ class AnchorRobot(Protocol):
 
 
 # --------------------------------------------------------------------------- SE(2) helpers
-def wrap_angle(a):
-    """Angle(s) wrapped into [-pi, pi)."""
-    return (np.asarray(a, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def compose_se2(pose_a, pose_b) -> np.ndarray:
-    """Pose of frame b given in frame a, composed with a's pose: (x_a + R(th_a) p_b, th_a + th_b)."""
-    xa, ya, ta = (float(v) for v in pose_a)
-    xb, yb, tb = (float(v) for v in pose_b)
-    c, s = math.cos(ta), math.sin(ta)
-    return np.array([xa + c * xb - s * yb, ya + s * xb + c * yb, float(wrap_angle(ta + tb))])
+    """Pose of frame b given in frame a, composed with a's pose, heading wrapped (float64):
+    `joinjax.geometry.compose_planar` with ``wrap=True``."""
+    return compose_planar(np.asarray(pose_a, np.float64), np.asarray(pose_b, np.float64), wrap=True)
 
 
 def inverse_se2(pose) -> np.ndarray:
-    """The inverse planar pose: compose_se2(pose, inverse_se2(pose)) = (0, 0, 0)."""
-    x, y, t = (float(v) for v in pose)
-    c, s = math.cos(t), math.sin(t)
-    return np.array([-(c * x + s * y), s * x - c * y, float(wrap_angle(-t))])
+    """The inverse planar pose, heading wrapped: compose_se2(pose, inverse_se2(pose)) = (0, 0, 0)
+    (`joinjax.geometry.invert_planar`)."""
+    return invert_planar(np.asarray(pose, np.float64), wrap=True)
 
 
 def base_segments(

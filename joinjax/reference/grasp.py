@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from joinjax.grasp import ARM_JOINTS, BASE_JOINTS, FILTERS, FOOTPRINT_GEOMS, GRASP_FRAME, TIE_TOL, GraspConfig, GripperModel
 from joinjax.reference import scores
@@ -68,17 +69,9 @@ def rotation_from_approach_roll(a, phi) -> np.ndarray:
 
 
 def so3_log(R) -> np.ndarray:
-    """Rotation vector of R (axis * angle), with `joinjax.robots.ik.so3_log`'s branches."""
-    cos = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(cos)
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    sin = np.sin(angle)
-    small = sin < 1e-6
-    if cos < -0.999 and small:
-        B = (R + np.eye(3)) / 2.0
-        k = int(np.argmax(np.diag(B)))
-        return B[:, k] / np.sqrt(max(B[k, k], 1e-12)) * angle
-    return w * ((0.5 + angle**2 / 12.0) if small else angle / (2.0 * sin))
+    """Rotation vector of R (axis * angle): scipy's ``Rotation.from_matrix(R).as_rotvec()``
+    (independent of the planner's jaxlie)."""
+    return Rotation.from_matrix(np.asarray(R, np.float64)).as_rotvec()
 
 
 def _unit_or_zero(d) -> np.ndarray:

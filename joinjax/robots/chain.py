@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from joinjax.errors import UnsupportedModelError
 
@@ -33,15 +34,9 @@ _SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
 
 
 def quat_to_mat(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a (w, x, y, z) quaternion (normalised first), numpy float64."""
-    w, x, y, z = np.asarray(quat_wxyz, dtype=np.float64) / np.linalg.norm(quat_wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    """Rotation matrix of a MuJoCo (w, x, y, z) quaternion (normalised first), numpy float64
+    (scipy's `Rotation`, host side: the chain's constants are built before any trace)."""
+    return Rotation.from_quat(np.asarray(quat_wxyz, dtype=np.float64), scalar_first=True).as_matrix()
 
 
 def _skew(v: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import jaxlie
 import numpy as np
 
 #: default tolerances: 5 mm and 0.05 rad
@@ -35,19 +36,9 @@ class IKResult(NamedTuple):
 
 
 def so3_log(R):
-    """Rotation vector of a rotation matrix (axis * angle), stable near 0 and pi."""
-    cos = jnp.clip((jnp.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    angle = jnp.arccos(cos)
-    w = jnp.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    sin = jnp.sin(angle)
-    small = sin < 1e-6
-    scale = jnp.where(small, 0.5 + angle**2 / 12.0, angle / (2.0 * jnp.where(small, 1.0, sin)))
-    near_pi = (cos < -0.999) & small
-    # near pi: axis from the largest diagonal of (R + I) / 2
-    B = (R + jnp.eye(3, dtype=R.dtype)) / 2.0
-    k = jnp.argmax(jnp.diag(B))
-    axis = B[:, k] / jnp.sqrt(jnp.maximum(B[k, k], 1e-12))
-    return jnp.where(near_pi, axis * angle, w * scale)
+    """Rotation vector of a rotation matrix (axis * angle): jaxlie's ``SO3.from_matrix(R).log()``
+    (NaN-safe Taylor branches near angle 0, a quaternion branch per largest component near pi)."""
+    return jaxlie.SO3.from_matrix(R).log()
 
 
 def pose_error(p, R, p_target, R_target):

@@ -12,6 +12,8 @@ import numpy as np
 from joinjax.robots.spec import RobotSpec
 
 NAME = "kinova_gen3"
+#: the arm's joints, base to wrist
+JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
 #: pinch_site -> gripper TCP distance along the tool axis (m). 0.120 m is the tool frame Kinova's
 #: kortex configuration uses for the Robotiq 2F-85; change it for another gripper.
 TOOL_OFFSET = 0.120

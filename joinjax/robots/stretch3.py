@@ -38,6 +38,10 @@ JOINTS = (
 BASE = (0, 1, 2)
 ARM = (3, 4, 5, 6, 7)
 HEAD = (8, 9)
+#: the joint groups by name (`JOINTS` order): base (planar virtual joints), arm (lift, telescope, wrist), head
+BASE_JOINTS = tuple(JOINTS[i] for i in BASE)
+ARM_JOINTS = tuple(JOINTS[i] for i in ARM)
+HEAD_JOINTS = tuple(JOINTS[i] for i in HEAD)
 
 #: base at the origin, lift mid-height, arm retracted, wrist straight out, head turned to the
 #: arm side (-y) and tilted down to see the grasp centre.

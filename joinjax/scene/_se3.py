@@ -1,29 +1,22 @@
-"""Small numpy SE(3) helpers of the scene builder (host side only, float64)."""
+"""Small numpy SE(3) helpers of the scene builder (host side only, float64): 4x4 transforms from
+scene fields. Rotations are `scipy.spatial.transform.Rotation`'s; MuJoCo quaternions are (w, x, y, z),
+scipy's (x, y, z, w) unless ``scalar_first=True``."""
 
 from __future__ import annotations
 
 import numpy as np
-
-
-def rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+from scipy.spatial.transform import Rotation
 
 
 def rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    """Rotation by ``a`` (rad) about +z."""
+    return Rotation.from_euler("z", a).as_matrix()
 
 
 def rpy_deg_to_R(rpy_deg) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll), angles in degrees (the URDF / ROS fixed-axis convention)."""
-    r, p, y = np.radians(np.asarray(rpy_deg, dtype=np.float64))
-    return rot_z(y) @ rot_y(p) @ rot_x(r)
+    """R = Rz(yaw) Ry(pitch) Rx(roll), angles in degrees (the URDF / ROS fixed-axis convention;
+    scipy's extrinsic "xyz")."""
+    return Rotation.from_euler("xyz", np.asarray(rpy_deg, dtype=np.float64), degrees=True).as_matrix()
 
 
 def make_T(R=None, p=None) -> np.ndarray:
@@ -45,19 +38,14 @@ def se2_T(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
 
 
 def R_to_quat(R: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) quaternion of a rotation matrix (MuJoCo order)."""
-    import mujoco
-
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
-    return q
+    """(w, x, y, z) quaternion of a rotation matrix (MuJoCo order), w >= 0."""
+    return Rotation.from_matrix(np.asarray(R, dtype=np.float64)).as_quat(canonical=True, scalar_first=True)
 
 
 def axis_angle_R(axis, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` (rad) about ``axis`` (normalised first)."""
     axis = np.asarray(axis, dtype=np.float64)
-    axis = axis / np.linalg.norm(axis)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    return Rotation.from_rotvec(angle * axis / np.linalg.norm(axis)).as_matrix()
 
 
 def any_perpendicular(v: np.ndarray) -> np.ndarray:

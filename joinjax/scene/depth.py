@@ -40,6 +40,7 @@ import numpy as np
 from joinjax.camera import Intrinsics
 from joinjax.robots import stretch3
 from joinjax.scene import _se3
+from joinjax.scene.labels import GROUP_ANCHOR, GROUP_COMPLEMENT, GROUP_ENVIRONMENT, GROUP_OBJECTS
 
 if TYPE_CHECKING:
     from joinjax.scene.world import World
@@ -107,8 +108,6 @@ def render(
 
     The anchor stays at ``world.q_anchor``; ``intrinsics`` default to `DEFAULT_INTRINSICS`.
     """
-    from joinjax.scene.world import GROUP_ANCHOR, GROUP_COMPLEMENT, GROUP_ENVIRONMENT, GROUP_OBJECTS
-
     K = DEFAULT_INTRINSICS if intrinsics is None else intrinsics
     q = world.q_complement if q_complement is None else np.asarray(q_complement, dtype=np.float64)
     m = world.model

@@ -39,7 +39,8 @@ import numpy as np
 
 from joinjax.camera import invert_transform, project, transform_directions, transform_points
 from joinjax.observation import Observation
-from joinjax.scene.world import GROUP_ANCHOR, GROUP_COMPLEMENT, GROUP_ENVIRONMENT, GROUP_OBJECTS, World
+from joinjax.scene.labels import GROUP_ANCHOR, GROUP_COMPLEMENT, GROUP_ENVIRONMENT, GROUP_OBJECTS
+from joinjax.scene.world import World
 from joinjax.vlm.errors import AnnotationError
 from joinjax.vlm.image import check_image_rgb
 from joinjax.vlm.schema import Annotation, MotionType

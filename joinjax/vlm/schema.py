@@ -27,6 +27,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
+from joinjax.scores import MOTION_BETAS
 from joinjax.vlm.errors import AnnotationError
 
 __all__ = [
@@ -60,13 +61,8 @@ class MotionType(enum.StrEnum):
     ROTATIONAL = "rotational"
 
 
-_BETAS: dict[MotionType, tuple[float, float]] = {
-    MotionType.LINEAR: (1.0, 0.0),
-    MotionType.MIXED_LINEAR: (0.7, 0.3),
-    MotionType.BALANCED: (0.5, 0.5),
-    MotionType.MIXED_ROTATIONAL: (0.3, 0.7),
-    MotionType.ROTATIONAL: (0.0, 1.0),
-}
+#: `joinjax.scores.MOTION_BETAS` (the one table), keyed by the enum (a key that is no motion type fails here)
+_BETAS: dict[MotionType, tuple[float, float]] = {MotionType(k): v for k, v in MOTION_BETAS.items()}
 
 
 def beta_for_motion_type(motion_type: MotionType | str) -> tuple[float, float]:

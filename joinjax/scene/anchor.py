@@ -1,0 +1,167 @@
+"""The anchor grasp of a scene build: the Gen3 tcp targets (with their jitter) and the anchor IK,
+batched over seeds and rolls, keeping the nearest converged solution whose arm penetrates nothing.
+
+A mixin of `joinjax.scene.build._Builder` (``self.cfg``, ``self.rng``, ``self.anchor``,
+``self.T_world_part``, ``self.T_world_anchor_base``).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import TYPE_CHECKING
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from joinjax.geometry import wrap_angle
+from joinjax.robots import kinova_gen3, load_robot
+from joinjax.robots.ik import solve_ik
+from joinjax.scene import _se3
+from joinjax.scene.errors import SceneError
+from joinjax.scene.labels import ANCHOR_HAND_GEOMS, ANCHOR_MOUNT_GEOMS, ANCHOR_PREFIX
+from joinjax.scene.primitives import PENETRATION_TOL
+from joinjax.scene.schema import AnchorGrasp
+
+if TYPE_CHECKING:
+    from joinjax.scene.world import World
+
+_N_ROLLS = 12  # rolls tried about the approach when the grasp leaves the roll free
+_IK_ITERATIONS = 200
+_IK_POS_TOL = 1e-3  # m
+_IK_ROT_TOL = 1e-2  # rad
+
+
+class _AnchorGrasp:
+    # ------------------------------------------------------------------ anchor grasp
+    def anchor_grasp_targets(self, jitter: bool = True) -> list[np.ndarray]:
+        """Candidate tcp poses (one per roll) of the anchor grasp, with or without its jitter."""
+        g: AnchorGrasp = self.cfg.anchor_grasp
+        var = self.cfg.variation.anchor_grasp if jitter else type(self.cfg.variation.anchor_grasp)()
+        T_world_part = self.T_world_part[g.object][g.part]
+        R_wp = T_world_part[:3, :3] if g.axes == "part" else np.eye(3)
+        point = np.asarray(g.point, dtype=np.float64) + self.uniform(var.point, 3)
+        approach = R_wp @ np.asarray(g.approach, dtype=np.float64)
+        approach /= np.linalg.norm(approach)
+        closing = None if g.closing is None else R_wp @ np.asarray(g.closing, dtype=np.float64)
+        if self.rng is not None and var.tilt_deg > 0:
+            perp = _se3.any_perpendicular(approach)
+            axis = _se3.axis_angle_R(approach, self.rng.uniform(0, 2 * np.pi)) @ perp
+            tilt = _se3.axis_angle_R(axis, np.radians(self.rng.uniform(0, var.tilt_deg)))
+            approach = tilt @ approach
+            closing = None if closing is None else tilt @ closing
+        roll = np.radians(self.uniform(var.roll_deg))
+        R0 = _se3.frame_from_z(approach, closing)
+        rolls = [roll] if closing is not None else [roll + 2 * np.pi * k / _N_ROLLS for k in range(_N_ROLLS)]
+        p = T_world_part @ np.append(point, 1.0)
+        return [_se3.make_T(R0 @ _se3.rot_z(r), p[:3]) for r in rolls]
+
+    def solve_anchor(self, world: World, targets: list[np.ndarray], q_ref=None) -> tuple[np.ndarray, tuple[float, float], int]:
+        """(q, (pos_err, rot_err), roll index): the kept anchor IK solution.
+
+        Solutions from the seed ``q_ref`` (default ``anchor_grasp.q_init`` or the Gen3 home)
+        come first, nearest first; then those of the other seeds.
+        """
+        g = self.cfg.anchor_grasp
+        robot = self.anchor
+        if q_ref is None:
+            q_ref = g.q_init if g.q_init is not None else robot.home
+        q_ref = np.asarray(q_ref, dtype=np.float64)
+        seeds = _ik_seeds(q_ref)
+        # the Gen3 model's FK is in its own base frame: express the targets there
+        T_base_world = np.linalg.inv(self.T_world_anchor_base)
+        targets_base = [T_base_world @ T for T in targets]
+        R = np.stack([T[:3, :3] for T in targets_base] + [targets_base[0][:3, :3]] * (_N_ROLLS - len(targets)))
+        p = targets_base[0][:3, 3]
+        res = _anchor_ik()(jnp.asarray(seeds)[:, None, :], jnp.asarray(p), jnp.asarray(R)[None])
+        q = np.asarray(res.q, dtype=np.float64).reshape(-1, 7)
+        pos_err = np.asarray(res.pos_err, dtype=np.float64).ravel()
+        rot_err = np.asarray(res.rot_err, dtype=np.float64).ravel()
+        roll_index = np.tile(np.arange(_N_ROLLS), len(seeds))
+        valid = roll_index < len(targets)
+        ok = np.asarray(res.converged).ravel() & valid & np.asarray(robot.within_limits(jnp.asarray(q), 1e-9))
+        if not ok.any():
+            i = int(np.argmin(np.where(valid, pos_err + 0.3 * rot_err, np.inf)))
+            raise SceneError(
+                f"anchor IK failed: the Gen3 tcp cannot reach the grasp of "
+                f"{g.object}/{g.part} at {np.round(targets[0][:3, 3], 3).tolist()} (world; "
+                f"{np.round(p, 3).tolist()} in the anchor base frame); best residuals over "
+                f"{len(seeds)} seeds x {len(targets)} rolls: position {pos_err[i] * 1000:.1f} mm, rotation "
+                f"{np.degrees(rot_err[i]):.2f} deg (tolerances {_IK_POS_TOL * 1000:.0f} mm, "
+                f"{np.degrees(_IK_ROT_TOL):.2f} deg); move the object or the wheelchair, or change "
+                f"anchor_grasp.approach",
+                field="anchor_grasp",
+            )
+        q = _wrap_continuous(q, q_ref, robot)
+        seed_index = np.repeat(np.arange(len(seeds)), _N_ROLLS)
+        cost = np.linalg.norm(q - q_ref, axis=1) + 10.0 * (seed_index > 0) + 1e3 * ~ok
+        collision = ""
+        for i in np.argsort(cost):
+            if not ok[i]:
+                break
+            collision = self.anchor_collision(world, q[i])
+            if not collision:
+                return q[i], (float(pos_err[i]), float(rot_err[i])), int(roll_index[i])
+        raise SceneError(
+            f"every converged anchor IK solution for {g.object}/{g.part} collides ({int(ok.sum())} tried); "
+            f"the nearest to the IK seed: {collision}. Change anchor_grasp.approach / q_init or the layout",
+            field="anchor_grasp",
+        )
+
+    def anchor_collision(self, world: World, q_anchor: np.ndarray) -> str:
+        """'' if the anchor arm at ``q_anchor`` penetrates nothing, else which pair collides."""
+        m = world.model
+        d = world.scratch(q_anchor=q_anchor)
+        held = set(world.objects[self.cfg.anchor_grasp.object].all_geom_ids)
+        others = [
+            i for i, lab in enumerate(world.geom_labels) if lab.split("/", 1)[0] not in ("floor", "anchor", "complement")
+        ]
+        for ga in world.geoms_labelled("anchor"):
+            short = m.geom(ga).name[len(ANCHOR_PREFIX) :]
+            for gb in others:
+                label = world.geom_labels[gb]
+                if short in ANCHOR_HAND_GEOMS and gb in held:
+                    continue
+                if short in ANCHOR_MOUNT_GEOMS and label in ("wheelchair", "user"):
+                    continue
+                dist = mujoco.mj_geomDistance(m, d, ga, gb, 0.05, None)
+                if dist < -PENETRATION_TOL:
+                    return f"{m.geom(ga).name} penetrates {m.geom(gb).name} by {-dist * 1000:.1f} mm"
+        return ""
+
+
+def _ik_seeds(q_ref: np.ndarray) -> np.ndarray:
+    """IK seeds around ``q_ref``: itself and the shoulder turned +-0.6 rad and +-1.2 rad."""
+    seeds = [q_ref.copy()]
+    for dq in (0.6, -0.6, 1.2, -1.2):
+        s = q_ref.copy()
+        s[0] += dq
+        seeds.append(s)
+    return np.stack(seeds)
+
+
+def _wrap_continuous(q: np.ndarray, q_ref: np.ndarray, robot) -> np.ndarray:
+    """Continuous (unlimited) joints moved by 2 pi multiples to within pi of ``q_ref``."""
+    q = q.copy()
+    free = ~np.isfinite(robot.lower)
+    q[..., free] = q_ref[free] + wrap_angle(q[..., free] - q_ref[free])
+    return q
+
+
+@functools.lru_cache(maxsize=4)
+def _anchor_ik_cached(x64: bool):
+    robot = load_robot(kinova_gen3.NAME)
+
+    def solve(q0, p, R):
+        return solve_ik(
+            robot, "tcp", p, R, q_init=q0, iterations=_IK_ITERATIONS, pos_tol=_IK_POS_TOL, rot_tol=_IK_ROT_TOL
+        )
+
+    return jax.jit(solve)
+
+
+def _anchor_ik():
+    """The jitted, batched anchor IK (compiled once per precision)."""
+    return _anchor_ik_cached(bool(jax.config.jax_enable_x64))
+
