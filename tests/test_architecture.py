@@ -198,7 +198,7 @@ def test_modules_stay_small():
     """No module of joinjax/ over ~500 lines but the ones that are one idea (issue 14)."""
     one_idea = {
         "joinjax.grasp": "Phase 3 (the lead's; to be split with its issue)",
-        "joinjax.scene.schema": "the scene YAML schema: one pydantic model tree and its validators",
+        "joinjax.scene.schema": "the scene YAML schema: one pydantic model tree and its validators (loading: scene.loading)",
         "joinjax.hardware.stretch": "the Stretch adapter: one class over stretch_body",
     }
     big = {n: len(p.read_text().splitlines()) for n, p in MODULES.items() if len(p.read_text().splitlines()) > 520}

@@ -33,7 +33,7 @@ from joinjax.evaluation.results import ResultsError, RowStore, collect, load_tab
 from joinjax.plan import Plan, PlanFileError
 from joinjax.planner import PlannerConfig
 from joinjax.scene.errors import SceneError
-from joinjax.scene.schema import load_scene, scenes_dir
+from joinjax.scene.loading import load_scene, scenes_dir
 from joinjax.vlm.errors import AnnotationError, ReplayError, VLMRequestError
 from joinjax.vlm.parse import parse_reply
 

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from joinjax.hardware.base import GEN3_JOINTS
+from joinjax.hardware.base import GEN3_JOINTS, wrap_angle
 from joinjax.hardware.errors import MissingSDKError, RobotStateError
 
 __all__ = ["KortexAnchorAdapter", "degrees_to_joint_angles", "wrap_to_ranges", "import_kortex_api", "INSTALL_KORTEX"]
@@ -83,7 +83,7 @@ def wrap_to_ranges(q: Sequence[float], lower: Sequence[float], upper: Sequence[f
     joints (+-inf) stay in [-pi, pi). A reading no representative of which lies in its range
     raises `RobotStateError` naming the joint: the model and the arm disagree.
     """
-    q = (np.asarray(q, dtype=np.float64) + np.pi) % (2 * np.pi) - np.pi
+    q = wrap_angle(q)
     lower, upper = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     out = q.copy()
     for i, value in enumerate(q):

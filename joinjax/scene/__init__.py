@@ -17,8 +17,9 @@
 from joinjax.scene.build import build_world
 from joinjax.scene.depth import DEFAULT_INTRINSICS, RGBD, aim_head, render
 from joinjax.scene.errors import SceneError
+from joinjax.scene.loading import load_scene, scene_names, scenes_dir
 from joinjax.scene.oracle import OracleAnnotator
-from joinjax.scene.schema import SceneConfig, load_scene, scene_names, scenes_dir
+from joinjax.scene.schema import SceneConfig
 from joinjax.scene.task import resolve_task_motion
 from joinjax.scene.world import ObjectState, TaskTruth, World
 

@@ -21,9 +21,10 @@ from joinjax.scene.depth import aim_head_robot
 from joinjax.scene.errors import SceneError
 from joinjax.scene.labels import ANCHOR_PREFIX, COMPLEMENT_PREFIX, GROUP_COMPLEMENT
 from joinjax.scene.layout import _Layout
+from joinjax.scene.loading import load_scene
 from joinjax.scene.mjcf import _Compiler
 from joinjax.scene.primitives import part_frame
-from joinjax.scene.schema import Direction, SceneConfig, load_scene
+from joinjax.scene.schema import Direction, SceneConfig
 from joinjax.scene.world import ObjectState, TaskTruth, World
 
 __all__ = ["build_world"]
