@@ -42,7 +42,8 @@ from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
 from joinjax.errors import JoinError
 from joinjax.free_space import FreeSpace, drivable_at, unrestricted
 from joinjax.robots import stretch3
-from joinjax.robots.ik import _solve_one
+from joinjax.robots.ik import IKConfig, ik_one
+from joinjax.robots.robot import Robot
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility", "drive")
@@ -168,11 +169,11 @@ class BasePoseResult:
         return {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Stretch:
-    """Static Stretch data the kernel closes over."""
+    """Static Stretch data of the kernel: a jit static argument (hashed by identity)."""
 
-    robot: object
+    robot: Robot
     footprint: RobotSpheres
     arm: RobotSpheres
     reach_active: np.ndarray
@@ -270,8 +271,9 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
     foot_ok = d_foot > cfg.margin
 
     # 2. reach: position IK of the grasp centre
-    ik = _solve_one(robot, GRASP_FRAME, stretch.reach_active, cfg.ik_iterations, 1e-2, 1.0, 0.0,
-                    cfg.reach_tol, np.inf, q0, p_target, None, damping_floor=cfg.ik_damping_floor)  # fmt: skip
+    ik_cfg = IKConfig(iterations=cfg.ik_iterations, damping=1e-2, damping_floor=cfg.ik_damping_floor, rot_weight=0.0,
+                      pos_tol=cfg.reach_tol, rot_tol=np.inf)  # fmt: skip
+    ik = ik_one(robot, GRASP_FRAME, stretch.reach_active, q0, p_target, None, ik_cfg)
     q_reach = ik.q
     reach_ok = ik.converged
 
@@ -400,14 +402,14 @@ class BasePosePlanner:
         self.robot = robot
         self.cfg = cfg
         self.stretch = stretch_model(robot)
-        self._solve = jax.jit(lambda problem: solve_base_pose(self.stretch, self.cfg, problem))
+        self._solve = jax.jit(solve_base_pose, static_argnums=(0, 1))
 
     def solve(self, problem: BasePoseProblem) -> BasePoseResult:
-        return self._solve(problem)
+        return self._solve(self.stretch, self.cfg, problem)
 
     def plan(self, problem: BasePoseProblem) -> BasePoseResult:
         """`solve`, then raise `NoFeasibleBasePose` (with per-filter counts) if nothing survived."""
-        result = self._solve(problem)
+        result = self.solve(problem)
         if int(result.feasible_count) == 0:
             counts = result.counts()
             detail = ", ".join(f"{k}: {v}" for k, v in counts.items() if k != "feasible")

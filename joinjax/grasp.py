@@ -86,7 +86,8 @@ from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
 from joinjax.errors import JoinError, ShapeError
 from joinjax.robots import stretch3
 from joinjax.robots.chain import quat_to_mat
-from joinjax.robots.ik import _solve_one, so3_log
+from joinjax.robots.ik import IKConfig, ik_one, so3_log
+from joinjax.robots.robot import Robot
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "rollout")
@@ -406,11 +407,11 @@ class GraspResult:
 # ----------------------------------------------------------------------------- static model
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _StretchGrasp:
-    """Static Stretch data the kernels close over."""
+    """Static Stretch data of the kernels: a jit static argument (hashed by identity)."""
 
-    robot: object
+    robot: Robot
     gripper: GripperModel
     active: np.ndarray  # q indices the IK moves: virtual joints then ARM_JOINTS
     lower: np.ndarray  # [nq] IK bounds (virtual joints bounded, other base joints pinned at 0)
@@ -519,8 +520,9 @@ def _seeds(model: _StretchGrasp, cfg: GraspConfig, q_base, a, phi, p_target):
 def _ik_one(model: _StretchGrasp, cfg: GraspConfig, q0, p_target, R_target):
     """6-D damped least squares on the grasp frame from one seed (`joinjax.robots.ik`), with the
     base frame's bounds on the virtual joints; also the Jacobian at the solution."""
-    r = _solve_one(model.robot, GRASP_FRAME, model.active, cfg.ik_iterations, cfg.ik_damping, 1.0, cfg.rot_weight,
-                   cfg.pos_tol, cfg.rot_tol, q0, p_target, R_target, lower=model.lower, upper=model.upper)  # fmt: skip
+    ik_cfg = IKConfig(iterations=cfg.ik_iterations, damping=cfg.ik_damping, rot_weight=cfg.rot_weight,
+                      pos_tol=cfg.pos_tol, rot_tol=cfg.rot_tol)  # fmt: skip
+    r = ik_one(model.robot, GRASP_FRAME, model.active, q0, p_target, R_target, ik_cfg, lower=model.lower, upper=model.upper)
     _, _, J = model.robot.chain(GRASP_FRAME).fk_jacobian(r.q)
     return r.q, r.pos_err, r.rot_err, J
 
@@ -751,7 +753,7 @@ class GraspPlanner:
         self.robot = robot
         self.cfg = cfg
         self.model = grasp_model(robot, cfg)
-        self._solve = jax.jit(lambda problem: solve_grasp(self.model, self.cfg, problem))
+        self._solve = jax.jit(solve_grasp, static_argnums=(0, 1))
 
     def solve(self, problem: GraspProblem) -> GraspResult:
         if problem.points.shape != (self.cfg.point_bucket, 3) or problem.valid.shape != (self.cfg.point_bucket,):
@@ -760,7 +762,7 @@ class GraspPlanner:
                 f"(GraspConfig.point_bucket); got {problem.points.shape} / {problem.valid.shape}: build it with "
                 "GraspPlanner.make_problem"
             )
-        return self._solve(problem)
+        return self._solve(self.model, self.cfg, problem)
 
     def plan(self, problem: GraspProblem) -> GraspResult:
         """`solve`, then raise `NoFeasibleGrasp` (with per-filter counts) if nothing survived."""

@@ -136,6 +136,11 @@ class DriveResult:
                        q_view=np.asarray(base.q_reach[i], np.float64))  # fmt: skip
 
 
+def _tool_pose(robot, frame: str, q):
+    """World pose ``(p, R)`` of ``frame`` of ``robot`` at ``q`` (jitted with the robot as an argument)."""
+    return robot.fk(q, frame)
+
+
 class JoinPlanner:
     """The JOIN planner. Build once (it compiles on first use, or in `warmup`), call `plan`."""
 
@@ -145,7 +150,7 @@ class JoinPlanner:
         self.anchor = load_robot("kinova_gen3", tool_offset=self.config.tool_offset)
         self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
         self.phase3 = GraspPlanner(self.complement, self.config.grasp)
-        self._anchor_tcp = jax.jit(lambda q: self.anchor.fk(q, "tcp"))
+        self._anchor_tcp = jax.jit(_tool_pose, static_argnums=1)  # the robot is an argument (a pytree)
         self.sweep = footprint_sweep(self.complement)  # what the base sweeps turning in place
         self._free_cache: tuple | None = None
 
@@ -166,7 +171,7 @@ class JoinPlanner:
         grasp = self.phase3.make_problem([0.0, -0.6, 0.8], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], np.zeros((0, 3)),
                                          betas=(0.5, 0.5), q_nominal=self.complement.home, obstacles=problem.obstacles)  # fmt: skip
         jax.block_until_ready(self.phase3.solve(grasp))
-        jax.block_until_ready(self._anchor_tcp(jnp.zeros(7, f)))
+        jax.block_until_ready(self._anchor_tcp(self.anchor, "tcp", jnp.zeros(self.anchor.nq, f)))
         return self
 
     # ------------------------------------------------------------------ phase 1 helpers
@@ -190,7 +195,7 @@ class JoinPlanner:
 
     def anchor_tool_point(self, obs) -> np.ndarray:
         """World position of the anchor's TCP from its joint state (FK at the mount)."""
-        p_anchor_tcp, _ = self._anchor_tcp(jnp.asarray(obs.q_anchor, jnp.result_type(float)))
+        p_anchor_tcp, _ = self._anchor_tcp(self.anchor, "tcp", jnp.asarray(obs.q_anchor, jnp.result_type(float)))
         return obs.T_world_anchor_base[:3, :3] @ np.asarray(p_anchor_tcp, np.float64) + obs.T_world_anchor_base[:3, 3]
 
     def free_space(self, obstacles: CollisionWorld, start_xy, p_world_target) -> fs.FreeSpace:

@@ -1,35 +1,45 @@
 """The lean chain evaluator: forward kinematics and geometric Jacobians of one frame.
 
-It reads the same arrays as MJX (`mjx.Model.body_pos`, `body_quat`, `jnt_axis`, ...), but walks
-only the bodies between the world and the requested frame, unrolled at trace time, with the
-topology (parents, joint types, which dofs move the frame) kept static. Per body ``b`` with parent
-``p`` and joints ``j`` (MuJoCo's `mj_kinematics` semantics, ``qpos0`` subtracted):
+It reads the arrays of a `joinjax.robots.robot.Robot` (the MJX model's ``body_pos``,
+``body_quat``, ``jnt_axis``, ... in float64, held as the robot pytree's leaves), but walks only
+the bodies between the world and the requested frame, unrolled at trace time, with the
+topology (parents, joint types, which dofs move the frame) static (`jdc.Static` fields of the
+robot). Per body ``b`` with parent ``p`` and joints ``j`` (MuJoCo's `mj_kinematics` semantics,
+``qpos0`` subtracted):
 
     R_b = R_p R(body_quat_b),   x_b = x_p + R_p body_pos_b
     hinge j:  a = x_b + R_b jnt_pos_j,  R_b <- R_b Rot(jnt_axis_j, q_j),  x_b <- a - R_b jnt_pos_j
     slide j:  x_b <- x_b + R_b jnt_axis_j q_j
 
-and the geometric Jacobian of a point ``p`` on the chain, in world-aligned axes at ``p``
-(Pinocchio's LOCAL_WORLD_ALIGNED), column per dof:
+with Rot(k, t) = I + sin(t) K + (1 - cos(t)) K^2 (Rodrigues; K = [k]x, and K, K^2 precomputed in
+float64 on the host), and the geometric Jacobian of a point ``p`` on the chain, in world-aligned
+axes at ``p`` (Pinocchio's LOCAL_WORLD_ALIGNED), column per dof:
 
     hinge:  [ (R_b axis) x (p - a) ;  R_b axis ]        slide:  [ R_b axis ; 0 ]
 
-Kernels here take ONE configuration ``q[nq]``; `joinjax.robots.robot.Robot` vmaps them over any
-batch shape. Nothing here is jitted: callers jit at their entry points.
+Kernels here take ONE configuration ``q[nq]``; `Robot.fk` / `Robot.fk_jacobian` /
+`Robot.body_poses` vmap them over any batch shape. Nothing here is jitted: callers jit at their
+entry points (passing the robot in as an argument: it is a pytree).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import jax.numpy as jnp
+import jax_dataclasses as jdc
 import mujoco
 import numpy as np
+from jaxtyping import Array, Float
 
 from joinjax.errors import UnsupportedModelError
 
-_HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
-_SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
+if TYPE_CHECKING:
+    from joinjax.robots.robot import Robot
+
+HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
+SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
+_HINGE, _SLIDE = HINGE, SLIDE
 
 
 def quat_to_mat(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -48,157 +58,147 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-@dataclass(frozen=True)
-class _JointStep:
-    """One joint on a chain: static type, axis, anchor offset, qpos / dof address."""
-
-    kind: int
-    axis: np.ndarray  # unit axis in the body frame
-    pos: np.ndarray  # anchor in the body frame (hinge)
-    qposadr: int
-    dofadr: int
-    qpos0: float
-
-
-@dataclass(frozen=True)
-class _BodyStep:
-    pos: np.ndarray
-    rot: np.ndarray
-    joints: tuple[_JointStep, ...]
-
-
-@dataclass(frozen=True)
-class Chain:
-    """The static path from the world to one site, read off an MJX (or C MuJoCo) model."""
-
-    bodies: tuple[_BodyStep, ...]
-    site_pos: np.ndarray
-    site_rot: np.ndarray
-    nq: int
-    nv: int
-
-    @staticmethod
-    def from_model(model, site_id: int) -> "Chain":
-        """Build the chain of site ``site_id``; ``model`` is an `mjx.Model` or `mujoco.MjModel`."""
-        arr = lambda name: np.asarray(getattr(model, name))  # noqa: E731
-        parent = arr("body_parentid")
-        site_body = int(arr("site_bodyid")[site_id])
-
-        path = []
-        b = site_body
-        while b != 0:
-            path.append(b)
-            b = int(parent[b])
-        path.reverse()
-
-        bodies = tuple(_body_step_of(model, b) for b in path)
-        return Chain(
-            bodies=bodies,
-            site_pos=arr("site_pos")[site_id].astype(np.float64),
-            site_rot=quat_to_mat(arr("site_quat")[site_id]),
-            nq=int(model.nq),
-            nv=int(model.nv),
-        )
-
-    def _walk(self, q):
-        """World pose of the site and, per joint on the chain, (step, world axis, world anchor)."""
-        x, R = jnp.zeros(3, q.dtype), jnp.eye(3, dtype=q.dtype)
-        moved = []
-        for body in self.bodies:
-            x, R, body_moved = _body_step(x, R, body, q)
-            moved += body_moved
-        return x + R @ _const(self.site_pos, q), R @ _const(self.site_rot, q), moved
-
-    def fk(self, q):
-        """(p_world_frame[3], R_world_frame[3, 3]) of the site for one configuration ``q[nq]``."""
-        p, R, _ = self._walk(q)
-        return p, R
-
-    def fk_jacobian(self, q):
-        """(p[3], R[3, 3], J[6, nv]): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian."""
-        p, R, moved = self._walk(q)
-        zero = jnp.zeros(3, q.dtype)
-        cols = [jnp.zeros(6, q.dtype)] * self.nv
-        for js, axis_world, anchor in moved:
-            if js.kind == _HINGE:
-                col = jnp.concatenate([jnp.cross(axis_world, p - anchor), axis_world])
-            else:
-                col = jnp.concatenate([axis_world, zero])
-            cols[js.dofadr] = cols[js.dofadr] + col
-        return p, R, jnp.stack(cols, axis=-1)
-
-
-def _const(a: np.ndarray, q):
-    """A static numpy constant in ``q``'s dtype."""
-    return jnp.asarray(a, dtype=q.dtype)
-
-
-def _body_step_of(model, b: int) -> "_BodyStep":
-    """The static description of body ``b``: its pose in the parent and its joints."""
+def model_arrays(model) -> tuple[dict, dict]:
+    """``(topology, arrays)`` of a `mujoco.MjModel` (or `mjx.Model`): the static description
+    (parents, joints per body, joint types and addresses, the body of each site) and the float64
+    parameters the kernels read. Only hinge and slide joints (`UnsupportedModelError` else)."""
     arr = lambda name: np.asarray(getattr(model, name))  # noqa: E731
-    jnt_type, jnt_axis, jnt_pos = arr("jnt_type"), arr("jnt_axis"), arr("jnt_pos")
-    jnt_qposadr, jnt_dofadr, qpos0 = arr("jnt_qposadr"), arr("jnt_dofadr"), arr("qpos0")
-    start, count = int(arr("body_jntadr")[b]), int(arr("body_jntnum")[b])
-    joints = []
-    for j in range(start, start + count):
-        kind = int(jnt_type[j])
-        if kind not in (_HINGE, _SLIDE):
+    jnt_type = arr("jnt_type")
+    for j, kind in enumerate(jnt_type):
+        if int(kind) not in (HINGE, SLIDE):
             raise UnsupportedModelError(
-                f"joint {j} of body {b} has type {mujoco.mjtJoint(kind).name}; the chain "
+                f"joint {j} of body {int(arr('jnt_bodyid')[j])} has type {mujoco.mjtJoint(int(kind)).name}; the chain "
                 "evaluator handles hinge and slide joints only (model free / ball joints "
                 "as three slides or hinges, as the Stretch base is modelled)"
             )
-        axis = jnt_axis[j].astype(np.float64)
-        joints.append(
-            _JointStep(
-                kind=kind,
-                axis=axis / np.linalg.norm(axis),
-                pos=jnt_pos[j].astype(np.float64),
-                qposadr=int(jnt_qposadr[j]),
-                dofadr=int(jnt_dofadr[j]),
-                qpos0=float(qpos0[int(jnt_qposadr[j])]),
-            )
-        )
-    return _BodyStep(pos=arr("body_pos")[b].astype(np.float64), rot=quat_to_mat(arr("body_quat")[b]), joints=tuple(joints))
+    adr, num = arr("body_jntadr"), arr("body_jntnum")
+    axis = arr("jnt_axis").astype(np.float64).reshape(-1, 3)
+    axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    qposadr = tuple(int(a) for a in arr("jnt_qposadr"))
+    topology = dict(
+        body_parent=tuple(int(p) for p in arr("body_parentid")),
+        body_joints=tuple(tuple(range(int(adr[b]), int(adr[b]) + int(num[b]))) for b in range(len(adr))),
+        joint_type=tuple(int(k) for k in jnt_type),
+        joint_qposadr=qposadr,
+        joint_dofadr=tuple(int(a) for a in arr("jnt_dofadr")),
+        site_body=tuple(int(b) for b in arr("site_bodyid")),
+    )
+    skews = np.stack([_skew(a) for a in axis]) if len(axis) else np.zeros((0, 3, 3))
+    arrays = dict(
+        body_pos=arr("body_pos").astype(np.float64).reshape(-1, 3),
+        body_rot=np.stack([quat_to_mat(q) for q in arr("body_quat")]),
+        joint_axis=axis,
+        joint_pos=arr("jnt_pos").astype(np.float64).reshape(-1, 3),
+        joint_qpos0=np.array([arr("qpos0")[a] for a in qposadr], np.float64),
+        joint_K=skews,
+        joint_K2=skews @ skews,
+        site_pos=arr("site_pos").astype(np.float64).reshape(-1, 3),
+        site_rot=np.stack([quat_to_mat(q) for q in arr("site_quat")]) if int(model.nsite) else np.zeros((0, 3, 3)),
+    )
+    return topology, arrays
 
 
-def _body_step(x, R, body: "_BodyStep", q):
-    """Pose of a body from its parent's world pose ``(x, R)``; also its joints' world axes."""
-    x = x + R @ _const(body.pos, q)
-    R = R @ _const(body.rot, q)
+def _c(a, q):
+    """A robot parameter (numpy constant or traced leaf) in ``q``'s dtype."""
+    return jnp.asarray(a, dtype=q.dtype)
+
+
+def body_path(robot: "Robot", body: int) -> tuple[int, ...]:
+    """The bodies from the world's child down to ``body`` (static, from the parent indices)."""
+    path = []
+    while body != 0:
+        path.append(body)
+        body = robot.body_parent[body]
+    return tuple(reversed(path))
+
+
+def body_step(robot: "Robot", b: int, x, R, q):
+    """Pose of body ``b`` from its parent's world pose ``(x, R)``; also, per joint of the body,
+    ``(joint id, world axis, world anchor)``."""
+    x = x + R @ _c(robot.body_pos[b], q)
+    R = R @ _c(robot.body_rot[b], q)
     moved = []
-    for js in body.joints:
-        qj = q[js.qposadr] - js.qpos0
-        axis_world = R @ _const(js.axis, q)
-        if js.kind == _HINGE:
-            anchor = x + R @ _const(js.pos, q)
-            K = _skew(js.axis)
-            R = R @ (_const(np.eye(3), q) + jnp.sin(qj) * _const(K, q) + (1.0 - jnp.cos(qj)) * _const(K @ K, q))
-            x = anchor - R @ _const(js.pos, q)
+    for j in robot.body_joints[b]:
+        qj = q[robot.joint_qposadr[j]] - _c(robot.joint_qpos0[j], q)
+        axis_world = R @ _c(robot.joint_axis[j], q)
+        if robot.joint_type[j] == HINGE:
+            anchor = x + R @ _c(robot.joint_pos[j], q)
+            rot = jnp.eye(3, dtype=q.dtype) + jnp.sin(qj) * _c(robot.joint_K[j], q) + (1.0 - jnp.cos(qj)) * _c(robot.joint_K2[j], q)
+            R = R @ rot
+            x = anchor - R @ _c(robot.joint_pos[j], q)
         else:
             anchor = x
             x = x + axis_world * qj
-        moved.append((js, axis_world, anchor))
+        moved.append((j, axis_world, anchor))
     return x, R, moved
 
 
-@dataclass(frozen=True)
+def _walk(robot: "Robot", site: int, q):
+    x, R = jnp.zeros(3, q.dtype), jnp.eye(3, dtype=q.dtype)
+    moved = []
+    for b in body_path(robot, robot.site_body[site]):
+        x, R, body_moved = body_step(robot, b, x, R, q)
+        moved += body_moved
+    return x + R @ _c(robot.site_pos[site], q), R @ _c(robot.site_rot[site], q), moved
+
+
+def site_pose(robot: "Robot", site: int, q: Float[Array, " nq"]) -> tuple[Float[Array, "3"], Float[Array, "3 3"]]:
+    """(p_world_frame, R_world_frame) of site ``site`` for one configuration ``q``."""
+    p, R, _ = _walk(robot, site, q)
+    return p, R
+
+
+def site_pose_jacobian(
+    robot: "Robot", site: int, q: Float[Array, " nq"]
+) -> tuple[Float[Array, "3"], Float[Array, "3 3"], Float[Array, "6 nv"]]:
+    """(p, R, J): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian (linear rows first)."""
+    p, R, moved = _walk(robot, site, q)
+    zero = jnp.zeros(3, q.dtype)
+    cols = [jnp.zeros(6, q.dtype)] * robot.nv
+    for j, axis_world, anchor in moved:
+        if robot.joint_type[j] == HINGE:
+            col = jnp.concatenate([jnp.cross(axis_world, p - anchor), axis_world])
+        else:
+            col = jnp.concatenate([axis_world, zero])
+        d = robot.joint_dofadr[j]
+        cols[d] = cols[d] + col
+    return p, R, jnp.stack(cols, axis=-1)
+
+
+def body_poses(robot: "Robot", q: Float[Array, " nq"]) -> tuple[Float[Array, "nbody 3"], Float[Array, "nbody 3 3"]]:
+    """World poses of every body for one ``q``, walked once in MuJoCo's (topological) order."""
+    xs, Rs = [jnp.zeros(3, q.dtype)], [jnp.eye(3, dtype=q.dtype)]
+    for b in range(1, len(robot.body_parent)):
+        p = robot.body_parent[b]
+        x, R, _ = body_step(robot, b, xs[p], Rs[p], q)
+        xs.append(x)
+        Rs.append(R)
+    return jnp.stack(xs), jnp.stack(Rs)
+
+
+@jdc.pytree_dataclass
+class Chain:
+    """The path from the world to one site of ``robot``: one-configuration kernels ``fk(q)`` and
+    ``fk_jacobian(q)`` (a view; building it costs nothing, nothing is cached)."""
+
+    robot: "Robot"
+    site: jdc.Static[int]
+
+    def fk(self, q: Float[Array, " nq"]) -> tuple[Float[Array, "3"], Float[Array, "3 3"]]:
+        """(p_world_frame[3], R_world_frame[3, 3]) of the site for one configuration ``q[nq]``."""
+        return site_pose(self.robot, self.site, q)
+
+    def fk_jacobian(self, q: Float[Array, " nq"]):
+        """(p[3], R[3, 3], J[6, nv]): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian."""
+        return site_pose_jacobian(self.robot, self.site, q)
+
+
+@jdc.pytree_dataclass
 class BodyTree:
-    """All bodies of a model, walked once in MuJoCo's (topological) body order."""
+    """All bodies of ``robot``: ``poses(q)`` for one configuration (a view, see `body_poses`)."""
 
-    parents: tuple[int, ...]
-    bodies: tuple[_BodyStep, ...]
+    robot: "Robot"
 
-    @staticmethod
-    def from_model(model) -> "BodyTree":
-        parents = tuple(int(p) for p in np.asarray(model.body_parentid))
-        return BodyTree(parents=parents, bodies=(None,) + tuple(_body_step_of(model, b) for b in range(1, len(parents))))
-
-    def poses(self, q):
+    def poses(self, q: Float[Array, " nq"]):
         """World poses of every body for one ``q[nq]``: ``(p[nbody, 3], R[nbody, 3, 3])``."""
-        xs, Rs = [jnp.zeros(3, q.dtype)], [jnp.eye(3, dtype=q.dtype)]
-        for b in range(1, len(self.parents)):
-            x, R, _ = _body_step(xs[self.parents[b]], Rs[self.parents[b]], self.bodies[b], q)
-            xs.append(x)
-            Rs.append(R)
-        return jnp.stack(xs), jnp.stack(Rs)
+        return body_poses(self.robot, q)

@@ -12,26 +12,69 @@ close to it). Without ``R_target`` only the position rows are used. A solution i
 when the position error is within ``pos_tol`` and (if a rotation was asked) the rotation error
 within ``rot_tol``; the result is always within limits. Several seeds per target: give ``q_init``
 an extra seed axis and use `best_of_seeds`.
+
+Public surface: `IKConfig` (the solver's settings), `ik_one` (the kernel: one target, one seed;
+vmap it inside your jitted function) and `solve_ik` (the wrapper: shape checks, broadcasting,
+vmap).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+from joinjax.errors import ShapeError
+
+if TYPE_CHECKING:
+    from joinjax.robots.robot import Robot
 
 #: default tolerances: 5 mm and 0.05 rad
 POS_TOL = 5e-3
 ROT_TOL = 5e-2
 
 
+@dataclass(frozen=True)
+class IKConfig:
+    """Settings of the damped least squares (static: hashable, a jit static argument).
+
+    iterations: DLS steps (unrolled by ``fori_loop``, a fixed count so the solve vmaps);
+    damping: the error-scaled part of lambda = damping * ||e||^2 + damping_floor;
+    damping_floor: its constant part [m^2], which keeps the step bounded at singularities;
+    step: the fraction of each DLS step taken; rot_weight: metres per radian of the rotation
+    rows (0 with a position-only target); pos_tol [m] / rot_tol [rad]: the ``converged``
+    tolerances (``rot_tol`` is ignored without ``R_target``).
+    """
+
+    iterations: int = 40
+    damping: float = 1e-2
+    damping_floor: float = 1e-9
+    step: float = 1.0
+    rot_weight: float = 0.3
+    pos_tol: float = POS_TOL
+    rot_tol: float = ROT_TOL
+
+    def __post_init__(self):
+        if int(self.iterations) != self.iterations or self.iterations < 0:
+            raise ValueError(f"IKConfig.iterations must be a non-negative integer, got {self.iterations!r}")
+        for name in ("damping", "damping_floor", "step", "rot_weight", "pos_tol", "rot_tol"):
+            value = getattr(self, name)
+            if not value >= 0:
+                raise ValueError(f"IKConfig.{name} must be >= 0, got {value!r}")
+
+    def replace(self, **changes) -> "IKConfig":
+        return replace(self, **changes)
+
+
 class IKResult(NamedTuple):
-    q: jax.Array  # [..., nq] within limits
-    pos_err: jax.Array  # [...] metres
-    rot_err: jax.Array  # [...] radians (0 for position-only IK)
-    converged: jax.Array  # [...] bool
+    q: Float[Array, "*batch nq"]  # within limits
+    pos_err: Float[Array, "*batch"]  # metres
+    rot_err: Float[Array, "*batch"]  # radians (0 for position-only IK)
+    converged: Bool[Array, "*batch"]
 
 
 def so3_log(R):
@@ -55,15 +98,30 @@ def pose_error(p, R, p_target, R_target):
     return p_target - p, so3_log(R_target @ R.T)
 
 
-def _solve_one(robot, frame, active, iterations, damping, step, rot_weight, pos_tol, rot_tol, q0, p_target, R_target,
-               lower=None, upper=None, damping_floor=1e-9):  # fmt: skip
-    """One target from one seed; ``lower`` / ``upper`` [nq] override the joint limits (e.g. to
-    bound virtual base joints); ``damping_floor`` keeps the step bounded at singularities."""
+def ik_one(
+    robot: "Robot",
+    frame: str,
+    active: Int[np.ndarray, " n_active"],
+    q0: Float[Array, " nq"],
+    p_target: Float[Array, "3"],
+    R_target: Float[Array, "3 3"] | None = None,
+    config: IKConfig = IKConfig(),
+    *,
+    lower: Float[Array, " nq"] | None = None,
+    upper: Float[Array, " nq"] | None = None,
+) -> IKResult:
+    """IK of ``frame`` onto one target from one seed ``q0`` (the kernel: vmap it, jit outside).
+
+    ``active``: the q indices that move (the others keep ``q0``'s values); ``lower`` / ``upper``
+    override the robot's joint limits (e.g. to bound or pin virtual base joints). Without
+    ``R_target`` only the position rows are solved. ``robot`` is a pytree: pass it into the
+    caller's jitted function.
+    """
     lower = jnp.asarray(robot.lower if lower is None else lower, q0.dtype)
     upper = jnp.asarray(robot.upper if upper is None else upper, q0.dtype)
     kernel = robot.chain(frame).fk_jacobian
     use_rot = R_target is not None
-    w = jnp.asarray([1.0, 1.0, 1.0] + ([rot_weight] * 3 if use_rot else []), q0.dtype)
+    w = jnp.asarray([1.0, 1.0, 1.0] + ([config.rot_weight] * 3 if use_rot else []), q0.dtype)
 
     def error(q):
         p, R, J = kernel(q)
@@ -77,57 +135,67 @@ def _solve_one(robot, frame, active, iterations, damping, step, rot_weight, pos_
         e, J, _, _ = error(q)
         e = e * w
         Ja = J[:, active] * w[:, None]
-        lam = damping * jnp.dot(e, e) + damping_floor
+        lam = config.damping * jnp.dot(e, e) + config.damping_floor
         dq_a = Ja.T @ jnp.linalg.solve(Ja @ Ja.T + lam * jnp.eye(Ja.shape[0], dtype=q.dtype), e)
-        return jnp.clip(q.at[active].add(step * dq_a), lower, upper)
+        return jnp.clip(q.at[active].add(config.step * dq_a), lower, upper)
 
-    q = jax.lax.fori_loop(0, iterations, body, jnp.clip(q0, lower, upper))
+    q = jax.lax.fori_loop(0, config.iterations, body, jnp.clip(q0, lower, upper))
     _, _, e_p, e_r = error(q)
     # sqrt(|e|^2 + tiny): differentiable at an exact solution (the refinement differentiates this)
     pos_err, rot_err = jnp.sqrt(jnp.dot(e_p, e_p) + 1e-30), jnp.sqrt(jnp.dot(e_r, e_r) + 1e-30)
-    converged = (pos_err <= pos_tol) & ((rot_err <= rot_tol) if use_rot else True)
+    converged = (pos_err <= config.pos_tol) & ((rot_err <= config.rot_tol) if use_rot else True)
     return IKResult(q, pos_err, rot_err, converged)
 
 
 def solve_ik(
-    robot,
+    robot: "Robot",
     frame: str,
-    p_target,
-    R_target=None,
+    p_target: Float[Array, "*batch 3"],
+    R_target: Float[Array, "*batch 3 3"] | None = None,
     *,
-    q_init,
+    q_init: Float[Array, "*batch nq"],
     active=None,
-    iterations: int = 40,
-    damping: float = 1e-2,
-    step: float = 1.0,
-    rot_weight: float = 0.3,
-    pos_tol: float = POS_TOL,
-    rot_tol: float = ROT_TOL,
+    config: IKConfig | None = None,
+    lower: Float[Array, " nq"] | None = None,
+    upper: Float[Array, " nq"] | None = None,
+    **settings,
 ) -> IKResult:
     """Solve IK of ``frame`` for targets ``p_target[..., 3]`` (and ``R_target[..., 3, 3]``).
 
-    ``q_init[..., nq]`` holds the seeds and the values of the inactive joints; ``active`` lists
-    the joint indices (or names) that may move (default: all). Leading dimensions broadcast.
-    Pure JAX: jit and vmap freely. ``rot_weight`` (m/rad) trades rotation against position.
+    The public entry point over `ik_one`: checks the shapes, broadcasts the leading dimensions
+    of ``q_init[..., nq]`` (the seeds and the values of the inactive joints), ``p_target`` and
+    ``R_target``, and vmaps. ``active`` lists the joint indices (or names) that may move
+    (default: all). ``config`` (default `IKConfig()`), or its fields as keywords
+    (``iterations=20``), sets the solver. Pure JAX: jit it with the robot as an argument.
     """
+    if config is None:
+        config = IKConfig(**settings)
+    elif settings:
+        config = config.replace(**settings)
     q_init = robot.check_q(q_init)
     dtype = q_init.dtype
     p_target = jnp.asarray(p_target, dtype)
     if active is None:
         active = tuple(range(robot.nq))
     active = np.array([robot.joint_index(a) if isinstance(a, str) else int(a) for a in active], int)
+    if active.ndim != 1 or np.any((active < 0) | (active >= robot.nq)):
+        raise ShapeError(f"active must list joint indices in [0, {robot.nq}) or names of {robot.joint_names}; got {active}")
     if p_target.shape[-1:] != (3,):
-        raise ValueError(f"p_target must have shape (..., 3); got {p_target.shape}")
+        raise ShapeError(f"p_target must have shape (..., 3); got {p_target.shape}")
+    if R_target is not None and jnp.shape(R_target)[-2:] != (3, 3):
+        raise ShapeError(f"R_target must have shape (..., 3, 3); got {jnp.shape(R_target)}")
+    for name, bound in (("lower", lower), ("upper", upper)):
+        if bound is not None and jnp.shape(bound) != (robot.nq,):
+            raise ShapeError(f"{name} must have shape ({robot.nq},); got {jnp.shape(bound)}")
     batch = jnp.broadcast_shapes(q_init.shape[:-1], p_target.shape[:-1], () if R_target is None else jnp.shape(R_target)[:-2])
     q_b = jnp.broadcast_to(q_init, batch + (robot.nq,)).reshape(-1, robot.nq)
     p_b = jnp.broadcast_to(p_target, batch + (3,)).reshape(-1, 3)
-    args = dict(robot=robot, frame=frame, active=active, iterations=iterations, damping=damping, step=step,
-                rot_weight=rot_weight, pos_tol=pos_tol, rot_tol=rot_tol)  # fmt: skip
+    one = lambda q0, p, R: ik_one(robot, frame, active, q0, p, R, config, lower=lower, upper=upper)  # noqa: E731
     if R_target is None:
-        out = jax.vmap(lambda q0, p: _solve_one(q0=q0, p_target=p, R_target=None, **args))(q_b, p_b)
+        out = jax.vmap(lambda q0, p: one(q0, p, None))(q_b, p_b)
     else:
         R_b = jnp.broadcast_to(jnp.asarray(R_target, dtype), batch + (3, 3)).reshape(-1, 3, 3)
-        out = jax.vmap(lambda q0, p, R: _solve_one(q0=q0, p_target=p, R_target=R, **args))(q_b, p_b, R_b)
+        out = jax.vmap(one)(q_b, p_b, R_b)
     return IKResult(*(jnp.reshape(a, batch + a.shape[1:]) for a in out))
 
 

@@ -37,5 +37,6 @@ SPEC = RobotSpec(
     home=HOME,
     tool_frame="tcp",
     velocity_limit=VELOCITY_LIMIT,
+    arm_joints=tuple(f"joint_{i}" for i in range(1, 8)),
     edit=_edit,
 )

@@ -6,25 +6,37 @@
                                                  # axes at the frame origin (LOCAL_WORLD_ALIGNED)
 
 ``q`` may have any leading batch shape; everything is a pure JAX function of ``q`` (safe under
-jit, vmap and grad), float32 by default and float64 when ``jax_enable_x64`` is on. The model is
-held as an MJX model (`mjx.put_model` of our MJCF); two backends evaluate it:
+jit, vmap and grad), float32 by default and float64 when ``jax_enable_x64`` is on.
 
-* ``"chain"`` (default): the lean evaluator of `joinjax.robots.chain` over the MJX model arrays,
+A `Robot` is a pytree (`jax_dataclasses.pytree_dataclass`, as PyRoki's): its topology (names,
+parent indices, joint types and addresses, the robot's role data: base / arm / head joints, tool
+and camera frames) is static (`jdc.Static`), its parameters (body and site placements, joint
+axes and anchors, limits, home) are array leaves, so it is passed INTO jitted functions
+(``jax.jit(f)(robot, q)``) rather than closed over; two robots of the same topology share a
+compilation. A new robot is data: an MJCF model plus a `RobotSpec` naming its joints and frames.
+Two backends evaluate it:
+
+* ``"chain"`` (default): the lean evaluator of `joinjax.robots.chain` over the robot's arrays,
   walking only the frame's own chain. Fastest by measurement (experiments/bench_kinematics.py).
-* ``"mjx"``: `mjx.kinematics` + `mjx.jac`, MuJoCo's own JAX pipeline; the tested reference.
+* ``"mjx"``: `mjx.kinematics` + `mjx.jac`, MuJoCo's own JAX pipeline; the tested reference. It
+  reads the C model (``mj_model``, a static host handle), not the leaves.
 """
 
 from __future__ import annotations
 
 import functools
+import weakref
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
+import jax_dataclasses as jdc
 import mujoco
 import numpy as np
+from jaxtyping import Array, Bool, Float
 
 from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
+from joinjax.robots import chain as _chain
 from joinjax.robots import kinova_gen3, stretch3
 from joinjax.robots.chain import BodyTree, Chain
 from joinjax.robots.mjx_backend import site_pose, site_pose_jacobian
@@ -42,38 +54,120 @@ def assets_dir() -> Path:
     return _assets_dir()
 
 
-class Robot:
-    """A robot model with batched, differentiable forward kinematics and Jacobians.
+#: per C model, its MJX model and data in each precision (weak: a dropped robot frees them)
+_MJX: "weakref.WeakKeyDictionary[mujoco.MjModel, dict]" = weakref.WeakKeyDictionary()
 
-    Attributes: ``name``, ``mj_model`` (C MuJoCo), ``mjx_model`` (MJX, built on first use in the
-    current precision), ``joint_names``, ``lower`` / ``upper`` (joint limits; -inf / +inf for
-    unlimited joints), ``frames`` (site names), ``nq`` / ``nv``, ``home``, ``velocity_limit``.
+
+@jdc.pytree_dataclass
+class Robot:
+    """A robot model with batched, differentiable forward kinematics and Jacobians (a pytree).
+
+    Static: ``name``, ``joint_names``, ``frames`` (site names), ``body_names``, ``nq`` / ``nv``,
+    the topology the kernels unroll (``body_parent``, ``body_joints``, ``joint_type``,
+    ``joint_qposadr``, ``joint_dofadr``, ``site_body``), the roles (``tool_frame``,
+    ``camera_frame``, ``base_joints``, ``arm_joints``, ``head_joints``), the default ``backend``
+    and ``mj_model`` (the C MuJoCo model, a host handle compared by identity).
+    Leaves (float64 numpy on the host; traced when passed into jit): ``lower`` / ``upper``
+    (joint limits; -inf / +inf for unlimited joints), ``home``, ``velocity_limit`` and the
+    kinematic parameters (``body_pos``, ``body_rot``, ``joint_axis``, ``joint_pos``,
+    ``joint_qpos0``, ``joint_K`` / ``joint_K2`` (skew of the axis and its square),
+    ``site_pos``, ``site_rot``).
     """
 
-    def __init__(self, spec: RobotSpec, mj_model: mujoco.MjModel, backend: str = "chain"):
+    lower: Float[Array, " nq"]
+    upper: Float[Array, " nq"]
+    home: Float[Array, " nq"]
+    velocity_limit: Float[Array, " nv"]
+    body_pos: Float[Array, "nbody 3"]
+    body_rot: Float[Array, "nbody 3 3"]
+    joint_axis: Float[Array, "njnt 3"]
+    joint_pos: Float[Array, "njnt 3"]
+    joint_qpos0: Float[Array, " njnt"]
+    joint_K: Float[Array, "njnt 3 3"]
+    joint_K2: Float[Array, "njnt 3 3"]
+    site_pos: Float[Array, "nsite 3"]
+    site_rot: Float[Array, "nsite 3 3"]
+
+    name: jdc.Static[str]
+    nq: jdc.Static[int]
+    nv: jdc.Static[int]
+    joint_names: jdc.Static[tuple[str, ...]]
+    frames: jdc.Static[tuple[str, ...]]
+    body_names: jdc.Static[tuple[str, ...]]
+    body_parent: jdc.Static[tuple[int, ...]]
+    body_joints: jdc.Static[tuple[tuple[int, ...], ...]]
+    joint_type: jdc.Static[tuple[int, ...]]
+    joint_qposadr: jdc.Static[tuple[int, ...]]
+    joint_dofadr: jdc.Static[tuple[int, ...]]
+    site_body: jdc.Static[tuple[int, ...]]
+    tool_frame: jdc.Static[str]
+    camera_frame: jdc.Static[str | None]
+    base_joints: jdc.Static[tuple[str, ...]]
+    arm_joints: jdc.Static[tuple[str, ...]]
+    head_joints: jdc.Static[tuple[str, ...]]
+    backend: jdc.Static[str]
+    mj_model: jdc.Static[mujoco.MjModel]
+
+    @staticmethod
+    def from_model(spec: RobotSpec, mj_model: mujoco.MjModel, backend: str = "chain") -> "Robot":
+        """The robot of a compiled MJCF model and its `RobotSpec` (checks the spec against it)."""
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
-        self.spec = spec
-        self.name = spec.name
-        self.mj_model = mj_model
-        self.backend = backend
-        self.nq, self.nv = int(mj_model.nq), int(mj_model.nv)
-        self.joint_names = tuple(mj_model.joint(j).name for j in range(mj_model.njnt))
+        nq, nv = int(mj_model.nq), int(mj_model.nv)
+        joint_names = tuple(mj_model.joint(j).name for j in range(mj_model.njnt))
+        frames = tuple(mj_model.site(s).name for s in range(mj_model.nsite))
         limited = mj_model.jnt_limited.astype(bool)
-        self.lower = np.where(limited, mj_model.jnt_range[:, 0], -np.inf)
-        self.upper = np.where(limited, mj_model.jnt_range[:, 1], np.inf)
-        self.frames = tuple(mj_model.site(s).name for s in range(mj_model.nsite))
-        self.home = np.asarray(spec.home, dtype=np.float64)
-        self.velocity_limit = np.asarray(spec.velocity_limit, dtype=np.float64)
-        self.tool_frame = spec.tool_frame
-        self._mjx: dict[bool, tuple] = {}
-        if self.home.shape != (self.nq,) or self.velocity_limit.shape != (self.nv,):
-            raise ShapeError(f"robot spec {spec.name!r}: home / velocity_limit do not match nq={self.nq}")
+        home = np.asarray(spec.home, dtype=np.float64)
+        velocity_limit = np.asarray(spec.velocity_limit, dtype=np.float64)
+        if home.shape != (nq,) or velocity_limit.shape != (nv,):
+            raise ShapeError(f"robot spec {spec.name!r}: home / velocity_limit do not match nq={nq}")
+        for field, names in (("base_joints", spec.base_joints), ("arm_joints", spec.arm_joints), ("head_joints", spec.head_joints)):
+            unknown = [n for n in names if n not in joint_names]
+            if unknown:
+                raise KeyError(f"robot spec {spec.name!r}: {field} {unknown} are not joints of the model; joints: {', '.join(joint_names)}")
+        for field, frame in (("tool_frame", spec.tool_frame), ("camera_frame", spec.camera_frame)):
+            if frame is not None and frame not in frames:
+                raise UnknownFrameError(f"robot spec {spec.name!r}: {field} {frame!r} is not a site of the model; sites: {', '.join(frames)}")
+        topology, arrays = _chain.model_arrays(mj_model)
+        return Robot(
+            lower=np.where(limited, mj_model.jnt_range[:, 0], -np.inf).astype(np.float64),
+            upper=np.where(limited, mj_model.jnt_range[:, 1], np.inf).astype(np.float64),
+            home=home,
+            velocity_limit=velocity_limit,
+            **arrays,
+            name=spec.name,
+            nq=nq,
+            nv=nv,
+            joint_names=joint_names,
+            frames=frames,
+            body_names=tuple(mj_model.body(b).name for b in range(mj_model.nbody)),
+            **topology,
+            tool_frame=spec.tool_frame,
+            camera_frame=spec.camera_frame,
+            base_joints=tuple(spec.base_joints),
+            arm_joints=tuple(spec.arm_joints),
+            head_joints=tuple(spec.head_joints),
+            backend=backend,
+            mj_model=mj_model,
+        )
+
+    # identity, as before the pytree: a robot is a dict key / cache key by object, and its
+    # leaves (numpy arrays) have no boolean equality; jit compares the static topology instead
+    def __eq__(self, other) -> bool:
+        return self is other
+
+    def __hash__(self) -> int:
+        return id(self)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, backend={self.backend!r}, frames={len(self.frames)})"
 
     # ---------------------------------------------------------------- model handles
+    @property
+    def spec(self) -> RobotSpec:
+        """The registered `RobotSpec` of this robot."""
+        return REGISTRY[self.name]
+
     @property
     def mjx_model(self):
         return self._mjx_handles()[0]
@@ -82,12 +176,13 @@ class Robot:
         from mujoco import mjx
 
         x64 = bool(jax.config.jax_enable_x64)
-        if x64 not in self._mjx:
+        per_model = _MJX.setdefault(self.mj_model, {})
+        if x64 not in per_model:
             # concrete arrays even when first asked for inside a jit trace
             with jax.ensure_compile_time_eval():
                 m = mjx.put_model(self.mj_model, impl="jax")
-                self._mjx[x64] = (m, mjx.make_data(m, impl="jax"))
-        return self._mjx[x64]
+                per_model[x64] = (m, mjx.make_data(m, impl="jax"))
+        return per_model[x64]
 
     def frame_id(self, frame: str) -> int:
         """Site index of ``frame``; `UnknownFrameError` lists the valid names."""
@@ -97,43 +192,61 @@ class Robot:
             )
         return self.frames.index(frame)
 
-    @functools.lru_cache(maxsize=None)
     def chain(self, frame: str) -> Chain:
-        """The static chain of ``frame`` (built once per frame)."""
-        return Chain.from_model(self.mj_model, self.frame_id(frame))
+        """The chain of ``frame``: one-configuration kernels ``fk(q)`` / ``fk_jacobian(q)``."""
+        return Chain(self, self.frame_id(frame))
 
-    @functools.cached_property
+    @property
     def tree(self) -> BodyTree:
-        """The static body tree (all bodies), for `body_poses`."""
-        return BodyTree.from_model(self.mj_model)
+        """All bodies: the one-configuration kernel ``poses(q)`` (see `body_poses`)."""
+        return BodyTree(self)
 
     def body_id(self, name: str) -> int:
-        bid = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_BODY, name)
-        if bid < 0:
-            names = [self.mj_model.body(b).name for b in range(self.mj_model.nbody)]
-            raise UnknownFrameError(f"robot {self.name!r} has no body {name!r}; bodies: {', '.join(names)}")
-        return bid
+        if name not in self.body_names:
+            raise UnknownFrameError(f"robot {self.name!r} has no body {name!r}; bodies: {', '.join(self.body_names)}")
+        return self.body_names.index(name)
 
-    def body_poses(self, q):
+    def body_poses(self, q: Float[Array, "*batch nq"]) -> tuple[Float[Array, "*batch nbody 3"], Float[Array, "*batch nbody 3 3"]]:
         """World poses of every body: ``(p[..., nbody, 3], R[..., nbody, 3, 3])`` (one tree walk)."""
-        return self._batched(self.tree.poses, q)
+        return self._batched(functools.partial(_chain.body_poses, self), q)
 
     def joint_index(self, name: str) -> int:
         if name not in self.joint_names:
             raise KeyError(f"robot {self.name!r} has no joint {name!r}; joints: {', '.join(self.joint_names)}")
         return self.joint_names.index(name)
 
+    def joint_indices(self, names) -> tuple[int, ...]:
+        """Indices into q of the joints ``names`` (`KeyError` naming the valid joints)."""
+        return tuple(self.joint_index(n) for n in names)
+
+    @property
+    def base_idx(self) -> tuple[int, ...]:
+        """Indices into q of the mobile base's joints (empty for a fixed base)."""
+        return self.joint_indices(self.base_joints)
+
+    @property
+    def arm_idx(self) -> tuple[int, ...]:
+        """Indices into q of the manipulator's joints."""
+        return self.joint_indices(self.arm_joints)
+
+    @property
+    def head_idx(self) -> tuple[int, ...]:
+        """Indices into q of the head (camera) joints (empty without a head)."""
+        return self.joint_indices(self.head_joints)
+
     # ---------------------------------------------------------------- kinematics
-    def fk(self, q, frame: str, *, backend: str | None = None):
+    def fk(self, q: Float[Array, "*batch nq"], frame: str, *, backend: str | None = None
+           ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch 3 3"]]:  # fmt: skip
         """World pose of ``frame``: ``(p[..., 3], R[..., 3, 3])`` for ``q[..., nq]``."""
         kernel = self._kernel(frame, backend, jacobian=False)
         return self._batched(kernel, q)
 
-    def jacobian(self, q, frame: str, *, backend: str | None = None):
+    def jacobian(self, q: Float[Array, "*batch nq"], frame: str, *, backend: str | None = None) -> Float[Array, "*batch 6 nv"]:
         """Geometric Jacobian ``J[..., 6, nv]`` of ``frame``: rows (v; w), world axes at the frame."""
         return self.fk_jacobian(q, frame, backend=backend)[2]
 
-    def fk_jacobian(self, q, frame: str, *, backend: str | None = None):
+    def fk_jacobian(self, q: Float[Array, "*batch nq"], frame: str, *, backend: str | None = None
+                    ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch 3 3"], Float[Array, "*batch 6 nv"]]:  # fmt: skip
         """``(p, R, J)`` in one pass (the chain evaluator shares the walk)."""
         kernel = self._kernel(frame, backend, jacobian=True)
         return self._batched(kernel, q)
@@ -170,11 +283,11 @@ class Robot:
             )
         return q
 
-    def clip(self, q):
+    def clip(self, q: Float[Array, "*batch nq"]) -> Float[Array, "*batch nq"]:
         """``q`` clipped into the joint limits (unlimited joints untouched)."""
         return jnp.clip(q, jnp.asarray(self.lower, q.dtype), jnp.asarray(self.upper, q.dtype))
 
-    def within_limits(self, q, tol: float = 0.0):
+    def within_limits(self, q: Float[Array, "*batch nq"], tol: float = 0.0) -> Bool[Array, "*batch"]:
         """True where every joint of ``q[..., nq]`` lies within its limits (+- ``tol``)."""
         lo, hi = jnp.asarray(self.lower, q.dtype), jnp.asarray(self.upper, q.dtype)
         return jnp.all((q >= lo - tol) & (q <= hi + tol), axis=-1)
@@ -188,14 +301,15 @@ def _load(name: str, backend: str, options: tuple) -> Robot:
         spec.edit(mj_spec, **dict(options))
     elif options:
         raise TypeError(f"robot {name!r} takes no load options; got {dict(options)}")
-    return Robot(spec, mj_spec.compile(), backend=backend)
+    return Robot.from_model(spec, mj_spec.compile(), backend=backend)
 
 
 def load_robot(name: str, *, backend: str = "chain", **options) -> Robot:
     """Load a registered robot (``"kinova_gen3"`` or ``"stretch3"``).
 
     ``backend`` picks the default kinematics backend ("chain" or "mjx"); ``options`` go to the
-    robot's spec edit (``kinova_gen3``: ``tool_offset`` in metres). Loaded robots are cached.
+    robot's spec edit (``kinova_gen3``: ``tool_offset`` in metres). Loaded robots are cached
+    (a bounded cache of the loader, not of the robot's methods).
     """
     if name not in REGISTRY:
         raise UnknownRobotError(f"unknown robot {name!r}; registered robots: {', '.join(sorted(REGISTRY))}")

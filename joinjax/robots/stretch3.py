@@ -208,6 +208,10 @@ SPEC = RobotSpec(
     home=HOME,
     tool_frame="link_grasp_center",
     velocity_limit=VELOCITY_LIMIT,
+    base_joints=tuple(JOINTS[i] for i in BASE),
+    arm_joints=tuple(JOINTS[i] for i in ARM),
+    head_joints=tuple(JOINTS[i] for i in HEAD),
+    camera_frame="camera_color_optical_frame",
     edit=_edit,
 )
 
