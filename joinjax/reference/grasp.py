@@ -182,7 +182,7 @@ class ReferenceGrasp:
     ``diagnostics`` the collision test skips ``threshold_gap`` (benchmarking).
     """
 
-    #: the constant of the IK's damping (``joinjax.robots.ik._solve_one``: 1e-9)
+    #: the constant of the IK's damping (``joinjax.robots.ik.IKConfig.damping_floor``: 1e-9)
     dls_floor = 1e-9
 
     def __init__(self, cfg: GraspConfig = GraspConfig(), model: ReferenceGraspModel | None = None,
@@ -280,7 +280,7 @@ class ReferenceGrasp:
         return out
 
     def ik(self, q0, p_target, R_target):
-        """(q, pos_err, rot_err, J) of 6-D DLS from one seed (`joinjax.robots.ik._solve_one`)."""
+        """(q, pos_err, rot_err, J) of 6-D DLS from one seed (`joinjax.robots.ik.ik_one`)."""
         cfg, m, pr = self.cfg, self.model, self.model.pin
         w = np.array([1.0, 1.0, 1.0] + [cfg.rot_weight] * 3)
         act = m.active

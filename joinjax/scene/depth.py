@@ -179,12 +179,22 @@ def aim_head_robot(robot, q_complement, p_world, *, iterations: int = 30, tol: f
     pan_body = m.body("link_head_pan").id
     lo, hi = robot.lower[[_PAN, _TILT]], robot.upper[[_PAN, _TILT]]
 
+    dofs = [int(m.jnt_dofadr[j]) for j in (_PAN, _TILT)]
+
     def angles(qq):
+        """e = (atan2(x, z), atan2(y, z)) of p_world in the camera frame, and its Jacobian over
+        (pan, tilt) from the site Jacobian (v_k, w_k):  d p_cam = -R^T (v_k + w_k x (p_world - p))."""
         d.qpos[:] = qq
         mujoco.mj_kinematics(m, d)
-        R = d.site_xmat[sid].reshape(3, 3)
-        pc = R.T @ (p_world - d.site_xpos[sid])
-        return np.array([np.arctan2(pc[0], pc[2]), np.arctan2(pc[1], pc[2])]), pc
+        mujoco.mj_comPos(m, d)
+        R, p = d.site_xmat[sid].reshape(3, 3), d.site_xpos[sid]
+        pc = R.T @ (p_world - p)
+        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jp, jr, sid)
+        dpc = -R.T @ (jp[:, dofs] + np.cross(jr[:, dofs].T, p_world - p).T)  # [3, 2]
+        J = np.stack([(pc[2] * dpc[0] - pc[0] * dpc[2]) / (pc[0] ** 2 + pc[2] ** 2),
+                      (pc[2] * dpc[1] - pc[1] * dpc[2]) / (pc[1] ** 2 + pc[2] ** 2)])  # fmt: skip
+        return np.array([np.arctan2(pc[0], pc[2]), np.arctan2(pc[1], pc[2])]), J
 
     # initial guess: face the point from the pan joint, tilt down to it
     d.qpos[:] = q
@@ -198,16 +208,10 @@ def aim_head_robot(robot, q_complement, p_world, *, iterations: int = 30, tol: f
     q[_TILT] = np.arctan2(rel[2], np.hypot(rel[0], rel[1]))
     q[[_PAN, _TILT]] = np.clip(q[[_PAN, _TILT]], lo, hi)
 
-    eps = 1e-6
     for _ in range(iterations):
-        e, _pc = angles(q)
+        e, J = angles(q)
         if e @ e < tol**2:
             break
-        J = np.empty((2, 2))
-        for k, j in enumerate((_PAN, _TILT)):
-            qk = q.copy()
-            qk[j] += eps
-            J[:, k] = (angles(qk)[0] - e) / eps
         step = np.linalg.lstsq(J, -e, rcond=None)[0]
         q[[_PAN, _TILT]] = np.clip(q[[_PAN, _TILT]] + step, lo, hi)
     return q

@@ -1,0 +1,159 @@
+"""The `Robot` pytree and the public IK (issue 14 items 2 and 3).
+
+References: C MuJoCo `mj_kinematics` on the same model, the robot's own eager FK, and
+closed-form consequences of editing a leaf (moving the root body moves every frame by as much).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import gc
+import weakref
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import joinjax
+from joinjax.errors import ShapeError
+from joinjax.robots import REGISTRY, Robot
+from joinjax.robots.ik import IKConfig, ik_one, solve_ik
+
+pytestmark = pytest.mark.x64
+
+
+def _fk(robot, q, frame):
+    return robot.fk(q, frame)
+
+
+def test_the_robot_is_traced_when_passed_into_jit():
+    """A jitted function of the robot reads its leaves: a moved root body moves the frame by the
+    same vector, with no recompilation (the topology is the static part)."""
+    robot = joinjax.load_robot("stretch3")
+    fk = jax.jit(_fk, static_argnums=2)
+    q = robot.home
+    p0, R0 = fk(robot, q, robot.tool_frame)
+    shift = np.array([0.1, -0.2, 0.3])
+    root = robot.body_parent.index(0, 1)  # the first child of the world
+    body_pos = robot.body_pos.copy()
+    body_pos[root] += shift
+    moved = dataclasses.replace(robot, body_pos=body_pos)
+    p1, R1 = fk(moved, q, robot.tool_frame)
+    assert fk._cache_size() == 1
+    np.testing.assert_allclose(np.asarray(p1) - np.asarray(p0), shift, atol=1e-12)
+    np.testing.assert_allclose(R1, R0, atol=1e-12)
+    # and the jitted, traced result is the C MuJoCo one
+    d = mujoco.MjData(robot.mj_model)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(robot.mj_model, d)
+    np.testing.assert_allclose(p0, d.site_xpos[robot.frame_id(robot.tool_frame)], atol=1e-10)
+
+
+def test_leaves_are_the_parameters_and_the_topology_is_static():
+    robot = joinjax.load_robot("kinova_gen3")
+    leaves, treedef = jax.tree.flatten(robot)
+    assert all(isinstance(x, np.ndarray) and x.dtype == np.float64 for x in leaves)
+    assert sum(x.size for x in leaves if x.shape == (robot.nq,)) >= 3 * robot.nq  # lower, upper, home
+    back = jax.tree.unflatten(treedef, leaves)
+    assert back.joint_names == robot.joint_names and back.body_parent == robot.body_parent
+    np.testing.assert_array_equal(back.fk(robot.home, "tcp")[0], robot.fk(robot.home, "tcp")[0])
+
+
+def test_a_dropped_robot_is_freed():
+    """Regression: ``Robot.chain`` was an ``lru_cache`` method, which kept every robot alive."""
+    spec = REGISTRY["stretch3"]
+    model = mujoco.MjModel.from_xml_path(str(joinjax.robots.assets_dir() / "robots" / spec.asset))
+    robot = Robot.from_model(spec, model)
+    robot.chain(robot.tool_frame).fk(jnp.asarray(robot.home))
+    robot.body_poses(robot.home)
+    ref = weakref.ref(robot)
+    del robot
+    gc.collect()
+    assert ref() is None
+
+
+def test_roles_are_data():
+    stretch, gen3 = joinjax.load_robot("stretch3"), joinjax.load_robot("kinova_gen3")
+    assert [stretch.joint_names[i] for i in stretch.base_idx] == ["base_x", "base_y", "base_yaw"]
+    assert stretch.camera_frame in stretch.frames and stretch.tool_frame in stretch.frames
+    assert gen3.base_idx == () and gen3.arm_idx == tuple(range(7)) and gen3.camera_frame is None
+
+
+def test_a_spec_naming_a_missing_joint_says_which():
+    spec = REGISTRY["stretch3"]
+    bad = dataclasses.replace(spec, arm_joints=("joint_lift", "joint_elbow"))
+    model = joinjax.load_robot("stretch3").mj_model
+    with pytest.raises(KeyError, match="joint_elbow"):
+        Robot.from_model(bad, model)
+
+
+# ----------------------------------------------------------------------------- public IK
+
+
+def _reachable(robot, seed=0):
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    q_true = rng.uniform(lo, hi)
+    q0 = np.clip(q_true + rng.normal(0.0, 0.15, robot.nq), lo, hi)
+    return q_true, q0
+
+
+def test_ik_one_under_jit_with_the_robot_as_argument_reaches_an_fk_target():
+    robot = joinjax.load_robot("kinova_gen3")
+    q_true, q0 = _reachable(robot)
+    p, R = robot.fk(q_true, "tcp")
+    cfg = IKConfig(iterations=60, pos_tol=1e-6, rot_tol=1e-6)
+    active = np.arange(robot.nq)
+    kernel = jax.jit(ik_one, static_argnums=(1, 6))
+    r = kernel(robot, "tcp", active, jnp.asarray(q0), p, R, cfg)
+    assert bool(r.converged), (float(r.pos_err), float(r.rot_err))
+    p_r, R_r = robot.fk(r.q, "tcp")
+    np.testing.assert_allclose(p_r, p, atol=1e-6)
+    np.testing.assert_allclose(R_r, R, atol=1e-5)
+    # the wrapper is the same kernel, vmapped
+    w = solve_ik(robot, "tcp", p, R, q_init=q0, config=cfg)
+    np.testing.assert_allclose(w.q, r.q, atol=1e-12)
+
+
+def test_ik_moves_only_the_active_joints_and_keeps_the_bounds():
+    robot = joinjax.load_robot("stretch3")
+    q0 = robot.home.copy()
+    active = np.array([robot.joint_index(j) for j in ("joint_lift", "joint_arm", "joint_wrist_yaw")])
+    lower, upper = robot.lower.copy(), robot.upper.copy()
+    lower[active[0]], upper[active[0]] = 0.5, 0.55  # a tight lift window
+    p_target = np.asarray(robot.fk(q0, "link_grasp_center")[0]) + np.array([0.0, -0.1, 0.3])
+    r = ik_one(robot, "link_grasp_center", active, jnp.asarray(q0), jnp.asarray(p_target), None,
+               IKConfig(iterations=20, rot_weight=0.0), lower=lower, upper=upper)  # fmt: skip
+    moved = np.flatnonzero(np.abs(np.asarray(r.q) - q0) > 0)
+    assert set(moved) <= set(active.tolist())
+    assert 0.5 <= float(r.q[active[0]]) <= 0.55
+    assert not bool(r.converged)  # 0.3 m up is outside the lift window
+    assert float(r.rot_err) < 1e-12  # position-only
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(p_target=np.zeros(2)), "p_target"),
+        (dict(R_target=np.eye(2)), "R_target"),
+        (dict(active=[12]), "active"),
+        (dict(lower=np.zeros(3)), "lower"),
+    ],
+)
+def test_solve_ik_shape_errors_name_the_argument(kwargs, match):
+    robot = joinjax.load_robot("kinova_gen3")
+    args = dict(p_target=np.zeros(3), R_target=None, q_init=robot.home) | kwargs
+    with pytest.raises(ShapeError, match=match):
+        solve_ik(robot, "tcp", args.pop("p_target"), args.pop("R_target"), **args)
+
+
+def test_ik_config_rejects_bad_settings_by_name():
+    with pytest.raises(ValueError, match="IKConfig.damping"):
+        IKConfig(damping=-1.0)
+    with pytest.raises(ValueError, match="IKConfig.iterations"):
+        IKConfig(iterations=2.5)
+    with pytest.raises(TypeError):
+        solve_ik(joinjax.load_robot("kinova_gen3"), "tcp", np.zeros(3), q_init=np.zeros(7), not_a_setting=1)
