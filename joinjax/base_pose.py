@@ -43,7 +43,7 @@ from joinjax.errors import JoinError
 from joinjax.free_space import FreeSpace, drivable_at, unrestricted
 from joinjax.robots import stretch3
 from joinjax.robots.ik import IKConfig, ik_one
-from joinjax.robots.robot import Robot
+from joinjax.robots.robot import Robot, robot_leaves
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility", "drive")
@@ -169,9 +169,11 @@ class BasePoseResult:
         return {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
 
 
+@robot_leaves
 @dataclass(frozen=True, eq=False)
 class _Stretch:
-    """Static Stretch data of the kernel: a jit static argument (hashed by identity)."""
+    """Stretch data of the kernel: a pytree whose child is the robot (traced when passed into
+    jit); the precomputed tables are static by identity (`joinjax.robots.robot.robot_leaves`)."""
 
     robot: Robot
     footprint: RobotSpheres
@@ -402,7 +404,7 @@ class BasePosePlanner:
         self.robot = robot
         self.cfg = cfg
         self.stretch = stretch_model(robot)
-        self._solve = jax.jit(solve_base_pose, static_argnums=(0, 1))
+        self._solve = jax.jit(solve_base_pose, static_argnums=1)
 
     def solve(self, problem: BasePoseProblem) -> BasePoseResult:
         return self._solve(self.stretch, self.cfg, problem)

@@ -23,6 +23,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+from jaxtyping import Array, Bool, Float, Int
 
 #: obstacle groups (index = code stored in ``box_group`` / ``cap_group``)
 GROUPS = ("environment", "wheelchair", "user", "anchor", "object", "target")
@@ -35,16 +36,16 @@ _FAR = 1e3  # distance reported for padding entries
 class CollisionWorld:
     """Oriented boxes and capsules in the world frame, padded, each with a group code."""
 
-    box_center: jax.Array  # [nb, 3]
-    box_rot: jax.Array  # [nb, 3, 3]  R_world_box
-    box_half: jax.Array  # [nb, 3]
-    box_group: jax.Array  # [nb] int32
-    box_valid: jax.Array  # [nb] bool
-    cap_a: jax.Array  # [nc, 3]
-    cap_b: jax.Array  # [nc, 3]
-    cap_radius: jax.Array  # [nc]
-    cap_group: jax.Array  # [nc] int32
-    cap_valid: jax.Array  # [nc] bool
+    box_center: Float[Array, "nb 3"]
+    box_rot: Float[Array, "nb 3 3"]  # R_world_box
+    box_half: Float[Array, "nb 3"]
+    box_group: Int[Array, " nb"]
+    box_valid: Bool[Array, " nb"]
+    cap_a: Float[Array, "nc 3"]
+    cap_b: Float[Array, "nc 3"]
+    cap_radius: Float[Array, " nc"]
+    cap_group: Int[Array, " nc"]
+    cap_valid: Bool[Array, " nc"]
 
     @property
     def n_boxes(self) -> int:
@@ -158,7 +159,8 @@ class CollisionWorld:
 
 
 # ---------------------------------------------------------------------- distance kernels
-def sphere_box_distance(c, r, center, R, half):
+def sphere_box_distance(c: Float[Array, "3"], r: Float[Array, ""], center: Float[Array, "3"], R: Float[Array, "3 3"],
+                        half: Float[Array, "3"]) -> Float[Array, ""]:  # fmt: skip
     """Signed distance between a sphere (c, r) and an oriented box (center, R_world_box, half)."""
     c_box = R.T @ (c - center)
     q = jnp.abs(c_box) - half
@@ -167,19 +169,21 @@ def sphere_box_distance(c, r, center, R, half):
     return outside + inside - r
 
 
-def closest_point_on_segment(p, a, b):
+def closest_point_on_segment(p: Float[Array, "3"], a: Float[Array, "3"], b: Float[Array, "3"]) -> Float[Array, "3"]:
     """Closest point to ``p`` on the segment [a, b] (a == b allowed)."""
     ab = b - a
     t = jnp.clip(jnp.dot(p - a, ab) / jnp.maximum(jnp.dot(ab, ab), 1e-12), 0.0, 1.0)
     return a + t * ab
 
 
-def sphere_capsule_distance(c, r, a, b, radius):
+def sphere_capsule_distance(c: Float[Array, "3"], r: Float[Array, ""], a: Float[Array, "3"], b: Float[Array, "3"],
+                            radius: Float[Array, ""]) -> Float[Array, ""]:  # fmt: skip
     """Signed distance between a sphere (c, r) and a capsule ([a, b], radius)."""
     return jnp.linalg.norm(c - closest_point_on_segment(c, a, b) + 1e-12) - r - radius
 
 
-def sphere_world_distance(c, r, world: CollisionWorld):
+def sphere_world_distance(c: Float[Array, "3"], r: Float[Array, ""], world: CollisionWorld
+                          ) -> tuple[Float[Array, ""], Int[Array, ""]]:  # fmt: skip
     """(distance, group) of the nearest valid primitive to one sphere; +1e3 if none."""
     d_box = jax.vmap(sphere_box_distance, in_axes=(None, None, 0, 0, 0))(c, r, world.box_center, world.box_rot, world.box_half)
     d_cap = jax.vmap(sphere_capsule_distance, in_axes=(None, None, 0, 0, 0))(c, r, world.cap_a, world.cap_b, world.cap_radius)
@@ -189,7 +193,8 @@ def sphere_world_distance(c, r, world: CollisionWorld):
     return d[i], groups[i]
 
 
-def segment_box_hit(p0, p1, center, R, half, margin=0.0):
+def segment_box_hit(p0: Float[Array, "3"], p1: Float[Array, "3"], center: Float[Array, "3"], R: Float[Array, "3 3"],
+                    half: Float[Array, "3"], margin=0.0) -> Bool[Array, ""]:  # fmt: skip
     """True if the segment [p0, p1] passes through the box grown by ``margin`` (slab test)."""
     a = R.T @ (p0 - center)
     d = R.T @ (p1 - p0)
@@ -203,7 +208,8 @@ def segment_box_hit(p0, p1, center, R, half, margin=0.0):
     return (enter <= leave) & (leave >= 0.0) & (enter <= 1.0)
 
 
-def segment_segment_distance(p0, p1, q0, q1):
+def segment_segment_distance(p0: Float[Array, "3"], p1: Float[Array, "3"], q0: Float[Array, "3"], q1: Float[Array, "3"]
+                             ) -> Float[Array, ""]:  # fmt: skip
     """Shortest distance between segments [p0, p1] and [q0, q1] (Ericson, Real-Time Collision
     Detection, 5.1.9), robust to degenerate segments."""
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
@@ -221,7 +227,7 @@ def segment_segment_distance(p0, p1, q0, q1):
     return jnp.linalg.norm(p0 + d1 * s - (q0 + d2 * t) + 1e-12)
 
 
-def segment_world_hit(p0, p1, world: CollisionWorld, margin=0.0):
+def segment_world_hit(p0: Float[Array, "3"], p1: Float[Array, "3"], world: CollisionWorld, margin=0.0) -> Bool[Array, ""]:
     """True if the segment [p0, p1] passes through any valid primitive (e.g. a line of sight)."""
     hit_box = jax.vmap(segment_box_hit, in_axes=(None, None, 0, 0, 0, None))(p0, p1, world.box_center, world.box_rot, world.box_half, margin)
     d_cap = jax.vmap(segment_segment_distance, in_axes=(None, None, 0, 0))(p0, p1, world.cap_a, world.cap_b)
@@ -249,10 +255,10 @@ def spheres_for_box(half: np.ndarray, max_per_axis: int = 8) -> tuple[np.ndarray
 class RobotSpheres:
     """Collision spheres fixed to a robot's bodies: ``body[k]``, ``centre_body[k]``, ``radius[k]``."""
 
-    body: np.ndarray  # [ns] body id in the robot's MjModel
-    centre_body: np.ndarray  # [ns, 3] in body coordinates
-    radius: np.ndarray  # [ns]
-    geom: np.ndarray  # [ns] geom id the sphere came from
+    body: Int[np.ndarray, " ns"]  # body id in the robot's MjModel
+    centre_body: Float[np.ndarray, "ns 3"]  # in body coordinates
+    radius: Float[np.ndarray, " ns"]
+    geom: Int[np.ndarray, " ns"]  # geom id the sphere came from
 
     @staticmethod
     def from_model(model: mujoco.MjModel, geom_names=None, *, group: int = 3) -> "RobotSpheres":
@@ -289,12 +295,13 @@ class RobotSpheres:
                 raise KeyError(f"no collision geoms named {sorted(missing)}")
         return RobotSpheres(np.array(body, int), np.concatenate(centres), np.concatenate(radii), np.array(geoms, int))
 
-    def world_spheres(self, p_world_body, R_world_body):
+    def world_spheres(self, p_world_body: Float[Array, "nbody 3"], R_world_body: Float[Array, "nbody 3 3"]) -> Float[Array, "ns 3"]:
         """Sphere centres in the world from body poses ``p[nbody, 3]``, ``R[nbody, 3, 3]``."""
         return p_world_body[self.body] + jnp.einsum("kij,kj->ki", R_world_body[self.body], self.centre_body)
 
 
-def robot_world_distance(centres, radii, world: CollisionWorld):
+def robot_world_distance(centres: Float[Array, "ns 3"], radii: Float[Array, " ns"], world: CollisionWorld
+                         ) -> tuple[Float[Array, ""], Int[Array, ""]]:  # fmt: skip
     """(min signed distance, group of the nearest primitive) over a robot's spheres.
 
     The formulas of `sphere_box_distance` / `sphere_capsule_distance` for all spheres x

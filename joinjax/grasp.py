@@ -87,7 +87,7 @@ from joinjax.errors import JoinError, ShapeError
 from joinjax.robots import stretch3
 from joinjax.robots.chain import quat_to_mat
 from joinjax.robots.ik import IKConfig, ik_one, so3_log
-from joinjax.robots.robot import Robot
+from joinjax.robots.robot import Robot, robot_leaves
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "rollout")
@@ -407,9 +407,11 @@ class GraspResult:
 # ----------------------------------------------------------------------------- static model
 
 
+@robot_leaves
 @dataclass(frozen=True, eq=False)
 class _StretchGrasp:
-    """Static Stretch data of the kernels: a jit static argument (hashed by identity)."""
+    """Stretch data of the kernels: a pytree whose child is the robot (traced when passed into
+    jit); the precomputed tables are static by identity (`joinjax.robots.robot.robot_leaves`)."""
 
     robot: Robot
     gripper: GripperModel
@@ -753,7 +755,7 @@ class GraspPlanner:
         self.robot = robot
         self.cfg = cfg
         self.model = grasp_model(robot, cfg)
-        self._solve = jax.jit(solve_grasp, static_argnums=(0, 1))
+        self._solve = jax.jit(solve_grasp, static_argnums=1)
 
     def solve(self, problem: GraspProblem) -> GraspResult:
         if problem.points.shape != (self.cfg.point_bucket, 3) or problem.valid.shape != (self.cfg.point_bucket,):

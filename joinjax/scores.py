@@ -9,6 +9,7 @@ vector where a direction is needed) give a cosine of 0, i.e. the neutral score 1
 from __future__ import annotations
 
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 #: (beta_v, beta_w) per Phase-1 motion type (paper Section 4.3)
 MOTION_BETAS = {
@@ -40,7 +41,7 @@ def _xy(v):
     return v[..., :2]
 
 
-def distance_score(p_world_base, p_world_target, delta_star=DELTA_STAR, sigma_d=SIGMA_D):
+def distance_score(p_world_base: Float[Array, "*batch 3"], p_world_target: Float[Array, "*batch 3"], delta_star=DELTA_STAR, sigma_d=SIGMA_D) -> Float[Array, "*batch"]:
     """S_d = exp(-(delta - delta*)^2 / sigma_d^2), delta = ||(p* - p_base)_xy||   (paper eq. 2).
 
     ``p_world_base`` is the base origin (its z is ignored, as is the target's).
@@ -50,7 +51,7 @@ def distance_score(p_world_base, p_world_target, delta_star=DELTA_STAR, sigma_d=
     return jnp.exp(-((delta - delta_star) ** 2) / sigma_d**2)
 
 
-def ee_opposition_score(p_world_target, p_world_anchor_ee, p_world_ee):
+def ee_opposition_score(p_world_target: Float[Array, "*batch 3"], p_world_anchor_ee: Float[Array, "*batch 3"], p_world_ee: Float[Array, "*batch 3"]) -> Float[Array, "*batch"]:
     """S_o,ee = 1/2 (1 + cos angle(p* - p_A_ee, p_ee - p*)), all projected on XY   (paper eq. 3).
 
     1 when the complement's end effector sits on the far side of the target from the anchor's,
@@ -60,7 +61,7 @@ def ee_opposition_score(p_world_target, p_world_anchor_ee, p_world_ee):
     return 0.5 * (1.0 + _cosine(_xy(p_world_target - p_world_anchor_ee), _xy(p_world_ee - p_world_target)))
 
 
-def mirrored_anchor_vector(p_world_target, T_world_anchor):
+def mirrored_anchor_vector(p_world_target: Float[Array, "*batch 3"], T_world_anchor: Float[Array, "4 4"]) -> Float[Array, "*batch 3"]:
     """v~ = R_world_anchor diag(1, -1, 1) p*_anchor: the anchor-base-to-target vector mirrored
     across the anchor's forward (x) axis, in world axes (paper, before eq. 4)."""
     R, t = T_world_anchor[:3, :3], T_world_anchor[:3, 3]
@@ -68,19 +69,19 @@ def mirrored_anchor_vector(p_world_target, T_world_anchor):
     return R @ (jnp.asarray([1.0, -1.0, 1.0], p_anchor_target.dtype) * p_anchor_target)
 
 
-def base_opposition_score(p_world_target, p_world_base, T_world_anchor):
+def base_opposition_score(p_world_target: Float[Array, "*batch 3"], p_world_base: Float[Array, "*batch 3"], T_world_anchor: Float[Array, "4 4"]) -> Float[Array, "*batch"]:
     """S_o,base = 1/2 (1 + cos angle(v~, p* - p_base)) on XY, v~ from `mirrored_anchor_vector`
     (paper eq. 4): 1 when the complement base sees the target as the anchor's mirror image."""
     v = mirrored_anchor_vector(p_world_target, T_world_anchor)
     return 0.5 * (1.0 + _cosine(_xy(v), _xy(p_world_target - p_world_base)))
 
 
-def base_pose_score(s_d, s_oee, s_obase, weights):
+def base_pose_score(s_d: Float[Array, "*batch"], s_oee: Float[Array, "*batch"], s_obase: Float[Array, "*batch"], weights: Float[Array, "3"]) -> Float[Array, "*batch"]:
     """S = w_d S_d + w_oee S_oee + w_obase S_obase   (paper eq. 1)."""
     return weights[0] * s_d + weights[1] * s_oee + weights[2] * s_obase
 
 
-def directional_manipulability(J_part, d):
+def directional_manipulability(J_part: Float[Array, "3 n"], d: Float[Array, "3"]) -> Float[Array, ""]:
     """w_dir = sqrt(d^T J J^T d) = ||J^T d||: the manipulability ellipsoid's length along the
     unit direction ``d`` (paper eq. 5). ``J_part`` is J_p (3 x n) for a linear direction and
     J_r for an angular axis, in the same frame as ``d``."""
@@ -88,18 +89,20 @@ def directional_manipulability(J_part, d):
     return jnp.sqrt(jnp.dot(v, v) + 1e-30)
 
 
-def combined_manipulability(J, d_linear, d_angular, beta_v, beta_w):
+def combined_manipulability(J: Float[Array, "6 n"], d_linear: Float[Array, "3"], d_angular: Float[Array, "3"], beta_v, beta_w
+                            ) -> Float[Array, ""]:  # fmt: skip
     """w_cmb = beta_v w_dir(d_v; J_p) + beta_w w_dir(d_w; J_r)   (paper eq. 6), J = [J_p; J_r]."""
     return beta_v * directional_manipulability(J[:3], d_linear) + beta_w * directional_manipulability(J[3:], d_angular)
 
 
-def task_joint_velocity(J, twist, damping=1e-3):
+def task_joint_velocity(J: Float[Array, "6 n"], twist: Float[Array, "6"], damping=1e-3) -> Float[Array, " n"]:
     """qdot = J^T (J J^T + lambda^2 I)^-1 xi: the damped pseudo-inverse of J on the task twist."""
     JJt = J @ J.T
     return J.T @ jnp.linalg.solve(JJt + damping**2 * jnp.eye(JJt.shape[0], dtype=J.dtype), twist)
 
 
-def time_to_limit(q, qdot, lower, upper):
+def time_to_limit(q: Float[Array, " n"], qdot: Float[Array, " n"], lower: Float[Array, " n"], upper: Float[Array, " n"]
+                  ) -> Float[Array, ""]:  # fmt: skip
     """Delta_limit = min_i t_i, t_i = (upper_i - q_i)/qdot_i if qdot_i > 0, (lower_i - q_i)/qdot_i
     if qdot_i < 0, +inf if qdot_i = 0 or the joint is unlimited in that direction."""
     tiny = 1e-12
@@ -109,7 +112,8 @@ def time_to_limit(q, qdot, lower, upper):
     return jnp.min(jnp.maximum(t, 0.0))
 
 
-def runway_penalty(q, J, twist, lower, upper, t=RUNWAY_T, damping=1e-3):
+def runway_penalty(q: Float[Array, " n"], J: Float[Array, "6 n"], twist: Float[Array, "6"], lower: Float[Array, " n"],
+                   upper: Float[Array, " n"], t=RUNWAY_T, damping=1e-3) -> Float[Array, ""]:  # fmt: skip
     """sigma = tanh(Delta_limit / t), Delta_limit = `time_to_limit` of qdot = J^+ xi   (paper eq. 7).
 
     ``twist`` = [beta_v d_v; beta_w d_w]; ``q``, ``lower``, ``upper`` are the joints of J's
@@ -119,6 +123,6 @@ def runway_penalty(q, J, twist, lower, upper, t=RUNWAY_T, damping=1e-3):
     return jnp.tanh(delta / t)
 
 
-def task_score(w_cmb, sigma):
+def task_score(w_cmb: Float[Array, "*batch"], sigma: Float[Array, "*batch"]) -> Float[Array, "*batch"]:
     """w_task = w_cmb * sigma   (paper eq. 8)."""
     return w_cmb * sigma

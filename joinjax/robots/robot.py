@@ -24,6 +24,7 @@ Two backends evaluate it:
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import weakref
 from pathlib import Path
@@ -291,6 +292,43 @@ class Robot:
         """True where every joint of ``q[..., nq]`` lies within its limits (+- ``tol``)."""
         lo, hi = jnp.asarray(self.lower, q.dtype), jnp.asarray(self.upper, q.dtype)
         return jnp.all((q >= lo - tol) & (q <= hi + tol), axis=-1)
+
+
+class _ByIdentity:
+    """Static data compared by the identity of its values (numpy arrays have no boolean ==)."""
+
+    __slots__ = ("values",)
+
+    def __init__(self, values: tuple):
+        self.values = values
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _ByIdentity) and len(self.values) == len(other.values) and all(
+            a is b for a, b in zip(self.values, other.values)
+        )
+
+    def __hash__(self) -> int:
+        return hash(tuple(id(v) for v in self.values))
+
+
+def robot_leaves(cls):
+    """Register a frozen dataclass that holds a `Robot` in its ``robot`` field as a pytree: the
+    robot is its child (traced when the holder is passed into jit), every other field static
+    by identity (the phases' precomputed numpy tables: the same holder object never
+    recompiles). For the phase models (`joinjax.base_pose`, `joinjax.grasp`)."""
+    names = tuple(f.name for f in dataclasses.fields(cls))
+    if "robot" not in names:
+        raise TypeError(f"{cls.__name__} has no field 'robot'")
+    meta = tuple(n for n in names if n != "robot")
+
+    def flatten(obj):
+        return (obj.robot,), _ByIdentity(tuple(getattr(obj, n) for n in meta))
+
+    def unflatten(aux, children):
+        return cls(robot=children[0], **dict(zip(meta, aux.values)))
+
+    jax.tree_util.register_pytree_node(cls, flatten, unflatten)
+    return cls
 
 
 @functools.lru_cache(maxsize=16)
