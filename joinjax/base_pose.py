@@ -30,6 +30,7 @@ does not recompile. `plan_base_pose` is the host wrapper (numpy in, result out, 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -404,7 +405,9 @@ class BasePosePlanner:
         self.robot = robot
         self.cfg = cfg
         self.stretch = stretch_model(robot)
-        self._solve = jax.jit(solve_base_pose, static_argnums=1)
+        # a function object of its own: jit's cache (and `_cache_size`, the planner's compile count)
+        # is per function object, shared by every jit of the same function
+        self._solve = jax.jit(functools.partial(solve_base_pose), static_argnums=1)
 
     def solve(self, problem: BasePoseProblem) -> BasePoseResult:
         return self._solve(self.stretch, self.cfg, problem)

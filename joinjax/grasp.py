@@ -73,6 +73,7 @@ for callers that jit a larger pipeline (the end-to-end planner).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -755,7 +756,9 @@ class GraspPlanner:
         self.robot = robot
         self.cfg = cfg
         self.model = grasp_model(robot, cfg)
-        self._solve = jax.jit(solve_grasp, static_argnums=1)
+        # a function object of its own: jit's cache (and `_cache_size`, the planner's compile count)
+        # is per function object, shared by every jit of the same function
+        self._solve = jax.jit(functools.partial(solve_grasp), static_argnums=1)
 
     def solve(self, problem: GraspProblem) -> GraspResult:
         if problem.points.shape != (self.cfg.point_bucket, 3) or problem.valid.shape != (self.cfg.point_bucket,):

@@ -22,6 +22,7 @@ buckets never recompiles (``compile_count`` counts the compilations).
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Callable
@@ -150,7 +151,8 @@ class JoinPlanner:
         self.anchor = load_robot("kinova_gen3", tool_offset=self.config.tool_offset)
         self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
         self.phase3 = GraspPlanner(self.complement, self.config.grasp)
-        self._anchor_tcp = jax.jit(_tool_pose, static_argnums=1)  # the robot is an argument (a pytree)
+        # the robot is an argument (a pytree); a function object per planner, as the phases' (their comment)
+        self._anchor_tcp = jax.jit(functools.partial(_tool_pose), static_argnums=1)
         self.sweep = footprint_sweep(self.complement)  # what the base sweeps turning in place
         self._free_cache: tuple | None = None
 
