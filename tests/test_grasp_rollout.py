@@ -106,13 +106,13 @@ def test_an_obstacle_ahead_stops_the_base_where_it_stands(planner):
     assert stop.max() < 0.5  # short of the post
 
 
-def test_main_mask_counts_only_the_main_waypoints(planner):
+def test_main_mask_counts_only_the_main_waypoints(bounded_planner):
     main = np.zeros(K, bool)
     main[K // 2 :] = True
     # the first half (preparatory) along the arm, the main half too far along the heading
     M = translations([0.0, -0.04, 0.0])
     M[K // 2 :, :3, 3] = M[K // 2 - 1, :3, 3] + np.outer(np.arange(1, K // 2 + 1) / (K // 2), [0.7, 0.0, 0.0])
-    res = solve(planner, task_motion=M, task_main=main)
+    res = solve(bounded_planner, task_motion=M, task_main=main)
     done = np.asarray(res.rollout_completion)[np.asarray(res.ik_converged) & ~np.asarray(res.collision)]
     assert np.all(done < 1.0) and np.all(done * (K // 2) == np.round(done * (K // 2)))
 

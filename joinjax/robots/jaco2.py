@@ -77,5 +77,7 @@ SPEC = RobotSpec(
     home=HOME,
     tool_frame=TOOL_FRAME,
     velocity_limit=VELOCITY_LIMIT,
+    arm_joints=JOINTS,
+    camera_frame=CAMERA_FRAME,
     named_configurations={"home": HOME, "stowed": STOWED},
 )

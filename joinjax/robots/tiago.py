@@ -92,5 +92,9 @@ SPEC = RobotSpec(
     home=HOME,
     tool_frame=TOOL_FRAME,
     velocity_limit=VELOCITY_LIMIT,
+    base_joints=tuple(JOINTS[i] for i in BASE),
+    arm_joints=tuple(JOINTS[i] for i in ARM),
+    head_joints=tuple(JOINTS[i] for i in HEAD),
+    camera_frame=CAMERA_FRAME,
     named_configurations={"home": HOME},
 )
