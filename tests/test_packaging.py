@@ -26,11 +26,26 @@ import zipfile
 from pathlib import Path
 
 import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]
-#: the coarse planner of the demo run (compiles in seconds; the full demo is the same code path)
-COARSE = ["planner.base_pose.spacing=0.25", "planner.base_pose.n_headings=4", "planner.grasp.n_directions=16",
-          "planner.grasp.n_rolls=2", "planner.grasp.n_seeds=1", "planner.grasp.point_bucket=1024"]  # fmt: skip
+
+
+def _overrides(prefix: str, settings: dict) -> list[str]:
+    """``{"a": {"b": 1}}`` -> ``["<prefix>.a.b=1"]``: Hydra overrides of nested settings."""
+    out = []
+    for key, value in settings.items():
+        if isinstance(value, dict):
+            out += _overrides(f"{prefix}.{key}", value)
+        else:
+            out.append(f"{prefix}.{key}={value}")
+    return out
+
+
+#: the planner of the demo run: the session planner's test densities (tests/conftest.py, the
+#: `smoke` experiment's), float32, so the demo loads it from the session's compilation cache
+#: (JOINJAX_JAX_CACHE) instead of compiling one of its own; the full demo is the same code path
+COARSE = _overrides("planner", yaml.safe_load((REPO / "configs" / "experiment" / "smoke.yaml").read_text())["planner"])
 
 
 def _tracked_files() -> list[str]:
@@ -182,18 +197,17 @@ def _run_cli(target: Path, cwd: Path, *args: str, timeout: int = 600) -> subproc
                           capture_output=True, text=True, timeout=timeout)  # fmt: skip
 
 
-def test_demo_from_the_wheel_outside_the_checkout(installed, tmp_path):
+def test_demo_from_the_wheel_outside_the_checkout(installed, tmp_path, join_planner):
+    # join_planner: the session's planner at these densities is compiled (and in the cache) first
     target, _ = installed
     run_dir = tmp_path / "run"
-    out = _run_cli(target, tmp_path, "demo", *COARSE, "x64=true", f"hydra.run.dir={run_dir}")
+    out = _run_cli(target, tmp_path, "demo", *COARSE, f"hydra.run.dir={run_dir}")
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert "Failed to import" not in out.stdout
     assert "stretch3: 10 joints" in out.stdout and "scene 'pour' seed 0" in out.stdout
     assert "compiling the planner" in out.stderr and "compile: " in out.stdout and "time (" in out.stdout
     assert (run_dir / "plan.log").stat().st_size > 0  # the library and CLI log into the run's log
     plan = json.loads((run_dir / "plan.json").read_text())
-    import yaml
-
     scene = yaml.safe_load((REPO / "configs" / "scene" / "pour.yaml").read_text())
     assert plan["task"] == scene["task"]
     assert f"drive to  x={plan['base_pose_world'][0]:+.3f} m" in out.stdout  # what it printed is what it wrote

@@ -3,8 +3,9 @@ default) and hydra-submitit-launcher's ``submitit_local`` (the path a SLURM user
 pickled jobs run by submitit in their own processes), and the composition of
 ``experiment=paper_table``.
 
-The worker processes load the planner the session fixture compiled (same coarse config, float32,
-the session's persistent compilation cache, JOINJAX_JAX_CACHE: tests/conftest.py), so this stays fast.
+The worker processes of both launchers load the planner the session fixture compiled (same coarse
+config, float32, the session's persistent compilation cache, JOINJAX_JAX_CACHE: tests/conftest.py),
+so this stays fast; a worker in float64 (``x64=true``) would compile its own.
 """
 
 import re
@@ -40,7 +41,7 @@ def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
 def test_the_same_sweep_runs_through_submitit_local(tmp_path, planner):
     cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=smoke", "hydra/launcher=submitit_local",
            "scene=box_lift,pour", "seed=0", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}",
-           "adjustment=false", "x64=true"]  # fmt: skip
+           "adjustment=false"]  # fmt: skip
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     rows = pq.read_table(tmp_path / "smoke" / "trials.parquet").to_pylist()
