@@ -84,22 +84,72 @@ def test_scene_folder_follows_the_configs_override(monkeypatch, tmp_path):
 
 
 # ---------------------------------------------------------------------- errors and commands
-def _capture(capsys, argv):
-    """(exit status, stdout, stderr) of ``joinjax <argv>`` in a fresh interpreter: a failing
-    command's Hydra job configures logging and swaps sys.stderr, which must not reach the test
-    process (in the whole suite that once cost pytest its stderr)."""
+#: a fresh interpreter that imports joinjax.cli once, then forks one child per command read from
+#: stdin (a JSON line: argv, stdout file, stderr file); the child runs ``joinjax <argv>`` with its
+#: file descriptors 1 and 2 on those files and exits with the command's status, which the zygote
+#: writes back. Every command starts from the same freshly imported state, as ``python -m
+#: joinjax.cli`` does, without paying the ~4 s CPU import of jax and mujoco.mjx per command.
+_ZYGOTE = r"""
+import json, os, sys
+import joinjax.cli
+for line in sys.stdin:
+    argv, out_path, err_path = json.loads(line)
+    pid = os.fork()
+    if pid == 0:
+        os.dup2(os.open(out_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), 1)
+        os.dup2(os.open(err_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), 2)
+        try:
+            rc = joinjax.cli.main(argv)
+        except SystemExit as err:
+            rc = err.code if isinstance(err.code, int) else 1
+        except BaseException:
+            import traceback
+            traceback.print_exc()
+            rc = 1
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc or 0)
+    _, status = os.waitpid(pid, 0)
+    print(os.waitstatus_to_exitcode(status), flush=True)
+"""
+
+
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory):
+    """``cli_run(argv)`` -> (exit status, stdout, stderr) of ``joinjax <argv>`` in a process of
+    its own (forked from `_ZYGOTE`): a failing command's Hydra job configures logging and swaps
+    sys.stderr, which must not reach the test process (in the whole suite that once cost pytest
+    its stderr), nor the next command."""
     import subprocess
 
-    out = subprocess.run([sys.executable, "-m", "joinjax.cli", *argv], cwd=REPO, capture_output=True, text=True,
-                         timeout=600, env={**os.environ, "JOINJAX_PROGRESS": "0"})  # fmt: skip
-    return out.returncode, out.stdout, out.stderr
+    zygote = subprocess.Popen([sys.executable, "-c", _ZYGOTE], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                              text=True, env={**os.environ, "JOINJAX_PROGRESS": "0"})  # fmt: skip
+    folder = tmp_path_factory.mktemp("cli_run")
+    count = iter(range(10**6))
+
+    def run(argv):
+        i = next(count)
+        out_path, err_path = folder / f"{i}.out", folder / f"{i}.err"
+        zygote.stdin.write(json.dumps([list(argv), str(out_path), str(err_path)]) + "\n")
+        zygote.stdin.flush()
+        reply = zygote.stdout.readline()
+        assert reply, f"the CLI zygote died (status {zygote.poll()})"
+        return int(reply), out_path.read_text(), err_path.read_text()
+
+    yield run
+    zygote.stdin.close()
+    zygote.wait(timeout=60)
 
 
-def test_version_prints_the_package_version(capsys):
+def test_version_prints_the_package_version():
+    """``python -m joinjax.cli`` itself, in a fresh interpreter (its ``__main__`` block)."""
+    import subprocess
+
     import joinjax
 
-    rc, out, _ = _capture(capsys, ["--version"])
-    assert rc == 0 and out == f"joinjax {joinjax.__version__}\n"
+    out = subprocess.run([sys.executable, "-m", "joinjax.cli", "--version"], cwd=REPO, capture_output=True, text=True,
+                         timeout=600, env={**os.environ, "JOINJAX_PROGRESS": "0"})  # fmt: skip
+    assert out.returncode == 0 and out.stdout == f"joinjax {joinjax.__version__}\n"
 
 
 @pytest.mark.parametrize(
@@ -117,10 +167,10 @@ def test_version_prints_the_package_version(capsys):
         (["plan", "seed=abc"], "seed must be an integer"),
     ],
 )
-def test_bad_overrides_are_one_line_on_stderr_with_status_2(capsys, tmp_path, argv, needle):
+def test_bad_overrides_are_one_line_on_stderr_with_status_2(cli_run, tmp_path, argv, needle):
     """Issue 12 item 6: `joinjax eval` with a bad override prints one line, as `joinjax plan` does."""
-    rc, out, err = _capture(capsys, [*argv, f"hydra.run.dir={tmp_path}", f"results_root={tmp_path}"]
-                            if argv[0] == "eval" else [*argv, f"hydra.run.dir={tmp_path}"])  # fmt: skip
+    rc, out, err = cli_run([*argv, f"hydra.run.dir={tmp_path}", f"results_root={tmp_path}"]
+                           if argv[0] == "eval" else [*argv, f"hydra.run.dir={tmp_path}"])  # fmt: skip
     lines = err.strip().splitlines()
     assert rc == 2
     assert len(lines) == 1, err
@@ -129,8 +179,8 @@ def test_bad_overrides_are_one_line_on_stderr_with_status_2(capsys, tmp_path, ar
     assert out == ""
 
 
-def test_unknown_scene_error_lists_the_scenes_of_the_config_folder(capsys, tmp_path):
-    _, _, err = _capture(capsys, ["plan", "scene=nope", f"hydra.run.dir={tmp_path}"])
+def test_unknown_scene_error_lists_the_scenes_of_the_config_folder(cli_run, tmp_path):
+    _, _, err = cli_run(["plan", "scene=nope", f"hydra.run.dir={tmp_path}"])
     names = sorted(p.stem for p in (REPO / "configs" / "scene").glob("*.yaml"))
     assert ", ".join(names) in err
 
@@ -158,8 +208,8 @@ def test_one_line_error_folds_hydra_option_lists_and_appends_the_cause():
     assert cli.one_line_error(err) == "ValueError: In 'plan': Could not find 'scene/q'; Available options in 'scene': a, b"
 
 
-def test_plan_help_leads_with_usage_and_common_overrides(capsys):
-    rc, out, _ = _capture(capsys, ["plan", "--help"])
+def test_plan_help_leads_with_usage_and_common_overrides(cli_run):
+    rc, out, _ = cli_run(["plan", "--help"])
     assert rc == 0 and out.startswith("usage: joinjax plan")
     assert out.index("Common overrides") < out.index("== Config groups") < out.index("== Config ==")
     assert "seed: 0" in out  # then the whole config
