@@ -91,9 +91,10 @@ def test_backends_match_c_mujoco_on_every_frame(name, backend):
     qs = random_q(robot, 12 if backend == "mjx" else 50, seed=3)
     # MJX compiles the whole model per frame: check it on the frames the planner uses
     frames = robot.frames if backend == "chain" else (robot.frames[0], robot.tool_frame, robot.frames[-1])
-    for frame in frames:
-        kernel = jax.jit(lambda x, frame=frame: robot.fk_jacobian(x, frame, backend=backend))
-        p, R, J = map(np.asarray, kernel(qs))
+    # every frame in one compiled kernel (one compilation, not one per frame)
+    kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend=backend) for frame in frames])
+    for frame, out in zip(frames, kernel(qs), strict=True):
+        p, R, J = map(np.asarray, out)
         for i, q in enumerate(qs):
             p_ref, R_ref, J_ref = mujoco_reference(robot, q, frame)
             np.testing.assert_allclose(p[i], p_ref, atol=1e-10, err_msg=frame)
@@ -123,21 +124,26 @@ def test_jacobian_matches_central_differences_and_jacfwd(name):
     robot = joinjax.load_robot(name)
     frame = robot.tool_frame
     h = 1e-6
+    # each function compiled once for all configurations (not dispatched op by op per call)
+    fk = jax.jit(lambda x: robot.fk(x, frame))
+    jacobian = jax.jit(lambda x: robot.jacobian(x, frame))
+    jacfwd_p = jax.jit(jax.jacfwd(lambda x: robot.fk(x, frame)[0]))
+    jacfwd_R = jax.jit(jax.jacfwd(lambda x: robot.fk(x, frame)[1]))  # [3, 3, nv]
     for q in random_q(robot, 10, seed=5):
-        J = np.asarray(robot.jacobian(q, frame))
+        J = np.asarray(jacobian(q))
         J_fd = np.zeros_like(J)
         for k in range(robot.nv):
             dq = np.zeros(robot.nq)
             dq[k] = h
-            p_plus, R_plus = map(np.asarray, robot.fk(q + dq, frame))
-            p_minus, R_minus = map(np.asarray, robot.fk(q - dq, frame))
+            p_plus, R_plus = map(np.asarray, fk(q + dq))
+            p_minus, R_minus = map(np.asarray, fk(q - dq))
             J_fd[:3, k] = (p_plus - p_minus) / (2 * h)
             J_fd[3:, k] = _so3_log(R_plus @ R_minus.T) / (2 * h)  # world-frame angular velocity
         np.testing.assert_allclose(J, J_fd, atol=1e-7)
 
-        dp = np.asarray(jax.jacfwd(lambda x: robot.fk(x, frame)[0])(jnp.asarray(q)))
-        dR = np.asarray(jax.jacfwd(lambda x: robot.fk(x, frame)[1])(jnp.asarray(q)))  # [3, 3, nv]
-        R = np.asarray(robot.fk(q, frame)[1])
+        dp = np.asarray(jacfwd_p(jnp.asarray(q)))
+        dR = np.asarray(jacfwd_R(jnp.asarray(q)))
+        R = np.asarray(fk(q)[1])
         omega_hat = np.einsum("ijk,lj->ilk", dR, R)  # dR R^T = [w]x per dof
         w = np.stack([omega_hat[2, 1], omega_hat[0, 2], omega_hat[1, 0]])
         np.testing.assert_allclose(J[:3], dp, atol=1e-12)
