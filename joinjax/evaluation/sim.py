@@ -31,12 +31,12 @@ from collections.abc import Iterable
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation  # MuJoCo quaternions are (w, x, y, z): scalar_first=True
 
 from joinjax.grasp import GRIPPER_GEOMS, GripperModel
 from joinjax.robots import stretch3
 
 # ANCHOR_HAND_GEOMS: the anchor's hand, the geoms that touch the object the anchor holds
+from joinjax.scene._se3 import R_to_quat, quat_to_R
 from joinjax.scene.labels import ANCHOR_HAND_GEOMS, ANCHOR_PREFIX, COMPLEMENT_PREFIX
 
 __all__ = ["KinematicSim", "Contact", "GRASP_SITE", "GRIPPER_GEOMS", "ANCHOR_HAND_GEOMS"]
@@ -95,13 +95,13 @@ class KinematicSim:
     def _opened_fingers(self, robot_model, open_width: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         gm = GripperModel.from_model(robot_model, open_width)
         m = self.model
-        R_body_site = Rotation.from_quat(m.site_quat[self.site], scalar_first=True).as_matrix()
+        R_body_site = quat_to_R(m.site_quat[self.site])
         p_body_site = m.site_pos[self.site].copy()
         out = {}
         for k, g in enumerate(self.gripper_geoms[1:], start=1):
             if int(m.geom_bodyid[g]) != int(m.site_bodyid[self.site]):
                 raise ValueError(f"{self.names[g]} is not on the body of {GRASP_SITE}")
-            out[g] = (p_body_site + R_body_site @ gm.center[k], Rotation.from_matrix(R_body_site @ gm.rot[k]).as_quat(canonical=True, scalar_first=True))
+            out[g] = (p_body_site + R_body_site @ gm.center[k], R_to_quat(R_body_site @ gm.rot[k]))
         return out
 
     def reset(self) -> None:
@@ -149,7 +149,7 @@ class KinematicSim:
                 T_wb[:3, 3] = d.xpos[b]
                 T_bg = np.linalg.inv(T_wb) @ T_wg @ T_gg
                 m.geom_pos[g] = T_bg[:3, 3]
-                m.geom_quat[g] = Rotation.from_matrix(T_bg[:3, :3]).as_quat(canonical=True, scalar_first=True)
+                m.geom_quat[g] = R_to_quat(T_bg[:3, :3])
             mujoco.mj_kinematics(m, d)
 
     def T_world_grasp(self) -> np.ndarray:

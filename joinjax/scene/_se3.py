@@ -1,9 +1,10 @@
 """Small numpy SE(3) helpers of the scene builder (host side only, float64): 4x4 transforms from
-scene fields. Rotations are `scipy.spatial.transform.Rotation`'s; MuJoCo quaternions are (w, x, y, z),
+scene fields. Rotations are `scipy.spatial.transform.Rotation`'s (matrix <-> quaternion MuJoCo's C functions, on the hot path); MuJoCo quaternions are (w, x, y, z),
 scipy's (x, y, z, w) unless ``scalar_first=True``."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -38,8 +39,19 @@ def se2_T(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
 
 
 def R_to_quat(R: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) quaternion of a rotation matrix (MuJoCo order), w >= 0."""
-    return Rotation.from_matrix(np.asarray(R, dtype=np.float64)).as_quat(canonical=True, scalar_first=True)
+    """(w, x, y, z) quaternion of a rotation matrix (MuJoCo order), by MuJoCo's own
+    ``mju_mat2Quat`` (C: the scene builder and the simulator call this thousands of times a
+    trial, where scipy's ``Rotation.from_matrix`` costs ~0.5 ms each with its checks)."""
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
+    return q
+
+
+def quat_to_R(q) -> np.ndarray:
+    """The rotation matrix of a (w, x, y, z) quaternion, by MuJoCo's ``mju_quat2Mat``."""
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.ascontiguousarray(q, dtype=np.float64))
+    return R.reshape(3, 3)
 
 
 def axis_angle_R(axis, angle: float) -> np.ndarray:
