@@ -30,8 +30,8 @@ import jax.numpy as jnp
 import jax_dataclasses as jdc
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 from jaxtyping import Array, Float
+from scipy.spatial.transform import Rotation
 
 from joinjax.errors import UnsupportedModelError
 
