@@ -39,12 +39,12 @@ def se2_T(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
 
 
 def R_to_quat(R: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) quaternion of a rotation matrix (MuJoCo order), by MuJoCo's own
+    """(w, x, y, z) quaternion of a rotation matrix (MuJoCo order, w >= 0), by MuJoCo's own
     ``mju_mat2Quat`` (C: the scene builder and the simulator call this thousands of times a
     trial, where scipy's ``Rotation.from_matrix`` costs ~0.5 ms each with its checks)."""
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
-    return q
+    return -q if q[0] < 0.0 else q  # canonical sign, w >= 0 (q and -q: the same matrix, bit for bit)
 
 
 def quat_to_R(q) -> np.ndarray:
