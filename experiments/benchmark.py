@@ -245,7 +245,8 @@ def chunked_phase2(stretch, cfg, chunk: int):
         score = jnp.where(feasible, ev.score, -jnp.inf)
         return base_pose.BasePoseResult(
             candidates=grid, score=score, s_d=ev.s_d, s_oee=ev.s_oee, s_obase=ev.s_obase, removed_by=ev.removed_by,
-            q_reach=ev.q_view, reach_err=ev.reach_err, best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
+            q_reach=ev.q_view, reach_err=ev.reach_err, d_footprint=ev.d_footprint, d_arm=ev.d_arm,
+            best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
         )  # fmt: skip
 
     return jax.jit(solve)

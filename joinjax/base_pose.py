@@ -153,6 +153,8 @@ class BasePoseResult:
     removed_by: jax.Array  # [n] int index into FILTERS (0 = feasible)
     q_reach: jax.Array  # [n, nq] reach configuration (head aimed at p*)
     reach_err: jax.Array  # [n] m
+    d_footprint: jax.Array  # [n] m, signed clearance of the footprint spheres at the seed (filter 1)
+    d_arm: jax.Array  # [n] m, signed clearance of the arm spheres at the reach configuration (filter 3)
     best: jax.Array  # [] index of the best candidate
     feasible_count: jax.Array  # []
 
@@ -339,7 +341,8 @@ def solve_base_pose(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePosePro
     score = jnp.where(feasible, ev.score, -jnp.inf)
     result = BasePoseResult(
         candidates=candidates, score=score, s_d=ev.s_d, s_oee=ev.s_oee, s_obase=ev.s_obase, removed_by=ev.removed_by,
-        q_reach=ev.q_view, reach_err=ev.reach_err, best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
+        q_reach=ev.q_view, reach_err=ev.reach_err, d_footprint=ev.d_footprint, d_arm=ev.d_arm,
+        best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
     )  # fmt: skip
     if cfg.refine:
         result = refine(stretch, cfg, problem, result)
@@ -390,8 +393,8 @@ def refine(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, res
         candidates=cat(result.candidates, pose), score=cat(result.score, jnp.where(ok[j], ev.score[j], -jnp.inf)),
         s_d=cat(result.s_d, ev.s_d[j]), s_oee=cat(result.s_oee, ev.s_oee[j]), s_obase=cat(result.s_obase, ev.s_obase[j]),
         removed_by=cat(result.removed_by, ev.removed_by[j]), q_reach=cat(result.q_reach, ev.q_view[j]),
-        reach_err=cat(result.reach_err, ev.reach_err[j]),
-        best=jnp.where(better, result.candidates.shape[0], result.best), feasible_count=result.feasible_count + ok[j],
+        reach_err=cat(result.reach_err, ev.reach_err[j]), d_footprint=cat(result.d_footprint, ev.d_footprint[j]),
+        d_arm=cat(result.d_arm, ev.d_arm[j]), best=jnp.where(better, result.candidates.shape[0], result.best), feasible_count=result.feasible_count + ok[j],
     )  # fmt: skip
 
 

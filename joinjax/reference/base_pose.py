@@ -3,17 +3,18 @@ benchmark peer of `joinjax.base_pose`.
 
 The same grid, seeds, filters, iteration counts, tolerances and scores as the JAX kernel
 (`joinjax.base_pose._evaluate_candidate`), written the way the paper's implementation was: a
-Python loop over candidates, Pinocchio for every kinematic query. Per candidate (x, y, theta):
+Python loop over candidates, Pinocchio for every kinematic query, the MJCF's collision boxes
+(exact, `joinjax.reference.collision`) for the collision filters. Per candidate (x, y, theta):
 
 0. seed: q0 = q_nominal with the base at the pose; with ``analytic_seed`` the closed-form reach
    (lift, arm, wrist yaw) and look-at (pan, tilt) of `joinjax.robots.stretch3`, re-derived here
    from Pinocchio FK (``ReachGeometry`` fitted the same way);
-1. footprint: base / mast / head spheres at q0 against the body obstacles (``problem.obstacles``,
-   `joinjax.base_pose.BODY_GROUPS`), d > margin;
+1. footprint: the base / mast / head boxes of the MJCF at q0 against the body obstacles
+   (``problem.obstacles``, `joinjax.base_pose.BODY_GROUPS`), exact signed distance d > margin;
 2. reach: ``ik_iterations`` damped least-squares steps on link_grasp_center's position over
    lift, arm, wrist yaw (lambda = 1e-2 ||e||^2 + cfg.ik_damping_floor, unit step, clipped to limits),
    converged when ||e|| <= reach_tol;
-3. arm: lift / arm / wrist spheres at the reach configuration against the body obstacles;
+3. arm: the lift / arm / wrist-yaw boxes at the reach configuration against the body obstacles;
 4. visibility: ``head_iterations`` Gauss-Newton steps aiming the camera's +z at p*
    (e = z x u, plus x_cam when looking away; damping 1e-4), p* inside the image margins
    (``problem.camera``) and the depth range, line of sight clear of ``problem.world`` but the
@@ -27,6 +28,9 @@ scores S_d, S_o,ee (wrist point at the reach configuration), S_o,base and S = w 
 S_obase) for every candidate; ``removed_by`` the first failing filter. The optax refinement
 (``refine``) is not mirrored: the reference ranks the grid.
 
+The planner checks spheres that cover these boxes, so its d_footprint / d_arm are up to a few
+cm below the exact ones returned here (never above): see tests/reference/test_reference_agreement.py.
+
 Also returned per candidate: ``threshold_gap``, how close the deciding quantities came to
 their thresholds (metres, or pixels for the image bounds; 0 when the line-of-sight test flips
 within +-``eps`` of margin), so a test can tell a genuine disagreement from a knife edge.
@@ -36,17 +40,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
-from joinjax.base_pose import (ARM_GEOMS, CAMERA_FRAME, FILTERS, FOOTPRINT_GEOMS, GRASP_FRAME, HEAD_JOINTS,
-                               REACH_JOINTS, WRIST_FRAME, BasePoseConfig)  # fmt: skip
-from joinjax.collision import RobotSpheres
+from joinjax.base_pose import CAMERA_FRAME, GRASP_FRAME, HEAD_JOINTS, REACH_JOINTS, WRIST_FRAME, BasePoseConfig
 from joinjax.reference import scores
-from joinjax.reference.collision import NumpyWorld, segment_world_hit, spheres_world_distance
+from joinjax.reference.collision import CoalWorld, MjRobot, NumpyWorld, segment_world_hit
 from joinjax.reference.kinematics import PinocchioStretch, load_stretch
 from joinjax.robots import assets_dir, stretch3
 
+#: codes of ``removed_by`` (0 = feasible), in the order the filters run: the planner's
+#: `joinjax.base_pose.FILTERS`, written out (the results are compared code by code; the
+#: agreement test checks the names match)
+FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility", "drive")
 
 _I3 = np.eye(3)
 
@@ -142,31 +147,16 @@ class ReachSeed:
 
 
 # ----------------------------------------------------------------------------- the robot
-class _Spheres:
-    """Collision spheres of some geoms: body frames in Pinocchio, centres in body coordinates."""
-
-    def __init__(self, pin_robot: PinocchioStretch, mj_model, geoms):
-        s = RobotSpheres.from_model(mj_model, geoms)  # the MJCF's collision geometry (numpy)
-        bodies = sorted(set(s.body.tolist()))
-        self.fids = pin_robot.body_frame_ids([mj_model.body(b).name for b in bodies])
-        self.slot = np.array([bodies.index(b) for b in s.body])
-        self.centre = s.centre_body
-        self.radius = s.radius
-
-    def world(self, pin_robot: PinocchioStretch, q) -> np.ndarray:
-        p, R = pin_robot.frame_poses(q, self.fids)
-        return p[self.slot] + np.einsum("kij,kj->ki", R[self.slot], self.centre)
-
-
 class ReferenceStretch:
-    """Everything static the per-candidate loop needs (Pinocchio model, spheres, seeds)."""
+    """Everything static the per-candidate loop needs: the Pinocchio model (kinematics), the
+    MJCF's collision geoms in MuJoCo (footprint and arm, `joinjax.reference.collision`), seeds."""
 
     def __init__(self, mjcf_path=None):
         path = str(mjcf_path or assets_dir() / "robots" / "stretch3.xml")
         self.pin = load_stretch(path) if mjcf_path is None else PinocchioStretch(path)
-        mj_model = mujoco.MjModel.from_xml_path(path)
-        self.footprint = _Spheres(self.pin, mj_model, FOOTPRINT_GEOMS)
-        self.arm = _Spheres(self.pin, mj_model, ARM_GEOMS)
+        self.mj = MjRobot(path, stretch3.JOINTS)
+        self.footprint = self.mj.geoms(self.mj.footprint_geoms)
+        self.arm = self.mj.geoms(self.mj.arm_geoms)
         self.reach_active = np.array([stretch3.JOINTS.index(j) for j in REACH_JOINTS])
         self.head_active = np.array([stretch3.JOINTS.index(j) for j in HEAD_JOINTS])
         self.seed = ReachSeed.fit(self.pin)
@@ -230,7 +220,7 @@ class ReferenceBasePose:
         f = lambda a: np.asarray(a, np.float64)  # noqa: E731
         p_target, p_anchor_ee, T_anchor = f(problem.p_world_target), f(problem.p_world_anchor_ee), f(problem.T_world_anchor)
         weights, q_nominal = f(problem.weights), f(problem.q_nominal)
-        obstacles = NumpyWorld.from_world(problem.obstacles)
+        obstacles = CoalWorld(NumpyWorld.from_world(problem.obstacles))
         worlds = (obstacles, NumpyWorld.from_world(problem.world).without_groups("target"))
         camera = tuple(float(c) for c in np.asarray(problem.camera))
         self._free = (np.asarray(problem.free_space.drivable, bool), f(problem.free_space.origin),
@@ -266,7 +256,7 @@ class ReferenceBasePose:
             q0[ha] = np.clip(rb.seed.look_at(p_base_target), rb.lower[ha], rb.upper[ha])
 
         # 1. footprint
-        d_foot = spheres_world_distance(rb.footprint.world(pr, q0), rb.footprint.radius, obstacles)
+        d_foot = rb.footprint.distance(q0, obstacles)
         gaps.append(abs(d_foot - cfg.margin))
         removed = 0 if d_foot > cfg.margin else 1
         if removed and self.short_circuit:
@@ -294,7 +284,7 @@ class ReferenceBasePose:
             return (nan, nan, nan, nan, removed, q_reach, reach_err, d_foot, nan, min(gaps))
 
         # 3. arm at the reach configuration, objects left out
-        d_arm = spheres_world_distance(rb.arm.world(pr, q_reach), rb.arm.radius, obstacles)
+        d_arm = rb.arm.distance(q_reach, obstacles)
         if not removed:
             gaps.append(abs(d_arm - cfg.margin))
             removed = 0 if d_arm > cfg.margin else 3

@@ -1,29 +1,49 @@
-"""Numpy versions of `joinjax.collision`'s queries, vectorised over the primitives of ONE query.
+"""The reference's own collision geometry: the MJCF's boxes as written, posed by MuJoCo, measured by coal.
 
-The same formulas (and the same 1e-12 guards) as the JAX kernels:
+The planner approximates each robot collision box by a cover of spheres (`joinjax.collision`);
+the reference does not: it takes the robot's collision geoms of the MJCF as they are (boxes;
+capsules and spheres would be taken as they are too), places them with MuJoCo's forward
+kinematics (``mj_kinematics`` on the same MJCF, neither Pinocchio nor the planner's chain),
+and measures the exact signed distance of each robot geom to each world primitive with coal
+(GJK / EPA, tolerances 1e-10):
 
-    sphere / box:      d = ||max(|c_b| - h, 0) + 1e-12|| + min(max_i(|c_b|_i - h_i), 0) - r,  c_b = R^T (c - center)
-    sphere / capsule:  d = ||c - closest(c, [a, b]) + 1e-12|| - r - r_cap
-    segment / box:     slab test on the box grown by ``margin``
-    segment / capsule: Ericson's segment-segment distance < r_cap + margin
+    d(robot, world) = min over robot geoms g, primitives w of  sd(g, w)
+    sd > 0: the Euclidean gap;  sd < 0: minus the penetration depth;  +1e3 with no primitive
 
-A world is a `NumpyWorld`: only the valid primitives of a `joinjax.collision.CollisionWorld`
-(the JAX side masks its padding to +1e3, which never wins a minimum over a real primitive).
+Pairs are visited in increasing bounding-sphere lower bound ||c_g - c_w|| - r_g - r_w and the
+search stops once that bound reaches the best distance so far, so the minimum is exact.
+MuJoCo's own ``mj_geomDistance`` is not used: in MuJoCo 4.0.1 it reports some box / capsule
+pairs whose axis passes through the box as apart (13 of 3000 random pairs;
+tests/reference/test_reference_geometry.py checks coal on the same pairs against a dense
+sampling of the capsule's axis).
+
+Which geoms a filter checks is read off the MJCF's tree (`filter_geoms`), not the planner's
+name lists. The world is an input: `NumpyWorld` holds the valid primitives of a
+`joinjax.collision.CollisionWorld` (the scene, as the planner receives it). The line-of-sight
+test (`segment_world_hit`: the slab test for boxes, Ericson's segment-segment distance for
+capsules) is the reference's numpy version of the same test on the same world.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import coal
+import mujoco
 import numpy as np
 
-from joinjax.collision import GROUP
+from joinjax.collision import GROUP  # the scene's group labels: part of the input's encoding
 
 _FAR = 1e3
+#: the MJCF's collision geoms (class stretch3_collision; every robot MJCF of assets/robots)
+COLLISION_GROUP = 3
 
 
+# ----------------------------------------------------------------------------- the world
 @dataclass(frozen=True)
 class NumpyWorld:
+    """The valid primitives of a `CollisionWorld` (world frame, float64)."""
+
     box_center: np.ndarray  # [nb, 3]
     box_rot: np.ndarray  # [nb, 3, 3]
     box_half: np.ndarray  # [nb, 3]
@@ -50,25 +70,155 @@ class NumpyWorld:
                           self.cap_a[kc], self.cap_b[kc], self.cap_radius[kc], self.cap_group[kc])  # fmt: skip
 
 
-def spheres_world_distance(c, r, world: NumpyWorld) -> float:
-    """min over spheres (c[s, 3], r[s]) and primitives of the signed distance; +1e3 if none."""
-    best = _FAR
-    if len(world.box_half):
-        rel = c[:, None, :] - world.box_center[None]  # [s, b, 3]
-        c_box = np.einsum("bji,sbj->sbi", world.box_rot, rel)  # R^T (c - center)
-        q = np.abs(c_box) - world.box_half[None]
-        outside = np.sqrt(np.sum((np.maximum(q, 0.0) + 1e-12) ** 2, axis=-1))
-        inside = np.minimum(np.max(q, axis=-1), 0.0)
-        best = min(best, float(np.min(outside + inside - r[:, None])))
-    if len(world.cap_radius):
-        a, ab = world.cap_a[None], (world.cap_b - world.cap_a)[None]  # [1, k, 3]
-        t = np.sum((c[:, None, :] - a) * ab, axis=-1) / np.maximum(np.sum(ab * ab, axis=-1), 1e-12)
-        closest = a + np.clip(t, 0.0, 1.0)[..., None] * ab
-        d = np.sqrt(np.sum((c[:, None, :] - closest + 1e-12) ** 2, axis=-1)) - r[:, None] - world.cap_radius[None]
-        best = min(best, float(np.min(d)))
-    return best
+class CoalWorld:
+    """A `NumpyWorld` as coal shapes: boxes as boxes, capsules as capsules (spheres when a == b)."""
+
+    def __init__(self, world: NumpyWorld):
+        self.shapes, self.transforms, centres, rbound = [], [], [], []
+        for c, R, h in zip(world.box_center, world.box_rot, world.box_half):
+            self.shapes.append(coal.Box(*(2.0 * h)))
+            self.transforms.append(coal.Transform3s(R.copy(), c.copy()))
+            centres.append(c)
+            rbound.append(np.linalg.norm(h))
+        for a, b, r in zip(world.cap_a, world.cap_b, world.cap_radius):
+            axis = b - a
+            length = float(np.linalg.norm(axis))
+            centre = 0.5 * (a + b)
+            if length < 1e-12:
+                self.shapes.append(coal.Sphere(float(r)))
+                R = np.eye(3)
+            else:
+                self.shapes.append(coal.Capsule(float(r), length))  # along its frame's z, centred
+                R = _frame_with_z(axis / length)
+            self.transforms.append(coal.Transform3s(R, centre.copy()))
+            centres.append(centre)
+            rbound.append(r + 0.5 * length)
+        self.centres = np.array(centres, np.float64).reshape(-1, 3)
+        self.rbound = np.array(rbound, np.float64)
+
+    def __len__(self) -> int:
+        return len(self.shapes)
 
 
+def _frame_with_z(z) -> np.ndarray:
+    """A rotation whose third column is the unit vector ``z``."""
+    t = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(t, z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def _request() -> coal.DistanceRequest:
+    req = coal.DistanceRequest()
+    req.enable_signed_distance = True
+    req.gjk_tolerance = 1e-10
+    req.epa_tolerance = 1e-10
+    return req
+
+
+# ----------------------------------------------------------------------------- the robot
+def filter_geoms(mj_model: mujoco.MjModel, arm_root: str = "link_lift", arm_end: str = "link_wrist_pitch"):
+    """(footprint, arm) collision geom names of the MJCF's tree, by the filters' definitions:
+
+    footprint: every collision geom that does not move with the lift (base, mast, head);
+    arm:       every collision geom on the lift's subtree but not on ``arm_end``'s (the wrist
+               pitch, roll and gripper, which Phase 3 checks against the point cloud).
+    """
+
+    def under(body: int, root: int) -> bool:
+        while body > 0:
+            if body == root:
+                return True
+            body = int(mj_model.body_parentid[body])
+        return False
+
+    root, end = mj_model.body(arm_root).id, mj_model.body(arm_end).id
+    foot, arm = [], []
+    for g in range(mj_model.ngeom):
+        if int(mj_model.geom_group[g]) != COLLISION_GROUP:
+            continue
+        body = int(mj_model.geom_bodyid[g])
+        if not under(body, root):
+            foot.append(mj_model.geom(g).name)
+        elif not under(body, end):
+            arm.append(mj_model.geom(g).name)
+    return tuple(foot), tuple(arm)
+
+
+class MjRobot:
+    """The robot MJCF in MuJoCo: its collision geoms at a configuration (qpos order = the
+    Pinocchio configuration of `joinjax.reference.kinematics`, checked by joint name)."""
+
+    def __init__(self, mjcf_path: str, joint_names):
+        self.model = mujoco.MjModel.from_xml_path(str(mjcf_path))
+        self.data = mujoco.MjData(self.model)
+        names = [self.model.joint(j).name for j in range(self.model.njnt)]
+        if names != list(joint_names) or self.model.nq != len(joint_names):
+            raise ValueError(f"MuJoCo joints {names} of {mjcf_path} are not the reference's {list(joint_names)}")
+        self.footprint_geoms, self.arm_geoms = filter_geoms(self.model)
+
+    def geoms(self, names) -> "RobotGeoms":
+        return RobotGeoms(self, names)
+
+    def place(self, q) -> None:
+        self.data.qpos[:] = q
+        mujoco.mj_kinematics(self.model, self.data)
+
+
+class RobotGeoms:
+    """Some collision geoms of an `MjRobot` as coal shapes; `distance` to a `CoalWorld` at q."""
+
+    def __init__(self, robot: MjRobot, names):
+        m = robot.model
+        self.robot, self.names = robot, tuple(names)
+        self.ids = np.array([m.geom(n).id for n in self.names], int)
+        self.shapes = [_coal_shape(m, g) for g in self.ids]
+        self.rbound = np.array([_rbound(m, g) for g in self.ids])
+        self._req = _request()
+
+    def distance(self, q, world: CoalWorld) -> float:
+        """Exact min signed distance of these geoms at ``q`` to ``world`` (+1e3 if it is empty)."""
+        if not len(world):
+            return _FAR
+        self.robot.place(q)
+        d = self.robot.data
+        xpos, xmat = d.geom_xpos[self.ids], d.geom_xmat[self.ids]
+        gap = np.linalg.norm(xpos[:, None, :] - world.centres[None], axis=-1)
+        lb = gap - self.rbound[:, None] - world.rbound[None]
+        best, nw, placed = _FAR, len(world), {}
+        for k in np.argsort(lb, axis=None):
+            if lb.flat[k] >= best:
+                break
+            s, w = divmod(int(k), nw)
+            if s not in placed:
+                placed[s] = coal.Transform3s(xmat[s].reshape(3, 3).copy(), xpos[s].copy())
+            res = coal.DistanceResult()
+            best = min(best, float(coal.distance(self.shapes[s], placed[s], world.shapes[w], world.transforms[w],
+                                                 self._req, res)))  # fmt: skip
+        return best
+
+
+def _coal_shape(m: mujoco.MjModel, g: int):
+    kind, size = int(m.geom_type[g]), m.geom_size[g]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return coal.Box(*(2.0 * size))
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return coal.Capsule(float(size[0]), 2.0 * float(size[1]))
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return coal.Sphere(float(size[0]))
+    raise ValueError(f"geom {m.geom(g).name!r}: the reference measures boxes, capsules and spheres")
+
+
+def _rbound(m: mujoco.MjModel, g: int) -> float:
+    kind, size = int(m.geom_type[g]), m.geom_size[g]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return float(np.linalg.norm(size))
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return float(size[0] + size[1])
+    return float(size[0])
+
+
+# ----------------------------------------------------------------------------- line of sight
 def segment_boxes_hit(p0, p1, center, R, half, margin=0.0) -> np.ndarray:
     """[nb] bool: the segment [p0, p1] passes through each box grown by ``margin`` (slab test)."""
     a = np.einsum("bji,bj->bi", R, p0[None] - center)

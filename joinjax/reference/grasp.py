@@ -7,14 +7,15 @@ roll phi_j = j roll_range / M, R = [x, y0, z0] Rx(phi) with x = a, z0 = up proje
 
 1. gripper collision: points of the cloud inside the palm box, or inside a finger box but not
    between the fingers (boxes grown by ``collision_margin``), counted; more than
-   ``max_colliding_points`` removes the candidate;
+   ``max_colliding_points`` removes the candidate (`joinjax.reference.gripper`: the MJCF's
+   boxes opened about the URDF's finger joints, not the planner's `GripperModel`);
 2. IK: ``n_seeds`` seeds (the analytic wrist solution, then wrist-yaw offsets 0, +pi/4, -pi/4,
    ...), each ``ik_iterations`` steps of 6-D damped least squares on link_grasp_center over the
    virtual base joints and the arm (e = [p* - p; w_rot log(R* R^T)], lambda = ik_damping
    ||e||^2 + 1e-9, clipped to the base-frame bounds); the seed with the smallest
    pos_err + w_rot rot_err (converged first) is kept; converged at pos_tol / rot_tol;
-3. base collision: the footprint spheres (Pinocchio frames) at q*, composed with the Phase-2
-   pose, against ``problem.obstacles`` (numpy distances of `joinjax.reference.collision`);
+3. base collision: the footprint boxes of the MJCF at q*, composed with the Phase-2 pose,
+   against ``problem.obstacles`` (exact distances, MuJoCo + coal: `joinjax.reference.collision`);
    the task-motion rollout (filter 4 of `joinjax.grasp`) is not mirrored (off in the tests);
 
 ranked at q* by w_task = (beta_v ||J_p^T d_v|| + beta_w ||J_r^T d_w||) tanh(Delta_limit / t)
@@ -22,8 +23,8 @@ ranked at q* by w_task = (beta_v ||J_p^T d_v|| + beta_w ||J_r^T d_w||) tanh(Delt
 joints' runway limits their free travel (``base_runway``: the footprint clearance sampled along
 each within ``virtual_limits``); best = the
 feasible candidate of largest w_task, ties within ``TIE_TOL`` to the wrist roll nearest
-mid-range. Kinematics: Pinocchio on the same MJCF; the gripper boxes are those of
-`joinjax.grasp.GripperModel` (static geometry read off the MJCF, shared with the JAX side).
+mid-range. Kinematics: Pinocchio on the same MJCF. The runway is the reference's own (exact
+footprint, so never shorter than the planner's); ``runway=`` ranks with a given one instead.
 ``threshold_gap``: the smallest distance of any valid point to a face of the (grown) gripper
 boxes or the grasp region, and of the chosen seed's errors to the IK tolerances, so a test can
 tell a genuine verdict disagreement from a knife edge.
@@ -33,16 +34,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from joinjax.grasp import ARM_JOINTS, BASE_JOINTS, FILTERS, FOOTPRINT_GEOMS, GRASP_FRAME, TIE_TOL, GraspConfig, GripperModel
+from joinjax.grasp import ARM_JOINTS, BASE_JOINTS, GRASP_FRAME, TIE_TOL, GraspConfig
 from joinjax.reference import scores
-from joinjax.reference.base_pose import _cross, _Spheres
-from joinjax.reference.collision import NumpyWorld, spheres_world_distance
+from joinjax.reference.base_pose import _cross
+from joinjax.reference.collision import CoalWorld, MjRobot, NumpyWorld
+from joinjax.reference.gripper import ReferenceGripper
 from joinjax.reference.kinematics import PinocchioStretch, load_stretch
 from joinjax.robots import assets_dir, stretch3
+
+#: codes of ``removed_by``: the planner's `joinjax.grasp.FILTERS`, written out (compared code by
+#: code; the agreement test checks the names match)
+FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "rollout")
 
 GOLDEN_ANGLE = np.pi * (3.0 - np.sqrt(5.0))
 PARALLEL_TOL = 1.0 - 1e-6
@@ -81,14 +86,15 @@ def _unit_or_zero(d) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- static model
 class ReferenceGraspModel:
-    """Pinocchio model, gripper boxes, IK columns and bounds of Phase 3 under ``cfg``."""
+    """Pinocchio model, gripper (`ReferenceGripper`), footprint geoms (MuJoCo + coal), IK columns
+    and bounds of Phase 3 under ``cfg``."""
 
-    def __init__(self, cfg: GraspConfig, mjcf_path=None):
+    def __init__(self, cfg: GraspConfig, mjcf_path=None, urdf_path=None):
         path = str(mjcf_path or assets_dir() / "robots" / "stretch3.xml")
         self.pin: PinocchioStretch = load_stretch(path) if mjcf_path is None else PinocchioStretch(path)
-        mj_model = mujoco.MjModel.from_xml_path(path)
-        self.gripper = GripperModel.from_model(mj_model, cfg.open_width)
-        self.footprint = _Spheres(self.pin, mj_model, FOOTPRINT_GEOMS)
+        self.gripper = ReferenceGripper.build(path, cfg.open_width, urdf_path)
+        self.mj = MjRobot(path, stretch3.JOINTS)
+        self.footprint = self.mj.geoms(self.mj.footprint_geoms)
         idx = {name: stretch3.JOINTS.index(name) for name in BASE_JOINTS + ARM_JOINTS}
         virtual = [idx[j] for j in cfg.virtual_joints]
         self.active = np.array(virtual + [idx[j] for j in ARM_JOINTS], int)
@@ -106,34 +112,11 @@ class ReferenceGraspModel:
         self.fid = self.pin.frame_id(GRASP_FRAME)
         k = np.arange(1, cfg.n_seeds)
         self.yaw_offsets = np.concatenate([[0.0], np.where(k % 2 == 1, 1.0, -1.0) * ((k + 1) // 2) * (np.pi / 4)])
-        g = self.gripper
-        # the affine map of `joinjax.grasp.gripper_collision`: grasp coordinates, the three boxes'
-        # coordinates and the two inner-face normals of a point, as one [3, 14] product
-        self._box_rot, self._box_c, self._normal = g.rot, g.center, g.inner_normal
 
     def collision(self, cfg: GraspConfig, R, p, points, valid, diagnostics: bool = True) -> tuple[int, float]:
         """(colliding points, smallest gap of a valid point to a decision boundary; inf without
-        ``diagnostics``)."""
-        g = self.gripper
-        M = np.concatenate([R, *(R @ self._box_rot[b] for b in range(3)), R @ self._normal.T], axis=1)
-        const = np.concatenate([np.zeros(3), *(self._box_c[b] @ self._box_rot[b] for b in range(3)), np.zeros(2)])
-        Y = points @ M - (p @ M + const)
-        p_g = Y[:, 0:3]
-        h = g.half + cfg.collision_margin
-        box = [np.abs(Y[:, 3 + 3 * b : 6 + 3 * b]) for b in range(3)]
-        inside = [np.all(box[b] <= h[b], axis=-1) for b in range(3)]
-        between = (np.all(Y[:, 12:14] > g.inner_offset, axis=-1) & (p_g[:, 0] >= g.region_x[0])
-                   & (p_g[:, 0] <= g.region_x[1]) & (np.abs(p_g[:, 2]) <= g.region_half_z))  # fmt: skip
-        colliding = valid & (inside[0] | ((inside[1] | inside[2]) & ~between))
-        Yv = Y[valid] if diagnostics else Y[:0]
-        if len(Yv):
-            gaps = [np.abs(np.abs(Yv[:, 3 + 3 * b : 6 + 3 * b]) - h[b]).min() for b in range(3)]
-            gaps += [np.abs(Yv[:, 12:14] - g.inner_offset).min(), np.abs(Yv[:, 0] - g.region_x[0]).min(),
-                     np.abs(Yv[:, 0] - g.region_x[1]).min(), np.abs(np.abs(Yv[:, 2]) - g.region_half_z).min()]  # fmt: skip
-            gap = float(min(gaps))
-        else:
-            gap = np.inf
-        return int(np.sum(colliding)), gap
+        ``diagnostics``): `ReferenceGripper.collisions` grown by ``cfg.collision_margin``."""
+        return self.gripper.collisions(R, p, points, valid, cfg.collision_margin, diagnostics)
 
 
 # ----------------------------------------------------------------------------- result
@@ -159,6 +142,9 @@ class ReferenceGraspResult:
     score: np.ndarray
     removed_by: np.ndarray
     threshold_gap: np.ndarray
+    base_clearance: np.ndarray  # [K] m, exact footprint clearance at q* (every candidate)
+    runway: tuple  # (lower, upper) of the virtual joints' travel the ranking used
+    runway_clearance: np.ndarray  # [n_virtual] m, least exact footprint clearance over the runway's samples
     best: int
     feasible_count: int
 
@@ -193,7 +179,10 @@ class ReferenceGrasp:
         phi = np.tile(np.arange(cfg.n_rolls, dtype=np.float64) * (cfg.roll_range / cfg.n_rolls), cfg.n_directions)
         return np.array([rotation_from_approach_roll(a_k, phi_k) for a_k, phi_k in zip(a, phi)]), a, phi
 
-    def __call__(self, problem, indices=None) -> ReferenceGraspResult:
+    def __call__(self, problem, indices=None, runway=None) -> ReferenceGraspResult:
+        """``runway``: (lower, upper) of the virtual joints' travel to rank with instead of the
+        reference's own (the agreement test ranks with the planner's runway once it has checked
+        it against this one; the exact footprint gives a longer runway than the spheres)."""
         cfg, model = self.cfg, self.model
         f = lambda x: np.asarray(x, np.float64)  # noqa: E731
         p_target = f(problem.p_base_target)
@@ -202,9 +191,13 @@ class ReferenceGrasp:
         points, valid = f(problem.points), np.asarray(problem.valid, bool)
         q_base = f(problem.q_nominal).copy()
         q_base[model.base_idx] = 0.0
-        self._obstacles, self._base_pose = NumpyWorld.from_world(problem.obstacles), base_pose
+        self._obstacles, self._base_pose = CoalWorld(NumpyWorld.from_world(problem.obstacles)), base_pose
         self._runway = (model.runway_lower.copy(), model.runway_upper.copy())
-        if cfg.base_runway:  # the virtual joints' free travel (grasp.base_travel_limits)
+        nv = len(cfg.virtual_joints)
+        self._runway_clearance = np.full(nv, np.inf)
+        if runway is not None:
+            self._runway[0][:nv], self._runway[1][:nv] = (f(r).reshape(nv) for r in runway)
+        elif cfg.base_runway:  # the virtual joints' free travel (grasp.base_travel_limits)
             for j, (lo, hi) in enumerate(cfg.virtual_limits):
                 n = max(2, int(np.ceil((hi - lo) / cfg.base_runway_step)) + 1)
                 v = np.linspace(lo, hi, n)
@@ -213,13 +206,15 @@ class ReferenceGrasp:
                     q = q_base.copy()
                     q[model.active[j]] = x
                     d.append(self.base_clearance(q))
+                self._runway_clearance[j] = min(d)
                 blocked = np.array(d) <= cfg.base_margin
                 self._runway[0][j] = max([lo] + [x for x, b in zip(v, blocked) if b and x < 0])
                 self._runway[1][j] = min([hi] + [x for x, b in zip(v, blocked) if b and x > 0])
         R_all, a_all, phi_all = self.candidates()
         ks = np.arange(len(a_all)) if indices is None else np.asarray(indices)
         rows = [self.evaluate(R_all[k], a_all[k], phi_all[k], p_target, d_v, d_w, betas, points, valid, q_base) for k in ks]
-        n_col, gap_c, conv, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed, gap_ik = (np.array(c) for c in zip(*rows))
+        n_col, gap_c, conv, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed, gap_ik, base_clear = (
+            np.array(c) for c in zip(*rows))
         # the base joints in the world: planar composition with the Phase-2 pose
         c, s = np.cos(base_pose[2]), np.sin(base_pose[2])
         q_w = q_b.copy()
@@ -237,7 +232,9 @@ class ReferenceGrasp:
             R_base_grasp=R_all[ks], approach=a_all[ks], roll=phi_all[ks], n_colliding=n_col,
             collision=n_col > cfg.max_colliding_points, ik_converged=conv, pos_err=pos_err, rot_err=rot_err,
             q_star=q_w, q_star_base=q_b, w_dir_v=w_v, w_dir_w=w_w, w_cmb=w_cmb, sigma=sigma, w_task=w_task,
-            score=score, removed_by=removed.astype(np.int32), threshold_gap=np.minimum(gap_c, gap_ik), best=best,
+            score=score, removed_by=removed.astype(np.int32), threshold_gap=np.minimum(gap_c, gap_ik),
+            base_clearance=base_clear, runway=(self._runway[0][:nv].copy(), self._runway[1][:nv].copy()),
+            runway_clearance=self._runway_clearance.copy(), best=best,
             feasible_count=int(feasible.sum()),
         )  # fmt: skip
 
@@ -249,7 +246,7 @@ class ReferenceGrasp:
         q_w = np.asarray(q_b, np.float64).copy()
         c, s = np.cos(t0), np.sin(t0)
         q_w[bx], q_w[by], q_w[bt] = x0 + c * q_b[bx] - s * q_b[by], y0 + s * q_b[bx] + c * q_b[by], t0 + q_b[bt]
-        return float(spheres_world_distance(m.footprint.world(m.pin, q_w), m.footprint.radius, self._obstacles))
+        return m.footprint.distance(q_w, self._obstacles)
 
     def seeds(self, q_base, a, phi, p_target) -> list[np.ndarray]:
         """The analytic wrist solution (yaw = atan2(a_x, -a_y), pitch = asin(a_z), roll = phi)
@@ -315,7 +312,8 @@ class ReferenceGrasp:
         sigma = scores.runway_penalty(q[m.active], Ja, twist, self._runway[0], self._runway[1], cfg.runway_t,
                                       cfg.runway_damping)  # fmt: skip
         removed = 1 if collision else (0 if converged else 2)
-        if removed == 0 and self.base_clearance(q) <= cfg.base_margin:
+        base_clear = self.base_clearance(q)
+        if removed == 0 and base_clear <= cfg.base_margin:
             removed = 3
         return (n_col, gap_c, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_cmb * sigma, removed,
-                gap_ik if not collision else np.inf)  # fmt: skip
+                gap_ik if not collision else np.inf, base_clear)  # fmt: skip

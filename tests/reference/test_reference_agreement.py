@@ -1,10 +1,27 @@
-"""The JAX planner against its numpy + Pinocchio reference (`joinjax.reference`), float64.
+"""The JAX planner against its numpy + Pinocchio + coal reference (`joinjax.reference`), float64.
 
-Same formulas, filters, seeds and tolerances, independent kinematics (Pinocchio on our MJCF):
-per-candidate scores agree to 1e-5, filter verdicts agree except at knife edges (within 1e-6
-of a threshold, asserted), and both pick the same base pose and grasp. Scenes: the constructed
-tabletop of tests/test_base_pose.py and simulated scenes (`joinjax.scene.build_world`), their
-problems built as `joinjax.planner.JoinPlanner` builds them.
+Same formulas, filters, seeds and tolerances; independent kinematics (Pinocchio on our MJCF)
+and independent geometry (the MJCF's collision boxes as they are, posed by MuJoCo, measured
+exactly by coal; the gripper's boxes from the MJCF opened about the URDF's finger joints):
+per-candidate scores agree to 1e-5, both pick the same base pose and grasp. Scenes: the
+constructed tabletop of tests/test_base_pose.py and simulated scenes
+(`joinjax.scene.build_world`), their problems built as `joinjax.planner.JoinPlanner` builds them.
+
+Collision verdicts. The planner checks spheres that COVER the MJCF's boxes
+(`joinjax.collision.spheres_for_box`), the reference the boxes themselves, so the planner's
+clearances are a conservative bound on the exact ones, with a known slack:
+
+    d_ref - COVER  <=  d_jax  <=  max(d_ref, 0) + DIST_TOL          (every candidate)
+
+(COVER: the spheres protrude at most 6.6 cm beyond their box, col_mast's; ``max(d_ref, 0)``:
+when the exact boxes overlap an obstacle some sphere does too). The right inequality is tight
+(a box corner lies on its corner sphere), so a sphere shrunk or moved by a centimetre breaks
+it (test_agreement_catches_a_shrunk_sphere). Verdicts are then identical except (a) at knife
+edges, within EDGE of a threshold of the reference (a handful), and (b) COVER FLIPS: the
+planner removes a candidate by a collision filter (its spheres within the margin) that the
+exact boxes clear by less than margin + COVER; never the other way round. Flips are counted
+and bounded (at most FLIP_FRACTION of the candidates; ~6 % on these scenes), and both
+planners pick the same pose among the candidates the planner keeps.
 
 Conditioning. At the wrist-yaw singularity (yaw ~ +-pi/2: the yaw column of the reach
 Jacobian turns parallel to the arm's) the reach IK's damping lambda = 1e-2 ||e||^2 + 1e-9 is
@@ -30,7 +47,10 @@ from joinjax.reference import ReferenceBasePose, ReferenceGrasp, ReferenceGraspM
 pytestmark = pytest.mark.x64  # the float64 numpy + Pinocchio reference, scores to 1e-5
 
 TOL = 1e-5  # score agreement
-EDGE = 1e-6  # a verdict may differ only this close to its threshold
+EDGE = 1e-6  # a verdict may differ only this close to its threshold (or by a cover flip)
+COVER = 0.07  # m: the planner's spheres protrude at most this far beyond the MJCF boxes they cover
+DIST_TOL = 1e-5  # m: the cover inequality's rounding (q agrees to 1e-5 where well-conditioned)
+FLIP_FRACTION = 0.10  # at most this fraction of candidates may be cover flips
 NOISE = 1e-13  # Jacobian noise of the conditioning probe
 COARSE = BasePoseConfig(extent=1.0, spacing=0.25, n_headings=8)  # 9 x 9 x 8 = 648 candidates
 TABLETOP = BasePoseConfig(extent=1.0, spacing=0.125, n_headings=8)  # tests/test_base_pose.py's CFG
@@ -88,12 +108,44 @@ def scenes():
 SCENES = ("pour", "stir_pot")
 
 
+# ---------------------------------------------------------------------------- collision verdicts
+def check_cover(d_jax, d_ref, where, what):
+    """The planner's sphere clearance against the exact one: d_ref - COVER <= d_jax <= max(d_ref, 0)
+    + DIST_TOL at the candidates ``where``."""
+    over = np.flatnonzero(where & (d_jax > np.maximum(d_ref, 0.0) + DIST_TOL))
+    assert not len(over), (f"{what}: the planner's spheres clear the obstacles by more than the exact MJCF boxes "
+                           f"(they do not cover the boxes) at {over[:10]}: d_jax {d_jax[over[:10]]}, d_ref {d_ref[over[:10]]}")
+    slack = np.flatnonzero(where & (d_ref >= 0.0) & (d_jax < d_ref - COVER))
+    assert not len(slack), f"{what}: the planner's spheres overstate contact by more than {COVER} m at {slack[:10]}"
+
+
+def cover_flips(removed_jax, removed_ref, code, d_jax, d_ref, margin):
+    """[n] bool: filter ``code`` removed the candidate in the planner only (the reference passes
+    it and every filter before it), its spheres within ``margin`` while the exact boxes clear
+    it by (margin, margin + COVER]."""
+    later = (removed_ref == 0) | (removed_ref > code)
+    return (removed_jax == code) & later & (d_jax <= margin) & (d_ref > margin) & (d_ref <= margin + COVER)
+
+
+def check_verdicts(removed_jax, removed_ref, explained, threshold_gap):
+    """Every verdict difference is a knife edge of the reference or an explained cover flip;
+    returns the flips' count (reported by the callers, bounded here)."""
+    differ = removed_jax != removed_ref
+    edge = differ & ~explained & (threshold_gap <= EDGE)
+    bad = np.flatnonzero(differ & ~explained & ~edge)
+    assert not len(bad), [(int(i), int(removed_jax[i]), int(removed_ref[i]), float(threshold_gap[i])) for i in bad[:10]]
+    assert edge.sum() <= max(2, len(differ) // 500), f"{edge.sum()} knife-edge verdicts"
+    flips = int(np.sum(differ & explained))
+    assert flips <= FLIP_FRACTION * len(differ), f"{flips} of {len(differ)} candidates are cover flips"
+    return flips
+
+
 # ---------------------------------------------------------------------------- Phase 2
 def compare_phase2(jax_result, ref, problem, cfg, ref_robot):
     """Assert the agreement of a JAX `BasePoseResult` and a `ReferenceBasePoseResult`; returns
-    the indices of the ill-conditioned candidates."""
+    (indices of the ill-conditioned candidates, number of cover flips)."""
     j = {k: np.asarray(getattr(jax_result, k)) for k in ("candidates", "s_d", "s_oee", "s_obase", "reach_err",
-                                                         "q_reach", "removed_by", "score")}  # fmt: skip
+                                                         "q_reach", "removed_by", "score", "d_footprint", "d_arm")}  # fmt: skip
     np.testing.assert_allclose(j["candidates"], ref.candidates, atol=1e-12)
     # scores that depend on the pose alone: everywhere
     np.testing.assert_allclose(j["s_d"], ref.s_d, atol=TOL)
@@ -113,21 +165,29 @@ def compare_phase2(jax_result, ref, problem, cfg, ref_robot):
         assert np.all(spread > 1e-7), (off[spread <= 1e-7], dev[off][spread <= 1e-7])  # well-conditioned ones agree
         assert np.all(dev[off] <= 10 * spread + TOL), (off, dev[off], spread)
         assert len(off) <= 0.1 * len(dev), f"{len(off)} of {len(dev)} candidates are ill-conditioned"
-
-    # verdicts: equal, except within EDGE of a threshold (and then only a handful)
-    differ = np.flatnonzero(j["removed_by"] != ref.removed_by)
-    assert np.all(ref.threshold_gap[differ] <= EDGE), [(int(i), j["removed_by"][i], ref.removed_by[i],
-                                                        ref.threshold_gap[i]) for i in differ]  # fmt: skip
-    assert len(differ) <= max(2, len(dev) // 500)
-    both = (j["removed_by"] == 0) & (ref.removed_by == 0)
     well = np.ones(len(dev), bool)
     well[off] = False
+
+    # clearances: the spheres cover the exact boxes (footprint at the seed; arm at q_reach, well-conditioned)
+    check_cover(j["d_footprint"], ref.d_footprint, np.ones(len(dev), bool), "footprint")
+    check_cover(j["d_arm"], ref.d_arm, well, "arm")
+    # verdicts: equal, except knife edges and cover flips
+    rj, rr, m = j["removed_by"], ref.removed_by, cfg.margin
+    flips = cover_flips(rj, rr, 1, j["d_footprint"], ref.d_footprint, m) | cover_flips(rj, rr, 3, j["d_arm"], ref.d_arm, m)
+    n_flips = check_verdicts(rj, rr, flips, ref.threshold_gap)
+    both = (rj == 0) & (rr == 0)
     np.testing.assert_allclose(j["score"][both & well], ref.score[both & well], atol=TOL)
 
-    # the choice
-    assert int(jax_result.best) == ref.best, (int(jax_result.best), ref.best, j["score"][ref.best], ref.score.max())
-    np.testing.assert_allclose(np.asarray(jax_result.best_pose), ref.candidates[ref.best], atol=1e-12)
-    return off
+    # the choice: the reference's best among the candidates the planner keeps (its own best but
+    # for a cover flip)
+    kept = np.where(rj == 0, ref.score, -np.inf)
+    assert int(jax_result.best) == int(np.argmax(kept)), (int(jax_result.best), int(np.argmax(kept)), ref.best)
+    if not n_flips:
+        assert int(jax_result.best) == ref.best
+    np.testing.assert_allclose(np.asarray(jax_result.best_pose), ref.candidates[int(jax_result.best)], atol=1e-12)
+    print(f"phase 2: {len(dev)} candidates, {n_flips} cover flips, {len(off)} ill-conditioned; reference best "
+          f"{ref.best}, planner best {int(jax_result.best)}")
+    return off, n_flips
 
 
 def test_phase2_tabletop_agrees_with_the_reference(stretch, ref_robot, tabletop_problem, tabletop_ref):
@@ -136,6 +196,24 @@ def test_phase2_tabletop_agrees_with_the_reference(stretch, ref_robot, tabletop_
     counts = ref.counts()
     assert counts["collision"] > 0 and counts["reach"] > 0 and counts["arm_collision"] > 0 and counts["feasible"] > 0
     compare_phase2(jax_result, ref, tabletop_problem, TABLETOP, ref_robot)
+
+
+def test_agreement_catches_a_shrunk_sphere(stretch, ref_robot, tabletop_problem, tabletop_ref):
+    """The injected bug: one footprint sphere (the one at col_base's (-x, -y) corner) 2 cm too
+    small. The planner's clearance then exceeds the exact one where that corner is nearest an
+    obstacle, and the agreement check fails."""
+    import dataclasses
+
+    planner = BasePosePlanner(stretch, TABLETOP)
+    fp = planner.stretch.footprint
+    base = np.flatnonzero(fp.geom == stretch.mj_model.geom("col_base").id)
+    k = base[np.argmin(fp.centre_body[base, 0] + fp.centre_body[base, 1])]
+    radius = fp.radius.copy()
+    radius[k] -= 0.02
+    buggy = dataclasses.replace(planner.stretch, footprint=dataclasses.replace(fp, radius=radius))
+    result = planner._solve(buggy, TABLETOP, tabletop_problem)
+    with pytest.raises(AssertionError, match="do not cover the boxes"):
+        compare_phase2(result, tabletop_ref, tabletop_problem, TABLETOP, ref_robot)
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -167,36 +245,69 @@ def test_feasible_base_pose_scores_are_insensitive_to_rounding(ref_robot, tablet
 
 
 # ---------------------------------------------------------------------------- Phase 3
-def compare_phase3(jax_result, ref, problem, cfg, model):
-    """Assert the agreement of a JAX `GraspResult` and a `ReferenceGraspResult`."""
+def compare_phase3(jax_result, ref, problem, cfg, model, planner_model):
+    """Assert the agreement of a JAX `GraspResult` and a `ReferenceGraspResult`; returns
+    (indices of the ill-conditioned candidates, number of cover flips)."""
     j = {k: np.asarray(getattr(jax_result, k)) for k in ("n_colliding", "pos_err", "rot_err", "q_star", "q_star_base",
                                                          "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task", "score",
-                                                         "removed_by", "approach", "roll")}  # fmt: skip
+                                                         "removed_by", "approach", "roll", "base_clearance")}  # fmt: skip
     np.testing.assert_allclose(np.asarray(jax_result.T_base_grasp)[:, :3, :3], ref.R_base_grasp, atol=1e-12)
     np.testing.assert_allclose(j["approach"], ref.approach, atol=1e-12)
     np.testing.assert_allclose(j["roll"], ref.roll, atol=1e-12)
-    # the collision count is exact away from the box faces
-    differ = np.flatnonzero(j["n_colliding"] != ref.n_colliding)
-    assert np.all(ref.threshold_gap[differ] <= EDGE), differ
+    # the collision count is exact away from the box faces (both sides use boxes)
+    differ = np.flatnonzero((j["n_colliding"] != ref.n_colliding) & (ref.threshold_gap > EDGE))
+    assert not len(differ), (f"collision counts differ away from the box faces at {differ[:10]}: "
+                             f"{j['n_colliding'][differ[:10]]} vs {ref.n_colliding[differ[:10]]}")
+
+    # the virtual base's runway. The planner's spheres see obstacles first, so its runway lies
+    # inside the exact one; it can be shorter only if some sample's exact clearance is within
+    # base_margin + COVER (else it is the same, and a planner's runway bug shows in sigma below).
+    # Where it may differ, it is checked to lie inside and the ranking is compared on it.
+    if np.any(ref.runway_clearance <= cfg.base_margin + COVER):
+        lo, hi = _planner_runway(planner_model, cfg, problem)
+        assert np.all(lo >= ref.runway[0] - 1e-12) and np.all(hi <= ref.runway[1] + 1e-12), (lo, hi, ref.runway)
+        ref = ReferenceGrasp(cfg, model)(problem, runway=(lo, hi))
 
     keys = ("pos_err", "rot_err", "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task")
     dev = np.maximum.reduce([np.abs(j[k] - getattr(ref, k)) for k in keys] + [np.abs(j["q_star"] - ref.q_star).max(axis=1)])
     off = np.flatnonzero(dev > TOL)
     if len(off):
-        noisy = ReferenceGrasp(cfg, model, jacobian_noise=NOISE)(problem, off)
+        noisy = ReferenceGrasp(cfg, model, jacobian_noise=NOISE)(problem, off, runway=ref.runway)
         spread = np.maximum.reduce([np.abs(getattr(noisy, k) - getattr(ref, k)[off]) for k in keys]
                                    + [np.abs(noisy.q_star - ref.q_star[off]).max(axis=1)])  # fmt: skip
         assert np.all(spread > 1e-7), (off[spread <= 1e-7], dev[off][spread <= 1e-7])
         assert np.all(dev[off] <= 10 * spread + TOL), (off, dev[off], spread)
         assert len(off) <= 0.1 * len(dev), f"{len(off)} of {len(dev)} grasp candidates are ill-conditioned"
+    well = np.ones(len(dev), bool)
+    well[off] = False
 
-    differ = np.flatnonzero(j["removed_by"] != ref.removed_by)
-    assert np.all(ref.threshold_gap[differ] <= EDGE), [(int(i), j["removed_by"][i], ref.removed_by[i]) for i in differ]
-    assert len(differ) <= 2
-    both = (j["removed_by"] == 0) & (ref.removed_by == 0)
+    check_cover(j["base_clearance"], ref.base_clearance, well, "base footprint at q*")
+    rj, rr = j["removed_by"], ref.removed_by
+    flips = cover_flips(rj, rr, 3, j["base_clearance"], ref.base_clearance, cfg.base_margin)
+    n_flips = check_verdicts(rj, rr, flips, ref.threshold_gap)
+    both = (rj == 0) & (rr == 0)
     np.testing.assert_allclose(j["score"][both], ref.score[both], atol=TOL)
-    assert int(jax_result.best) == ref.best
-    return off
+    if n_flips:  # the reference's choice among the candidates the planner keeps
+        kept = np.where(rj == 0, ref.score, -np.inf)
+        assert int(jax_result.best) == int(np.argmax(kept))
+    else:
+        assert int(jax_result.best) == ref.best
+    print(f"phase 3: {len(dev)} candidates, {n_flips} cover flips, {len(off)} ill-conditioned")
+    return off, n_flips
+
+
+def _planner_runway(planner_model, cfg, problem):
+    """(lower, upper) of the planner's virtual-joint runway (`joinjax.grasp.base_travel_limits`)."""
+    n = len(cfg.virtual_joints)
+    if not cfg.base_runway or not n:
+        return np.full(n, -np.inf), np.full(n, np.inf)
+    import jax.numpy as jnp
+
+    from joinjax.grasp import base_travel_limits
+
+    q_base = jnp.asarray(problem.q_nominal).at[jnp.asarray(planner_model.base_idx)].set(0.0)
+    lo, hi = base_travel_limits(planner_model, cfg, problem, q_base)
+    return np.asarray(lo, np.float64), np.asarray(hi, np.float64)
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -208,13 +319,16 @@ def test_phase3_simulated_scene_agrees_with_the_reference(scene, scenes):
     ref = ReferenceGrasp(cfg, model)(problem)
     counts = ref.counts()
     assert counts["feasible"] > 0 and counts["gripper_collision"] > 0 and counts["ik"] > 0, counts
-    compare_phase3(plan.extras["grasp"], ref, problem, cfg, model)
+    compare_phase3(plan.extras["grasp"], ref, problem, cfg, model, planner.phase3.model)
     # the plan's grasp is the reference's choice, in the world
     np.testing.assert_allclose(plan.q_grasp, ref.q_star[ref.best], atol=TOL)
 
 
-def test_phase3_ranks_a_hand_built_cloud_like_the_reference(stretch):
-    """A free-standing target with a wall behind it: every filter fires, the ranking is live."""
+@pytest.fixture(scope="module")
+def hand_built(stretch):
+    """A free-standing target with a wall behind it and a table leg 25 cm ahead of the base (the
+    virtual base's runway ends there): (cfg, planner, problem, reference model, result)."""
+    from joinjax.collision import CollisionWorld
     from joinjax.grasp import GraspConfig, GraspPlanner
 
     cfg = GraspConfig(n_directions=32, n_rolls=4, point_bucket=512)
@@ -222,10 +336,35 @@ def test_phase3_ranks_a_hand_built_cloud_like_the_reference(stretch):
     target = np.array([0.05, -0.62, 0.85])
     rng = np.random.default_rng(1)
     wall = np.column_stack([rng.uniform(-0.2, 0.3, 3000), np.full(3000, -0.75), rng.uniform(0.7, 1.0, 3000)])
+    x, y, theta = 0.4, -0.2, 0.3
+    c, s = np.cos(theta), np.sin(theta)
+    R_leg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    leg = CollisionWorld.build(boxes=[((x + 0.25 * c, y + 0.25 * s, 0.35), R_leg, (0.03, 0.03, 0.35), "environment")])
     problem = planner.make_problem(target, [0.0, 0.0, 1.0], [0.0, 1.0, 0.0], wall, motion_type="mixed_linear",
-                                   base_pose=(0.4, -0.2, 0.3), q_nominal=stretch.home)  # fmt: skip
+                                   base_pose=(x, y, theta), q_nominal=stretch.home, obstacles=leg.padded(1, 1))  # fmt: skip
     model = ReferenceGraspModel(cfg)
-    ref = ReferenceGrasp(cfg, model)(problem)
+    return cfg, planner, problem, model, ReferenceGrasp(cfg, model)(problem)
+
+
+def test_phase3_ranks_a_hand_built_cloud_like_the_reference(hand_built):
+    """Every filter fires, the ranking is live, the runway binds."""
+    cfg, planner, problem, model, ref = hand_built
     counts = ref.counts()
     assert counts["feasible"] > 0 and counts["gripper_collision"] > 0, counts
-    compare_phase3(planner.solve(problem), ref, problem, cfg, model)
+    assert 0.1 < ref.runway[1][0] < 0.2 and ref.runway_clearance[0] <= cfg.base_margin, ref.runway
+    compare_phase3(planner.solve(problem), ref, problem, cfg, model, planner.model)
+
+
+def test_agreement_catches_a_moved_finger(hand_built):
+    """The injected bug: the planner's left finger box 1 cm off (along the grasp frame's x, toward
+    the fingertips). The collision counts then differ away from any box face, and the agreement
+    check fails."""
+    import dataclasses
+
+    cfg, planner, problem, model, ref = hand_built
+    g = planner.model.gripper
+    center = g.center.copy()
+    center[1, 0] += 0.01
+    buggy = dataclasses.replace(planner.model, gripper=dataclasses.replace(g, center=center))
+    with pytest.raises(AssertionError, match="collision counts differ"):
+        compare_phase3(planner._solve(buggy, cfg, problem), ref, problem, cfg, model, planner.model)
