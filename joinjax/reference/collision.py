@@ -12,10 +12,11 @@ and measures the exact signed distance of each robot geom to each world primitiv
 
 Pairs are visited in increasing bounding-sphere lower bound ||c_g - c_w|| - r_g - r_w and the
 search stops once that bound reaches the best distance so far, so the minimum is exact.
-MuJoCo's own ``mj_geomDistance`` is not used: in MuJoCo 4.0.1 it reports some box / capsule
-pairs whose axis passes through the box as apart (13 of 3000 random pairs;
-tests/reference/test_reference_geometry.py checks coal on the same pairs against a dense
-sampling of the capsule's axis).
+MuJoCo's own ``mj_geomDistance`` is not used: in MuJoCo 4.0.1 it reported 13 of 3000 random
+box / capsule pairs whose capsule axis passes through the box as apart (positive distance),
+where coal reported none (a check made when this was written; coal is tested against a dense
+sampling of capsule axes and against ``mj_geomDistance`` on separated box pairs in
+tests/reference/test_reference_geometry.py).
 
 Which geoms a filter checks is read off the MJCF's tree (`filter_geoms`), not the planner's
 name lists. The world is an input: `NumpyWorld` holds the valid primitives of a
