@@ -17,8 +17,9 @@ Its own (none of it is the planner's code or the planner's derived data):
 Shared with the planner, and why:
   * the robot's description: assets/robots/stretch3.xml (the model under test; its joint, body,
     site and geom names) and, for the finger joints only, the URDF it was generated from;
-    `joinjax.robots.stretch3`'s joint order and joint-limit narrowing (robot facts, checked
-    against stretch_body elsewhere); the frame / joint names of `joinjax.base_pose` and
+    `joinjax.robots.stretch3`'s joint order (checked against both Pinocchio's and MuJoCo's
+    reading of the MJCF) and its joint-limit narrowing to stretch_body's ranges (a robot fact
+    both sides must use); the frame / joint names of `joinjax.base_pose` and
     `joinjax.grasp` (CAMERA_FRAME, GRASP_FRAME, WRIST_FRAME, REACH_JOINTS, HEAD_JOINTS,
     ARM_JOINTS, BASE_JOINTS);
   * the settings: `BasePoseConfig` / `GraspConfig` (what is being checked is the computation
