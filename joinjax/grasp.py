@@ -32,7 +32,17 @@ Filters, in order (``removed_by`` codes, see ``FILTERS``)
     3. base collision: the base footprint (base, mast and head spheres, as Phase 2's footprint
        filter) at q*, i.e. after the virtual base motion, against the body obstacles (the
        virtual base-x may move the base up to 0.3 m from its Phase-2 pose, into a table leg);
-    4. rollout (``rollout`` on; off in the paper's JOIN, on in ``join_plus``): the task motion
+    4. arm collision (``arm_collision``, on by default): the lift, arm and wrist spheres
+       (``ARM_GEOMS``: everything of the complement but the gripper, checked by filter 1, and the
+       footprint, filter 3) at q* and at q* with the lift raised by each of ``arm_check_lifts``
+       (the arm comes down onto the pre-grasp from the travel height) against the whole known
+       world (``GraspProblem.world``: the objects, the target among them, as well as the body
+       obstacles), clearance > ``arm_margin``. Phase 2 checks the arm at its reach
+       configuration against the body obstacles only (it reaches among the objects), and the
+       paper's Phase 3 checks the gripper only; without this, a grasp whose wrist or telescoping
+       arm rests on a neighbouring object (a detergent bottle beside a basket's handle) passes
+       every filter and fails on the way in;
+    5. rollout (``rollout`` on; off in the paper's JOIN, on in ``join_plus``): the task motion
        (``GraspProblem.task_motion``: K world motions M_k of the grasp frame, T_ref,k = M_k T*,
        from `joinjax.task_motion.TaskMotion.world_motions`, here in the base frame) is rolled
        forward from q* by a weighted resolved rate over the IK's joints,
@@ -94,7 +104,7 @@ from joinjax.robots.ik import IKConfig, ik_one, so3_log
 from joinjax.robots.robot import Robot, robot_leaves
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
-FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "rollout")
+FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "arm_collision", "rollout")
 
 GRASP_FRAME = "link_grasp_center"
 ARM_JOINTS = stretch3.ARM_JOINTS
@@ -102,6 +112,9 @@ BASE_JOINTS = stretch3.BASE_JOINTS
 GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
 #: the base, mast and head collision geoms (as Phase 2's footprint)
 FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
+#: the lift, arm and wrist geoms (filter 4): every collision geom but the gripper's and the footprint's
+ARM_GEOMS = ("col_lift", "col_arm_outer", "col_arm_inner", "col_arm_l0", "col_wrist_yaw", "col_wrist_yaw_bottom",
+             "col_wrist_pitch", "col_wrist_roll")  # fmt: skip
 
 #: finger joints of the URDF (joint_gripper_finger_left / _right origins) in link_grasp_center
 #: coordinates: the pivots the fingers open about, axes along the grasp frame's z (the MJCF
@@ -140,8 +153,10 @@ class GraspConfig:
     time scale; runway_damping: lambda of the damped pseudo-inverse; base_margin: clearance (m)
     of the base footprint at q* and along the rollout; base_runway / base_runway_step: the
     virtual joints' runway limits from the base's free travel (m, rad) sampled at this step
-    (module docstring, Ranking); rollout ...: the task-motion rollout
-    filter (module docstring, filter 4): on / off, waypoints K, resolved-rate iterations per
+    (module docstring, Ranking); arm_collision / arm_margin (m) / arm_check_lifts (m): filter 4
+    (module docstring) on / off, its clearance and the lift offsets above q* it also checks;
+    rollout ...: the task-motion rollout
+    filter (module docstring, filter 5): on / off, waypoints K, resolved-rate iterations per
     waypoint, per-joint cost (virtual joints then `ARM_JOINTS`; None: the robot's
     `stretch3.TASK_JOINT_COST`), damping, tracking tolerances (m, rad), and the first turn
     (rad) a grasp must manage of a main rotation that allows regrasps
@@ -168,6 +183,9 @@ class GraspConfig:
     base_margin: float = 0.02
     base_runway: bool = True
     base_runway_step: float = 0.025
+    arm_collision: bool = True
+    arm_margin: float = 0.0
+    arm_check_lifts: tuple[float, ...] = (0.0, 0.1, 0.2)
     rollout: bool = False
     rollout_steps: int = 32
     rollout_iterations: int = 3
@@ -214,6 +232,9 @@ class GraspConfig:
                 f"GraspConfig.rollout_joint_cost needs {n_active} positive costs (virtual joints "
                 f"{self.virtual_joints} then {ARM_JOINTS}); got {self.rollout_joint_cost}"
             )
+        if not self.arm_check_lifts or min(self.arm_check_lifts) < 0 or self.arm_margin < 0:
+            raise ValueError(f"GraspConfig: arm_check_lifts needs >= 1 non-negative lift offsets (m) and arm_margin "
+                             f">= 0; got {self.arm_check_lifts}, {self.arm_margin}")  # fmt: skip
         if min(self.base_margin, self.rollout_damping, self.rollout_pos_tol, self.rollout_rot_tol) < 0:
             raise ValueError("GraspConfig: base_margin, rollout_damping and the rollout tolerances must be >= 0")
 
@@ -374,6 +395,7 @@ class GraspProblem:
     base_pose: jax.Array  # [3] (x, y, theta) of B in the world (the Phase-2 result)
     q_nominal: jax.Array  # [nq] values of the joints Phase 3 does not solve (head); base / arm ignored
     obstacles: CollisionWorld  # world frame: what the base footprint must clear (body obstacles)
+    world: CollisionWorld  # world frame: everything known (objects too), what the arm must clear (filter 4)
     task_motion: jax.Array  # [K, 4, 4] base-frame motions of the grasp frame (identity: none)
     task_main: jax.Array  # [K] bool: waypoints of the main motion
 
@@ -401,6 +423,7 @@ class GraspResult:
     score: jax.Array  # [K] w_task, -inf where infeasible
     removed_by: jax.Array  # [K] int32 index into FILTERS
     base_clearance: jax.Array  # [K] m, base footprint at q* to the body obstacles
+    arm_clearance: jax.Array  # [K] m, lift / arm / wrist at q* (and raised) to the world (+inf when off)
     rollout_completion: jax.Array  # [K] fraction of the main waypoints reached (1 when the rollout is off)
     rollout_base_travel: jax.Array  # [K] m of virtual base motion during the rollout
     best: jax.Array  # [] index of the selected grasp
@@ -436,7 +459,8 @@ class _StretchGrasp:
     upper: np.ndarray
     runway_lower: np.ndarray  # [n_active] limits the runway sees (virtual joints unlimited)
     runway_upper: np.ndarray
-    footprint: RobotSpheres | None = None  # base / mast / head spheres (filters 3 and 4)
+    footprint: RobotSpheres | None = None  # base / mast / head spheres (filters 3 and 5)
+    arm: RobotSpheres | None = None  # lift / arm / wrist spheres (filter 4)
     joint_cost: tuple = ()  # rollout cost of each active joint
     #: q indices, looked up by joint name in `grasp_model` (no defaults: no literal index)
     base_idx: tuple = field(kw_only=True)
@@ -469,6 +493,7 @@ def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> _StretchGrasp:
         runway_lower=rl,
         runway_upper=ru,
         footprint=RobotSpheres.from_model(robot.mj_model, FOOTPRINT_GEOMS),
+        arm=RobotSpheres.from_model(robot.mj_model, ARM_GEOMS),
         joint_cost=cfg.joint_cost,
         base_idx=tuple(idx[j] for j in BASE_JOINTS),
         yaw_idx=idx["joint_wrist_yaw"],
@@ -611,16 +636,24 @@ def _evaluate_candidate(model: _StretchGrasp, cfg: GraspConfig, problem: GraspPr
     d_base = base_clearance(model, problem, q)
     base_ok = d_base > cfg.base_margin
 
-    # 4. the task motion, rolled forward from q*
+    # 4. the arm at q* and above it
+    if cfg.arm_collision:
+        d_arm = arm_clearance(model, cfg, problem, q)
+    else:
+        d_arm = jnp.full((), jnp.inf, dtype)
+    arm_ok = d_arm > cfg.arm_margin
+
+    # 5. the task motion, rolled forward from q*
     if cfg.rollout:
         completion, travel = rollout(model, cfg, problem, q)
         rollout_ok = completion >= 1.0 - 1e-6
     else:
         completion, travel, rollout_ok = jnp.ones((), dtype), jnp.zeros((), dtype), jnp.ones((), bool)
 
-    removed_by = jnp.where(collision, 1, jnp.where(~converged, 2, jnp.where(~base_ok, 3, jnp.where(~rollout_ok, 4, 0))))
+    removed_by = jnp.where(collision, 1, jnp.where(~converged, 2, jnp.where(~base_ok, 3, jnp.where(~arm_ok, 4,
+                           jnp.where(~rollout_ok, 5, 0)))))  # fmt: skip
     return (n_col, collision, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task,
-            removed_by.astype(jnp.int32), d_base, completion, travel)  # fmt: skip
+            removed_by.astype(jnp.int32), d_base, d_arm, completion, travel)  # fmt: skip
 
 
 def base_travel_limits(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_base):
@@ -656,9 +689,29 @@ def base_clearance(model: _StretchGrasp, problem: GraspProblem, q_b):
     return d
 
 
+def arm_clearance(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_b):
+    """Signed clearance (m) of the lift, arm and wrist spheres to everything known
+    (``problem.world``), the minimum over q_b and q_b with the lift raised by each of
+    ``arm_check_lifts`` (clipped at its upper limit): filter 4, one candidate.
+
+        d_arm = min_{dz in lifts} min_{s, o} d(sphere_s(q_b + dz e_lift), o)
+    """
+    dtype = q_b.dtype
+    arm = model.arm
+    top = jnp.asarray(model.upper[model.lift_idx], dtype)
+
+    def at(dz):
+        q = q_b.at[model.lift_idx].set(jnp.minimum(q_b[model.lift_idx] + dz, top))
+        p_bodies, R_bodies = model.robot.tree.poses(_world_q(model, problem, q))
+        d, _ = robot_world_distance(arm.world_spheres(p_bodies, R_bodies), jnp.asarray(arm.radius, dtype), problem.world)
+        return d
+
+    return jnp.min(jax.vmap(at)(jnp.asarray(cfg.arm_check_lifts, dtype)))
+
+
 def rollout(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_star):
     """(completion, base travel) of the task motion rolled forward from ``q_star`` (base frame),
-    one candidate; filter 4 of the module docstring.
+    one candidate; filter 5 of the module docstring.
 
         T_ref,k = M_k T(q*);  e = [p_ref - p; log(R_ref R^T)];
         dq_a = W^-1 J_a^T (J_a W^-1 J_a^T + lambda I)^-1 e,  q <- clip(q + dq_a)
@@ -726,7 +779,7 @@ def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -
         lo, hi = base_travel_limits(model, cfg, problem, q_base)
         rl, ru = rl.at[:n_virtual].set(lo), ru.at[:n_virtual].set(hi)
     out = jax.vmap(lambda R_k, a_k, phi_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru))(R, a, phi)
-    n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by, d_base, done, travel = out
+    n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by, d_base, d_arm, done, travel = out
     q_world = q_b.at[:, bi].set(geometry.compose_planar(problem.base_pose.astype(dtype), q_b[:, bi]))
     feasible = removed_by == 0
     score = jnp.where(feasible, w_task, -jnp.inf)
@@ -742,7 +795,7 @@ def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -
         approach=a, roll=phi, n_colliding=n_col, collision=collision, ik_converged=converged,
         pos_err=pos_err, rot_err=rot_err, q_star=q_world, q_star_base=q_b,
         w_dir_v=w_v, w_dir_w=w_w, w_cmb=w_cmb, sigma=sigma, w_task=w_task, score=score,
-        removed_by=removed_by, base_clearance=d_base, rollout_completion=done, rollout_base_travel=travel,
+        removed_by=removed_by, base_clearance=d_base, arm_clearance=d_arm, rollout_completion=done, rollout_base_travel=travel,
         best=best, feasible_count=jnp.sum(feasible),
     )  # fmt: skip
 
@@ -811,7 +864,7 @@ class GraspPlanner:
 
     def make_problem(self, p_base_target, d_base_linear, d_base_angular, points, *, motion_type: str | None = None,
                      betas=None, valid=None, base_pose=(0.0, 0.0, 0.0), q_nominal=None, obstacles=None,
-                     task_motion=None, task_main=None) -> GraspProblem:  # fmt: skip
+                     world=None, task_motion=None, task_main=None) -> GraspProblem:  # fmt: skip
         """A `GraspProblem` from host arrays, checked (float dtype of JAX's default).
 
         Give ``motion_type`` (a key of `scores.MOTION_BETAS`) or ``betas`` (beta_v, beta_w). A
@@ -820,13 +873,15 @@ class GraspPlanner:
         [P, 3] (base frame; ``valid`` [P] optional) are cropped to the gripper's reach around
         p3* and padded / subsampled to ``point_bucket`` (`pad_points`). ``obstacles``: a
         `CollisionWorld` (world frame) the base footprint must clear (default: none), padded
-        by the caller to a fixed bucket; ``task_motion`` [K, 4, 4] base-frame motions of the
-        grasp frame with ``task_main`` [K] (default: identity waypoints, all main), K =
-        ``rollout_steps``.
+        by the caller to a fixed bucket; ``world``: everything known (world frame, padded; the
+        objects too), what the arm must clear (filter 4; default: ``obstacles``);
+        ``task_motion`` [K, 4, 4] base-frame motions of the grasp frame with ``task_main`` [K]
+        (default: identity waypoints, all main), K = ``rollout_steps``.
         """
         from joinjax.vlm.errors import AnnotationError
 
         f = jnp.result_type(float)
+        world = obstacles if world is None else world
         if (motion_type is None) == (betas is None):
             raise ValueError("make_problem: give exactly one of motion_type and betas")
         if motion_type is not None:
@@ -866,6 +921,7 @@ class GraspPlanner:
             base_pose=jnp.asarray(_checked(np.asarray(base_pose, np.float64), (3,), "base_pose"), f),
             q_nominal=jnp.asarray(_checked(np.asarray(q_nominal, np.float64), (self.robot.nq,), "q_nominal"), f),
             obstacles=_cast_world(CollisionWorld.empty().padded(1, 1) if obstacles is None else obstacles, f),
+            world=_cast_world(CollisionWorld.empty().padded(1, 1) if world is None else world, f),
             task_motion=jnp.asarray(_checked(np.asarray(task_motion, np.float64), (K, 4, 4), "task_motion"), f),
             task_main=jnp.asarray(np.ones(K, bool) if task_main is None else np.asarray(task_main, bool).reshape(K)),
         )

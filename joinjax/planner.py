@@ -116,6 +116,7 @@ class DriveResult:
     timings: dict[str, float]
     free_space: fs.FreeSpace | None = None  # the drivable map of the drive filter (host arrays)
     obstacles: CollisionWorld | None = None  # the body obstacles (padded), for Phase 3's base checks
+    world: CollisionWorld | None = None  # everything known (padded, objects too), for Phase 3's arm check
 
     @property
     def q_look(self) -> np.ndarray:
@@ -171,7 +172,8 @@ class JoinPlanner:
                                free_space=fs.unrestricted(c.free_space.size))  # fmt: skip
         jax.block_until_ready(self.phase2.solve(problem))
         grasp = self.phase3.make_problem([0.0, -0.6, 0.8], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], np.zeros((0, 3)),
-                                         betas=(0.5, 0.5), q_nominal=self.complement.home, obstacles=problem.obstacles)  # fmt: skip
+                                         betas=(0.5, 0.5), q_nominal=self.complement.home, obstacles=problem.obstacles,
+                                         world=problem.world)  # fmt: skip
         jax.block_until_ready(self.phase3.solve(grasp))
         jax.block_until_ready(self._anchor_tcp(self.anchor, "tcp", jnp.zeros(self.anchor.nq, f)))
         return self
@@ -236,6 +238,7 @@ class JoinPlanner:
             annotation=annotation, p_world_target=p_world_target, d_world_linear=d_lin, d_world_angular=d_ang,
             base=base, base_pose_world=np.asarray(base.best_pose, np.float64), q_view=np.asarray(base.best_q, np.float64),
             timings={"phase1": t1 - t0, "phase2": t2 - t1}, free_space=free_space, obstacles=problem.obstacles,
+            world=problem.world,
         )  # fmt: skip
 
     def grasp(self, close_obs, drive: DriveResult, *, annotator, task_motion=None) -> Plan:
@@ -261,6 +264,7 @@ class JoinPlanner:
         problem = self.phase3.make_problem(
             p_base_target, to_base(drive.d_world_linear), to_base(drive.d_world_angular), points_base,
             motion_type=motion_type, base_pose=base_pose, q_nominal=drive.q_view, obstacles=drive.obstacles,
+            world=drive.world,
             task_motion=M_base, task_main=main,
         )  # fmt: skip
         result = jax.device_get(self.phase3.plan(problem))

@@ -335,7 +335,8 @@ def test_unreachable_target_raises_with_counts(planner):
     problem = planner.make_problem([0.0, -2.0, 0.9], [0, 0, 1.0], None, np.zeros((0, 3)), motion_type="linear")
     with pytest.raises(NoFeasibleGrasp) as err:
         planner.plan(problem)
-    assert err.value.counts == {"feasible": 0, "gripper_collision": 0, "ik": 256, "base_collision": 0, "rollout": 0}
+    assert err.value.counts == {"feasible": 0, "gripper_collision": 0, "ik": 256, "base_collision": 0,
+                                 "arm_collision": 0, "rollout": 0}
     assert "ik: 256" in str(err.value) and "64 approach directions x 4 rolls" in str(err.value)
 
 

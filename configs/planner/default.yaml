@@ -26,5 +26,6 @@ grasp:                 # Phase 3 (joinjax.grasp.GraspConfig)
   open_width: 0.10     # m
   virtual_joints: [base_x]
   virtual_limits: [[-0.3, 0.3]]
+  arm_collision: true  # filter 4: lift, arm, wrist at q* (and raised) vs everything known (beyond the paper)
   pos_tol: 0.005       # m
   rot_tol: 0.05        # rad

@@ -16,7 +16,7 @@ _PHASE2_COLOURS = {
     "drive": (30, 120, 220),
 }
 _PHASE3_COLOURS = {"feasible": (40, 180, 90), "gripper_collision": (220, 60, 50), "ik": (240, 150, 40),
-                   "base_collision": (150, 80, 200), "rollout": (30, 120, 220)}  # fmt: skip
+                   "base_collision": (150, 80, 200), "arm_collision": (200, 90, 160), "rollout": (30, 120, 220)}  # fmt: skip
 _OTHER_COLOUR = (200, 200, 200)
 
 #: viridis at 0, 1/8, ..., 1 (matplotlib's table, rounded)

@@ -1,0 +1,120 @@
+"""Phase 3's arm-collision filter (`joinjax.grasp.arm_clearance`, filter 4) against MuJoCo's own
+geoms: a small probe box is put where the arm is; the filter's verdicts are compared with the
+exact distance from the probe to the MJCF's lift, arm and wrist geoms
+(`joinjax.scene.oracle.point_geom_distance`), which knows nothing of the fitted spheres."""
+
+from __future__ import annotations
+
+import jax
+import mujoco
+import numpy as np
+import pytest
+
+import joinjax
+from joinjax.collision import CollisionWorld
+from joinjax.grasp import ARM_GEOMS, FILTERS, GraspConfig, GraspPlanner
+from joinjax.scene.oracle import point_geom_distance
+
+pytestmark = pytest.mark.x64
+
+TARGET = np.array([0.0, -0.6, 0.9])  # base frame (= world: the base pose is the origin)
+PROBE = 0.004  # half size of the probe box (m)
+#: how far the fitted spheres may stick out of the geoms they cover (m); measured below
+SPHERE_SLACK = 0.02
+FAR = CollisionWorld.build([(np.array([5.0, 5.0, 0.3]), np.eye(3), np.full(3, 0.1), "environment")])
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return joinjax.load_robot("stretch3")
+
+
+@pytest.fixture(scope="module")
+def planner(robot):
+    return GraspPlanner(robot, GraspConfig(point_bucket=64, n_directions=16))
+
+
+def _probe(p) -> CollisionWorld:
+    return CollisionWorld.build([(np.asarray(p, float), np.eye(3), np.full(3, PROBE), "object")])
+
+
+def solve(planner, world, obstacles=FAR):
+    problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
+                                   obstacles=obstacles, world=world)  # fmt: skip
+    return jax.device_get(planner.solve(problem))
+
+
+def exact_arm_distance(robot, q, p, lifts) -> float:
+    """min over ``lifts`` and the MJCF's ARM_GEOMS of the signed distance from point ``p`` (MuJoCo FK)."""
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    lift = robot.joint_index("joint_lift")
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ARM_GEOMS]
+    best = np.inf
+    for dz in lifts:
+        qk = np.array(q, np.float64)
+        qk[lift] = min(qk[lift] + dz, robot.upper[lift])
+        d.qpos[:] = qk
+        mujoco.mj_kinematics(m, d)
+        best = min(best, *(point_geom_distance(m, d, g, p) for g in ids))
+    return best
+
+
+def test_nothing_near_the_arm_removes_nothing(planner):
+    res = solve(planner, FAR)
+    assert res.counts()["arm_collision"] == 0
+    assert np.all(np.asarray(res.arm_clearance) > 1.0)
+
+
+def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(planner, robot):
+    free = solve(planner, FAR)
+    ok = np.flatnonzero(np.asarray(free.removed_by) == 0)
+    assert len(ok) > 5
+    k = int(ok[0])
+    m = robot.mj_model
+    data = mujoco.MjData(m)
+    data.qpos[:] = np.asarray(free.q_star[k], np.float64)
+    mujoco.mj_kinematics(m, data)
+    p = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "col_wrist_pitch")].copy()
+    res = solve(planner, _probe(p))
+    removed = np.asarray(res.removed_by)
+    assert removed[k] == FILTERS.index("arm_collision")
+    # every candidate that passed the earlier filters: the exact distance from the probe to the
+    # arm's geoms decides, up to the spheres' slack
+    earlier = np.asarray(res.collision) | ~np.asarray(res.ik_converged) | (removed == FILTERS.index("base_collision"))
+    lifts = planner.cfg.arm_check_lifts
+    exact = np.array([exact_arm_distance(robot, res.q_star[i], p, lifts) - PROBE for i in range(len(removed))])
+    hit = removed == FILTERS.index("arm_collision")
+    assert np.all(hit[~earlier & (exact < -1e-3)])  # the probe inside a geom: always removed
+    assert not np.any(hit[~earlier & (exact > SPHERE_SLACK)])  # clear by more than the slack: never
+    assert hit.sum() >= 1 and (~earlier & ~hit).sum() >= 1
+    # outside the geoms the spheres (which enclose them) and the probe box (which encloses a ball
+    # of radius PROBE) can only make the filter's clearance smaller, by at most the slack
+    c, e = np.asarray(res.arm_clearance)[~earlier], exact[~earlier]
+    out = e > 0
+    assert out.sum() > 5
+    assert np.all(c[out] <= e[out] + 1e-6) and np.all(c[out] >= e[out] - SPHERE_SLACK - PROBE)
+
+
+def test_the_arm_coming_down_from_above_is_checked(planner, robot):
+    """A probe 0.15 m above the telescoping arm at q*: clear of q* itself, met when the lift
+    comes down from above (``arm_check_lifts`` reaching 0.2 m), so the grasp is removed."""
+    assert max(planner.cfg.arm_check_lifts) >= 0.2
+    free = solve(planner, FAR)
+    k = int(np.flatnonzero(np.asarray(free.removed_by) == 0)[0])
+    m = robot.mj_model
+    data = mujoco.MjData(m)
+    data.qpos[:] = np.asarray(free.q_star[k], np.float64)
+    mujoco.mj_kinematics(m, data)
+    p = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "col_arm_l0")] + np.array([0.0, 0.0, 0.15])
+    assert exact_arm_distance(robot, free.q_star[k], p, (0.0,)) > 0.05
+    assert exact_arm_distance(robot, free.q_star[k], p, planner.cfg.arm_check_lifts) < 0.0
+    res = solve(planner, _probe(p))
+    assert np.asarray(res.removed_by)[k] == FILTERS.index("arm_collision")
+
+
+def test_bad_arm_settings_are_refused():
+    with pytest.raises(ValueError, match="arm_check_lifts"):
+        GraspConfig(arm_check_lifts=())
+    with pytest.raises(ValueError, match="arm_check_lifts"):
+        GraspConfig(arm_check_lifts=(0.0, -0.1))
