@@ -43,8 +43,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from joinjax import free_space as fs
 from joinjax.geometry import wrap_angle
@@ -293,9 +293,13 @@ def grasped_part(sim: KinematicSim) -> tuple[str, str, float]:
 
 
 def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
-    e_p = T_ref[:3, 3] - T[:3, 3]
-    e_r = Rotation.from_matrix(T_ref[:3, :3] @ T[:3, :3].T).as_rotvec()
-    return np.concatenate([e_p, e_r])
+    """[p_ref - p; log(R_ref R^T)] (rotation vector), MuJoCo's quaternion maths on the host
+    (`mju_mat2Quat`, `mju_quat2Vel` over a unit time: the angle-axis vector, angle in [0, pi]);
+    called a few thousand times a trial, where scipy's `Rotation` costs ~0.15 s."""
+    quat, e_r = np.empty(4), np.empty(3)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(T_ref[:3, :3] @ T[:3, :3].T).ravel())
+    mujoco.mju_quat2Vel(e_r, quat, 1.0)
+    return np.concatenate([T_ref[:3, 3] - T[:3, 3], e_r])
 
 
 def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float, str, str, int]:

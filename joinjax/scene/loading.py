@@ -6,6 +6,7 @@ say what would be valid (``objects[1].parts[0].geoms[0].sizee: unknown field ...
 
 from __future__ import annotations
 
+import functools
 import os
 import typing
 from collections.abc import Mapping
@@ -63,16 +64,31 @@ def load_scene(scene: SceneConfig | Mapping | str | os.PathLike) -> SceneConfig:
                 )
         source = str(path)
         try:
-            data = untrusted.load_yaml(untrusted.read_text(path, what="scene file", max_bytes=MAX_SCENE_BYTES),
-                                       source=source)  # fmt: skip
+            text = untrusted.read_text(path, what="scene file", max_bytes=MAX_SCENE_BYTES)
         except untrusted.InputError as err:
             raise SceneError(f"cannot read {err}", field=err.field, scene=source) from None
+        return _scene_from_text(text, source)
     else:
         data = _to_plain(scene)
         try:
             untrusted.check_tree(data, source="scene")
         except untrusted.InputError as err:
             raise SceneError(str(err), scene=None) from None
+    return _validated(data, source)
+
+
+@functools.lru_cache(maxsize=32)
+def _scene_from_text(text: str, source: str) -> SceneConfig:
+    """The validated scene of a file's ``text`` (kept: a sweep loads the same few files for every
+    trial, and a `SceneConfig` is frozen). Errors are raised, never cached."""
+    try:
+        data = untrusted.load_yaml(text, source=source)
+    except untrusted.InputError as err:
+        raise SceneError(f"cannot read {err}", field=err.field, scene=source) from None
+    return _validated(data, source)
+
+
+def _validated(data, source: str | None) -> SceneConfig:
     if not isinstance(data, Mapping):
         raise SceneError(f"a scene must be a mapping of fields, got {type(data).__name__}", scene=source)
     label = source or _short(str(data.get("name", "<dict>")))

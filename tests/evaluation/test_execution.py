@@ -148,3 +148,23 @@ class _NoBase:
         from joinjax.base_pose import NoFeasibleBasePose
 
         raise NoFeasibleBasePose("no feasible base pose among 0 candidates", {"collision": 1})
+
+
+def test_the_tracking_error_is_scipys_rotation_vector():
+    """`_pose_error` (MuJoCo's quaternion maths) against scipy's `Rotation` as the reference,
+    random poses and angles from 1e-6 rad to just under pi."""
+    from scipy.spatial.transform import Rotation
+
+    from joinjax.evaluation.execution import _pose_error
+
+    rng = np.random.default_rng(7)
+    for angle in (1e-6, 1e-3, 0.3, 2.0, math.pi - 1e-4):
+        for _ in range(20):
+            T, T_ref = np.eye(4), np.eye(4)
+            T[:3, :3], T[:3, 3] = Rotation.random(random_state=rng).as_matrix(), rng.normal(size=3)
+            axis = rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            T_ref[:3, :3], T_ref[:3, 3] = Rotation.from_rotvec(angle * axis).as_matrix() @ T[:3, :3], rng.normal(size=3)
+            e = _pose_error(T_ref, T)
+            np.testing.assert_allclose(e[:3], T_ref[:3, 3] - T[:3, 3], atol=1e-15)
+            np.testing.assert_allclose(e[3:], angle * axis, atol=1e-9)
