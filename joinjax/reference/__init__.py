@@ -8,7 +8,8 @@ Its own (none of it is the planner's code or the planner's derived data):
   * kinematics: Pinocchio on the MJCF (`joinjax.reference.kinematics`), float64;
   * collision geometry: the MJCF's collision boxes as they are (the planner checks spheres
     fitted to them), posed by MuJoCo's ``mj_kinematics`` and measured exactly by coal, the
-    footprint / arm geom sets read off the MJCF's tree (`joinjax.reference.collision`);
+    footprint / arm geom sets read off the MJCF's tree (`joinjax.reference.collision`; Phase
+    3's arm set: the lift's subtree but the gripper's palm and fingers, named as in the MJCF);
   * the gripper: the MJCF's palm and finger boxes opened about the official URDF's finger
     joints by a closed-form angle (`joinjax.reference.gripper`), not `joinjax.grasp.GripperModel`;
   * the reach / look-at seed constants, fitted on Pinocchio FK; the scores (`scores`); the

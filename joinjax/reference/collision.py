@@ -118,12 +118,13 @@ def _request() -> coal.DistanceRequest:
 
 
 # ----------------------------------------------------------------------------- the robot
-def filter_geoms(mj_model: mujoco.MjModel, arm_root: str = "link_lift", arm_end: str = "link_wrist_pitch"):
+def filter_geoms(mj_model: mujoco.MjModel, arm_root: str = "link_lift", arm_end: str | None = "link_wrist_pitch"):
     """(footprint, arm) collision geom names of the MJCF's tree, by the filters' definitions:
 
     footprint: every collision geom that does not move with the lift (base, mast, head);
-    arm:       every collision geom on the lift's subtree but not on ``arm_end``'s (the wrist
-               pitch, roll and gripper, which Phase 3 checks against the point cloud).
+    arm:       every collision geom on the lift's subtree but not on ``arm_end``'s (by default
+               the wrist pitch, roll and gripper, which Phase 2 leaves to Phase 3; None: the
+               whole subtree).
     """
 
     def under(body: int, root: int) -> bool:
@@ -133,7 +134,7 @@ def filter_geoms(mj_model: mujoco.MjModel, arm_root: str = "link_lift", arm_end:
             body = int(mj_model.body_parentid[body])
         return False
 
-    root, end = mj_model.body(arm_root).id, mj_model.body(arm_end).id
+    root, end = mj_model.body(arm_root).id, (None if arm_end is None else mj_model.body(arm_end).id)
     foot, arm = [], []
     for g in range(mj_model.ngeom):
         if int(mj_model.geom_group[g]) != COLLISION_GROUP:
@@ -141,7 +142,7 @@ def filter_geoms(mj_model: mujoco.MjModel, arm_root: str = "link_lift", arm_end:
         body = int(mj_model.geom_bodyid[g])
         if not under(body, root):
             foot.append(mj_model.geom(g).name)
-        elif not under(body, end):
+        elif end is None or not under(body, end):
             arm.append(mj_model.geom(g).name)
     return tuple(foot), tuple(arm)
 
@@ -157,6 +158,13 @@ class MjRobot:
         if names != list(joint_names) or self.model.nq != len(joint_names):
             raise ValueError(f"MuJoCo joints {names} of {mjcf_path} are not the reference's {list(joint_names)}")
         self.footprint_geoms, self.arm_geoms = filter_geoms(self.model)
+        # Phase 3's arm filter: every geom that moves with the lift but the gripper's three (its
+        # palm and fingers, which filter 1 checks against the cloud; they share link_wrist_roll
+        # with col_wrist_roll, so the tree alone cannot tell them apart)
+        from joinjax.reference.gripper import FINGERS, PALM
+
+        lift_tree = filter_geoms(self.model, arm_end=None)[1]
+        self.grasp_arm_geoms = tuple(g for g in lift_tree if g not in (PALM, *FINGERS))
 
     def geoms(self, names) -> "RobotGeoms":
         return RobotGeoms(self, names)

@@ -16,7 +16,11 @@ roll phi_j = j roll_range / M, R = [x, y0, z0] Rx(phi) with x = a, z0 = up proje
    pos_err + w_rot rot_err (converged first) is kept; converged at pos_tol / rot_tol;
 3. base collision: the footprint boxes of the MJCF at q*, composed with the Phase-2 pose,
    against ``problem.obstacles`` (exact distances, MuJoCo + coal: `joinjax.reference.collision`);
-   the task-motion rollout (filter 4 of `joinjax.grasp`) is not mirrored (off in the tests);
+4. arm collision (``arm_collision``): every MJCF collision geom that moves with the lift but the
+   gripper's palm and fingers, at q* and at q* with the lift raised by each of
+   ``arm_check_lifts`` (clipped at its upper limit), against ``problem.world`` (everything
+   known), exact distances as in 3, clearance > ``arm_margin``;
+the task-motion rollout (filter 5 of `joinjax.grasp`) is not mirrored (off in the tests);
 
 ranked at q* by w_task = (beta_v ||J_p^T d_v|| + beta_w ||J_r^T d_w||) tanh(Delta_limit / t)
 (paper eqs. (5)-(8)), J the LOCAL_WORLD_ALIGNED Jacobian over the IK's columns, the virtual
@@ -47,7 +51,7 @@ from joinjax.robots import assets_dir, stretch3
 
 #: codes of ``removed_by``: the planner's `joinjax.grasp.FILTERS`, written out (compared code by
 #: code; the agreement test checks the names match)
-FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "rollout")
+FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "arm_collision", "rollout")
 
 GOLDEN_ANGLE = np.pi * (3.0 - np.sqrt(5.0))
 PARALLEL_TOL = 1.0 - 1e-6
@@ -95,6 +99,7 @@ class ReferenceGraspModel:
         self.gripper = ReferenceGripper.build(path, cfg.open_width, urdf_path)
         self.mj = MjRobot(path, stretch3.JOINTS)
         self.footprint = self.mj.geoms(self.mj.footprint_geoms)
+        self.arm_geoms = self.mj.geoms(self.mj.grasp_arm_geoms)
         idx = {name: stretch3.JOINTS.index(name) for name in BASE_JOINTS + ARM_JOINTS}
         virtual = [idx[j] for j in cfg.virtual_joints]
         self.active = np.array(virtual + [idx[j] for j in ARM_JOINTS], int)
@@ -143,6 +148,7 @@ class ReferenceGraspResult:
     removed_by: np.ndarray
     threshold_gap: np.ndarray
     base_clearance: np.ndarray  # [K] m, exact footprint clearance at q* (every candidate)
+    arm_clearance: np.ndarray  # [K] m, exact arm clearance at q* and raised (+inf when the filter is off)
     runway: tuple  # (lower, upper) of the virtual joints' travel the ranking used
     runway_clearance: np.ndarray  # [n_virtual] m, least exact footprint clearance over the runway's samples
     best: int
@@ -192,6 +198,7 @@ class ReferenceGrasp:
         q_base = f(problem.q_nominal).copy()
         q_base[model.base_idx] = 0.0
         self._obstacles, self._base_pose = CoalWorld(NumpyWorld.from_world(problem.obstacles)), base_pose
+        self._world = CoalWorld(NumpyWorld.from_world(problem.world)) if cfg.arm_collision else None
         self._runway = (model.runway_lower.copy(), model.runway_upper.copy())
         nv = len(cfg.virtual_joints)
         self._runway_clearance = np.full(nv, np.inf)
@@ -213,7 +220,7 @@ class ReferenceGrasp:
         R_all, a_all, phi_all = self.candidates()
         ks = np.arange(len(a_all)) if indices is None else np.asarray(indices)
         rows = [self.evaluate(R_all[k], a_all[k], phi_all[k], p_target, d_v, d_w, betas, points, valid, q_base) for k in ks]
-        n_col, gap_c, conv, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed, gap_ik, base_clear = (
+        n_col, gap_c, conv, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed, gap_ik, base_clear, arm_clear = (
             np.array(c) for c in zip(*rows))
         # the base joints in the world: planar composition with the Phase-2 pose
         c, s = np.cos(base_pose[2]), np.sin(base_pose[2])
@@ -233,20 +240,33 @@ class ReferenceGrasp:
             collision=n_col > cfg.max_colliding_points, ik_converged=conv, pos_err=pos_err, rot_err=rot_err,
             q_star=q_w, q_star_base=q_b, w_dir_v=w_v, w_dir_w=w_w, w_cmb=w_cmb, sigma=sigma, w_task=w_task,
             score=score, removed_by=removed.astype(np.int32), threshold_gap=np.minimum(gap_c, gap_ik),
-            base_clearance=base_clear, runway=(self._runway[0][:nv].copy(), self._runway[1][:nv].copy()),
+            base_clearance=base_clear, arm_clearance=arm_clear, runway=(self._runway[0][:nv].copy(), self._runway[1][:nv].copy()),
             runway_clearance=self._runway_clearance.copy(), best=best,
             feasible_count=int(feasible.sum()),
         )  # fmt: skip
 
     # ------------------------------------------------------------------ one candidate
-    def base_clearance(self, q_b) -> float:
-        """Footprint clearance (m) at the base-frame configuration ``q_b`` (world obstacles)."""
+    def _world_q(self, q_b) -> np.ndarray:
         m, (x0, y0, t0) = self.model, self._base_pose
         bx, by, bt = m.base_idx
         q_w = np.asarray(q_b, np.float64).copy()
         c, s = np.cos(t0), np.sin(t0)
         q_w[bx], q_w[by], q_w[bt] = x0 + c * q_b[bx] - s * q_b[by], y0 + s * q_b[bx] + c * q_b[by], t0 + q_b[bt]
-        return m.footprint.distance(q_w, self._obstacles)
+        return q_w
+
+    def base_clearance(self, q_b) -> float:
+        """Footprint clearance (m) at the base-frame configuration ``q_b`` (world obstacles)."""
+        return self.model.footprint.distance(self._world_q(q_b), self._obstacles)
+
+    def arm_clearance(self, q_b) -> float:
+        """Filter 4: the least clearance (m) of the arm's geoms to everything known, at ``q_b``
+        and with the lift raised by each of ``arm_check_lifts`` (clipped at its upper limit)."""
+        m, best = self.model, np.inf
+        for dz in self.cfg.arm_check_lifts:
+            q = np.asarray(q_b, np.float64).copy()
+            q[m.lift] = min(q[m.lift] + dz, m.pin.upper[m.lift])
+            best = min(best, m.arm_geoms.distance(self._world_q(q), self._world))
+        return best
 
     def seeds(self, q_base, a, phi, p_target) -> list[np.ndarray]:
         """The analytic wrist solution (yaw = atan2(a_x, -a_y), pitch = asin(a_z), roll = phi)
@@ -315,5 +335,8 @@ class ReferenceGrasp:
         base_clear = self.base_clearance(q)
         if removed == 0 and base_clear <= cfg.base_margin:
             removed = 3
+        arm_clear = self.arm_clearance(q) if cfg.arm_collision else np.inf
+        if removed == 0 and arm_clear <= cfg.arm_margin:
+            removed = 4
         return (n_col, gap_c, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_cmb * sigma, removed,
-                gap_ik if not collision else np.inf, base_clear)  # fmt: skip
+                gap_ik if not collision else np.inf, base_clear, arm_clear)  # fmt: skip

@@ -250,7 +250,7 @@ def compare_phase3(jax_result, ref, problem, cfg, model, planner_model):
     (indices of the ill-conditioned candidates, number of cover flips)."""
     j = {k: np.asarray(getattr(jax_result, k)) for k in ("n_colliding", "pos_err", "rot_err", "q_star", "q_star_base",
                                                          "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task", "score",
-                                                         "removed_by", "approach", "roll", "base_clearance")}  # fmt: skip
+                                                         "removed_by", "approach", "roll", "base_clearance", "arm_clearance")}  # fmt: skip
     np.testing.assert_allclose(np.asarray(jax_result.T_base_grasp)[:, :3, :3], ref.R_base_grasp, atol=1e-12)
     np.testing.assert_allclose(j["approach"], ref.approach, atol=1e-12)
     np.testing.assert_allclose(j["roll"], ref.roll, atol=1e-12)
@@ -282,8 +282,12 @@ def compare_phase3(jax_result, ref, problem, cfg, model, planner_model):
     well[off] = False
 
     check_cover(j["base_clearance"], ref.base_clearance, well, "base footprint at q*")
+    if cfg.arm_collision:
+        check_cover(j["arm_clearance"], ref.arm_clearance, well, "arm at q* and raised")
     rj, rr = j["removed_by"], ref.removed_by
     flips = cover_flips(rj, rr, 3, j["base_clearance"], ref.base_clearance, cfg.base_margin)
+    if cfg.arm_collision:
+        flips |= cover_flips(rj, rr, 4, j["arm_clearance"], ref.arm_clearance, cfg.arm_margin)
     n_flips = check_verdicts(rj, rr, flips, ref.threshold_gap)
     both = (rj == 0) & (rr == 0)
     np.testing.assert_allclose(j["score"][both], ref.score[both], atol=TOL)

@@ -61,6 +61,7 @@ def test_filter_geoms_and_filter_names_are_the_planners(mj_robot):
 
     assert set(mj_robot.footprint_geoms) == set(base_pose.FOOTPRINT_GEOMS) == set(grasp.FOOTPRINT_GEOMS)
     assert set(mj_robot.arm_geoms) == set(base_pose.ARM_GEOMS)
+    assert set(mj_robot.grasp_arm_geoms) == set(grasp.ARM_GEOMS)
     assert ref_base_pose.FILTERS == base_pose.FILTERS and ref_grasp.FILTERS == grasp.FILTERS
 
 
