@@ -209,6 +209,7 @@ def run_trial(trial: TrialConfig, planner, kin=None) -> dict:
         return row
     row["scene"] = world.name
     row["task_kind"] = task_kind(world)
+    row["scene_redraws"] = int(world.redraws)
     row["t_build"] = time.perf_counter() - t0
     ss = np.random.SeedSequence([int(trial.seed), 0x101D])
     rng_ann, rng_depth, rng_method = (np.random.default_rng(s) for s in ss.spawn(3))

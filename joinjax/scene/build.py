@@ -31,6 +31,8 @@ __all__ = ["build_world"]
 
 _LAYOUT_STREAM = 0x1A7047  # the second seed stream: table, wheelchair and furniture offsets
 _LAYOUT_ATTEMPTS = 8  # layouts drawn while the anchor arm or the summon pose collides
+_REDRAW_STREAM = 0x5EED2  # the third: whole redraws, when no layout of the seed's draws works
+_REDRAWS = 8  # whole variation draws tried after the layouts of the seed's own draws all failed
 
 
 def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0) -> World:
@@ -72,22 +74,46 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
 
     # ------------------------------------------------------------------ top level
     def build(self) -> World:
-        """The world; with a layout variation, the layout is redrawn (up to ``_LAYOUT_ATTEMPTS``
-        times, the other draws repeated exactly) while the anchor arm or the summoned complement
-        collides in it."""
+        """The world. A seeded draw is a valid task instance only if the anchor can hold its
+        grasp and the summoned complement stands free, so:
+
+        1. with a layout variation, the layout is redrawn (up to ``_LAYOUT_ATTEMPTS`` times, the
+           other draws repeated exactly) while the anchor arm or the summoned complement collides;
+        2. if every layout of the seed's own draws fails that way, the whole variation is drawn
+           again from the streams ``[_REDRAW_STREAM, seed, k]`` / ``[_LAYOUT_STREAM, seed, k]``,
+           k = 1 .. ``_REDRAWS`` (rejection sampling: seeds whose own draw works are unchanged;
+           ``World.redraws`` = k records it).
+
+        The nominal scene (``seed=None``) and a scene without variation are never redrawn.
+        """
         v = self.cfg.variation
         moves = (v.table, v.wheelchair, v.furniture) != (type(v.table)(),) * 3 or any(
             o.variation is not None for o in self.cfg.room.obstacles
         )
+        varies = moves or v != type(v)() or any(o.variation is not None for o in self.cfg.objects)
         attempts = _LAYOUT_ATTEMPTS if self.layout_rng is not None and moves else 1
-        for attempt in range(attempts):
-            if attempt:
-                self.rng = np.random.default_rng(self.seed)
-            try:
-                return self._build_once()
-            except SceneError as err:
-                if err.field not in ("anchor_grasp", "summon.base") or attempt == attempts - 1:
-                    raise
+        redraws = _REDRAWS if self.layout_rng is not None and varies else 0
+        for redraw in range(redraws + 1):
+            for attempt in range(attempts):
+                if redraw:
+                    self.rng = np.random.default_rng([_REDRAW_STREAM, self.seed, redraw])
+                    if attempt == 0:
+                        self.layout_rng = np.random.default_rng([_LAYOUT_STREAM, self.seed, redraw])
+                elif attempt:
+                    self.rng = np.random.default_rng(self.seed)
+                try:
+                    world = self._build_once()
+                    world.redraws = redraw
+                    return world
+                except SceneError as err:
+                    last = redraw == redraws and attempt == attempts - 1
+                    if err.field not in ("anchor_grasp", "summon.base") or last:
+                        if redraw:
+                            raise SceneError(
+                                f"{err} (and in {redraws} redraws of the variation of seed {self.seed})",
+                                field=err.field,
+                            ) from None
+                        raise
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _build_once(self) -> World:

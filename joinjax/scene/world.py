@@ -157,6 +157,7 @@ class World:
     geom_labels: tuple[str, ...]  # per geom id: "table", "user", "anchor", "<object>/<part>", ...
     anchor_qpos_adr: np.ndarray  # [7] qpos indices of the anchor joints
     complement_qpos_adr: np.ndarray  # [10] qpos indices of the complement joints
+    redraws: int = 0  # whole variation redraws the seed needed (`joinjax.scene.build`); 0: its own draw
     _scratch: mujoco.MjData = dataclasses.field(repr=False, default=None)
     _views: list = dataclasses.field(repr=False, default_factory=list)
 

@@ -141,3 +141,27 @@ def test_furniture_that_cannot_be_placed_names_its_obstacle():
         build_world(data, 0)
     n = len(data["room"]["obstacles"]) - 1
     assert info.value.field == f"room.obstacles[{n}].variation" and "wardrobe" in str(info.value)
+
+
+def test_a_seed_whose_own_draw_cannot_hold_the_anchor_grasp_is_redrawn():
+    """open_jar seed 27: every layout of the seed's own object / grasp draws leaves the anchor's
+    wrist in the table top (rejected); the build draws the whole variation again, once, the
+    same way every time, and the world it returns holds the anchor grasp."""
+    a, b = build_world("open_jar", 27), build_world("open_jar", 27)
+    assert a.redraws == b.redraws == 1
+    for name in a.objects:
+        np.testing.assert_array_equal(a.objects[name].T_world_object, b.objects[name].T_world_object)
+    np.testing.assert_array_equal(a.q_anchor, b.q_anchor)
+    pos_err, rot_err = a.anchor_ik_error
+    assert pos_err < 1e-3 and rot_err < 1e-2
+    assert build_world("open_jar", 0).redraws == 0  # a seed whose own draw works is not redrawn
+
+
+def test_an_impossible_anchor_grasp_still_fails_after_the_redraws():
+    """No draw can make an anchor 1.3 m from its grasp reach it: the error says the redraws
+    were tried (only the object / grasp draws vary here, so each redraw is one build)."""
+    data = without_layout_variation(scene_dict("box_lift"))
+    data["wheelchair"]["pose"]["xy"] = [0.0, -1.7]
+    with pytest.raises(SceneError, match=r"anchor IK failed.*redraws of the variation of seed 3") as info:
+        build_world(data, 3)
+    assert info.value.field == "anchor_grasp"
