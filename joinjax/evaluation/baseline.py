@@ -208,7 +208,7 @@ def sample_grasps(object_points, scene_points, viewpoint, gripper: GripperModel,
     R = np.concatenate([R] * len(cfg.depths))
 
     # object points in each grasp frame: between the fingers?
-    local = np.einsum("kji,kpj->kpi", R, obj[None] - p[:, None])  # [K, P, 3] = R^T (q - p)
+    local = (obj[None] - p[:, None]) @ R  # [K, P, 3]: R^T (q - p) per point (batched BLAS, not einsum)
     half = cfg.open_width / 2
     between = (
         (local[..., 0] >= gripper.region_x[0]) & (local[..., 0] <= gripper.region_x[1])
@@ -216,7 +216,7 @@ def sample_grasps(object_points, scene_points, viewpoint, gripper: GripperModel,
     )  # fmt: skip
     n_between = between.sum(axis=1)
     y_axis = R[:, :, 1]
-    align = np.abs(np.einsum("pi,ki->kp", normals, y_axis))  # [K, P]
+    align = np.abs(y_axis @ normals.T)  # [K, P] |n_p . y_k|
     mean_align = np.where(n_between > 0, (align * between).sum(1) / np.maximum(n_between, 1), 0.0)
     quality = mean_align * (1.0 - np.exp(-n_between / cfg.min_points))
     ys = np.where(between, local[..., 1], np.nan)

@@ -43,13 +43,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import mujoco
 import numpy as np
 
 from joinjax import free_space as fs
 from joinjax.geometry import wrap_angle
 from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
+from joinjax.evaluation.kinematics import rotation_vector
 from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
 from joinjax.evaluation.tasks import Segment, TaskSpec, build_task, task_kind
 
@@ -293,13 +293,8 @@ def grasped_part(sim: KinematicSim) -> tuple[str, str, float]:
 
 
 def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """[p_ref - p; log(R_ref R^T)] (rotation vector), MuJoCo's quaternion maths on the host
-    (`mju_mat2Quat`, `mju_quat2Vel` over a unit time: the angle-axis vector, angle in [0, pi]);
-    called a few thousand times a trial, where scipy's `Rotation` costs ~0.15 s."""
-    quat, e_r = np.empty(4), np.empty(3)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(T_ref[:3, :3] @ T[:3, :3].T).ravel())
-    mujoco.mju_quat2Vel(e_r, quat, 1.0)
-    return np.concatenate([T_ref[:3, 3] - T[:3, 3], e_r])
+    """[p_ref - p; log(R_ref R^T)] (`joinjax.evaluation.kinematics.rotation_vector`)."""
+    return np.concatenate([T_ref[:3, 3] - T[:3, 3], rotation_vector(T_ref[:3, :3] @ T[:3, :3].T)])
 
 
 def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float, str, str, int]:

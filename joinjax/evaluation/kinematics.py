@@ -14,11 +14,21 @@ import math
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-__all__ = ["StretchKinematics", "IK_COLUMNS"]
+__all__ = ["StretchKinematics", "IK_COLUMNS", "rotation_vector"]
 
 IK_COLUMNS = ("base_x", "joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll")
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """log(R) as a rotation vector [3] (angle in [0, pi] times the unit axis), by MuJoCo's host
+    quaternion maths (`mju_mat2Quat`, then `mju_quat2Vel` over a unit time); equal to scipy's
+    ``Rotation.from_matrix(R).as_rotvec()`` (tested) at a tenth of its cost, which matters where
+    it is called thousands of times a trial (the tracking error, this module's IK)."""
+    quat, v = np.empty(4), np.empty(3)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R, dtype=np.float64).ravel())
+    mujoco.mju_quat2Vel(v, quat, 1.0)
+    return v
 
 
 class StretchKinematics:
@@ -63,7 +73,7 @@ class StretchKinematics:
         q = np.clip(np.asarray(q0, np.float64).copy(), lo, hi)
         for _ in range(iterations):
             p, R, J = self.fk_jacobian(q)
-            e = np.concatenate([p_target - p, Rotation.from_matrix(R_target @ R.T).as_rotvec()])
+            e = np.concatenate([p_target - p, rotation_vector(R_target @ R.T)])
             if np.linalg.norm(e[:3]) < pos_tol * 0.2 and np.linalg.norm(e[3:]) < rot_tol * 0.2:
                 break
             e, Jw = e * w, J * w[:, None]
@@ -73,7 +83,7 @@ class StretchKinematics:
             q = np.clip(q, lo, hi)
         p, R, _ = self.fk_jacobian(q)
         pos_err = float(np.linalg.norm(p_target - p))
-        rot_err = float(np.linalg.norm(Rotation.from_matrix(R_target @ R.T).as_rotvec()))
+        rot_err = float(np.linalg.norm(rotation_vector(R_target @ R.T)))
         return q, (pos_err <= pos_tol) and (rot_err <= rot_tol), pos_err, rot_err
 
     def seed(self, p_target, R_target, q_nominal) -> np.ndarray:
