@@ -297,7 +297,7 @@ def bench_phase2(ctx: Context, args, ref_robot) -> list[dict]:
             fn = chunked_phase2(stretch, cfg, args.chunk)
         else:
             planner = BasePosePlanner(robot, cfg)
-            fn = planner._solve
+            fn = planner.solve
         compile_s = first_call(lambda: fn(problem))
         warm, times = median_time(lambda: fn(problem), args.repeats, args.budget_s)
         result = fn(problem)
@@ -343,8 +343,8 @@ def bench_phase3(ctx: Context, args, use_ref: bool) -> list[dict]:
     for K in (int(k) for k in args.phase3_sizes.split(",")):
         cfg = replace(base, n_directions=K // base.n_rolls)
         planner = GraspPlanner(robot, cfg)
-        compile_s = first_call(lambda: planner._solve(problem))
-        warm, times = median_time(lambda: planner._solve(problem), max(args.repeats, 10), args.budget_s)
+        compile_s = first_call(lambda: planner.solve(problem))
+        warm, times = median_time(lambda: planner.solve(problem), max(args.repeats, 10), args.budget_s)
         row = {"n_candidates": cfg.n_candidates, "n_directions": cfg.n_directions, "n_rolls": cfg.n_rolls,
                "n_seeds": cfg.n_seeds, "point_bucket": cfg.point_bucket, "jax_compile_s": compile_s,
                "jax_ms": warm * 1e3, "jax_times_ms": [t * 1e3 for t in times]}  # fmt: skip
@@ -631,8 +631,8 @@ def bench_ablations(ctx: Context, args) -> dict:
             for k, v in patches.items():
                 setattr(base_pose, k, v)
             planner = BasePosePlanner(robot, replace(cfg, **overrides))
-            compile_s = first_call(lambda: planner._solve(prob))
-            warm, _ = median_time(lambda: planner._solve(prob), args.repeats, args.budget_s)
+            compile_s = first_call(lambda: planner.solve(prob))
+            warm, _ = median_time(lambda: planner.solve(prob), args.repeats, args.budget_s)
         finally:
             for k, v in saved.items():
                 setattr(base_pose, k, v)
@@ -645,8 +645,8 @@ def bench_ablations(ctx: Context, args) -> dict:
                   ("IK off (0 iterations)", {"ik_iterations": 0})]  # fmt: skip
     for name, overrides in g_variants:
         planner = GraspPlanner(robot, replace(gcfg, **overrides))
-        compile_s = first_call(lambda: planner._solve(g_problem))
-        warm, _ = median_time(lambda: planner._solve(g_problem), max(args.repeats, 10), args.budget_s)
+        compile_s = first_call(lambda: planner.solve(g_problem))
+        warm, _ = median_time(lambda: planner.solve(g_problem), max(args.repeats, 10), args.budget_s)
         out["phase3"].append({"variant": name, "n_candidates": gcfg.n_candidates, "jax_compile_s": compile_s,
                               "jax_ms": warm * 1e3})  # fmt: skip
         print(f"ablation phase3 {name:34s} compile {compile_s:5.1f} s  {warm * 1e3:8.2f} ms", flush=True)
@@ -655,8 +655,8 @@ def bench_ablations(ctx: Context, args) -> dict:
     planner = GraspPlanner(robot, small)
     pts, ok = pad_points(np.asarray(g_problem.points)[np.asarray(g_problem.valid)], 1024)
     sp = replace(g_problem, points=jnp.asarray(pts, g_problem.points.dtype), valid=jnp.asarray(ok))
-    compile_s = first_call(lambda: planner._solve(sp))
-    warm, _ = median_time(lambda: planner._solve(sp), max(args.repeats, 10), args.budget_s)
+    compile_s = first_call(lambda: planner.solve(sp))
+    warm, _ = median_time(lambda: planner.solve(sp), max(args.repeats, 10), args.budget_s)
     out["phase3"].append({"variant": "point bucket 1024", "n_candidates": gcfg.n_candidates, "jax_compile_s": compile_s,
                           "jax_ms": warm * 1e3})  # fmt: skip
     print(f"ablation phase3 {'point bucket 1024':34s} compile {compile_s:5.1f} s  {warm * 1e3:8.2f} ms", flush=True)
@@ -665,11 +665,11 @@ def bench_ablations(ctx: Context, args) -> dict:
 
         planner = BasePosePlanner(robot, cfg)
         grasp = GraspPlanner(robot, gcfg)
-        jax.block_until_ready(planner._solve(problem))
-        jax.block_until_ready(grasp._solve(g_problem))
+        jax.block_until_ready(planner.solve(problem))
+        jax.block_until_ready(grasp.solve(g_problem))
         with jax.profiler.trace(args.trace_dir):  # one Phase-2 and one Phase-3 call, warm
-            jax.block_until_ready(planner._solve(problem))
-            jax.block_until_ready(grasp._solve(g_problem))
+            jax.block_until_ready(planner.solve(problem))
+            jax.block_until_ready(grasp.solve(g_problem))
         out["trace_dir"] = args.trace_dir
     return out
 

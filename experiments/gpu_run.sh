@@ -23,8 +23,11 @@ fi
 PART=${1:-all}
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv | tee "$OUT/gpu.txt"
 if [ "$PART" = gpu ] || [ "$PART" = all ]; then
+# the throughput sections first (their own JSON, so a cut-off run still leaves them), then the rest
 python3 experiments/benchmark.py --max-phase2 1e8 --chunk 262144 --phase3-sizes 256,1024,4096 --no-reference \
-  --trace-dir "$OUT/trace" --out "$OUT/benchmark_gpu.json" --docs '' 2>&1 | tee "$OUT/benchmark_gpu.log"
+  --only phase2,phase3,end_to_end --out "$OUT/benchmark_gpu.json" --docs '' 2>&1 | tee "$OUT/benchmark_gpu.log"
+python3 experiments/benchmark.py --no-reference --only weight_sweep,recompiles,ablations,cold_start \
+  --trace-dir "$OUT/trace" --out "$OUT/benchmark_gpu_more.json" --docs '' 2>&1 | tee "$OUT/benchmark_gpu_more.log"
 (cd "$OUT" && tar czf trace.tgz trace 2>/dev/null && rm -rf trace)
 fi
 if [ "$PART" = rest ] || [ "$PART" = all ]; then
