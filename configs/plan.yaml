@@ -3,6 +3,7 @@
 defaults:
   - scene: pour
   - planner: default
+  - robots: default
   - _self_
   - override hydra/job_logging: joinjax   # the log file gets INFO; the terminal warnings only
   - override hydra/help: plan

@@ -280,11 +280,11 @@ def bench_phase2(ctx: Context, args, ref_robot) -> list[dict]:
     import jax
     import numpy as np
 
-    from joinjax.base_pose import BasePosePlanner, stretch_model
+    from joinjax.base_pose import BasePosePlanner, complement_model
 
     robot = ctx.planner.complement
     problem = ctx.phase2_problem
-    stretch = stretch_model(robot)
+    stretch = complement_model(robot)
     rows = []
     sizes = [float(s) for s in args.sizes.split(",")] if args.sizes else \
         [10.0**d for d in range(3, int(round(math.log10(args.max_phase2))) + 1)]  # fmt: skip

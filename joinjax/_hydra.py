@@ -74,7 +74,8 @@ def compile_planner(planner, cache: Path | None, *, what: str = "the planner", p
 
     from joinjax.progress import expected_duration, record_duration, timed_stage
 
-    digest = hashlib.sha1(repr(planner.config).encode()).hexdigest()[:12]  # str hashes vary per process
+    robots = tuple(getattr(getattr(planner, r, None), "name", None) for r in ("anchor", "complement"))
+    digest = hashlib.sha1(repr((planner.config, robots)).encode()).hexdigest()[:12]  # str hashes vary per process
     key = f"warmup:{jax.default_backend()}:{jax.config.jax_enable_x64}:{digest}"
     expected = expected_duration(cache, key)
     hint = f"~{expected:.0f} s last time" if expected else "first time: a minute or two on a CPU"

@@ -4,14 +4,22 @@ Paper Section 4.2. Candidates lie on a grid around the target p* (``extent`` and
 x / y, ``n_headings`` headings), oriented by the anchor's forward axis. One kernel, written for ONE candidate and vmapped over the
 grid, checks in order
 
-1. footprint collision: the Stretch's base, mast and head spheres against the body obstacles
-   (``BODY_GROUPS``: room and table, wheelchair, user, anchor arm; objects on the table cannot
-   meet the base, mast or head without the mast meeting the table first);
-2. reach: position IK of ``link_grasp_center`` onto p* over lift, arm and wrist yaw (wrist
-   pitch / roll at 0, base fixed), within joint limits, from the closed-form seed and polished
-   by a few damped least-squares steps; this gives the reach configuration;
-3. arm collision: lift, arm and wrist spheres at the reach configuration against the body
-   obstacles (not the objects: the arm reaches among them; Phase 3 checks the gripper itself);
+Every robot fact comes from the complement's `joinjax.robots.spec.RobotSpec` (no joint is
+named here): its base joints, ``reach_joints``, head joints, tool / wrist / camera frames and
+its ``"footprint"`` / ``"arm"`` collision geoms.
+
+1. footprint collision: the complement's footprint spheres (the Stretch's base, mast and head)
+   against the body obstacles (``BODY_GROUPS``: room and table, wheelchair, user, anchor arm;
+   objects on the table cannot meet the base, mast or head without the mast meeting the table
+   first);
+2. reach: position IK of the tool frame onto p* over the spec's ``reach_joints`` (the Stretch:
+   lift, arm and wrist yaw, wrist pitch / roll at 0; base fixed), within joint limits. With the
+   robot's optional closed-form seed (`RobotSpec.reach_seed`; the Stretch's
+   `joinjax.robots.stretch3.reach_seed`) one seed polished by a few damped least-squares
+   steps; without one (or with ``analytic_seed`` off) generic DLS from ``fallback_seeds``
+   seeds for ``fallback_ik_iterations`` steps, the best kept; this gives the reach configuration;
+3. arm collision: the arm spheres at the reach configuration against the body obstacles (not
+   the objects: the arm reaches among them; Phase 3 checks the gripper itself);
 4. visibility: the head is aimed at p* (pan / tilt solved, within limits); p* must project
    inside the image (with a margin) and the line of sight must be clear of every obstacle and
    object but the target itself;
@@ -31,7 +39,7 @@ does not recompile. `plan_base_pose` is the host wrapper (numpy in, result out, 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import jax
@@ -42,22 +50,14 @@ from joinjax import scores
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance, segment_world_hit
 from joinjax.errors import JoinError
 from joinjax.free_space import FreeSpace, drivable_at, unrestricted
-from joinjax.robots import stretch3
-from joinjax.robots.ik import IKConfig, ik_one
+from joinjax.robots.ik import IKConfig, ik_one, spread_seeds
 from joinjax.robots.robot import Robot, robot_leaves
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility", "drive")
 
-FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
-ARM_GEOMS = ("col_lift", "col_arm_outer", "col_arm_inner", "col_arm_l0", "col_wrist_yaw", "col_wrist_yaw_bottom")
-REACH_JOINTS = ("joint_lift", "joint_arm", "joint_wrist_yaw")
 #: obstacle groups the robot's body is checked against (the line of sight sees all groups)
 BODY_GROUPS = ("environment", "wheelchair", "user", "anchor")
-HEAD_JOINTS = ("joint_head_pan", "joint_head_tilt")
-WRIST_FRAME = "link_wrist_yaw"  # the p_ee of S_o,ee
-GRASP_FRAME = "link_grasp_center"
-CAMERA_FRAME = "camera_color_optical_frame"
 
 
 class NoFeasibleBasePose(JoinError):
@@ -75,9 +75,12 @@ class BasePoseConfig:
     extent: half-width (m) of the square grid around p*; spacing: grid step (m);
     n_headings: base headings in [-pi, pi); weights: (w_d, w_oee, w_obase), default traced;
     delta_star / sigma_d: S_d's Gaussian; reach_tol: position IK tolerance (m);
-    analytic_seed: start the reach IK and the head from the Stretch's closed forms
-    (`joinjax.robots.stretch3.reach_seed`, `look_at_seed`) instead of ``q_nominal``;
-    ik_iterations: DLS iterations for the reach (from the seed); ik_damping_floor: the
+    analytic_seed: start the reach IK and the head from the robot's closed forms where its spec
+    has them (`RobotSpec.reach_seed`; the Stretch's `joinjax.robots.stretch3.reach_seed`,
+    `look_at_seed`); off, or for a robot without one, the generic fallback: DLS from
+    ``fallback_seeds`` seeds (``q_nominal`` first, then spread over the joint ranges) for
+    ``fallback_ik_iterations`` steps, the head aimed by ``fallback_head_iterations`` steps;
+    ik_iterations: DLS iterations for the reach (from the closed-form seed); ik_damping_floor: the
     constant of the DLS damping (1e-5 keeps the reach configuration insensitive to rounding at
     the wrist-yaw singularity; see tests/reference); head_iterations: look-at
     Gauss-Newton iterations;
@@ -96,6 +99,9 @@ class BasePoseConfig:
     sigma_d: float = scores.SIGMA_D
     reach_tol: float = 0.01
     analytic_seed: bool = True
+    fallback_seeds: int = 4
+    fallback_ik_iterations: int = 24
+    fallback_head_iterations: int = 6
     ik_iterations: int = 3
     ik_damping_floor: float = 1e-5
     head_iterations: int = 2
@@ -110,6 +116,8 @@ class BasePoseConfig:
     refine_lr: float = 0.01
 
     def __post_init__(self):
+        if min(self.fallback_seeds, self.fallback_ik_iterations, self.fallback_head_iterations) < 1:
+            raise ValueError("BasePoseConfig: fallback_seeds, fallback_ik_iterations and fallback_head_iterations must be >= 1")
         if self.spacing <= 0 or self.extent <= 0 or self.n_headings < 1:
             raise ValueError("BasePoseConfig: extent and spacing must be > 0 and n_headings >= 1")
         if len(self.weights) != 3 or min(self.weights) < 0:
@@ -174,29 +182,51 @@ class BasePoseResult:
 
 @robot_leaves
 @dataclass(frozen=True, eq=False)
-class _Stretch:
-    """Stretch data of the kernel: a pytree whose child is the robot (traced when passed into
-    jit); the precomputed tables are static by identity (`joinjax.robots.robot.robot_leaves`)."""
+class ComplementModel:
+    """The complement's data of the kernel: a pytree whose child is the robot (traced when
+    passed into jit); the precomputed tables, all read off the robot's spec, are static by
+    identity (`joinjax.robots.robot.robot_leaves`). ``seed``: the spec's closed-form
+    `RobotSpec.reach_seed` object, or None (the generic fallback)."""
 
     robot: Robot
     footprint: RobotSpheres
     arm: RobotSpheres
     reach_active: np.ndarray
     head_active: np.ndarray
-    reach: stretch3.ReachGeometry
-    base_idx: tuple = field(default=stretch3.BASE)
+    seed: object | None
+    base_idx: tuple
+    grasp_frame: str
+    wrist_frame: str
+    camera_frame: str
 
 
-def stretch_model(robot) -> _Stretch:
+def complement_model(robot) -> ComplementModel:
+    """Phase 2's static model of the mobile complement ``robot`` (everything from its spec)."""
+    spec = robot.spec
+    if len(robot.base_joints) != 3 or not spec.reach_joints or len(robot.head_joints) != 2 or robot.camera_frame is None:
+        raise ValueError(
+            f"robot {robot.name!r} cannot be the complement of Phase 2: its spec needs three planar base_joints "
+            f"(x, y, yaw), reach_joints, two head_joints (pan, tilt) and a camera_frame; it has base_joints "
+            f"{robot.base_joints}, reach_joints {spec.reach_joints}, head_joints {robot.head_joints}, camera_frame "
+            f"{robot.camera_frame!r}"
+        )
     m = robot.mj_model
-    return _Stretch(
+    return ComplementModel(
         robot=robot,
-        footprint=RobotSpheres.from_model(m, FOOTPRINT_GEOMS),
-        arm=RobotSpheres.from_model(m, ARM_GEOMS),
-        reach_active=np.array([robot.joint_index(j) for j in REACH_JOINTS]),
-        head_active=np.array([robot.joint_index(j) for j in HEAD_JOINTS]),
-        reach=stretch3.reach_geometry(robot),
+        footprint=RobotSpheres.from_model(m, spec.geoms("footprint")),
+        arm=RobotSpheres.from_model(m, spec.geoms("arm")),
+        reach_active=np.array([robot.joint_index(j) for j in spec.reach_joints]),
+        head_active=np.array(robot.head_idx),
+        seed=None if spec.reach_seed is None else spec.reach_seed(robot),
+        base_idx=robot.base_idx,
+        grasp_frame=robot.tool_frame,
+        wrist_frame=spec.wrist_frame or robot.tool_frame,
+        camera_frame=robot.camera_frame,
     )
+
+
+#: the names before the spec carried the robot's facts (kept for callers of the Stretch era)
+stretch_model = complement_model
 
 
 def footprint_sweep(robot, q=None) -> np.ndarray:
@@ -204,9 +234,9 @@ def footprint_sweep(robot, q=None) -> np.ndarray:
     (default the robot's home; the base joints are ignored): what the base sweeps turning in place."""
     from joinjax.free_space import sweep_radii
 
-    foot = RobotSpheres.from_model(robot.mj_model, FOOTPRINT_GEOMS)
+    foot = RobotSpheres.from_model(robot.mj_model, robot.spec.geoms("footprint"))
     q = np.array(robot.home if q is None else q, np.float64)
-    q[list(stretch3.BASE)] = 0.0
+    q[list(robot.base_idx)] = 0.0
     p_bodies, R_bodies = robot.tree.poses(jnp.asarray(q, jnp.result_type(float)))
     return sweep_radii(np.asarray(foot.world_spheres(p_bodies, R_bodies)), np.asarray(foot.radius))
 
@@ -233,11 +263,11 @@ def candidate_grid(p_world_target, T_world_anchor, cfg: BasePoseConfig):
     return jnp.stack([x, y, theta], axis=-1)
 
 
-def _look_at(robot, q, p_world_target, active, iterations):
+def _look_at(robot, q, p_world_target, active, iterations, camera_frame):
     """Aim the head camera's optical (+z) axis at p*: a few damped Gauss-Newton steps on
     e = z_cam x u (u the unit line of sight), over head pan / tilt, clipped to limits."""
     lower, upper = jnp.asarray(robot.lower, q.dtype), jnp.asarray(robot.upper, q.dtype)
-    kernel = robot.chain(CAMERA_FRAME).fk_jacobian
+    kernel = robot.chain(camera_frame).fk_jacobian
 
     def step(_, q):
         p, R, J = kernel(q)
@@ -252,48 +282,65 @@ def _look_at(robot, q, p_world_target, active, iterations):
     return jax.lax.fori_loop(0, iterations, step, q)
 
 
-def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
-    robot = stretch.robot
+def fallback_seeds(model: ComplementModel, n_seeds: int, q0):
+    """[n_seeds, nq] generic reach seeds (`joinjax.robots.ik.spread_seeds` over the reach joints):
+    ``q0`` (q_nominal with the base at the pose) first. One candidate, pure jnp."""
+    robot = model.robot
+    return spread_seeds(q0, model.reach_active, robot.lower, robot.upper, n_seeds)
+
+
+def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
+    robot = model.robot
     dtype = problem.p_world_target.dtype
     p_target = problem.p_world_target
     p_base = jnp.concatenate([pose[:2], jnp.zeros(1, dtype)])
-    q0 = problem.q_nominal.astype(dtype).at[jnp.asarray(stretch.base_idx)].set(pose)
-    if cfg.analytic_seed:  # closed-form reach and look-at, polished by the iterations below
+    q0 = problem.q_nominal.astype(dtype).at[jnp.asarray(model.base_idx)].set(pose)
+    closed_form = cfg.analytic_seed and model.seed is not None
+    if closed_form:  # closed-form reach and look-at, polished by the iterations below
         c, s_ = jnp.cos(pose[2]), jnp.sin(pose[2])
         d = p_target - p_base
         p_base_target = jnp.stack([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1], d[2]])
-        q0 = q0.at[jnp.asarray(stretch.reach_active)].set(stretch3.reach_seed(
-            stretch.reach, p_base_target, robot.lower[stretch.reach_active], robot.upper[stretch.reach_active]))
-        pan, tilt = stretch3.look_at_seed(stretch.reach, p_base_target)
-        q0 = q0.at[jnp.asarray(stretch.head_active)].set(jnp.clip(
-            jnp.stack([pan, tilt]), robot.lower[stretch.head_active], robot.upper[stretch.head_active]))  # fmt: skip
+        q0 = q0.at[jnp.asarray(model.reach_active)].set(model.seed.reach(
+            p_base_target, robot.lower[model.reach_active], robot.upper[model.reach_active]))
+        pan, tilt = model.seed.look_at(p_base_target)
+        q0 = q0.at[jnp.asarray(model.head_active)].set(jnp.clip(
+            jnp.stack([pan, tilt]), robot.lower[model.head_active], robot.upper[model.head_active]))  # fmt: skip
 
-    # 1. footprint against everything
-    p_bodies, R_bodies = robot.tree.poses(q0)
+    # 2. reach: position IK of the tool frame (closed-form seed, or the best of the fallback seeds)
+    ik_cfg = IKConfig(iterations=cfg.ik_iterations if closed_form else cfg.fallback_ik_iterations, damping=1e-2,
+                      damping_floor=cfg.ik_damping_floor, rot_weight=0.0, pos_tol=cfg.reach_tol, rot_tol=np.inf)  # fmt: skip
+    if closed_form:
+        ik = ik_one(robot, model.grasp_frame, model.reach_active, q0, p_target, None, ik_cfg)
+        q_reach, reach_ok, reach_err = ik.q, ik.converged, ik.pos_err
+    else:
+        iks = jax.vmap(lambda q: ik_one(robot, model.grasp_frame, model.reach_active, q, p_target, None, ik_cfg))(
+            fallback_seeds(model, cfg.fallback_seeds, q0))
+        k = jnp.argmin(iks.pos_err + jnp.where(iks.converged, 0.0, 1e3))
+        q_reach, reach_ok, reach_err = iks.q[k], iks.converged[k], iks.pos_err[k]
+
+    # 4. visibility: aim the head (computed here: the fallback's footprint is checked with it)
+    q_view = _look_at(robot, q_reach, p_target, model.head_active,
+                      cfg.head_iterations if closed_form else cfg.fallback_head_iterations, model.camera_frame)
+
+    # 1. footprint against the body obstacles: at the seed (the closed form's footprint does not
+    # move with the arm), else at the reach configuration with the head aimed (a torso lift may carry it)
+    p_bodies, R_bodies = robot.tree.poses(q0 if closed_form else q_view)
     d_foot, _ = robot_world_distance(
-        stretch.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(stretch.footprint.radius, dtype), problem.obstacles
+        model.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(model.footprint.radius, dtype), problem.obstacles
     )
     foot_ok = d_foot > cfg.margin
-
-    # 2. reach: position IK of the grasp centre
-    ik_cfg = IKConfig(iterations=cfg.ik_iterations, damping=1e-2, damping_floor=cfg.ik_damping_floor, rot_weight=0.0,
-                      pos_tol=cfg.reach_tol, rot_tol=np.inf)  # fmt: skip
-    ik = ik_one(robot, GRASP_FRAME, stretch.reach_active, q0, p_target, None, ik_cfg)
-    q_reach = ik.q
-    reach_ok = ik.converged
 
     # 3. arm at the reach configuration, objects left out
     p_bodies, R_bodies = robot.tree.poses(q_reach)
     d_arm, _ = robot_world_distance(
-        stretch.arm.world_spheres(p_bodies, R_bodies),
-        jnp.asarray(stretch.arm.radius, dtype),
+        model.arm.world_spheres(p_bodies, R_bodies),
+        jnp.asarray(model.arm.radius, dtype),
         problem.obstacles,
     )
     arm_ok = d_arm > cfg.margin
 
-    # 4. visibility: aim the head, project, line of sight
-    q_view = _look_at(robot, q_reach, p_target, stretch.head_active, cfg.head_iterations)
-    p_cam, R_cam = robot.chain(CAMERA_FRAME).fk(q_view)
+    # 4. (cont.) project, line of sight
+    p_cam, R_cam = robot.chain(model.camera_frame).fk(q_view)
     p_cam_target = R_cam.T @ (p_target - p_cam)
     fx, fy, cx, cy, width, height = problem.camera
     z = p_cam_target[2]
@@ -306,7 +353,7 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
     visible = in_view & clear
 
     # scores (computed for every candidate; masked by feasibility below)
-    p_wrist, _ = robot.chain(WRIST_FRAME).fk(q_reach)
+    p_wrist, _ = robot.chain(model.wrist_frame).fk(q_reach)
     s_d = scores.distance_score(p_base, p_target, cfg.delta_star, cfg.sigma_d)
     s_oee = scores.ee_opposition_score(p_target, problem.p_world_anchor_ee, p_wrist)
     s_obase = scores.base_opposition_score(p_target, p_base, problem.T_world_anchor)
@@ -316,7 +363,7 @@ def _evaluate_candidate(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePos
 
     removed_by = jnp.where(~foot_ok, 1, jnp.where(~reach_ok, 2, jnp.where(~arm_ok, 3, jnp.where(~visible, 4,
                            jnp.where(~drive_ok, 5, 0)))))  # fmt: skip
-    return CandidateEval(s, s_d, s_oee, s_obase, removed_by, q_view, ik.pos_err, d_foot, d_arm)
+    return CandidateEval(s, s_d, s_oee, s_obase, removed_by, q_view, reach_err, d_foot, d_arm)
 
 
 class CandidateEval(NamedTuple):
@@ -333,10 +380,10 @@ class CandidateEval(NamedTuple):
     d_arm: jax.Array  # signed clearance of the arm at the reach configuration (m)
 
 
-def solve_base_pose(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem) -> BasePoseResult:
-    """Filter and score the whole grid (pure JAX; jit this, with ``stretch`` and ``cfg`` static)."""
+def solve_base_pose(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem) -> BasePoseResult:
+    """Filter and score the whole grid (pure JAX; jit this, with ``cfg`` static; ``model`` is a pytree)."""
     candidates = candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg)
-    ev = jax.vmap(lambda pose: _evaluate_candidate(stretch, cfg, problem, pose))(candidates)
+    ev = jax.vmap(lambda pose: _evaluate_candidate(model, cfg, problem, pose))(candidates)
     feasible = ev.removed_by == 0
     score = jnp.where(feasible, ev.score, -jnp.inf)
     result = BasePoseResult(
@@ -345,11 +392,11 @@ def solve_base_pose(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePosePro
         best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
     )  # fmt: skip
     if cfg.refine:
-        result = refine(stretch, cfg, problem, result)
+        result = refine(model, cfg, problem, result)
     return result
 
 
-def refine(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, result: BasePoseResult) -> BasePoseResult:
+def refine(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, result: BasePoseResult) -> BasePoseResult:
     """Continuous refinement of the ``cfg.refine_top_k`` best candidates with optax (Adam).
 
     Gradient ascent on  S(q) - k [ relu(m - d_foot)^2 + relu(m - d_arm)^2 + relu(e_reach - tol)^2 ]
@@ -366,7 +413,7 @@ def refine(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, res
     opt = optax.adam(cfg.refine_lr)
 
     def objective(pose):
-        ev = _evaluate_candidate(stretch, cfg, problem, pose)
+        ev = _evaluate_candidate(model, cfg, problem, pose)
         penalty = (jax.nn.relu(cfg.margin - ev.d_footprint) ** 2 + jax.nn.relu(cfg.margin - ev.d_arm) ** 2
                    + jax.nn.relu(ev.reach_err - 0.5 * cfg.reach_tol) ** 2)  # fmt: skip
         return -(ev.score - 100.0 * penalty)
@@ -382,7 +429,7 @@ def refine(stretch: _Stretch, cfg: BasePoseConfig, problem: BasePoseProblem, res
         return pose
 
     refined = jax.vmap(run)(starts)
-    ev = jax.vmap(lambda pose: _evaluate_candidate(stretch, cfg, problem, pose))(refined)
+    ev = jax.vmap(lambda pose: _evaluate_candidate(model, cfg, problem, pose))(refined)
     ok = (ev.removed_by == 0) & jnp.isfinite(result.score[order])
     gain = jnp.where(ok, ev.score, -jnp.inf)
     j = jnp.argmax(gain)
@@ -407,13 +454,13 @@ class BasePosePlanner:
     def __init__(self, robot, cfg: BasePoseConfig = BasePoseConfig()):
         self.robot = robot
         self.cfg = cfg
-        self.stretch = stretch_model(robot)
+        self.model = complement_model(robot)
         # a function object of its own: jit's cache (and `_cache_size`, the planner's compile count)
         # is per function object, shared by every jit of the same function
         self._solve = jax.jit(functools.partial(solve_base_pose), static_argnums=1)
 
     def solve(self, problem: BasePoseProblem) -> BasePoseResult:
-        return self._solve(self.stretch, self.cfg, problem)
+        return self._solve(self.model, self.cfg, problem)
 
     def plan(self, problem: BasePoseProblem) -> BasePoseResult:
         """`solve`, then raise `NoFeasibleBasePose` (with per-filter counts) if nothing survived."""
@@ -425,7 +472,7 @@ class BasePosePlanner:
                 f"no feasible base pose among {self.cfg.n_candidates} candidates "
                 f"({self.cfg.n_xy}x{self.cfg.n_xy} grid, {self.cfg.spacing} m spacing, {self.cfg.n_headings} headings, "
                 f"extent {self.cfg.extent} m); removed by {detail}. Try a larger extent, a finer grid or "
-                "check that the target is within the Stretch's reach from free floor",
+                f"check that the target is within the {self.robot.name}'s reach from free floor",
                 counts,
             )
         return result

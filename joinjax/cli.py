@@ -44,16 +44,34 @@ def robots_summary() -> str:
     import joinjax
 
     lines = []
-    for name in ("kinova_gen3", "stretch3"):
+    for name in (joinjax.robots.DEFAULT_ANCHOR, joinjax.robots.DEFAULT_COMPLEMENT):
         robot = joinjax.load_robot(name)
         lines.append(f"{name}: {robot.nq} joints, tool frame {robot.tool_frame!r}")
         for j, lo, hi, h in zip(robot.joint_names, robot.lower, robot.upper, robot.home, strict=True):
             lines.append(f"  {j:18s} [{lo:+8.3f}, {hi:+8.3f}]  home {h:+.3f}")
-        for frame in (robot.tool_frame,) + (("camera_color_optical_frame",) if name == "stretch3" else ("flange",)):
+        for frame in (robot.tool_frame,) + ((robot.camera_frame,) if robot.camera_frame else ("flange",)):
             p, R = robot.fk(robot.home, frame)
             lines.append(f"  {frame} at home: p = {np.array2string(np.asarray(p), precision=4)}, "
                          f"z axis = {np.array2string(np.asarray(R)[:, 2], precision=3)}")  # fmt: skip
     return "\n".join(lines)
+
+
+def robot_pair(cfg) -> dict[str, str]:
+    """``{"anchor": ..., "complement": ...}`` of the config's ``robots`` group (defaults: the
+    paper's pair), each checked for its role (`joinjax.robots.check_role`: an
+    `UnknownRobotError` naming the valid robots)."""
+    from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, check_role
+
+    robots = cfg.get("robots") or {}
+    unknown = sorted(set(robots) - {"anchor", "complement"})
+    if unknown:
+        from joinjax.config_checks import ConfigError
+
+        raise ConfigError(f"unknown setting(s) {unknown}; valid: ['anchor', 'complement']", field="robots")
+    out = {"anchor": robots.get("anchor") or DEFAULT_ANCHOR, "complement": robots.get("complement") or DEFAULT_COMPLEMENT}
+    for role, name in out.items():
+        check_role(str(name), role)
+    return {k: str(v) for k, v in out.items()}
 
 
 def make_annotator(cfg, world):
@@ -109,10 +127,12 @@ def run_plan(cfg, *, header: bool = False) -> int:
     if header:
         print(robots_summary(), "\n", flush=True)
     try:
+        robots = robot_pair(cfg)  # before any output: a bad name is the one line on stderr
         print(f"building scene {cfg.scene.get('name')!r} (seed {cfg.seed}) and the planner ...", file=sys.stderr, flush=True)
-        log.info("building scene %s seed %s", cfg.scene.get("name"), cfg.seed)
-        world = build_world(OmegaConf.to_container(cfg.scene, resolve=True), seed=cfg.seed)
-        planner = JoinPlanner(PlannerConfig.from_dict(OmegaConf.to_container(cfg.planner, resolve=True)))
+        log.info("building scene %s seed %s with anchor %s, complement %s", cfg.scene.get("name"), cfg.seed,
+                 robots["anchor"], robots["complement"])  # fmt: skip
+        world = build_world(OmegaConf.to_container(cfg.scene, resolve=True), seed=cfg.seed, **robots)
+        planner = JoinPlanner(PlannerConfig.from_dict(OmegaConf.to_container(cfg.planner, resolve=True)), **robots)
         compile_s = compile_planner(planner, cache)
         compiles = planner.compile_count
         log.info("planning scene %s", world.name)

@@ -174,7 +174,7 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
     if g.n_directions * g.n_rolls > MAX_GRASP_CANDIDATES:
         raise ConfigError(f"n_directions x n_rolls = {g.n_directions * g.n_rolls} is more than the budget of "
                           f"{MAX_GRASP_CANDIDATES:,} Phase-3 candidates", field=f"{where}.grasp.n_directions")  # fmt: skip
-    for i, limits in enumerate(g.virtual_limits):
+    for i, limits in enumerate(g.virtual_limits or ()):
         for j, v in enumerate(limits):
             _real(f"{where}.grasp.virtual_limits[{i}][{j}]", v)
     return _weights(f"{where}.base_pose.weights", b.weights)

@@ -25,17 +25,24 @@ Filters, in order (``removed_by`` codes, see ``FILTERS``)
     1. gripper collision: the simplified SG3 (`GripperModel`: palm box + two finger boxes at
        ``open_width``) against the close-range point cloud, points between the fingers left out;
     2. IK: 6-D damped least squares on the grasp frame over ``virtual_joints`` (default the
-       base translating along its heading, ``base_x`` of the base frame, within +-0.3 m, as
-       Stretch's own IK does with its virtual ``joint_mobile_base_translation``) and lift, arm,
-       wrist yaw / pitch / roll, within joint limits, ``n_seeds`` seeds per candidate (seed 0 the
-       analytic wrist solution, the others wrist-yaw offsets), converged at 5 mm / 0.05 rad;
+       robot's, `RobotSpec.virtual_joints`: for the Stretch the base translating along its
+       heading, ``base_x`` of the base frame, within +-0.3 m, as Stretch's own IK does with its
+       virtual ``joint_mobile_base_translation``; none for TIAGo, whose 7-DoF arm on a torso
+       lift reaches a 6-D pose alone) and the robot's arm joints (the Stretch: lift, arm, wrist
+       yaw / pitch / roll), within joint limits, ``n_seeds`` seeds per candidate (the robot's
+       optional closed form, `RobotSpec.grasp_seed`: for the Stretch seed 0 the analytic wrist
+       solution, the others wrist-yaw offsets; else generic seeds around the Phase-2 reach
+       configuration), converged at 5 mm / 0.05 rad. Every robot fact here (joints, tool frame,
+       gripper boxes, footprint geoms, tie-break joint) comes from the complement's spec;
     3. base collision: the base footprint (base, mast and head spheres, as Phase 2's footprint
        filter) at q*, i.e. after the virtual base motion, against the body obstacles (the
        virtual base-x may move the base up to 0.3 m from its Phase-2 pose, into a table leg);
-    4. arm collision (``arm_collision``, on by default): the lift, arm and wrist spheres
-       (``ARM_GEOMS``: everything of the complement but the gripper, checked by filter 1, and the
-       footprint, filter 3) at q* and at q* with the lift raised by each of ``arm_check_lifts``
-       (the arm comes down onto the pre-grasp from the travel height) against the whole known
+    4. arm collision (``arm_collision``, on by default): the arm spheres (the spec's
+       ``"grasp_arm"`` collision geoms, `RobotSpec.collision_geoms`: everything of the
+       complement but the gripper, checked by filter 1, and the footprint, filter 3; the
+       Stretch's lift, arm and wrist) at q* and at q* with the lift joint (`RobotSpec.lift_joint`)
+       raised by each of ``arm_check_lifts`` (the arm comes down onto the pre-grasp from the
+       travel height; q* alone for a robot without one) against the whole known
        world (``GraspProblem.world``: the objects, the target among them, as well as the body
        obstacles), clearance > ``arm_margin``. Phase 2 checks the arm at its reach
        configuration against the body obstacles only (it reaches among the objects), and the
@@ -87,7 +94,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import jax
 import jax.numpy as jnp
@@ -98,28 +105,14 @@ from scipy.spatial.transform import Rotation
 from joinjax import geometry, scores
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
 from joinjax.errors import JoinError, ShapeError
-from joinjax.robots import stretch3
 from joinjax.robots.chain import quat_to_mat
-from joinjax.robots.ik import IKConfig, ik_one, so3_log
+from joinjax.robots.description import GripperGeometry
+from joinjax.robots.ik import IKConfig, ik_one, so3_log, spread_seeds
 from joinjax.robots.robot import Robot, robot_leaves
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "gripper_collision", "ik", "base_collision", "arm_collision", "rollout")
 
-GRASP_FRAME = "link_grasp_center"
-ARM_JOINTS = stretch3.ARM_JOINTS
-BASE_JOINTS = stretch3.BASE_JOINTS
-GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
-#: the base, mast and head collision geoms (as Phase 2's footprint)
-FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
-#: the lift, arm and wrist geoms (filter 4): every collision geom but the gripper's and the footprint's
-ARM_GEOMS = ("col_lift", "col_arm_outer", "col_arm_inner", "col_arm_l0", "col_wrist_yaw", "col_wrist_yaw_bottom",
-             "col_wrist_pitch", "col_wrist_roll")  # fmt: skip
-
-#: finger joints of the URDF (joint_gripper_finger_left / _right origins) in link_grasp_center
-#: coordinates: the pivots the fingers open about, axes along the grasp frame's z (the MJCF
-#: freezes the fingers, so these come from the URDF; tests/test_grasp.py checks them there).
-FINGER_PIVOTS = np.array([[-0.192809, 0.024503, 0.0], [-0.192809, -0.024693, 0.0]])
 #: relative w_task difference below which two candidates tie (float32 noise is ~1e-7)
 TIE_TOL = 1e-6
 
@@ -148,17 +141,20 @@ class GraspConfig:
     collision_margin: clearance (m) added to every gripper box; max_colliding_points: points
     tolerated inside the gripper (depth outliers) before a candidate counts as colliding;
     virtual_joints / virtual_limits: base joints of the base frame the IK may move, and their
-    bounds (m or rad); ik_iterations, ik_damping, rot_weight (m/rad): DLS settings (see
+    bounds (m or rad); None: the complement's own (`RobotSpec.virtual_joints`: ``base_x``
+    within +-0.3 m for the Stretch, none for TIAGo), resolved by `for_robot`;
+    fallback_ik_iterations: DLS iterations from the generic seeds of a robot without a
+    closed-form grasp seed (`RobotSpec.grasp_seed`); ik_iterations, ik_damping, rot_weight (m/rad): DLS settings (see
     `joinjax.robots.ik`); pos_tol (m) / rot_tol (rad): convergence; runway_t (s): sigma's
     time scale; runway_damping: lambda of the damped pseudo-inverse; base_margin: clearance (m)
     of the base footprint at q* and along the rollout; base_runway / base_runway_step: the
     virtual joints' runway limits from the base's free travel (m, rad) sampled at this step
     (module docstring, Ranking); arm_collision / arm_margin (m) / arm_check_lifts (m): filter 4
-    (module docstring) on / off, its clearance and the lift offsets above q* it also checks;
-    rollout ...: the task-motion rollout
+    (module docstring) on / off, its clearance and the offsets of the robot's lift joint
+    (`RobotSpec.lift_joint`) above q* it also checks; rollout ...: the task-motion rollout
     filter (module docstring, filter 5): on / off, waypoints K, resolved-rate iterations per
-    waypoint, per-joint cost (virtual joints then `ARM_JOINTS`; None: the robot's
-    `stretch3.TASK_JOINT_COST`), damping, tracking tolerances (m, rad), and the first turn
+    waypoint, per-joint cost (virtual joints then the robot's arm joints; None: the robot's
+    `RobotSpec.task_joint_cost`), damping, tracking tolerances (m, rad), and the first turn
     (rad) a grasp must manage of a main rotation that allows regrasps
     (`joinjax.task_motion.TaskMotion.for_rollout`).
     """
@@ -171,9 +167,10 @@ class GraspConfig:
     open_width: float = 0.10
     collision_margin: float = 0.005
     max_colliding_points: int = 0
-    virtual_joints: tuple[str, ...] = ("base_x",)
-    virtual_limits: tuple[tuple[float, float], ...] = ((-0.3, 0.3),)
+    virtual_joints: tuple[str, ...] | None = None
+    virtual_limits: tuple[tuple[float, float], ...] | None = None
     ik_iterations: int = 12
+    fallback_ik_iterations: int = 40
     ik_damping: float = 1e-2
     rot_weight: float = 0.3
     pos_tol: float = 5e-3
@@ -200,22 +197,25 @@ class GraspConfig:
     rollout_virtual_limits: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self):
-        if min(self.n_directions, self.n_rolls, self.n_seeds, self.point_bucket) < 1:
-            raise ValueError("GraspConfig: n_directions, n_rolls, n_seeds and point_bucket must be >= 1")
-        if len(self.virtual_limits) != len(self.virtual_joints):
-            raise ValueError(
-                f"GraspConfig: {len(self.virtual_joints)} virtual_joints {self.virtual_joints} but "
-                f"{len(self.virtual_limits)} virtual_limits"
-            )
-        bad = [j for j in self.virtual_joints if j not in BASE_JOINTS]
-        if bad or len(set(self.virtual_joints)) != len(self.virtual_joints):
-            raise ValueError(f"GraspConfig.virtual_joints must be distinct names of {BASE_JOINTS}; got {self.virtual_joints}")
-        if any(lo > hi for lo, hi in self.virtual_limits):
+        if min(self.n_directions, self.n_rolls, self.n_seeds, self.point_bucket, self.fallback_ik_iterations) < 1:
+            raise ValueError("GraspConfig: n_directions, n_rolls, n_seeds, point_bucket and fallback_ik_iterations must be >= 1")
+        if self.virtual_joints is None and self.virtual_limits is not None:
+            raise ValueError(f"GraspConfig.virtual_limits {self.virtual_limits} given without virtual_joints: name the joints "
+                             "they bound, or leave both null for the robot's own")  # fmt: skip
+        if self.virtual_joints is not None:
+            if len(set(self.virtual_joints)) != len(self.virtual_joints):
+                raise ValueError(f"GraspConfig.virtual_joints must be distinct; got {self.virtual_joints}")
+            if self.virtual_limits is not None and len(self.virtual_limits) != len(self.virtual_joints):
+                raise ValueError(
+                    f"GraspConfig: {len(self.virtual_joints)} virtual_joints {self.virtual_joints} but "
+                    f"{len(self.virtual_limits)} virtual_limits"
+                )
+        if any(lo > hi for lo, hi in self.virtual_limits or ()):
             raise ValueError(f"GraspConfig.virtual_limits need lower <= upper; got {self.virtual_limits}")
         if not 0.0 < self.open_width < 0.2 or self.collision_margin < 0:
             raise ValueError("GraspConfig: open_width must be in (0, 0.2) m and collision_margin >= 0")
         if self.rollout_virtual_limits is not None and (
-            len(self.rollout_virtual_limits) != len(self.virtual_joints)
+            (self.virtual_joints is not None and len(self.rollout_virtual_limits) != len(self.virtual_joints))
             or any(lo > hi for lo, hi in self.rollout_virtual_limits)
         ):
             raise ValueError(
@@ -224,26 +224,55 @@ class GraspConfig:
             )
         if self.rollout_steps < 1 or self.rollout_iterations < 1:
             raise ValueError("GraspConfig: rollout_steps and rollout_iterations must be >= 1")
-        n_active = len(self.virtual_joints) + len(ARM_JOINTS)
-        if self.rollout_joint_cost is not None and (
-            len(self.rollout_joint_cost) != n_active or min(self.rollout_joint_cost) <= 0
-        ):
-            raise ValueError(
-                f"GraspConfig.rollout_joint_cost needs {n_active} positive costs (virtual joints "
-                f"{self.virtual_joints} then {ARM_JOINTS}); got {self.rollout_joint_cost}"
-            )
+        if self.rollout_joint_cost is not None and min(self.rollout_joint_cost) <= 0:
+            raise ValueError(f"GraspConfig.rollout_joint_cost must be positive; got {self.rollout_joint_cost}")
         if not self.arm_check_lifts or min(self.arm_check_lifts) < 0 or self.arm_margin < 0:
             raise ValueError(f"GraspConfig: arm_check_lifts needs >= 1 non-negative lift offsets (m) and arm_margin "
                              f">= 0; got {self.arm_check_lifts}, {self.arm_margin}")  # fmt: skip
         if min(self.base_margin, self.rollout_damping, self.rollout_pos_tol, self.rollout_rot_tol) < 0:
             raise ValueError("GraspConfig: base_margin, rollout_damping and the rollout tolerances must be >= 0")
 
-    @property
-    def joint_cost(self) -> tuple[float, ...]:
-        """The rollout's per-joint cost (virtual joints then `ARM_JOINTS`)."""
+    def for_robot(self, spec) -> "GraspConfig":
+        """This config with the robot's defaults filled in (`joinjax.robots.spec.RobotSpec`):
+        ``virtual_joints`` / ``virtual_limits`` None become the spec's; a virtual joint given
+        without limits takes the spec's limits for it. Checks what needs the robot: the virtual
+        joints are its base joints, the rollout's per-joint costs match virtual + arm joints."""
+        spec_limits = dict(zip(spec.virtual_joints, spec.virtual_limits))
+        joints = tuple(spec.virtual_joints if self.virtual_joints is None else self.virtual_joints)
+        bad = [j for j in joints if j not in spec.base_joints]
+        if bad:
+            raise ValueError(f"GraspConfig.virtual_joints must be distinct names of {spec.name}'s base joints "
+                             f"{spec.base_joints}; got {joints}")  # fmt: skip
+        if self.virtual_limits is not None:
+            limits = tuple(tuple(float(v) for v in pair) for pair in self.virtual_limits)
+        else:
+            missing = [j for j in joints if j not in spec_limits]
+            if missing:
+                raise ValueError(f"GraspConfig.virtual_limits: {spec.name} has no default limits for virtual joints "
+                                 f"{missing}; give virtual_limits, one (lower, upper) pair per virtual joint")  # fmt: skip
+            limits = tuple(tuple(spec_limits[j]) for j in joints)
+        out = replace(self, virtual_joints=joints, virtual_limits=limits)
+        if out.rollout_virtual_limits is not None and len(out.rollout_virtual_limits) != len(joints):
+            raise ValueError(f"GraspConfig.rollout_virtual_limits needs one (lower <= upper) pair per virtual joint "
+                             f"{joints}, or null for none; got {out.rollout_virtual_limits}")  # fmt: skip
+        n_active = len(joints) + len(spec.arm_joints)
+        if out.rollout_joint_cost is not None and len(out.rollout_joint_cost) != n_active:
+            raise ValueError(
+                f"GraspConfig.rollout_joint_cost needs {n_active} positive costs (virtual joints "
+                f"{joints} then {spec.arm_joints}); got {out.rollout_joint_cost}"
+            )
+        if out.rollout_joint_cost is None:
+            missing = [j for j in joints + tuple(spec.arm_joints) if j not in spec.task_joint_cost]
+            if missing:
+                raise ValueError(f"robot spec {spec.name!r} has no task_joint_cost for {missing}; give "
+                                 "GraspConfig.rollout_joint_cost or add them to the spec")  # fmt: skip
+        return out
+
+    def joint_cost(self, spec) -> tuple[float, ...]:
+        """The rollout's per-joint cost (virtual joints then the robot's arm joints) of a resolved config."""
         if self.rollout_joint_cost is not None:
             return tuple(float(c) for c in self.rollout_joint_cost)
-        return tuple(stretch3.TASK_JOINT_COST[j] for j in self.virtual_joints + ARM_JOINTS)
+        return tuple(float(spec.task_joint_cost[j]) for j in self.virtual_joints + tuple(spec.arm_joints))
 
     @property
     def n_candidates(self) -> int:
@@ -255,7 +284,8 @@ class GraspConfig:
 
 @dataclass(frozen=True)
 class GripperModel:
-    """The simplified SG3 in grasp-frame (link_grasp_center) coordinates, static numpy.
+    """A robot's simplified gripper (the Stretch's SG3, the JACO2's two fingers, TIAGo's open
+    Hey5 hand) in its grasp-frame coordinates, static numpy (from its `GripperGeometry`).
 
     Boxes (palm, left finger, right finger): ``center[3, 3]``, ``rot[3, 3, 3]`` (R_grasp_box),
     ``half[3, 3]``. The grasp region (points there are the object between the fingers, not a
@@ -276,15 +306,23 @@ class GripperModel:
     radius: float
 
     @staticmethod
-    def from_model(mj_model, open_width: float = 0.10, frame: str = GRASP_FRAME) -> "GripperModel":
-        """Read col_gripper / col_finger_left / col_finger_right off the Stretch MJCF (they are
-        fixed to the site's body at the URDF's frozen finger joints), express them in ``frame``
-        and turn each finger about its URDF pivot until the inner faces at the grasp centre are
-        ``open_width`` apart."""
+    def from_model(mj_model, open_width: float = 0.10, frame: str | None = None,
+                   gripper: GripperGeometry | None = None) -> "GripperModel":  # fmt: skip
+        """Read the gripper's boxes (`GripperGeometry`: palm, left finger, right finger; for the
+        Stretch col_gripper / col_finger_left / col_finger_right, fixed to the site's body at the
+        URDF's frozen finger joints) off the MJCF, express them in ``frame`` (default the
+        geometry's) and, for a ``"parallel"`` gripper, turn each finger about its pivot until the
+        inner faces at the grasp centre are ``open_width`` apart (a ``"fixed_hand"`` stays as
+        modelled). ``gripper`` None: the registered robot's whose geoms the model has
+        (`gripper_of`)."""
+        gripper = gripper_of(mj_model) if gripper is None else gripper
+        frame = gripper.frame if frame is None else frame
+        if len(gripper.palm) != 1 or len(gripper.fingers) != 2:
+            raise ValueError(f"GripperGeometry {gripper.geoms}: Phase 3's model is one palm box and two finger boxes")
         site = mj_model.site(frame)
         R_b_g, p_b_g = quat_to_mat(site.quat), np.asarray(site.pos, np.float64)
         center, rot, half = [], [], []
-        for name in GRIPPER_GEOMS:
+        for name in gripper.geoms:
             g = mj_model.geom(name)
             if int(g.bodyid[0]) != int(site.bodyid[0]) or int(g.type[0]) != mujoco.mjtGeom.mjGEOM_BOX:
                 raise ValueError(f"gripper geom {name!r} must be a box on the body of site {frame!r}")
@@ -293,12 +331,13 @@ class GripperModel:
             half.append(np.asarray(g.size, np.float64))
         center, rot, half = np.array(center), np.array(rot), np.array(half)
 
-        angles = []
-        for f, side in ((1, 1.0), (2, -1.0)):  # left (+y) opens with +angle about +z, right with -angle
-            pivot = FINGER_PIVOTS[f - 1]
+        angles = [0.0, 0.0]
+        axis = np.asarray(gripper.pivot_axis, np.float64)
+        for f, side in ((1, 1.0), (2, -1.0)) if gripper.kind == "parallel" else ():  # left (+y) opens with +angle, right with -angle
+            pivot = np.asarray(gripper.finger_pivots, np.float64)[f - 1]
 
             def intercept(alpha, f=f, side=side, pivot=pivot):
-                c, R = _turn(center[f], rot[f], pivot, side * alpha)
+                c, R = _turn(center[f], rot[f], pivot, side * alpha, axis)
                 n, o = _inner_face(c, R, half[f])
                 return o / n[1]  # y where the inner face crosses the grasp frame's x = 0 (z = 0)
 
@@ -310,8 +349,8 @@ class GripperModel:
                 else:
                     hi = mid
             alpha = 0.5 * (lo + hi)
-            center[f], rot[f] = _turn(center[f], rot[f], pivot, side * alpha)
-            angles.append(side * alpha)
+            center[f], rot[f] = _turn(center[f], rot[f], pivot, side * alpha, axis)
+            angles[f - 1] = side * alpha
 
         normals, offsets = zip(*(_inner_face(center[f], rot[f], half[f]) for f in (1, 2)))
         corners = _corners(center, rot, half)  # [3, 8, 3]
@@ -328,8 +367,25 @@ class GripperModel:
         )
 
 
-def _turn(c, R, pivot, angle):
-    Rz = Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix()  # host-side: static geometry, no eager JAX
+def gripper_of(mj_model) -> GripperGeometry:
+    """The `GripperGeometry` of the registered robot whose gripper geoms ``mj_model`` has (a
+    `ValueError` naming the robots tried when none or several fit)."""
+    from joinjax.robots.robot import REGISTRY
+
+    names = {mj_model.geom(g).name for g in range(mj_model.ngeom)}
+    fits = [s for s in REGISTRY.values() if s.gripper is not None and set(s.gripper.geoms) <= names]
+    if len(fits) != 1:
+        raise ValueError(f"cannot tell the model's gripper: {len(fits)} registered grippers fit "
+                         f"({[s.name for s in fits] or [s.name for s in REGISTRY.values() if s.gripper]}); pass gripper=")  # fmt: skip
+    return fits[0].gripper
+
+
+def _turn(c, R, pivot, angle, axis=(0.0, 0.0, 1.0)):
+    """Box (c, R) turned by ``angle`` about ``axis`` through ``pivot`` (host-side numpy)."""
+    if tuple(axis) == (0.0, 0.0, 1.0):
+        Rz = Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix()  # host-side: static geometry, no eager JAX
+    else:
+        Rz = Rotation.from_rotvec(np.asarray(axis, np.float64) * angle).as_matrix()
     return pivot + Rz @ (c - pivot), Rz @ R
 
 
@@ -448,59 +504,64 @@ class GraspResult:
 
 @robot_leaves
 @dataclass(frozen=True, eq=False)
-class _StretchGrasp:
-    """Stretch data of the kernels: a pytree whose child is the robot (traced when passed into
-    jit); the precomputed tables are static by identity (`joinjax.robots.robot.robot_leaves`)."""
+class GraspModel:
+    """The complement's data of the kernels: a pytree whose child is the robot (traced when
+    passed into jit); the precomputed tables, all read off the robot's spec, are static by
+    identity (`joinjax.robots.robot.robot_leaves`)."""
 
     robot: Robot
     gripper: GripperModel
-    active: np.ndarray  # q indices the IK moves: virtual joints then ARM_JOINTS
+    active: np.ndarray  # q indices the IK moves: virtual joints then the arm joints
     lower: np.ndarray  # [nq] IK bounds (virtual joints bounded, other base joints pinned at 0)
     upper: np.ndarray
     runway_lower: np.ndarray  # [n_active] limits the runway sees (virtual joints unlimited)
     runway_upper: np.ndarray
-    footprint: RobotSpheres | None = None  # base / mast / head spheres (filters 3 and 5)
-    arm: RobotSpheres | None = None  # lift / arm / wrist spheres (filter 4)
+    footprint: RobotSpheres | None = None  # the spec's footprint spheres (filters 3 and 5)
+    arm: RobotSpheres | None = None  # the spec's "grasp_arm" spheres: lift / arm / wrist of the Stretch (filter 4)
     joint_cost: tuple = ()  # rollout cost of each active joint
-    #: q indices, looked up by joint name in `grasp_model` (no defaults: no literal index)
+    #: q indices and frames, looked up by name in `grasp_model` (no defaults: no literal index)
     base_idx: tuple = field(kw_only=True)
-    yaw_idx: int = field(kw_only=True)
-    pitch_idx: int = field(kw_only=True)
-    roll_idx: int = field(kw_only=True)
-    lift_idx: int = field(kw_only=True)
-    arm_idx: int = field(kw_only=True)
+    roll_idx: int | None = field(kw_only=True)  # the tie-break joint (`RobotSpec.grasp_roll_joint`)
+    grasp_frame: str = field(kw_only=True)
+    seed: object | None = field(kw_only=True)  # `RobotSpec.grasp_seed`'s object, or None (generic seeds)
+    lift_idx: int | None = field(kw_only=True)  # `RobotSpec.lift_joint` (filter 4 raises it), or None
 
 
-def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> _StretchGrasp:
-    """The static part of Phase 3 for the Stretch ``robot`` under ``cfg``."""
-    idx = {name: robot.joint_index(name) for name in BASE_JOINTS + ARM_JOINTS}
+def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> GraspModel:
+    """The static part of Phase 3 for the complement ``robot`` under ``cfg`` (resolved with
+    `GraspConfig.for_robot`)."""
+    spec = robot.spec
+    cfg = cfg.for_robot(spec)
+    if spec.gripper is None:
+        raise ValueError(f"robot {robot.name!r} has no gripper geometry (RobotSpec.gripper): it cannot be Phase 3's complement")
+    base_joints, arm_joints = tuple(robot.base_joints), tuple(robot.arm_joints)
+    idx = {name: robot.joint_index(name) for name in base_joints + arm_joints}
     virtual = [idx[j] for j in cfg.virtual_joints]
-    arm = [idx[j] for j in ARM_JOINTS]
+    arm = [idx[j] for j in arm_joints]
     lower, upper = np.array(robot.lower, np.float64), np.array(robot.upper, np.float64)
-    for name in BASE_JOINTS:  # the base frame: base joints at 0 unless virtual
+    for name in base_joints:  # the base frame: base joints at 0 unless virtual
         lower[idx[name]] = upper[idx[name]] = 0.0
     for name, (lo, hi) in zip(cfg.virtual_joints, cfg.virtual_limits):
         lower[idx[name]], upper[idx[name]] = lo, hi
     active = np.array(virtual + arm, int)
     rl, ru = np.array(robot.lower, np.float64)[active], np.array(robot.upper, np.float64)[active]
     rl[: len(virtual)], ru[: len(virtual)] = -np.inf, np.inf
-    return _StretchGrasp(
+    return GraspModel(
         robot=robot,
-        gripper=GripperModel.from_model(robot.mj_model, cfg.open_width),
+        gripper=GripperModel.from_model(robot.mj_model, cfg.open_width, robot.tool_frame, gripper=spec.gripper),
         active=active,
         lower=lower,
         upper=upper,
         runway_lower=rl,
         runway_upper=ru,
-        footprint=RobotSpheres.from_model(robot.mj_model, FOOTPRINT_GEOMS),
-        arm=RobotSpheres.from_model(robot.mj_model, ARM_GEOMS),
-        joint_cost=cfg.joint_cost,
-        base_idx=tuple(idx[j] for j in BASE_JOINTS),
-        yaw_idx=idx["joint_wrist_yaw"],
-        pitch_idx=idx["joint_wrist_pitch"],
-        roll_idx=idx["joint_wrist_roll"],
-        lift_idx=idx["joint_lift"],
-        arm_idx=idx["joint_arm"],
+        footprint=RobotSpheres.from_model(robot.mj_model, spec.geoms("footprint")),
+        arm=RobotSpheres.from_model(robot.mj_model, spec.geoms("grasp_arm")),
+        joint_cost=cfg.joint_cost(spec),
+        base_idx=tuple(idx[j] for j in base_joints),
+        roll_idx=None if spec.grasp_roll_joint is None else robot.joint_index(spec.grasp_roll_joint),
+        grasp_frame=robot.tool_frame,
+        seed=None if spec.grasp_seed is None else spec.grasp_seed(robot),
+        lift_idx=None if spec.lift_joint is None else robot.joint_index(spec.lift_joint),
     )
 
 
@@ -520,54 +581,28 @@ def grasp_candidates(p_base_target, cfg: GraspConfig):
 # ----------------------------------------------------------------------------- IK
 
 
-def _yaw_offsets(n_seeds: int) -> np.ndarray:
-    """0, +pi/4, -pi/4, +pi/2, -pi/2, ...: wrist-yaw offsets of the seeds from the analytic one."""
-    k = np.arange(1, n_seeds)
-    return np.concatenate([[0.0], np.where(k % 2 == 1, 1.0, -1.0) * ((k + 1) // 2) * (np.pi / 4)])
-
-
-def _seeds(model: _StretchGrasp, cfg: GraspConfig, q_base, a, phi, p_target):
-    """[n_seeds, nq] IK seeds for one candidate.
-
-    The Stretch's wrist gives the approach axis a = (sin y cos p, -cos y cos p, sin p) at wrist
-    yaw y and pitch p (roll turns about a), so y = atan2(a_x, -a_y) (moved into the yaw range
-    by 2 pi where possible), p = asin(a_z), and with `rotation_from_approach_roll`'s convention
-    the roll is phi (wrapped into (-pi, pi]). Lift, arm and the base translation are pure
-    translations (base z, -y, x), so one FK at those wrist angles gives them exactly:
-    (x, -arm, lift) += p* - p_grasp. Seed 0 is this analytic solution (exact up to clipping and
-    the URDF's micro-offsets); seed s > 0 offsets the wrist yaw by `_yaw_offsets`. With the
-    default virtual joint the pose fixes q* uniquely (one wrist branch fits the pitch range), so
-    the seeds agree (tests/test_grasp.py); they matter with redundant virtual joints.
-    """
-    robot = model.robot
+def _seeds(model: GraspModel, cfg: GraspConfig, q_base, a, phi, p_target):
+    """[n_seeds, nq] IK seeds for one candidate: the robot's closed form where its spec has one
+    (`RobotSpec.grasp_seed`; the Stretch's wrist, `joinjax.robots.stretch3.WristGraspSeed`),
+    else the generic `joinjax.robots.ik.spread_seeds` over the IK's joints from ``q_base`` (the
+    Phase-2 reach configuration in the base frame: the tool already on p*)."""
     dtype = q_base.dtype
     lower, upper = jnp.asarray(model.lower, dtype), jnp.asarray(model.upper, dtype)
-    yaw0 = jnp.arctan2(a[0], -a[1])
-    yaw0 = jnp.where(yaw0 < lower[model.yaw_idx], yaw0 + 2 * jnp.pi, yaw0)
-    pitch0 = jnp.arcsin(jnp.clip(a[2], -1.0, 1.0))
-    fk = robot.chain(GRASP_FRAME).fk
-
-    def one(dyaw):
-        roll0 = jnp.arctan2(jnp.sin(phi), jnp.cos(phi))  # into (-pi, pi]
-        q = q_base.at[model.yaw_idx].set(yaw0 + dyaw).at[model.pitch_idx].set(pitch0).at[model.roll_idx].set(roll0)
-        q = q.at[model.lift_idx].set(0.0).at[model.arm_idx].set(0.0)
-        q = jnp.clip(q, lower, upper)
-        p, _ = fk(q)
-        d = p_target - p
-        x_idx = model.base_idx[0]
-        q = q.at[model.lift_idx].add(d[2]).at[model.arm_idx].add(-d[1]).at[x_idx].add(d[0])
-        return jnp.clip(q, lower, upper)
-
-    return jax.vmap(one)(jnp.asarray(_yaw_offsets(cfg.n_seeds), dtype))
+    if model.seed is not None:
+        return model.seed.seeds(model.robot, q_base, a, phi, p_target, lower, upper, cfg.n_seeds)
+    q0 = jnp.clip(q_base, lower, upper)
+    return jnp.clip(spread_seeds(q0, model.active, lower, upper, cfg.n_seeds), lower, upper)
 
 
-def _ik_one(model: _StretchGrasp, cfg: GraspConfig, q0, p_target, R_target):
+def _ik_one(model: GraspModel, cfg: GraspConfig, q0, p_target, R_target):
     """6-D damped least squares on the grasp frame from one seed (`joinjax.robots.ik`), with the
-    base frame's bounds on the virtual joints; also the Jacobian at the solution."""
-    ik_cfg = IKConfig(iterations=cfg.ik_iterations, damping=cfg.ik_damping, rot_weight=cfg.rot_weight,
+    base frame's bounds on the virtual joints; also the Jacobian at the solution. From a closed-form
+    seed ``ik_iterations`` steps, from generic seeds ``fallback_ik_iterations``."""
+    iterations = cfg.ik_iterations if model.seed is not None else cfg.fallback_ik_iterations
+    ik_cfg = IKConfig(iterations=iterations, damping=cfg.ik_damping, rot_weight=cfg.rot_weight,
                       pos_tol=cfg.pos_tol, rot_tol=cfg.rot_tol)  # fmt: skip
-    r = ik_one(model.robot, GRASP_FRAME, model.active, q0, p_target, R_target, ik_cfg, lower=model.lower, upper=model.upper)
-    _, _, J = model.robot.chain(GRASP_FRAME).fk_jacobian(r.q)
+    r = ik_one(model.robot, model.grasp_frame, model.active, q0, p_target, R_target, ik_cfg, lower=model.lower, upper=model.upper)
+    _, _, J = model.robot.chain(model.grasp_frame).fk_jacobian(r.q)
     return r.q, r.pos_err, r.rot_err, J
 
 
@@ -600,7 +635,7 @@ def _unit_or_zero(d):
 # ----------------------------------------------------------------------------- the kernel
 
 
-def _evaluate_candidate(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi,
+def _evaluate_candidate(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi,
                         runway_lower=None, runway_upper=None):  # fmt: skip
     p_target = problem.p_base_target
     dtype = p_target.dtype
@@ -656,7 +691,7 @@ def _evaluate_candidate(model: _StretchGrasp, cfg: GraspConfig, problem: GraspPr
             removed_by.astype(jnp.int32), d_base, d_arm, completion, travel)  # fmt: skip
 
 
-def base_travel_limits(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_base):
+def base_travel_limits(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_base):
     """([n_virtual], [n_virtual]) the free interval of each virtual base joint around 0 (others at
     0): sampled every ``base_runway_step`` within ``virtual_limits``; the bound is the nearest
     sample on each side whose footprint clearance is <= ``base_margin`` (or the virtual limit)."""
@@ -673,13 +708,13 @@ def base_travel_limits(model: _StretchGrasp, cfg: GraspConfig, problem: GraspPro
     return jnp.stack(lows), jnp.stack(highs)
 
 
-def _world_q(model: _StretchGrasp, problem: GraspProblem, q_b):
+def _world_q(model: GraspModel, problem: GraspProblem, q_b):
     """The world configuration of a base-frame one (base joints composed with the Phase-2 pose)."""
     bi = jnp.asarray(model.base_idx)
     return q_b.at[bi].set(geometry.compose_planar(problem.base_pose.astype(q_b.dtype), q_b[bi]))
 
 
-def base_clearance(model: _StretchGrasp, problem: GraspProblem, q_b):
+def base_clearance(model: GraspModel, problem: GraspProblem, q_b):
     """Signed clearance (m) of the base footprint at the base-frame configuration ``q_b`` to the
     body obstacles (world frame), one candidate."""
     q_w = _world_q(model, problem, q_b)
@@ -689,27 +724,30 @@ def base_clearance(model: _StretchGrasp, problem: GraspProblem, q_b):
     return d
 
 
-def arm_clearance(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_b):
-    """Signed clearance (m) of the lift, arm and wrist spheres to everything known
-    (``problem.world``), the minimum over q_b and q_b with the lift raised by each of
-    ``arm_check_lifts`` (clipped at its upper limit): filter 4, one candidate.
+def arm_clearance(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_b):
+    """Signed clearance (m) of the arm spheres (the spec's ``"grasp_arm"`` collision geoms: the
+    Stretch's lift, arm and wrist) to everything known (``problem.world``), the minimum over
+    q_b and q_b with the lift joint (`RobotSpec.lift_joint`) raised by each of
+    ``arm_check_lifts`` (clipped at its upper limit): filter 4, one candidate. A robot without a
+    lift joint is checked at q_b alone.
 
         d_arm = min_{dz in lifts} min_{s, o} d(sphere_s(q_b + dz e_lift), o)
     """
     dtype = q_b.dtype
     arm = model.arm
-    top = jnp.asarray(model.upper[model.lift_idx], dtype)
 
-    def at(dz):
-        q = q_b.at[model.lift_idx].set(jnp.minimum(q_b[model.lift_idx] + dz, top))
+    def at(q):
         p_bodies, R_bodies = model.robot.tree.poses(_world_q(model, problem, q))
         d, _ = robot_world_distance(arm.world_spheres(p_bodies, R_bodies), jnp.asarray(arm.radius, dtype), problem.world)
         return d
 
-    return jnp.min(jax.vmap(at)(jnp.asarray(cfg.arm_check_lifts, dtype)))
+    if model.lift_idx is None:
+        return at(q_b)
+    lift, top = model.lift_idx, jnp.asarray(model.upper[model.lift_idx], dtype)
+    return jnp.min(jax.vmap(lambda dz: at(q_b.at[lift].set(jnp.minimum(q_b[lift] + dz, top))))(jnp.asarray(cfg.arm_check_lifts, dtype)))
 
 
-def rollout(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_star):
+def rollout(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_star):
     """(completion, base travel) of the task motion rolled forward from ``q_star`` (base frame),
     one candidate; filter 5 of the module docstring.
 
@@ -721,7 +759,7 @@ def rollout(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_sta
     ``base_margin``; the first waypoint that does not count ends the rollout.
     """
     dtype = q_star.dtype
-    kernel = model.robot.chain(GRASP_FRAME).fk_jacobian
+    kernel = model.robot.chain(model.grasp_frame).fk_jacobian
     active = jnp.asarray(model.active)
     lower, upper = jnp.asarray(model.lower, dtype), jnp.asarray(model.upper, dtype)
     w_inv = 1.0 / jnp.asarray(model.joint_cost, dtype)
@@ -767,7 +805,7 @@ def rollout(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem, q_sta
     return completion, travel
 
 
-def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -> GraspResult:
+def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> GraspResult:
     """Generate, filter and rank every candidate (pure JAX; jit with ``model`` and ``cfg`` static)."""
     dtype = problem.p_base_target.dtype
     R, a, phi = grasp_candidates(problem.p_base_target, cfg)
@@ -788,8 +826,11 @@ def solve_grasp(model: _StretchGrasp, cfg: GraspConfig, problem: GraspProblem) -
     # float noise never picks the roll
     top = jnp.max(score)
     near = score >= top - TIE_TOL * jnp.maximum(1.0, jnp.abs(top))
-    roll_mid = 0.5 * (model.upper[model.roll_idx] + model.lower[model.roll_idx])
-    best = jnp.argmin(jnp.where(near, jnp.abs(q_b[:, model.roll_idx] - roll_mid), jnp.inf))
+    if model.roll_idx is not None:
+        roll_mid = 0.5 * (model.upper[model.roll_idx] + model.lower[model.roll_idx])
+        best = jnp.argmin(jnp.where(near, jnp.abs(q_b[:, model.roll_idx] - roll_mid), jnp.inf))
+    else:  # no tie-break joint: the first of the tied candidates
+        best = jnp.argmax(near)
     return GraspResult(
         T_base_grasp=geometry.se3(R, problem.p_base_target),
         approach=a, roll=phi, n_colliding=n_col, collision=collision, ik_converged=converged,
@@ -828,8 +869,8 @@ class GraspPlanner:
 
     def __init__(self, robot, cfg: GraspConfig = GraspConfig()):
         self.robot = robot
-        self.cfg = cfg
-        self.model = grasp_model(robot, cfg)
+        self.cfg = cfg.for_robot(robot.spec)  # virtual joints and limits: the robot's unless given
+        self.model = grasp_model(robot, self.cfg)
         # a function object of its own: jit's cache (and `_cache_size`, the planner's compile count)
         # is per function object, shared by every jit of the same function
         self._solve = jax.jit(functools.partial(solve_grasp), static_argnums=1)
@@ -856,7 +897,7 @@ class GraspPlanner:
                 f"{c.n_rolls} rolls, {c.n_seeds} IK seeds each, {n_pts} cloud points, open width {c.open_width} m, "
                 f"virtual joints {c.virtual_joints} within {c.virtual_limits}); removed by {detail}. "
                 "If gripper_collision dominates, the target may sit in clutter or the cloud may hold the "
-                "gripper itself; if ik dominates, p3* is out of the Stretch's reach from this base pose "
+                f"gripper itself; if ik dominates, p3* is out of the {self.robot.name}'s reach from this base pose "
                 "(re-run Phase 2, or widen virtual_limits)",
                 counts,
             )

@@ -3,10 +3,11 @@
 The same type comes from `joinjax.scene.World.observe` in simulation and from the robot
 adapters on hardware, so everything downstream of it runs one code path:
 
-* the anchor's state: ``q_anchor[7]`` (Gen3 joints) and ``T_world_anchor_base[4, 4]`` (the
-  anchor base frame A: +x forward along the wheelchair, +z up);
-* the complement's state: ``q_complement[10]`` in `joinjax.robots.stretch3.JOINTS` order, the
-  planar base (x, y, yaw) first, in the world frame;
+* the anchor's state: ``q_anchor[n_anchor]`` (its joints: the Gen3's 7, the JACO2's 6) and
+  ``T_world_anchor_base[4, 4]`` (the anchor base frame A: +x forward along the wheelchair, +z up);
+* the complement's state: ``q_complement[n_complement]`` in its ``joint_names`` order (the
+  Stretch's 10 of `joinjax.robots.stretch3.JOINTS`, TIAGo's 13), the planar base (x, y, yaw)
+  first, in the world frame; the planner checks both lengths against its robots;
 * the head camera frame: ``rgb[H, W, 3]`` uint8, ``depth[H, W]`` float32 z-depth in metres
   (0 or non-finite = no depth), registered to ``rgb``; ``intrinsics``; ``T_world_cam[4, 4]``
   (pose of ``camera_color_optical_frame``, OpenCV axes: x right, y down, z forward);
@@ -40,17 +41,20 @@ class Observation:
     task: str
 
     def __post_init__(self) -> None:
-        def as_float(name: str, shape: tuple[int, ...]) -> None:
+        def as_float(name: str, shape: tuple[int, ...] | int) -> None:
             a = np.asarray(getattr(self, name), dtype=np.float64)
-            if a.shape != shape:
+            if isinstance(shape, int):  # a joint vector of at least this many values (its robot's nq)
+                if a.ndim != 1 or a.shape[0] < shape:
+                    raise ShapeError(f"Observation.{name} must be a joint vector of at least {shape} values, got shape {a.shape}")
+            elif a.shape != shape:
                 raise ShapeError(f"Observation.{name} must have shape {shape}, got {a.shape}")
             if not np.all(np.isfinite(a)):
                 raise InputError(f"Observation.{name} has non-finite values", field=name)
             object.__setattr__(self, name, a)
 
-        as_float("q_anchor", (7,))
+        as_float("q_anchor", 1)
         as_float("T_world_anchor_base", (4, 4))
-        as_float("q_complement", (10,))
+        as_float("q_complement", 3)  # the planar base first
         as_float("T_world_cam", (4, 4))
         for name in ("T_world_anchor_base", "T_world_cam"):  # scaled / reflected / sheared poses distort p*
             check_rigid(getattr(self, name), f"Observation.{name}")

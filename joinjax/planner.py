@@ -8,7 +8,7 @@
    p_world_target by a robust depth deprojection; the camera-frame directions become world ones.
 2. Phase 2 (drive): `joinjax.base_pose` on the SE(2) grid, one jitted call.
 3. Phase 3 (grasp): ``close_view(q_look)`` returns the close-range observation at the Phase-2
-   pose, where ``q_look`` is the reach configuration with the arm stowed (`stretch3.stowed`)
+   pose, where ``q_look`` is the reach configuration with the arm stowed (`RobotSpec.stow`)
    and the head aimed at p* (the robot drives there and looks; in simulation the scene renders
    it: a view with the gripper already at the target would see the gripper); the annotator
    is asked again with the first description; p3*, the directions and the point cloud go to the
@@ -18,6 +18,11 @@ Shape buckets (documented, fixed per config): the obstacle set is padded to
 ``(n_boxes, n_capsules)``; the close-range cloud is cropped around p3* and padded / subsampled
 to ``grasp.point_bucket``; grid and candidate counts follow the config. A new scene of the same
 buckets never recompiles (``compile_count`` counts the compilations).
+
+The pair of robots is data: ``JoinPlanner(config, anchor=..., complement=...)`` takes any
+registered anchor arm and mobile complement (`joinjax.robots.role_robots`; the paper's
+Kinova Gen3 and Stretch 3 by default), and every robot fact the phases use comes from their
+`joinjax.robots.spec.RobotSpec`.
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ from joinjax.collision import CollisionWorld
 from joinjax.config_checks import ConfigError, check_planner_config, checked_settings
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
-from joinjax.robots import kinova_gen3, load_robot, stretch3
+from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, REGISTRY, Robot, check_role, load_robot
 
 
 @dataclass(frozen=True)
@@ -49,7 +54,8 @@ class PlannerConfig:
     n_body_capsules: bucket of its `base_pose.BODY_GROUPS` part (footprint and arm checks);
     worlds are padded to them, and a larger world is an error that names these fields;
     depth_window: the deprojection median window (pixels);
-    tool_offset: the anchor gripper's TCP beyond pinch_site (m), see `joinjax.robots.kinova_gen3`;
+    tool_offset: the anchor gripper's TCP beyond pinch_site (m), for an anchor whose spec takes
+    a ``tool_offset`` option (the Gen3, `joinjax.robots.kinova_gen3`; other anchors ignore it);
     free_space: the floor map of Phase 2's ``drive`` filter (`joinjax.free_space.FreeSpaceConfig`).
     """
 
@@ -61,7 +67,7 @@ class PlannerConfig:
     n_body_boxes: int = 32
     n_body_capsules: int = 24
     depth_window: int = 7
-    tool_offset: float = kinova_gen3.TOOL_OFFSET
+    tool_offset: float = 0.120
 
     def __post_init__(self):
         # every range checked here, naming the field (`joinjax.config_checks`); weights that
@@ -117,11 +123,14 @@ class DriveResult:
     free_space: fs.FreeSpace | None = None  # the drivable map of the drive filter (host arrays)
     obstacles: CollisionWorld | None = None  # the body obstacles (padded), for Phase 3's base checks
     world: CollisionWorld | None = None  # everything known (padded, objects too), for Phase 3's arm check
+    complement: Robot | None = None  # whose configurations these are (its spec's stow)
 
     @property
     def q_look(self) -> np.ndarray:
-        """Where the close-range view is taken: ``q_view`` with the arm stowed."""
-        return stretch3.stowed(self.q_view)
+        """Where the close-range view is taken: ``q_view`` with the arm stowed (`RobotSpec.stow`)."""
+        if self.complement is None:
+            raise ValueError("DriveResult.complement is not set: no robot to stow the arm of")
+        return self.complement.spec.stowed(self.q_view, self.complement.joint_names)
 
     def ranked(self, rank: int) -> "DriveResult | None":
         """The same Phase-2 result with its ``rank``-th best feasible candidate as the choice
@@ -146,10 +155,12 @@ def _tool_pose(robot, frame: str, q):
 class JoinPlanner:
     """The JOIN planner. Build once (it compiles on first use, or in `warmup`), call `plan`."""
 
-    def __init__(self, config: PlannerConfig | None = None):
+    def __init__(self, config: PlannerConfig | None = None, *, anchor: str = DEFAULT_ANCHOR,
+                 complement: str = DEFAULT_COMPLEMENT):  # fmt: skip
         self.config = config or PlannerConfig()
-        self.complement = load_robot("stretch3")
-        self.anchor = load_robot("kinova_gen3", tool_offset=self.config.tool_offset)
+        self.complement = load_robot(check_role(complement, "complement"))
+        anchor_options = {"tool_offset": self.config.tool_offset} if "tool_offset" in REGISTRY[check_role(anchor, "anchor")].options else {}
+        self.anchor = load_robot(anchor, **anchor_options)
         self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
         self.phase3 = GraspPlanner(self.complement, self.config.grasp)
         # the robot is an argument (a pytree); a function object per planner, as the phases' (their comment)
@@ -175,7 +186,7 @@ class JoinPlanner:
                                          betas=(0.5, 0.5), q_nominal=self.complement.home, obstacles=problem.obstacles,
                                          world=problem.world)  # fmt: skip
         jax.block_until_ready(self.phase3.solve(grasp))
-        jax.block_until_ready(self._anchor_tcp(self.anchor, "tcp", jnp.zeros(self.anchor.nq, f)))
+        jax.block_until_ready(self._anchor_tcp(self.anchor, self.anchor.tool_frame, jnp.zeros(self.anchor.nq, f)))
         return self
 
     # ------------------------------------------------------------------ phase 1 helpers
@@ -199,7 +210,7 @@ class JoinPlanner:
 
     def anchor_tool_point(self, obs) -> np.ndarray:
         """World position of the anchor's TCP from its joint state (FK at the mount)."""
-        p_anchor_tcp, _ = self._anchor_tcp(self.anchor, "tcp", jnp.asarray(obs.q_anchor, jnp.result_type(float)))
+        p_anchor_tcp, _ = self._anchor_tcp(self.anchor, self.anchor.tool_frame, jnp.asarray(obs.q_anchor, jnp.result_type(float)))
         return obs.T_world_anchor_base[:3, :3] @ np.asarray(p_anchor_tcp, np.float64) + obs.T_world_anchor_base[:3, 3]
 
     def free_space(self, obstacles: CollisionWorld, start_xy, p_world_target) -> fs.FreeSpace:
@@ -214,18 +225,28 @@ class JoinPlanner:
         self._free_cache = (key, free)
         return free
 
+    def check_observation(self, obs) -> None:
+        """`ShapeError` unless ``obs`` holds a configuration of each of this planner's robots."""
+        from joinjax.errors import ShapeError
+
+        for role, robot, q in (("anchor", self.anchor, obs.q_anchor), ("complement", self.complement, obs.q_complement)):
+            if np.shape(q) != (robot.nq,):
+                raise ShapeError(f"Observation.q_{role} has shape {np.shape(q)}; the planner's {role} {robot.name} takes "
+                                 f"{robot.nq} values ({', '.join(robot.joint_names)})")  # fmt: skip
+
     # ------------------------------------------------------------------ phases
     def drive(self, obs, *, obstacles: CollisionWorld, annotator, weights=None,
               free_space: fs.FreeSpace | None = None) -> DriveResult:  # fmt: skip
         """Phases 1 and 2 on the wide view ``obs``. The ``drive`` filter's map is built from
         ``obstacles`` and the complement's base position in ``obs`` unless ``free_space`` is given."""
+        self.check_observation(obs)
         t0 = time.perf_counter()
         annotation = annotator.annotate(obs.rgb, obs.task)
         p_world_target, d_lin, d_ang = self.locate(obs, annotation)
         t1 = time.perf_counter()
         c = self.config
         if free_space is None:
-            free_space = self.free_space(obstacles, obs.q_complement[:2], p_world_target)
+            free_space = self.free_space(obstacles, np.asarray(obs.q_complement)[list(self.complement.base_idx[:2])], p_world_target)
         problem = make_problem(
             p_world_target, self.anchor_tool_point(obs), obs.T_world_anchor_base, obstacles, obs.q_complement,
             weights=c.base_pose.weights if weights is None else weights,
@@ -239,6 +260,7 @@ class JoinPlanner:
             base=base, base_pose_world=np.asarray(base.best_pose, np.float64), q_view=np.asarray(base.best_q, np.float64),
             timings={"phase1": t1 - t0, "phase2": t2 - t1}, free_space=free_space, obstacles=problem.obstacles,
             world=problem.world,
+            complement=self.complement,
         )  # fmt: skip
 
     def grasp(self, close_obs, drive: DriveResult, *, annotator, task_motion=None) -> Plan:
@@ -252,8 +274,8 @@ class JoinPlanner:
         p_world_refined, _, _ = self.locate(close_obs, refined)
         # the base frame where the robot actually is for the close view (odometry on a robot;
         # the Phase-2 pose in simulation)
-        base_pose = np.asarray(close_obs.q_complement[:3], np.float64)
-        T_world_base = stretch_base_transform(base_pose)
+        base_pose = np.asarray(np.asarray(close_obs.q_complement)[list(self.complement.base_idx)], np.float64)
+        T_world_base = planar_base_transform(base_pose)
         R_wb, t_wb = T_world_base[:3, :3], T_world_base[:3, 3]
         p_base_target = R_wb.T @ (p_world_refined - t_wb)
         to_base = lambda d: None if d is None else R_wb.T @ d  # noqa: E731
@@ -343,10 +365,14 @@ def _value(x) -> str:
     return str(getattr(x, "value", x))
 
 
-def stretch_base_transform(pose) -> np.ndarray:
+def planar_base_transform(pose) -> np.ndarray:
     """T_world_base of a planar pose (x, y, theta), float64 numpy (`geometry.T_world_base_from_pose`)."""
     with jax.enable_x64(True):
         return np.asarray(geometry.T_world_base_from_pose(np.asarray(pose, np.float64)), np.float64)
+
+
+#: the name before any mobile complement's base was planar (kept for its callers)
+stretch_base_transform = planar_base_transform
 
 
 #: depths beyond this (m) are left out of the Phase-3 cloud (a D435 sees up to about 10 m;
@@ -371,7 +397,11 @@ def plan_scene(world, planner: JoinPlanner | None = None, annotator=None, weight
     the rollout on, the scene's declared task motion unless ``task_motion`` is given."""
     from joinjax.scene import OracleAnnotator
 
-    planner = planner or JoinPlanner()
+    planner = planner or JoinPlanner(anchor=world.anchor.name, complement=world.complement.name)
+    if (planner.anchor.name, planner.complement.name) != (world.anchor.name, world.complement.name):
+        raise ValueError(f"plan_scene: the planner's robots (anchor {planner.anchor.name}, complement "
+                         f"{planner.complement.name}) are not the scene's (anchor {world.anchor.name}, complement "
+                         f"{world.complement.name}); build both with the same robots.anchor / robots.complement")  # fmt: skip
     annotator = annotator or OracleAnnotator(world)
     if task_motion is None and planner.config.grasp.rollout:
         from joinjax.scene import resolve_task_motion

@@ -119,11 +119,11 @@ class WeightSweeper:
                 "evaluation cannot stand for every weight vector; sweep with refine=False"
             )
         self.phase2 = phase2
-        stretch, cfg = phase2.stretch, phase2.cfg
+        model, cfg = phase2.model, phase2.cfg
 
         def solve(problem: BasePoseProblem, weights, masks):
             problem = _with_weights(problem, weights[0].astype(problem.weights.dtype))
-            result = solve_base_pose(stretch, cfg, problem)
+            result = solve_base_pose(model, cfg, problem)
             return result, sweep_result(result, weights, masks)
 
         self._solve = jax.jit(solve)

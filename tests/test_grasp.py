@@ -22,14 +22,13 @@ from scipy.spatial import ConvexHull
 import joinjax
 from joinjax import geometry, scores
 from joinjax.grasp import (
-    ARM_JOINTS,
-    FINGER_PIVOTS,
     FILTERS,
     GraspConfig,
     GraspPlanner,
     NoFeasibleGrasp,
     gripper_collision,
 )
+from joinjax.robots.stretch3 import ARM_JOINTS, FINGER_PIVOTS
 from joinjax.vlm.errors import AnnotationError
 
 pytestmark = pytest.mark.x64  # Pinocchio on the official URDF and closed forms at float64 tolerances

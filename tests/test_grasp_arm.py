@@ -12,7 +12,8 @@ import pytest
 
 import joinjax
 from joinjax.collision import CollisionWorld
-from joinjax.grasp import ARM_GEOMS, FILTERS, GraspConfig, GraspPlanner
+from joinjax.grasp import FILTERS, GraspConfig, GraspPlanner
+from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
 
 pytestmark = pytest.mark.x64
@@ -21,6 +22,8 @@ TARGET = np.array([0.0, -0.6, 0.9])  # base frame (= world: the base pose is the
 PROBE = 0.004  # half size of the probe box (m)
 #: how far the fitted spheres may stick out of the geoms they cover (m); measured below
 SPHERE_SLACK = 0.02
+#: the geoms filter 4 reads off the Stretch's spec (tests/reference checks them against the MJCF's tree)
+ARM_GEOMS = stretch3.SPEC.geoms("grasp_arm")
 FAR = CollisionWorld.build([(np.array([5.0, 5.0, 0.3]), np.eye(3), np.full(3, 0.1), "environment")])
 
 

@@ -12,6 +12,7 @@ import pytest
 import joinjax
 from joinjax.collision import CollisionWorld
 from joinjax.grasp import FILTERS, GraspConfig, GraspPlanner
+from joinjax.robots import stretch3
 
 TARGET = np.array([0.0, -0.6, 0.9])  # base frame, in front of the arm
 K = 8
@@ -143,6 +144,6 @@ def test_rollout_off_completes_everything(robot):
 
 def test_bad_rollout_settings_are_refused():
     with pytest.raises(ValueError, match="rollout_joint_cost"):
-        GraspConfig(rollout_joint_cost=(1.0, 2.0))
+        GraspConfig(rollout_joint_cost=(1.0, 2.0)).for_robot(stretch3.SPEC)  # 6 joints: base_x + the arm
     with pytest.raises(ValueError, match="rollout_steps"):
         GraspConfig(rollout_steps=0)

@@ -24,8 +24,8 @@ grasp:                 # Phase 3 (joinjax.grasp.GraspConfig)
   n_seeds: 4           # IK seeds per candidate
   point_bucket: 4096   # close-range cloud padded / subsampled to this many points
   open_width: 0.10     # m
-  virtual_joints: [base_x]
-  virtual_limits: [[-0.3, 0.3]]
+  virtual_joints: null  # null: the complement's own (RobotSpec.virtual_joints: [base_x] for the Stretch, [] for TIAGo)
+  virtual_limits: null  # null: the complement's (the Stretch's base_x within [-0.3, 0.3] m)
   arm_collision: true  # filter 4: lift, arm, wrist at q* (and raised) vs everything known (beyond the paper)
   pos_tol: 0.005       # m
   rot_tol: 0.05        # rad

@@ -32,8 +32,9 @@ from collections.abc import Iterable
 import mujoco
 import numpy as np
 
-from joinjax.grasp import GRIPPER_GEOMS, GripperModel
+from joinjax.grasp import GripperModel
 from joinjax.robots import stretch3
+from joinjax.robots.stretch3 import GRIPPER_GEOMS
 
 # ANCHOR_HAND_GEOMS: the anchor's hand, the geoms that touch the object the anchor holds
 from joinjax.scene._se3 import R_to_quat, quat_to_R

@@ -42,11 +42,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from joinjax.base_pose import CAMERA_FRAME, GRASP_FRAME, HEAD_JOINTS, REACH_JOINTS, WRIST_FRAME, BasePoseConfig
+from joinjax.base_pose import BasePoseConfig
 from joinjax.reference import scores
 from joinjax.reference.collision import CoalWorld, MjRobot, NumpyWorld, segment_world_hit
 from joinjax.reference.kinematics import PinocchioStretch, load_stretch
 from joinjax.robots import assets_dir, stretch3
+from joinjax.robots.stretch3 import CAMERA_FRAME, HEAD_JOINTS, REACH_JOINTS, WRIST_FRAME
+from joinjax.robots.stretch3 import TOOL_FRAME as GRASP_FRAME
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run: the planner's
 #: `joinjax.base_pose.FILTERS`, written out (the results are compared code by code; the

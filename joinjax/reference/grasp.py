@@ -41,13 +41,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from joinjax.grasp import ARM_JOINTS, BASE_JOINTS, GRASP_FRAME, TIE_TOL, GraspConfig
+from joinjax.grasp import TIE_TOL, GraspConfig
 from joinjax.reference import scores
 from joinjax.reference.base_pose import _cross
 from joinjax.reference.collision import CoalWorld, MjRobot, NumpyWorld
 from joinjax.reference.gripper import ReferenceGripper
 from joinjax.reference.kinematics import PinocchioStretch, load_stretch
 from joinjax.robots import assets_dir, stretch3
+from joinjax.robots.stretch3 import ARM_JOINTS, BASE_JOINTS
+from joinjax.robots.stretch3 import TOOL_FRAME as GRASP_FRAME
 
 #: codes of ``removed_by``: the planner's `joinjax.grasp.FILTERS`, written out (compared code by
 #: code; the agreement test checks the names match)
@@ -94,6 +96,7 @@ class ReferenceGraspModel:
     and bounds of Phase 3 under ``cfg``."""
 
     def __init__(self, cfg: GraspConfig, mjcf_path=None, urdf_path=None):
+        cfg = cfg.for_robot(stretch3.SPEC)  # the Stretch's virtual joints unless the config names them
         path = str(mjcf_path or assets_dir() / "robots" / "stretch3.xml")
         self.pin: PinocchioStretch = load_stretch(path) if mjcf_path is None else PinocchioStretch(path)
         self.gripper = ReferenceGripper.build(path, cfg.open_width, urdf_path)
@@ -172,7 +175,7 @@ class ReferenceGrasp:
 
     def __init__(self, cfg: GraspConfig = GraspConfig(), model: ReferenceGraspModel | None = None,
                  jacobian_noise: float = 0.0, seed: int = 0, diagnostics: bool = True):  # fmt: skip
-        self.cfg = cfg
+        self.cfg = cfg = cfg.for_robot(stretch3.SPEC)
         self.model = model or ReferenceGraspModel(cfg)
         self.jacobian_noise = jacobian_noise
         self.diagnostics = diagnostics

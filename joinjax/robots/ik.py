@@ -200,3 +200,29 @@ def best_of_seeds(result: IKResult, axis: int = -1, rot_weight: float = 0.3) -> 
     i = jnp.argmin(score, axis=axis)
     take = lambda a, extra: jnp.take_along_axis(a, jnp.expand_dims(i, axis).reshape(i.shape[:axis] + (1,) + i.shape[axis:] + (1,) * extra), axis=axis).squeeze(axis)  # noqa: E731
     return IKResult(take(result.q, 1), take(result.pos_err, 0), take(result.rot_err, 0), take(result.converged, 0))
+
+
+#: golden-ratio increments of `spread_seeds` over the joint ranges
+_GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
+
+
+def spread_seeds(q0: Float[Array, " nq"], active, lower, upper, n_seeds: int) -> Float[Array, "n_seeds nq"]:
+    """``n_seeds`` generic IK seeds for a robot without a closed form: ``q0`` first, then each
+    ``active`` joint halfway between its ``q0`` value and a point spread over its range,
+
+        q_s,j = (q0_j + lo_j + f_s,j (hi_j - lo_j)) / 2,   f_s,j = frac(s (j + 1) g),  g = (sqrt 5 - 1) / 2
+
+    (an unlimited joint spreads over q0_j +- pi), within the limits. ``lower`` / ``upper`` are
+    the robot's [nq] limits (-inf / +inf where unlimited). One target, pure jnp (vmap outside)."""
+    dtype = q0.dtype
+    active = jnp.asarray(active)
+    lo, hi = jnp.asarray(lower, dtype)[active], jnp.asarray(upper, dtype)[active]
+    finite = jnp.isfinite(lo) & jnp.isfinite(hi)
+    base = q0[active]
+    lo_f, hi_f = jnp.where(finite, lo, base - jnp.pi), jnp.where(finite, hi, base + jnp.pi)
+    s = np.arange(1, n_seeds)[:, None]
+    j = np.arange(active.shape[0])[None, :]
+    frac = jnp.asarray(np.mod(s * (j + 1) * _GOLDEN, 1.0), dtype)  # [n_seeds - 1, n_active]
+    spread = jnp.clip(0.5 * (base + lo_f + frac * (hi_f - lo_f)), lo_f, hi_f)
+    seeds = jnp.broadcast_to(q0, (n_seeds, q0.shape[0]))
+    return seeds.at[1:, active].set(spread)

@@ -80,4 +80,6 @@ SPEC = RobotSpec(
     arm_joints=JOINTS,
     camera_frame=CAMERA_FRAME,
     named_configurations={"home": HOME, "stowed": STOWED},
+    gripper=GRIPPER,
+    collision_geoms=COLLISION_GEOMS,
 )

@@ -41,4 +41,9 @@ SPEC = RobotSpec(
     velocity_limit=VELOCITY_LIMIT,
     arm_joints=tuple(f"joint_{i}" for i in range(1, 8)),
     edit=_edit,
+    options=("tool_offset",),
+    # the mount (fixed at the wheelchair: not checked against it and its user) and the hand (may
+    # touch the object it holds)
+    collision_geoms={"mount": ("col_base_link", "col_shoulder_link"),
+                     "hand": ("col_gripper", "col_bracelet_link", "col_spherical_wrist_2_link")},  # fmt: skip
 )

@@ -52,6 +52,38 @@ REGISTRY: dict[str, RobotSpec] = {
 }
 
 
+#: the paper's pair: the wheelchair's anchor arm and the mobile complement
+DEFAULT_ANCHOR = kinova_gen3.NAME
+DEFAULT_COMPLEMENT = stretch3.NAME
+#: the roles a registered robot can take: an anchor is a fixed-base arm (no base joints); a
+#: complement is mobile (three planar base joints), sees with a head camera and grasps with a gripper
+ROLES = ("anchor", "complement")
+
+
+def role_robots(role: str) -> tuple[str, ...]:
+    """The registered robots that can take ``role`` ("anchor" or "complement"), sorted."""
+    if role not in ROLES:
+        raise ValueError(f"role must be one of {ROLES}, got {role!r}")
+    if role == "anchor":
+        fits = [n for n, s in REGISTRY.items() if not s.base_joints and s.arm_joints]
+    else:
+        fits = [n for n, s in REGISTRY.items() if len(s.base_joints) == 3 and s.camera_frame and s.gripper and s.reach_joints]
+    return tuple(sorted(fits))
+
+
+def check_role(name: str, role: str) -> str:
+    """``name`` if it names a registered robot that can take ``role``; else `UnknownRobotError`
+    naming the valid robots (``robots.<role>=...`` in the configs)."""
+    valid = role_robots(role)
+    if name not in valid:
+        what = "unknown robot" if name not in REGISTRY else f"robot {name!r} cannot be the {role}:"
+        raise UnknownRobotError(
+            f"robots.{role}: {what} {name!r}; valid {role} robots: {', '.join(valid)}"
+            if name not in REGISTRY else f"robots.{role}: {what} valid {role} robots: {', '.join(valid)}"
+        )
+    return name
+
+
 def assets_dir() -> Path:
     """The ``assets/`` folder: the installed package data or the checkout (override with the
     JOINJAX_ASSETS environment variable); see `joinjax.resources`."""
@@ -131,7 +163,21 @@ class Robot:
             unknown = [n for n in names if n not in joint_names]
             if unknown:
                 raise KeyError(f"robot spec {spec.name!r}: {field} {unknown} are not joints of the model; joints: {', '.join(joint_names)}")
-        for field, frame in (("tool_frame", spec.tool_frame), ("camera_frame", spec.camera_frame)):
+        role_joints = (("reach_joints", spec.reach_joints), ("virtual_joints", spec.virtual_joints),
+                       ("stow", tuple(spec.stow)), ("grasp_roll_joint", (spec.grasp_roll_joint,) if spec.grasp_roll_joint else ()))  # fmt: skip
+        for field, names in role_joints:
+            unknown = [n for n in names if n not in joint_names]
+            if unknown:
+                raise KeyError(f"robot spec {spec.name!r}: {field} {unknown} are not joints of the model; joints: {', '.join(joint_names)}")
+        if len(spec.virtual_limits) != len(spec.virtual_joints) or any(j not in spec.base_joints for j in spec.virtual_joints):
+            raise ValueError(f"robot spec {spec.name!r}: virtual_joints {spec.virtual_joints} must be base joints "
+                             f"{spec.base_joints}, one virtual_limits pair each (got {spec.virtual_limits})")  # fmt: skip
+        geom_names = {mj_model.geom(g).name for g in range(mj_model.ngeom)}
+        for role, names in spec.collision_geoms.items():
+            unknown = [n for n in names if n not in geom_names]
+            if unknown:
+                raise KeyError(f"robot spec {spec.name!r}: collision_geoms[{role!r}] {unknown} are not geoms of the model")
+        for field, frame in (("tool_frame", spec.tool_frame), ("camera_frame", spec.camera_frame), ("wrist_frame", spec.wrist_frame)):
             if frame is not None and frame not in frames:
                 raise UnknownFrameError(f"robot spec {spec.name!r}: {field} {frame!r} is not a site of the model; sites: {', '.join(frames)}")
         topology, arrays = _chain.model_arrays(mj_model)

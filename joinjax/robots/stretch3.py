@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from joinjax.robots.description import GripperGeometry
 from joinjax.robots.spec import RobotSpec
 
 NAME = "stretch3"
@@ -49,6 +50,48 @@ HOME = np.array([0.0, 0.0, 0.0, 0.6, 0.1, 0.0, 0.0, 0.0, -1.5708, -0.9])
 #: nominal joint speed limits (m/s for base / lift / arm, rad/s otherwise), used for safety caps;
 #: conservative round numbers below the hardware maxima, override them per deployment.
 VELOCITY_LIMIT = np.array([0.3, 0.3, 1.0, 0.11, 0.14, 1.0, 1.0, 1.0, 1.0, 1.0])
+
+#: the grasp centre between the SG3's fingertips: the tool frame (x palm -> fingertips)
+TOOL_FRAME = "link_grasp_center"
+#: the head's D435i, optical convention (z forward, x right, y down)
+CAMERA_FRAME = "camera_color_optical_frame"
+#: the wrist-yaw link: the p_ee of S_o,ee (Phase 2)
+WRIST_FRAME = "link_wrist_yaw"
+#: Phase 2's reach IK: the grasp centre onto p* over lift, telescope and wrist yaw (wrist
+#: pitch / roll at 0, base fixed)
+REACH_JOINTS = ("joint_lift", "joint_arm", "joint_wrist_yaw")
+#: collision geoms (boxes) by role: the base, mast and head (what turns with the base), the
+#: arm at the reach configuration (lift to wrist yaw; Phase 3 checks the gripper itself), and
+#: Phase 3's arm at q* (every geom but the gripper's and the footprint's: the lift, arm and
+#: wrist, the wrist pitch / roll links too; tests/reference checks it against the MJCF's lift
+#: subtree)
+FOOTPRINT_GEOMS = ("col_base", "col_laser", "col_mast", "col_head", "col_head_pan", "col_head_tilt")
+ARM_GEOMS = ("col_lift", "col_arm_outer", "col_arm_inner", "col_arm_l0", "col_wrist_yaw", "col_wrist_yaw_bottom")
+GRASP_ARM_GEOMS = (*ARM_GEOMS, "col_wrist_pitch", "col_wrist_roll")
+GRIPPER_GEOMS = ("col_gripper", "col_finger_left", "col_finger_right")
+#: finger joints of the URDF (joint_gripper_finger_left / _right origins) in link_grasp_center
+#: coordinates: the pivots the fingers open about, axes along the grasp frame's z (the MJCF
+#: freezes the fingers, so these come from the URDF; tests/test_grasp.py checks them there).
+FINGER_PIVOTS = np.array([[-0.192809, 0.024503, 0.0], [-0.192809, -0.024693, 0.0]])
+#: the SG3 (palm box, left / right finger boxes) for Phase 3's collision model
+GRIPPER = GripperGeometry(
+    kind="parallel",
+    frame=TOOL_FRAME,
+    palm=GRIPPER_GEOMS[:1],
+    fingers=GRIPPER_GEOMS[1:],
+    finger_pivots=FINGER_PIVOTS,
+    pivot_axis=(0.0, 0.0, 1.0),
+)
+#: the head geoms the camera sits inside (never rendered by the scene's depth camera)
+HEAD_GEOMS = ("col_head", "col_head_pan", "col_head_tilt")
+COLLISION_GEOMS = {"footprint": FOOTPRINT_GEOMS, "arm": ARM_GEOMS, "grasp_arm": GRASP_ARM_GEOMS,
+                   "gripper": GRIPPER_GEOMS, "head": HEAD_GEOMS}  # fmt: skip
+#: the lift: the arm comes down on it onto the pre-grasp from the travel height (Phase 3's arm filter)
+LIFT_JOINT = "joint_lift"
+#: Phase 3's virtual base joint: the base translating along its heading within +-0.3 m, as
+#: Stretch's own IK does with its virtual ``joint_mobile_base_translation``
+VIRTUAL_JOINTS = ("base_x",)
+VIRTUAL_LIMITS = ((-0.3, 0.3),)
 
 #: relative cost of moving each joint while tracking a task motion (a weighted least-norm
 #: resolved rate, dq = W^-1 J^T (J W^-1 J^T + lambda I)^-1 e with W = diag(cost)): the base's
@@ -206,20 +249,6 @@ def _edit(spec, *, joint_limits: str = "sdk", **unknown) -> None:
         spec.joint(joint).range = [lo, hi]
 
 
-SPEC = RobotSpec(
-    name=NAME,
-    asset="stretch3.xml",
-    home=HOME,
-    tool_frame="link_grasp_center",
-    velocity_limit=VELOCITY_LIMIT,
-    base_joints=tuple(JOINTS[i] for i in BASE),
-    arm_joints=tuple(JOINTS[i] for i in ARM),
-    head_joints=tuple(JOINTS[i] for i in HEAD),
-    camera_frame="camera_color_optical_frame",
-    edit=_edit,
-)
-
-
 # ----------------------------------------------------------------------------- closed-form seeds
 @dataclass(frozen=True)
 class ReachGeometry:
@@ -310,3 +339,102 @@ def look_at_seed(geom: ReachGeometry, p_base_target):
     pan = jnp.arctan2(d[1], d[0])
     tilt = jnp.arctan2(d[2], jnp.sqrt(d[0] ** 2 + d[1] ** 2 + 1e-12))
     return pan, tilt
+
+
+@dataclass(frozen=True)
+class ClosedFormReach:
+    """Phase 2's optional seed hook of the Stretch (`RobotSpec.reach_seed`): `reach_seed` over
+    `REACH_JOINTS` and `look_at_seed` over the head, from the robot's `ReachGeometry`."""
+
+    geom: ReachGeometry
+
+    def reach(self, p_base_target, lower, upper):
+        return reach_seed(self.geom, p_base_target, lower, upper)
+
+    def look_at(self, p_base_target):
+        return look_at_seed(self.geom, p_base_target)
+
+
+def yaw_offsets(n_seeds: int) -> np.ndarray:
+    """0, +pi/4, -pi/4, +pi/2, -pi/2, ...: wrist-yaw offsets of the seeds from the analytic one."""
+    k = np.arange(1, n_seeds)
+    return np.concatenate([[0.0], np.where(k % 2 == 1, 1.0, -1.0) * ((k + 1) // 2) * (np.pi / 4)])
+
+
+@dataclass(frozen=True)
+class WristGraspSeed:
+    """Phase 3's optional seed hook of the Stretch (`RobotSpec.grasp_seed`): the wrist's closed form.
+
+    The Stretch's wrist gives the approach axis a = (sin y cos p, -cos y cos p, sin p) at wrist
+    yaw y and pitch p (roll turns about a), so y = atan2(a_x, -a_y) (moved into the yaw range
+    by 2 pi where possible), p = asin(a_z), and with `rotation_from_approach_roll`'s convention
+    the roll is phi (wrapped into (-pi, pi]). Lift, arm and the base translation are pure
+    translations (base z, -y, x), so one FK at those wrist angles gives them exactly:
+    (x, -arm, lift) += p* - p_grasp. Seed 0 is this analytic solution (exact up to clipping and
+    the URDF's micro-offsets); seed s > 0 offsets the wrist yaw by `yaw_offsets`. With the
+    default virtual joint the pose fixes q* uniquely (one wrist branch fits the pitch range), so
+    the seeds agree (tests/test_grasp.py); they matter with redundant virtual joints.
+    """
+
+    x_idx: int
+    lift_idx: int
+    arm_idx: int
+    yaw_idx: int
+    pitch_idx: int
+    roll_idx: int
+
+    @staticmethod
+    def of(robot) -> "WristGraspSeed":
+        i = robot.joint_index
+        return WristGraspSeed(i("base_x"), i("joint_lift"), i("joint_arm"), i("joint_wrist_yaw"),
+                              i("joint_wrist_pitch"), i("joint_wrist_roll"))  # fmt: skip
+
+    def seeds(self, robot, q_base, a, phi, p_target, lower, upper, n_seeds: int):
+        """[n_seeds, nq] seeds of one candidate (pure jnp); ``robot`` is the (traced) robot pytree."""
+        import jax
+        import jax.numpy as jnp
+
+        dtype = q_base.dtype
+        yaw0 = jnp.arctan2(a[0], -a[1])
+        yaw0 = jnp.where(yaw0 < lower[self.yaw_idx], yaw0 + 2 * jnp.pi, yaw0)
+        pitch0 = jnp.arcsin(jnp.clip(a[2], -1.0, 1.0))
+        fk = robot.chain(TOOL_FRAME).fk
+
+        def one(dyaw):
+            roll0 = jnp.arctan2(jnp.sin(phi), jnp.cos(phi))  # into (-pi, pi]
+            q = q_base.at[self.yaw_idx].set(yaw0 + dyaw).at[self.pitch_idx].set(pitch0).at[self.roll_idx].set(roll0)
+            q = q.at[self.lift_idx].set(0.0).at[self.arm_idx].set(0.0)
+            q = jnp.clip(q, lower, upper)
+            p, _ = fk(q)
+            d = p_target - p
+            q = q.at[self.lift_idx].add(d[2]).at[self.arm_idx].add(-d[1]).at[self.x_idx].add(d[0])
+            return jnp.clip(q, lower, upper)
+
+        return jax.vmap(one)(jnp.asarray(yaw_offsets(n_seeds), dtype))
+
+
+SPEC = RobotSpec(
+    name=NAME,
+    asset="stretch3.xml",
+    home=HOME,
+    tool_frame=TOOL_FRAME,
+    velocity_limit=VELOCITY_LIMIT,
+    base_joints=tuple(JOINTS[i] for i in BASE),
+    arm_joints=tuple(JOINTS[i] for i in ARM),
+    head_joints=tuple(JOINTS[i] for i in HEAD),
+    camera_frame=CAMERA_FRAME,
+    edit=_edit,
+    options=("joint_limits",),
+    gripper=GRIPPER,
+    collision_geoms=COLLISION_GEOMS,
+    reach_joints=REACH_JOINTS,
+    wrist_frame=WRIST_FRAME,
+    virtual_joints=VIRTUAL_JOINTS,
+    virtual_limits=VIRTUAL_LIMITS,
+    task_joint_cost=TASK_JOINT_COST,
+    stow=STOW,
+    grasp_roll_joint="joint_wrist_roll",
+    lift_joint=LIFT_JOINT,
+    reach_seed=lambda robot: ClosedFormReach(reach_geometry(robot)),
+    grasp_seed=lambda robot: WristGraspSeed.of(robot),
+)

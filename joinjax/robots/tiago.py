@@ -76,12 +76,14 @@ GRIPPER = GripperGeometry(
 
 #: collision geoms (boxes of group 3) by role, the sources of `RobotSpheres.from_model`, as
 #: the Stretch's: the footprint (base, torso, head: what turns with the base), the arm
-#: (torso shoulder to wrist), the hand, and the head geoms around the camera (it sits inside
-#: col_head_2; left out of depth rendering)
+#: (torso shoulder to wrist; Phase 2's reach check and, being every geom but the hand's and
+#: the footprint's, Phase 3's arm filter too), the hand, and the head geoms around the camera
+#: (it sits inside col_head_2; left out of depth rendering)
 COLLISION_GEOMS = {
     "footprint": ("col_base", "col_antennas", "col_torso_fixed", "col_torso_lift", "col_torso_neck",
                   "col_head_1", "col_head_2"),
     "arm": ("col_torso_shoulder", *(f"col_arm_{i}" for i in range(1, 7)), "col_wrist"),
+    "grasp_arm": ("col_torso_shoulder", *(f"col_arm_{i}" for i in range(1, 7)), "col_wrist"),
     "gripper": GRIPPER.geoms,
     "head": ("col_head_1", "col_head_2"),
 }  # fmt: skip
@@ -97,4 +99,13 @@ SPEC = RobotSpec(
     head_joints=tuple(JOINTS[i] for i in HEAD),
     camera_frame=CAMERA_FRAME,
     named_configurations={"home": HOME},
+    gripper=GRIPPER,
+    collision_geoms=COLLISION_GEOMS,
+    reach_joints=REACH_JOINTS,
+    wrist_frame=WRIST_FRAME,
+    virtual_joints=(),  # the 7-DoF arm on the torso lift reaches a 6-D pose without the base
+    virtual_limits=(),
+    task_joint_cost=TASK_JOINT_COST,
+    stow=STOW,
+    lift_joint=None,  # the torso lift is one of the grasp IK's joints, not a descent: q* alone is checked
 )

@@ -16,11 +16,11 @@ import mujoco
 import numpy as np
 
 from joinjax.geometry import wrap_angle
-from joinjax.robots import kinova_gen3, load_robot
+from joinjax.robots import load_robot
 from joinjax.robots.ik import solve_ik
 from joinjax.scene import _se3
 from joinjax.scene.errors import SceneError
-from joinjax.scene.labels import ANCHOR_HAND_GEOMS, ANCHOR_MOUNT_GEOMS, ANCHOR_PREFIX
+from joinjax.scene.labels import ANCHOR_PREFIX
 from joinjax.scene.primitives import PENETRATION_TOL
 from joinjax.scene.schema import AnchorGrasp
 
@@ -68,14 +68,17 @@ class _AnchorGrasp:
         if q_ref is None:
             q_ref = g.q_init if g.q_init is not None else robot.home
         q_ref = np.asarray(q_ref, dtype=np.float64)
+        if q_ref.shape != (robot.nq,):
+            raise SceneError(f"anchor_grasp.q_init has {q_ref.size} values; the anchor {robot.name} has {robot.nq} "
+                             f"joints ({', '.join(robot.joint_names)})", field="anchor_grasp.q_init")  # fmt: skip
         seeds = _ik_seeds(q_ref)
         # the Gen3 model's FK is in its own base frame: express the targets there
         T_base_world = np.linalg.inv(self.T_world_anchor_base)
         targets_base = [T_base_world @ T for T in targets]
         R = np.stack([T[:3, :3] for T in targets_base] + [targets_base[0][:3, :3]] * (_N_ROLLS - len(targets)))
         p = targets_base[0][:3, 3]
-        res = _anchor_ik()(jnp.asarray(seeds)[:, None, :], jnp.asarray(p), jnp.asarray(R)[None])
-        q = np.asarray(res.q, dtype=np.float64).reshape(-1, 7)
+        res = _anchor_ik(robot.name)(jnp.asarray(seeds)[:, None, :], jnp.asarray(p), jnp.asarray(R)[None])
+        q = np.asarray(res.q, dtype=np.float64).reshape(-1, robot.nq)
         pos_err = np.asarray(res.pos_err, dtype=np.float64).ravel()
         rot_err = np.asarray(res.rot_err, dtype=np.float64).ravel()
         roll_index = np.tile(np.arange(_N_ROLLS), len(seeds))
@@ -84,7 +87,7 @@ class _AnchorGrasp:
         if not ok.any():
             i = int(np.argmin(np.where(valid, pos_err + 0.3 * rot_err, np.inf)))
             raise SceneError(
-                f"anchor IK failed: the Gen3 tcp cannot reach the grasp of "
+                f"anchor IK failed: the {robot.name} tool frame {robot.tool_frame} cannot reach the grasp of "
                 f"{g.object}/{g.part} at {np.round(targets[0][:3, 3], 3).tolist()} (world; "
                 f"{np.round(p, 3).tolist()} in the anchor base frame); best residuals over "
                 f"{len(seeds)} seeds x {len(targets)} rolls: position {pos_err[i] * 1000:.1f} mm, rotation "
@@ -117,13 +120,15 @@ class _AnchorGrasp:
         others = [
             i for i, lab in enumerate(world.geom_labels) if lab.split("/", 1)[0] not in ("floor", "anchor", "complement")
         ]
+        roles = self.anchor.spec.collision_geoms
+        hand, mount = roles.get("hand", ()), roles.get("mount", ())
         for ga in world.geoms_labelled("anchor"):
             short = m.geom(ga).name[len(ANCHOR_PREFIX) :]
             for gb in others:
                 label = world.geom_labels[gb]
-                if short in ANCHOR_HAND_GEOMS and gb in held:
+                if short in hand and gb in held:
                     continue
-                if short in ANCHOR_MOUNT_GEOMS and label in ("wheelchair", "user"):
+                if short in mount and label in ("wheelchair", "user"):
                     continue
                 dist = mujoco.mj_geomDistance(m, d, ga, gb, 0.05, None)
                 if dist < -PENETRATION_TOL:
@@ -149,19 +154,19 @@ def _wrap_continuous(q: np.ndarray, q_ref: np.ndarray, robot) -> np.ndarray:
     return q
 
 
-@functools.lru_cache(maxsize=4)
-def _anchor_ik_cached(x64: bool):
-    robot = load_robot(kinova_gen3.NAME)
+@functools.lru_cache(maxsize=8)
+def _anchor_ik_cached(x64: bool, name: str):
+    robot = load_robot(name)
 
     def solve(q0, p, R):
         return solve_ik(
-            robot, "tcp", p, R, q_init=q0, iterations=_IK_ITERATIONS, pos_tol=_IK_POS_TOL, rot_tol=_IK_ROT_TOL
+            robot, robot.tool_frame, p, R, q_init=q0, iterations=_IK_ITERATIONS, pos_tol=_IK_POS_TOL, rot_tol=_IK_ROT_TOL
         )
 
     return jax.jit(solve)
 
 
-def _anchor_ik():
-    """The jitted, batched anchor IK (compiled once per precision)."""
-    return _anchor_ik_cached(bool(jax.config.jax_enable_x64))
+def _anchor_ik(name: str):
+    """The jitted, batched anchor IK of the registered anchor ``name`` (compiled once per precision)."""
+    return _anchor_ik_cached(bool(jax.config.jax_enable_x64), name)
 

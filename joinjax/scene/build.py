@@ -14,7 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from joinjax.robots import kinova_gen3, load_robot, stretch3
+from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, check_role, load_robot
 from joinjax.scene import _se3
 from joinjax.scene.anchor import _AnchorGrasp
 from joinjax.scene.depth import aim_head_robot
@@ -35,12 +35,16 @@ _REDRAW_STREAM = 0x5EED2  # the third: whole redraws, when no layout of the seed
 _REDRAWS = 8  # whole variation draws tried after the layouts of the seed's own draws all failed
 
 
-def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0) -> World:
+def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0, *, anchor: str = DEFAULT_ANCHOR,
+                complement: str = DEFAULT_COMPLEMENT) -> World:  # fmt: skip
     """Build the world of a scene (a name in ``configs/scene``, a YAML path, a dict, a config).
 
     Args:
         scene: anything `load_scene` takes.
         seed: seeds the variation draws (`numpy.random.default_rng`); ``None``: nominal scene.
+        anchor / complement: the registered robots (`joinjax.robots.role_robots`): the anchor
+            is mounted at the wheelchair's ``anchor_mount`` (composed with its spec's
+            ``T_mount_base``), the complement summoned at ``summon.base``.
 
     Raises:
         SceneError: the scene does not validate, objects cannot be placed, the anchor IK
@@ -49,7 +53,7 @@ def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0)
     cfg = load_scene(scene)
     rng = None if seed is None else np.random.default_rng(seed)
     try:
-        return _Builder(cfg, rng, seed).build()
+        return _Builder(cfg, rng, seed, anchor=anchor, complement=complement).build()
     except SceneError as err:
         if err.scene is None:
             raise SceneError(str(err), field=err.field, scene=cfg.name) from None
@@ -58,13 +62,14 @@ def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0)
 
 
 class _Builder(_Layout, _AnchorGrasp, _Compiler):
-    def __init__(self, cfg: SceneConfig, rng: np.random.Generator | None, seed: int | None):
+    def __init__(self, cfg: SceneConfig, rng: np.random.Generator | None, seed: int | None, *,
+                 anchor: str = DEFAULT_ANCHOR, complement: str = DEFAULT_COMPLEMENT):  # fmt: skip
         self.cfg, self.rng, self.seed = cfg, rng, seed
         # table, wheelchair and furniture offsets come from a second stream of the seed, so that
         # they leave the draws of the objects, the anchor grasp and the summon pose unchanged
         self.layout_rng = None if rng is None or seed is None else np.random.default_rng([_LAYOUT_STREAM, seed])
-        self.anchor = load_robot(kinova_gen3.NAME)
-        self.complement = load_robot(stretch3.NAME)
+        self.anchor = load_robot(check_role(anchor, "anchor"))
+        self.complement = load_robot(check_role(complement, "complement"))
 
     def uniform(self, a: float, size=None):
         """U[-a, a] (zeros for the nominal scene)."""
@@ -124,6 +129,8 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
         self.T_world_anchor_base = self.T_world_wheelchair @ _se3.pose_T(
             cfg.wheelchair.anchor_mount.pos, cfg.wheelchair.anchor_mount.rpy_deg
         )
+        if self.anchor.spec.T_mount_base is not None:  # the anchor's own base frame on the mount
+            self.T_world_anchor_base = self.T_world_anchor_base @ np.asarray(self.anchor.spec.T_mount_base, np.float64)
         self.T_world_part = {
             o.name: {p.name: self.T_world_object[o.name] @ part_frame(p) for p in o.parts} for o in cfg.objects
         }
@@ -159,10 +166,14 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
 
     def summon_q(self, world: World, base: np.ndarray) -> np.ndarray:
         s = self.cfg.summon
-        q = np.zeros(10)
-        q[:3] = base
+        robot = self.complement
+        # the complement's home, then the summon's joint values of the joints it has (a scene
+        # names the Stretch's; another complement keeps its home for them), the base at summon.base
+        q = np.array(robot.home, np.float64)
+        q[list(robot.base_idx)] = base
         for name, value in s.joint_values().items():
-            q[stretch3.JOINTS.index(name)] = value
+            if name in robot.joint_names:
+                q[robot.joint_index(name)] = value
         q = np.clip(q, self.complement.lower, self.complement.upper)
         if s.look_at is None:
             return q
@@ -183,7 +194,7 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
                 dist = mujoco.mj_geomDistance(m, d, ga, gb, 0.05, None)
                 if dist < 0.0:
                     raise SceneError(
-                        f"the complement at its summon pose {np.round(world.q_complement[:3], 3).tolist()} "
+                        f"the complement at its summon pose {np.round(world.q_complement[list(self.complement.base_idx)], 3).tolist()} "
                         f"collides: {m.geom(ga).name} penetrates {m.geom(gb).name} by {-dist * 1000:.1f} mm",
                         field="summon.base",
                     )
@@ -244,7 +255,7 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
                 body_id=model.body(f"object/{obj.name}").id,
             )
         anchor_adr = np.array([model.jnt_qposadr[model.joint(ANCHOR_PREFIX + n).id] for n in self.anchor.joint_names])
-        comp_adr = np.array([model.jnt_qposadr[model.joint(COMPLEMENT_PREFIX + n).id] for n in stretch3.JOINTS])
+        comp_adr = np.array([model.jnt_qposadr[model.joint(COMPLEMENT_PREFIX + n).id] for n in self.complement.joint_names])
         data = mujoco.MjData(model)
         return World(
             scene=cfg,

@@ -38,7 +38,6 @@ import mujoco
 import numpy as np
 
 from joinjax.camera import Intrinsics
-from joinjax.robots import stretch3
 from joinjax.scene import _se3
 from joinjax.scene.labels import GROUP_ANCHOR, GROUP_COMPLEMENT, GROUP_ENVIRONMENT, GROUP_OBJECTS
 
@@ -50,8 +49,6 @@ __all__ = ["RGBD", "DEFAULT_INTRINSICS", "render", "aim_head", "aim_head_robot",
 #: D435 colour stream, 640 x 360, 69.4 x 42.5 degree field of view, principal point at the centre
 DEFAULT_INTRINSICS = Intrinsics.from_fov(640, 360, fovy_deg=42.5, fovx_deg=69.4)
 _BACKGROUND = np.array([205, 208, 214], dtype=np.uint8)
-_CAMERA_FRAME = "camera_color_optical_frame"
-_PAN, _TILT = stretch3.HEAD
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -174,11 +171,13 @@ def aim_head_robot(robot, q_complement, p_world, *, iterations: int = 30, tol: f
     p_world = np.asarray(p_world, dtype=np.float64)
     m = robot.mj_model
     d = mujoco.MjData(m)
-    sid = m.site(_CAMERA_FRAME).id
-    pan_body = m.body("link_head_pan").id
+    sid = m.site(robot.camera_frame).id
+    _PAN, _TILT = robot.head_idx  # q indices of the head's pan and tilt joints (its spec's head_joints)
+    pan_joint, tilt_joint = (m.joint(name).id for name in robot.head_joints)
+    pan_body = int(m.jnt_bodyid[pan_joint])
     lo, hi = robot.lower[[_PAN, _TILT]], robot.upper[[_PAN, _TILT]]
 
-    dofs = [int(m.jnt_dofadr[j]) for j in (_PAN, _TILT)]
+    dofs = [int(m.jnt_dofadr[j]) for j in (pan_joint, tilt_joint)]
 
     def angles(qq):
         """e = (atan2(x, z), atan2(y, z)) of p_world in the camera frame, and its Jacobian over
@@ -217,10 +216,10 @@ def aim_head_robot(robot, q_complement, p_world, *, iterations: int = 30, tol: f
 
 
 def T_world_camera_robot(robot, q_complement) -> np.ndarray:
-    """World pose of ``camera_color_optical_frame`` from the Stretch model alone (C MuJoCo)."""
+    """World pose of the robot's ``camera_frame`` from its model alone (C MuJoCo)."""
     m = robot.mj_model
     d = mujoco.MjData(m)
     d.qpos[:] = np.asarray(q_complement, dtype=np.float64)
     mujoco.mj_kinematics(m, d)
-    sid = m.site(_CAMERA_FRAME).id
+    sid = m.site(robot.camera_frame).id
     return _se3.make_T(d.site_xmat[sid].reshape(3, 3).copy(), d.site_xpos[sid].copy())

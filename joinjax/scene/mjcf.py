@@ -10,12 +10,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from joinjax.robots import kinova_gen3, stretch3
 from joinjax.robots.robot import REGISTRY, assets_dir
 from joinjax.scene import _se3
 from joinjax.scene.labels import (
     ANCHOR_PREFIX,
-    COMPLEMENT_HEAD_GEOMS,
     COMPLEMENT_PREFIX,
     GROUP_ANCHOR,
     GROUP_COMPLEMENT,
@@ -68,8 +66,13 @@ class _Compiler:
                     name = f"{kind}/{prim.name or k}" + (f"_{j}" if j else "")
                     self._atom(chair, name, atom, np.eye(4), atom.rgba or rgba, kind, GROUP_ENVIRONMENT)
         mount = chair.add_frame(pos=list(wc.anchor_mount.pos), quat=_se3.R_to_quat(_se3.rpy_deg_to_R(wc.anchor_mount.rpy_deg)))
-        spec.attach(_robot_spec(kinova_gen3.NAME), prefix=ANCHOR_PREFIX, frame=mount)
-        spec.attach(_robot_spec(stretch3.NAME), prefix=COMPLEMENT_PREFIX, frame=wb.add_frame())
+        T_mount_base = self.anchor.spec.T_mount_base
+        if T_mount_base is not None:  # the anchor's own base frame on the mount
+            T_mount_base = np.asarray(T_mount_base, np.float64)
+            mount = mount.add_frame(pos=list(T_mount_base[:3, 3]), quat=_se3.R_to_quat(T_mount_base[:3, :3]))
+        spec.attach(_robot_spec(self.anchor.name), prefix=ANCHOR_PREFIX, frame=mount)
+        spec.attach(_robot_spec(self.complement.name), prefix=COMPLEMENT_PREFIX, frame=wb.add_frame())
+        head_geoms = self.complement.spec.collision_geoms.get("head", ())
 
         # objects
         for obj in cfg.objects:
@@ -94,7 +97,7 @@ class _Compiler:
                 self._added.append((g, "anchor"))
             elif g.name.startswith(COMPLEMENT_PREFIX):
                 short = g.name[len(COMPLEMENT_PREFIX) :]
-                g.group = GROUP_COMPLEMENT_HEAD if short in COMPLEMENT_HEAD_GEOMS else GROUP_COMPLEMENT
+                g.group = GROUP_COMPLEMENT_HEAD if short in head_geoms else GROUP_COMPLEMENT
                 g.rgba = [0.15, 0.15, 0.17, 1.0] if short.startswith(("col_base", "col_mast", "col_head")) else [0.75, 0.76, 0.78, 1.0]
                 self._added.append((g, "complement"))
         model = spec.compile()

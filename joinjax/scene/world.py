@@ -15,7 +15,8 @@ The model (built with `mujoco.MjSpec`, compiled once per build):
   attached with the name prefix ``anchor/`` (joints ``anchor/joint_1..7``, site ``anchor/tcp``);
 * the Stretch 3 MJCF attached at the world origin with the prefix ``complement/``: its planar
   joints ``complement/base_x, base_y, base_yaw`` are the world pose of its base, so the
-  complement's q (10 values, `joinjax.robots.stretch3.JOINTS` order) is its qpos slice;
+  complement's q (10 values, `joinjax.robots.stretch3.JOINTS` order; another complement's
+  ``joint_names``) is its qpos slice;
 * one fixed body per object, ``object/<name>``, at its resting pose, with geoms
   ``object/<name>/<part>/<i>`` and one site per part, ``object/<name>/<part>`` (the part frame);
   sites ``truth/target`` (the ground-truth target point) and ``anchor/grasp_target`` (the tcp
@@ -55,7 +56,6 @@ import mujoco
 import numpy as np
 
 from joinjax.collision import CollisionWorld
-from joinjax.robots import stretch3
 from joinjax.scene import _se3
 from joinjax.scene.labels import (
     ANCHOR_PREFIX,
@@ -142,8 +142,8 @@ class World:
     seed: int | None
     model: mujoco.MjModel
     data: mujoco.MjData
-    anchor: Any  # joinjax Robot (kinova_gen3)
-    complement: Any  # joinjax Robot (stretch3)
+    anchor: Any  # joinjax Robot (the anchor arm: kinova_gen3 by default, or jaco2)
+    complement: Any  # joinjax Robot (the mobile complement: stretch3 by default, or tiago)
     T_world_table: np.ndarray  # [4, 4] table-top centre, z up
     table_size: np.ndarray  # [2] top extents
     T_world_wheelchair: np.ndarray  # [4, 4] W
@@ -200,10 +200,11 @@ class World:
         """Write the scene state (with optional overrides) into ``data`` and run forward kinematics."""
         q_c = self.q_complement if q_complement is None else np.asarray(q_complement, dtype=np.float64)
         q_a = self.q_anchor if q_anchor is None else np.asarray(q_anchor, dtype=np.float64)
-        if q_c.shape != (10,):
-            raise ValueError(f"q_complement must have shape (10,) ordered as {stretch3.JOINTS}; got {q_c.shape}")
-        if q_a.shape != (7,):
-            raise ValueError(f"q_anchor must have shape (7,); got {q_a.shape}")
+        if q_c.shape != (self.complement.nq,):
+            raise ValueError(f"q_complement must have shape ({self.complement.nq},) ordered as "
+                             f"{self.complement.joint_names}; got {q_c.shape}")  # fmt: skip
+        if q_a.shape != (self.anchor.nq,):
+            raise ValueError(f"q_anchor must have shape ({self.anchor.nq},); got {q_a.shape}")
         data.qpos[:] = self.model.qpos0
         data.qpos[self.anchor_qpos_adr] = q_a
         data.qpos[self.complement_qpos_adr] = q_c
@@ -217,9 +218,9 @@ class World:
         return self.set_state(self._scratch, q_complement, q_anchor)
 
     def T_world_camera(self, q_complement=None) -> np.ndarray:
-        """World pose of the head camera (``camera_color_optical_frame``, OpenCV axes)."""
+        """World pose of the complement's head camera (its spec's ``camera_frame``, OpenCV axes)."""
         d = self.scratch(q_complement)
-        sid = self.model.site(COMPLEMENT_PREFIX + "camera_color_optical_frame").id
+        sid = self.model.site(COMPLEMENT_PREFIX + self.complement.camera_frame).id
         return _se3.make_T(d.site_xmat[sid].reshape(3, 3).copy(), d.site_xpos[sid].copy())
 
     # ------------------------------------------------------------------ collision geometry

@@ -53,15 +53,17 @@ def _sdf_boxes(x, center, R, half) -> np.ndarray:
 
 
 def test_filter_geoms_and_filter_names_are_the_planners(mj_robot):
-    """Read off the MJCF's tree, the footprint and arm sets are the planner's name lists; the
-    filter codes the results are compared on are the planner's, name by name."""
+    """Read off the MJCF's tree, the footprint and arm sets are the planner's name lists (the
+    Stretch spec's collision geoms by role, which Phases 2 and 3 read); the filter codes the
+    results are compared on are the planner's, name by name."""
     from joinjax import base_pose, grasp
     from joinjax.reference import base_pose as ref_base_pose
     from joinjax.reference import grasp as ref_grasp
 
-    assert set(mj_robot.footprint_geoms) == set(base_pose.FOOTPRINT_GEOMS) == set(grasp.FOOTPRINT_GEOMS)
-    assert set(mj_robot.arm_geoms) == set(base_pose.ARM_GEOMS)
-    assert set(mj_robot.grasp_arm_geoms) == set(grasp.ARM_GEOMS)
+    spec = stretch3.SPEC
+    assert set(mj_robot.footprint_geoms) == set(spec.geoms("footprint"))
+    assert set(mj_robot.arm_geoms) == set(spec.geoms("arm"))
+    assert set(mj_robot.grasp_arm_geoms) == set(spec.geoms("grasp_arm"))
     assert ref_base_pose.FILTERS == base_pose.FILTERS and ref_grasp.FILTERS == grasp.FILTERS
 
 

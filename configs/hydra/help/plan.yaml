@@ -12,6 +12,8 @@ header: |
   Common overrides:
     scene=stir_pot                             the task scene (options below)
     seed=2                                     the scene's variation seed
+    robots.anchor=jaco2 robots.complement=tiago
+                                               the pair of robots (kinova_gen3 | jaco2, stretch3 | tiago)
     viz=rrd | viz=spawn                        also write plan.rrd | open the rerun viewer
     annotator=gemini | annotator=replay annotator_dir=DIR
                                                Phase 1 from Gemini Robotics-ER | recorded replies

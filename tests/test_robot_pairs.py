@@ -1,0 +1,163 @@
+"""Embodiment as configuration (issue 16): every robot fact of Phases 2 and 3 and the planner
+comes from the robots' specs; any registered anchor / complement pair plans, or says with
+counts why not."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import joinjax
+from joinjax.errors import UnknownRobotError
+from joinjax.grasp import GraspConfig, NoFeasibleGrasp
+from joinjax.robots import REGISTRY, check_role, role_robots, stretch3, tiago
+
+PHASE_MODULES = ("base_pose.py", "grasp.py", "planner.py")
+
+
+def _model_names() -> set[str]:
+    """Every joint, site and geom name of every registered robot, less the generic planar base."""
+    names = set()
+    for name in REGISTRY:
+        robot = joinjax.load_robot(name)
+        m = robot.mj_model
+        names |= set(robot.joint_names) | set(robot.frames) | {m.geom(g).name for g in range(m.ngeom)}
+    # the planar base joints are every complement's (the generic SE(2) base); "base" is the
+    # JACO2's mount site and also the planner's word for Phase 2's result (a dict key)
+    return names - {"base_x", "base_y", "base_yaw", "base", ""}
+
+
+@pytest.mark.parametrize("module", PHASE_MODULES)
+def test_no_phase_names_a_joint_frame_or_geom_of_any_robot(module):
+    """String constants in the phases' code (docstrings are prose, never equal to a name) must not
+    be a robot's joint, site or geom: those come from `RobotSpec`."""
+    source = (Path(joinjax.__file__).parent / module).read_text()
+    names = _model_names()
+    hits = [(n.lineno, n.value) for n in ast.walk(ast.parse(source)) if isinstance(n, ast.Constant) and n.value in names]
+    assert not hits, f"{module} names robot model parts {hits}; read them from the robot's spec"
+    # and the check can fail: a literal the Stretch's spec holds would be caught
+    assert {stretch3.TOOL_FRAME, "joint_wrist_roll", "tcp", "col_base"} <= names
+
+
+def test_roles_and_a_typed_error_naming_the_valid_robots():
+    assert role_robots("anchor") == ("jaco2", "kinova_gen3")
+    assert role_robots("complement") == ("stretch3", "tiago")
+    with pytest.raises(UnknownRobotError, match="valid complement robots: stretch3, tiago"):
+        check_role("stretch4", "complement")
+    with pytest.raises(UnknownRobotError, match="cannot be the anchor.*jaco2, kinova_gen3"):
+        check_role("tiago", "anchor")
+    from joinjax.planner import JoinPlanner
+
+    with pytest.raises(UnknownRobotError, match="robots.anchor.*jaco2, kinova_gen3"):
+        JoinPlanner(anchor="jaco")
+
+
+def test_virtual_joints_come_from_the_complement():
+    """The Stretch grasps with its base's virtual translation; TIAGo's 7-DoF arm on the torso
+    lift needs none; a config may still name them (checked against the robot's base joints)."""
+    s = GraspConfig().for_robot(stretch3.SPEC)
+    assert s.virtual_joints == ("base_x",) and s.virtual_limits == ((-0.3, 0.3),)
+    t = GraspConfig().for_robot(tiago.SPEC)
+    assert t.virtual_joints == () and t.virtual_limits == ()
+    assert GraspConfig(virtual_joints=("base_x",), virtual_limits=((-0.1, 0.2),)).for_robot(tiago.SPEC).virtual_limits == ((-0.1, 0.2),)
+    with pytest.raises(ValueError, match="no default limits"):
+        GraspConfig(virtual_joints=("base_x",)).for_robot(tiago.SPEC)
+    with pytest.raises(ValueError, match="base joints"):
+        GraspConfig(virtual_joints=("joint_lift",), virtual_limits=((0.0, 1.0),)).for_robot(stretch3.SPEC)
+
+
+def test_stow_reads_the_spec():
+    """`RobotSpec.stowed` is the Stretch's `stretch3.stowed` for the Stretch, and TIAGo's tuck for TIAGo."""
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=10)
+    np.testing.assert_array_equal(stretch3.SPEC.stowed(q, stretch3.JOINTS), stretch3.stowed(q))
+    qt = tiago.SPEC.stowed(np.zeros(13), tiago.JOINTS)
+    np.testing.assert_array_equal(qt[4:11], list(tiago.STOW.values()))
+    assert np.all(qt[[0, 1, 2, 3, 11, 12]] == 0.0)
+
+
+#: (anchor, complement, scene): the pairs beyond the paper's, each on a scene (seed 0), with a
+#: coarse planner (the verdict, not the paper's numbers)
+PAIRS = [("jaco2", "stretch3", "stir_pot"), ("kinova_gen3", "tiago", "stir_pot"), ("jaco2", "tiago", "stir_pot")]
+
+
+@pytest.mark.parametrize("anchor,complement,scene", PAIRS, ids=["-".join(p) for p in PAIRS])
+def test_each_pair_plans_or_says_why_with_counts(anchor, complement, scene):
+    from joinjax.base_pose import NoFeasibleBasePose
+    from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+    from joinjax.scene import build_world
+
+    cfg = PlannerConfig.from_dict({"base_pose": {"spacing": 0.2}, "grasp": {"n_directions": 32, "point_bucket": 1024}})
+    planner = JoinPlanner(cfg, anchor=anchor, complement=complement)
+    world = build_world(scene, seed=0, anchor=anchor, complement=complement)
+    assert (world.anchor.name, world.complement.name) == (anchor, complement)
+    assert world.q_anchor.shape == (planner.anchor.nq,) and world.q_complement.shape == (planner.complement.nq,)
+    try:
+        plan = plan_scene(world, planner)
+    except NoFeasibleBasePose as err:
+        assert err.counts["feasible"] == 0 and sum(err.counts.values()) == cfg.base_pose.n_candidates, err.counts
+        return
+    except NoFeasibleGrasp as err:
+        assert err.counts["feasible"] == 0 and sum(err.counts.values()) == cfg.grasp.n_candidates, err.counts
+        return
+    robot = planner.complement
+    assert plan.joint_names == robot.joint_names and plan.q_grasp.shape == (robot.nq,)
+    # q* puts the complement's own tool frame on the planned grasp (FK of the robot, world frame)
+    p, R = map(np.asarray, robot.fk(plan.q_grasp, robot.tool_frame))
+    np.testing.assert_allclose(p, plan.T_world_grasp[:3, 3], atol=cfg.grasp.pos_tol + 1e-4)
+    # the base at q* is the Phase-2 pose moved only along the virtual joints (none for TIAGo)
+    q_base = plan.q_grasp[list(robot.base_idx)]
+    travel = max((hi for _, hi in planner.phase3.cfg.virtual_limits), default=0.0)
+    assert np.linalg.norm(q_base[:2] - plan.base_pose_world[:2]) <= travel + 1e-5
+    assert abs(q_base[2] - plan.base_pose_world[2]) <= 1e-5
+    assert robot.within_limits(plan.q_grasp, 1e-6)
+
+
+@pytest.mark.parametrize("override, needle", [
+    ("robots.anchor=jaco", "robots.anchor: unknown robot 'jaco'; valid anchor robots: jaco2, kinova_gen3"),
+    ("robots.complement=kinova_gen3", "valid complement robots: stretch3, tiago"),
+])  # fmt: skip
+def test_joinjax_plan_refuses_an_unknown_robot_in_one_line(tmp_path, override, needle):
+    import os
+    import subprocess
+    import sys
+
+    root = Path(joinjax.__file__).parent.parent
+    proc = subprocess.run([sys.executable, "-m", "joinjax.cli", "plan", override, f"hydra.run.dir={tmp_path}"], cwd=root,
+                          capture_output=True, text=True, env={**os.environ, "JOINJAX_PROGRESS": "0"}, timeout=300)  # fmt: skip
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert lines[0].startswith("joinjax plan: UnknownRobotError: ") and needle in lines[0], lines[0]
+
+
+def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base():
+    """TIAGo has no virtual base-x: Phase 3's IK is over the torso lift and the 7-DoF arm from
+    generic seeds around the Phase-2 reach configuration; q* puts hand_grasping_frame on each
+    feasible candidate's pose (FK, independent of the IK's own error) and leaves the base where
+    Phase 2 put it."""
+    from joinjax.grasp import GraspPlanner
+
+    robot = joinjax.load_robot("tiago")
+    planner = GraspPlanner(robot, GraspConfig(n_directions=16, n_rolls=4, point_bucket=64))
+    assert planner.cfg.virtual_joints == () and planner.model.seed is None
+    assert sorted(planner.model.active) == sorted(robot.arm_idx)
+    q_reach = robot.home.copy()
+    q_reach[list(robot.joint_indices(tiago.ARM_JOINTS))] = [1.2, 0.3, -1.0, 1.4, 0.5, -0.6, 0.2]
+    p_target = np.asarray(robot.fk(q_reach, robot.tool_frame)[0])  # reachable by construction (base at 0)
+    base_pose = np.array([0.4, -0.3, 0.7])
+    problem = planner.make_problem(p_target, [0.0, 0.0, 1.0], None, np.zeros((0, 3)), motion_type="linear",
+                                   base_pose=base_pose, q_nominal=q_reach)  # fmt: skip
+    res = planner.solve(problem)
+    ok = np.asarray(res.removed_by) == 0
+    assert ok.sum() >= 4, res.counts()
+    q_b = np.asarray(res.q_star_base)[ok]
+    np.testing.assert_array_equal(q_b[:, list(robot.base_idx)], 0.0)  # no virtual base motion
+    np.testing.assert_allclose(np.asarray(res.q_star)[ok][:, list(robot.base_idx)], np.broadcast_to(base_pose, (ok.sum(), 3)), atol=1e-6)
+    p, R = map(np.asarray, robot.fk(q_b, robot.tool_frame))
+    T = np.asarray(res.T_base_grasp)[ok]
+    assert np.max(np.linalg.norm(p - T[:, :3, 3], axis=-1)) <= planner.cfg.pos_tol + 1e-5
+    cos = (np.einsum("kij,kij->k", R, T[:, :3, :3]) - 1.0) / 2.0
+    assert np.max(np.arccos(np.clip(cos, -1.0, 1.0))) <= planner.cfg.rot_tol + 1e-4
