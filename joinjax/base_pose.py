@@ -4,9 +4,7 @@ Paper Section 4.2. Candidates lie on a grid around the target p* (``extent`` and
 x / y, ``n_headings`` headings), oriented by the anchor's forward axis. One kernel, written for ONE candidate and vmapped over the
 grid, checks in order
 
-Every robot fact comes from the complement's `joinjax.robots.spec.RobotSpec` (no joint is
-named here): its base joints, ``reach_joints``, head joints, tool / wrist / camera frames and
-its ``"footprint"`` / ``"arm"`` collision geoms.
+Every robot fact (joints, frames, collision geoms) comes from the complement's `RobotSpec`.
 
 1. footprint collision: the complement's footprint spheres (the Stretch's base, mast and head)
    against the body obstacles (``BODY_GROUPS``: room and table, wheelchair, user, anchor arm;
@@ -204,12 +202,8 @@ def complement_model(robot) -> ComplementModel:
     """Phase 2's static model of the mobile complement ``robot`` (everything from its spec)."""
     spec = robot.spec
     if len(robot.base_joints) != 3 or not spec.reach_joints or len(robot.head_joints) != 2 or robot.camera_frame is None:
-        raise ValueError(
-            f"robot {robot.name!r} cannot be the complement of Phase 2: its spec needs three planar base_joints "
-            f"(x, y, yaw), reach_joints, two head_joints (pan, tilt) and a camera_frame; it has base_joints "
-            f"{robot.base_joints}, reach_joints {spec.reach_joints}, head_joints {robot.head_joints}, camera_frame "
-            f"{robot.camera_frame!r}"
-        )
+        raise ValueError(f"robot {robot.name!r} cannot be Phase 2's complement: its spec needs three planar base_joints, "
+                         f"reach_joints, two head_joints (pan, tilt) and a camera_frame")  # fmt: skip
     m = robot.mj_model
     return ComplementModel(
         robot=robot,
@@ -282,13 +276,6 @@ def _look_at(robot, q, p_world_target, active, iterations, camera_frame):
     return jax.lax.fori_loop(0, iterations, step, q)
 
 
-def fallback_seeds(model: ComplementModel, n_seeds: int, q0):
-    """[n_seeds, nq] generic reach seeds (`joinjax.robots.ik.spread_seeds` over the reach joints):
-    ``q0`` (q_nominal with the base at the pose) first. One candidate, pure jnp."""
-    robot = model.robot
-    return spread_seeds(q0, model.reach_active, robot.lower, robot.upper, n_seeds)
-
-
 def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
     robot = model.robot
     dtype = problem.p_world_target.dtype
@@ -314,7 +301,7 @@ def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: Ba
         q_reach, reach_ok, reach_err = ik.q, ik.converged, ik.pos_err
     else:
         iks = jax.vmap(lambda q: ik_one(robot, model.grasp_frame, model.reach_active, q, p_target, None, ik_cfg))(
-            fallback_seeds(model, cfg.fallback_seeds, q0))
+            spread_seeds(q0, model.reach_active, robot.lower, robot.upper, cfg.fallback_seeds))
         k = jnp.argmin(iks.pos_err + jnp.where(iks.converged, 0.0, 1e3))
         q_reach, reach_ok, reach_err = iks.q[k], iks.converged[k], iks.pos_err[k]
 
