@@ -116,6 +116,30 @@ def test_the_arm_coming_down_from_above_is_checked(planner, robot):
     assert np.asarray(res.removed_by)[k] == FILTERS.index("arm_collision")
 
 
+def test_a_robot_without_a_lift_joint_is_checked_at_q_star_alone(planner, robot):
+    """`RobotSpec.lift_joint` None (TIAGo's): filter 4 checks q* only, so the probe above the arm
+    that the lift's way down meets is clear; with the Stretch's lift it is not."""
+    from dataclasses import replace
+
+    from joinjax.grasp import arm_clearance
+
+    assert robot.spec.lift_joint == stretch3.LIFT_JOINT and planner.model.lift_idx == robot.joint_index("joint_lift")
+    free = solve(planner, FAR)
+    k = int(np.flatnonzero(np.asarray(free.removed_by) == 0)[0])
+    m = robot.mj_model
+    data = mujoco.MjData(m)
+    data.qpos[:] = np.asarray(free.q_star[k], np.float64)
+    mujoco.mj_kinematics(m, data)
+    p = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "col_arm_l0")] + np.array([0.0, 0.0, 0.15])
+    problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
+                                   obstacles=FAR, world=_probe(p))  # fmt: skip
+    q = free.q_star_base[k]
+    no_lift = float(arm_clearance(replace(planner.model, lift_idx=None), planner.cfg, problem, q))
+    at_q = float(arm_clearance(planner.model, replace(planner.cfg, arm_check_lifts=(0.0,)), problem, q))
+    raised = float(arm_clearance(planner.model, planner.cfg, problem, q))
+    assert no_lift == at_q > 0.05 > 0.0 > raised
+
+
 def test_bad_arm_settings_are_refused():
     with pytest.raises(ValueError, match="arm_check_lifts"):
         GraspConfig(arm_check_lifts=())

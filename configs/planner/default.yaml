@@ -26,6 +26,6 @@ grasp:                 # Phase 3 (joinjax.grasp.GraspConfig)
   open_width: 0.10     # m
   virtual_joints: null  # null: the complement's own (RobotSpec.virtual_joints: [base_x] for the Stretch, [] for TIAGo)
   virtual_limits: null  # null: the complement's (the Stretch's base_x within [-0.3, 0.3] m)
-  arm_collision: true  # filter 4: lift, arm, wrist at q* (and raised) vs everything known (beyond the paper)
+  arm_collision: true  # filter 4: the complement's grasp_arm geoms (the Stretch's lift, arm, wrist) at q* and raised vs everything known (beyond the paper)
   pos_tol: 0.005       # m
   rot_tol: 0.05        # rad
