@@ -133,7 +133,7 @@ def test_a_robot_without_a_lift_joint_is_checked_at_q_star_alone(planner, robot)
     p = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "col_arm_l0")] + np.array([0.0, 0.0, 0.15])
     problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
                                    obstacles=FAR, world=_probe(p))  # fmt: skip
-    q = free.q_star_base[k]
+    q = jax.numpy.asarray(free.q_star_base[k])
     no_lift = float(arm_clearance(replace(planner.model, lift_idx=None), planner.cfg, problem, q))
     at_q = float(arm_clearance(planner.model, replace(planner.cfg, arm_check_lifts=(0.0,)), problem, q))
     raised = float(arm_clearance(planner.model, planner.cfg, problem, q))
