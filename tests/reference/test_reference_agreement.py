@@ -205,12 +205,12 @@ def test_agreement_catches_a_shrunk_sphere(stretch, ref_robot, tabletop_problem,
     import dataclasses
 
     planner = BasePosePlanner(stretch, TABLETOP)
-    fp = planner.stretch.footprint
+    fp = planner.model.footprint
     base = np.flatnonzero(fp.geom == stretch.mj_model.geom("col_base").id)
     k = base[np.argmin(fp.centre_body[base, 0] + fp.centre_body[base, 1])]
     radius = fp.radius.copy()
     radius[k] -= 0.02
-    buggy = dataclasses.replace(planner.stretch, footprint=dataclasses.replace(fp, radius=radius))
+    buggy = dataclasses.replace(planner.model, footprint=dataclasses.replace(fp, radius=radius))
     result = planner._solve(buggy, TABLETOP, tabletop_problem)
     with pytest.raises(AssertionError, match="do not cover the boxes"):
         compare_phase2(result, tabletop_ref, tabletop_problem, TABLETOP, ref_robot)
@@ -335,8 +335,8 @@ def hand_built(stretch):
     from joinjax.collision import CollisionWorld
     from joinjax.grasp import GraspConfig, GraspPlanner
 
-    cfg = GraspConfig(n_directions=32, n_rolls=4, point_bucket=512)
-    planner = GraspPlanner(stretch, cfg)
+    planner = GraspPlanner(stretch, GraspConfig(n_directions=32, n_rolls=4, point_bucket=512))
+    cfg = planner.cfg  # resolved for the Stretch (`GraspConfig.for_robot`: its virtual joints)
     target = np.array([0.05, -0.62, 0.85])
     rng = np.random.default_rng(1)
     wall = np.column_stack([rng.uniform(-0.2, 0.3, 3000), np.full(3000, -0.75), rng.uniform(0.7, 1.0, 3000)])
