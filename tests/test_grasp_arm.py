@@ -12,7 +12,8 @@ import pytest
 
 import joinjax
 from joinjax.collision import CollisionWorld
-from joinjax.grasp import ARM_GEOMS, FILTERS, GraspConfig, GraspPlanner
+from joinjax.grasp import FILTERS, GraspConfig, GraspPlanner
+from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
 
 pytestmark = pytest.mark.x64
@@ -21,6 +22,8 @@ TARGET = np.array([0.0, -0.6, 0.9])  # base frame (= world: the base pose is the
 PROBE = 0.004  # half size of the probe box (m)
 #: how far the fitted spheres may stick out of the geoms they cover (m); measured below
 SPHERE_SLACK = 0.02
+#: the geoms filter 4 reads off the Stretch's spec (tests/reference checks them against the MJCF's tree)
+ARM_GEOMS = stretch3.SPEC.geoms("grasp_arm")
 FAR = CollisionWorld.build([(np.array([5.0, 5.0, 0.3]), np.eye(3), np.full(3, 0.1), "environment")])
 
 
@@ -111,6 +114,30 @@ def test_the_arm_coming_down_from_above_is_checked(planner, robot):
     assert exact_arm_distance(robot, free.q_star[k], p, planner.cfg.arm_check_lifts) < 0.0
     res = solve(planner, _probe(p))
     assert np.asarray(res.removed_by)[k] == FILTERS.index("arm_collision")
+
+
+def test_a_robot_without_a_lift_joint_is_checked_at_q_star_alone(planner, robot):
+    """`RobotSpec.lift_joint` None (TIAGo's): filter 4 checks q* only, so the probe above the arm
+    that the lift's way down meets is clear; with the Stretch's lift it is not."""
+    from dataclasses import replace
+
+    from joinjax.grasp import arm_clearance
+
+    assert robot.spec.lift_joint == stretch3.LIFT_JOINT and planner.model.lift_idx == robot.joint_index("joint_lift")
+    free = solve(planner, FAR)
+    k = int(np.flatnonzero(np.asarray(free.removed_by) == 0)[0])
+    m = robot.mj_model
+    data = mujoco.MjData(m)
+    data.qpos[:] = np.asarray(free.q_star[k], np.float64)
+    mujoco.mj_kinematics(m, data)
+    p = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "col_arm_l0")] + np.array([0.0, 0.0, 0.15])
+    problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
+                                   obstacles=FAR, world=_probe(p))  # fmt: skip
+    q = jax.numpy.asarray(free.q_star_base[k])
+    no_lift = float(arm_clearance(replace(planner.model, lift_idx=None), planner.cfg, problem, q))
+    at_q = float(arm_clearance(planner.model, replace(planner.cfg, arm_check_lifts=(0.0,)), problem, q))
+    raised = float(arm_clearance(planner.model, planner.cfg, problem, q))
+    assert no_lift == at_q > 0.05 > 0.0 > raised
 
 
 def test_bad_arm_settings_are_refused():
