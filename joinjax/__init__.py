@@ -10,20 +10,17 @@ The public surface is re-exported here; see README.md for the data flow.
 
 import logging
 
-from joinjax._quiet import silence_mjx_warp
+from joinjax import scores
+from joinjax.base_pose import BasePoseConfig, NoFeasibleBasePose
+from joinjax.errors import JoinError, ShapeError, UnknownFrameError, UnknownRobotError
+from joinjax.grasp import GraspConfig, NoFeasibleGrasp
+from joinjax.observation import Observation
+from joinjax.plan import Plan
+from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+from joinjax.robots import Robot, load_robot
+from joinjax.vlm.errors import AnnotationError
 
-silence_mjx_warp()  # before anything imports mujoco.mjx: it prints twice on stdout without Warp
 logging.getLogger("joinjax").addHandler(logging.NullHandler())  # library code logs; the CLI configures
-
-from joinjax import scores  # noqa: E402
-from joinjax.base_pose import BasePoseConfig, NoFeasibleBasePose  # noqa: E402
-from joinjax.errors import JoinError, ShapeError, UnknownFrameError, UnknownRobotError  # noqa: E402
-from joinjax.grasp import GraspConfig, NoFeasibleGrasp  # noqa: E402
-from joinjax.observation import Observation  # noqa: E402
-from joinjax.plan import Plan  # noqa: E402
-from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene  # noqa: E402
-from joinjax.robots import Robot, load_robot  # noqa: E402
-from joinjax.vlm.errors import AnnotationError  # noqa: E402
 
 __version__ = "0.1.0"
 

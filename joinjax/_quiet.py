@@ -3,8 +3,9 @@
 MuJoCo's ``mujoco.mjx.warp`` ``print``s "Failed to import warp: ..." and "Failed to import
 mujoco_warp: ..." on stdout whenever the optional NVIDIA Warp backend is absent (joinjax never
 uses it). `silence_mjx_warp` imports that module once with stdout captured and passes what it
-printed to the ``joinjax`` logger at DEBUG level, so every command (``--help`` included) and
-every joblib worker, all of which import joinjax first, start quiet.
+printed to the ``joinjax`` logger at DEBUG level. joinjax imports ``mujoco.mjx`` in one place
+only, `joinjax.robots.mjx_backend` (on first use of the "mjx" kinematics backend), which calls
+this first; importing joinjax itself does not import ``mujoco.mjx`` at all.
 """
 
 from __future__ import annotations

@@ -224,10 +224,16 @@ def test_timing_lines_label_warm_and_compile_times_apart():
 
 
 def test_importing_joinjax_prints_nothing_on_stdout():
-    """mujoco.mjx.warp prints 'Failed to import warp' twice without NVIDIA Warp; not any more."""
+    """mujoco.mjx.warp prints 'Failed to import warp' twice without NVIDIA Warp; not any more.
+    Importing joinjax does not import mujoco.mjx at all (lazy: only the "mjx" kinematics backend
+    needs it); importing that backend then imports it, still silently."""
     import subprocess
 
-    out = subprocess.run([sys.executable, "-c", "import joinjax"], capture_output=True, text=True, timeout=300)
+    code = ("import sys, joinjax, joinjax.cli, joinjax.scene, joinjax.evaluation.cli\n"
+            "assert 'mujoco.mjx' not in sys.modules, 'mujoco.mjx imported by importing joinjax'\n"
+            "import joinjax.robots.mjx_backend\n"
+            "assert 'mujoco.mjx' in sys.modules\n")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert out.stdout == ""
 

@@ -4,12 +4,19 @@ This is MuJoCo's own JAX pipeline, the reference the lean chain evaluator is tes
 It computes every body of the model on every call, so it is much slower per configuration
 than the chain evaluator (see experiments/bench_kinematics.py); it stays a verified backend.
 Kernels take ONE configuration ``q[nq]``; `Robot` vmaps them.
+
+Imported lazily (by `joinjax.robots.robot.Robot` on first use of the "mjx" backend): importing
+this module imports ``mujoco.mjx``, with `joinjax._quiet.silence_mjx_warp` first.
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
-from mujoco import mjx
+
+from joinjax._quiet import silence_mjx_warp
+
+silence_mjx_warp()  # before the first import of mujoco.mjx: it prints twice on stdout without Warp
+from mujoco import mjx  # noqa: E402
 
 
 def site_pose(mjx_model, data0, site_id: int, q):

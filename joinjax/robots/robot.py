@@ -19,7 +19,9 @@ Two backends evaluate it:
 * ``"chain"`` (default): the lean evaluator of `joinjax.robots.chain` over the robot's arrays,
   walking only the frame's own chain. Fastest by measurement (experiments/bench_kinematics.py).
 * ``"mjx"``: `mjx.kinematics` + `mjx.jac`, MuJoCo's own JAX pipeline; the tested reference. It
-  reads the C model (``mj_model``, a static host handle), not the leaves.
+  reads the C model (``mj_model``, a static host handle), not the leaves. ``mujoco.mjx`` (about
+  1 s of CPU import, more under load) is imported on first use of this backend only, so a
+  process that never asks for it (the planner, every evaluation worker) never imports it.
 """
 
 from __future__ import annotations
@@ -40,7 +42,6 @@ from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
 from joinjax.robots import chain as _chain
 from joinjax.robots import jaco2, kinova_gen3, stretch3, tiago
 from joinjax.robots.chain import BodyTree, Chain
-from joinjax.robots.mjx_backend import site_pose, site_pose_jacobian
 from joinjax.robots.spec import RobotSpec
 
 BACKENDS = ("chain", "mjx")
@@ -179,7 +180,7 @@ class Robot:
         return self._mjx_handles()[0]
 
     def _mjx_handles(self):
-        from mujoco import mjx
+        from joinjax.robots.mjx_backend import mjx  # lazy: see the module docstring
 
         x64 = bool(jax.config.jax_enable_x64)
         per_model = _MJX.setdefault(self.mj_model, {})
@@ -265,6 +266,8 @@ class Robot:
         if backend == "chain":
             chain = self.chain(frame)
             return chain.fk_jacobian if jacobian else chain.fk
+        from joinjax.robots.mjx_backend import site_pose, site_pose_jacobian
+
         m, d0 = self._mjx_handles()
         if jacobian:
             body_id = int(self.mj_model.site_bodyid[site_id])
