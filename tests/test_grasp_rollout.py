@@ -35,6 +35,10 @@ def translations(v) -> np.ndarray:
 
 
 def solve(planner, **kw):
+    """The planner on TARGET; ``obstacles`` padded to the default's bucket (one box, one capsule:
+    `GraspPlanner.make_problem`), so a scene with a post compiles nothing new."""
+    if kw.get("obstacles") is not None:
+        kw["obstacles"] = kw["obstacles"].padded(1, 1)
     problem = planner.make_problem(TARGET, (1.0, 0.0, 0.0), None, np.zeros((0, 3)), motion_type="linear", **kw)
     return jax.device_get(planner.solve(problem))
 
