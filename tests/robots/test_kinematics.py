@@ -84,17 +84,48 @@ def test_gen3_tool_offset_moves_tcp_along_the_tool_axis():
 
 
 # ------------------------------------------------------------------ backends vs C MuJoCo
+#: the MJX backend compiles the whole model per frame: it is checked on the frames the planner uses
+def _mjx_frames(robot):
+    return (robot.frames[0], robot.tool_frame, robot.frames[-1])
+
+
+@pytest.fixture(scope="module")
+def mjx_outputs():
+    """``get(name) -> (qs_c, qs_chain, {frame: (p, R, J)})``: the MJX backend on both tests' configurations
+    (12 of seed 3 against C MuJoCo, 16 of seed 4 against the chain evaluator) in ONE compiled kernel per
+    robot (every frame of `_mjx_frames`, both sets of configurations: one float64 MJX compilation, not two)."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            robot = joinjax.load_robot(name)
+            qs_c, qs_chain = random_q(robot, 12, seed=3), random_q(robot, 16, seed=4)
+            frames = _mjx_frames(robot)
+            kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend="mjx") for frame in frames])
+            outs = kernel(np.concatenate([qs_c, qs_chain]))
+            cache[name] = qs_c, qs_chain, {f: tuple(map(np.asarray, o)) for f, o in zip(frames, outs, strict=True)}
+        return cache[name]
+
+    return get
+
+
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("backend", ["chain", "mjx"])
-def test_backends_match_c_mujoco_on_every_frame(name, backend):
+def test_backends_match_c_mujoco_on_every_frame(name, backend, mjx_outputs):
     robot = joinjax.load_robot(name)
-    qs = random_q(robot, 12 if backend == "mjx" else 50, seed=3)
-    # MJX compiles the whole model per frame: check it on the frames the planner uses
-    frames = robot.frames if backend == "chain" else (robot.frames[0], robot.tool_frame, robot.frames[-1])
-    # every frame in one compiled kernel (one compilation, not one per frame)
-    kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend=backend) for frame in frames])
-    for frame, out in zip(frames, kernel(qs), strict=True):
+    if backend == "mjx":
+        qs, _, by_frame = mjx_outputs(name)
+        frames = _mjx_frames(robot)
+        outs = [tuple(a[: len(qs)] for a in by_frame[frame]) for frame in frames]
+    else:
+        qs = random_q(robot, 50, seed=3)
+        frames = robot.frames
+        # every frame in one compiled kernel (one compilation, not one per frame)
+        kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend=backend) for frame in frames])
+        outs = kernel(qs)
+    for frame, out in zip(frames, outs, strict=True):
         p, R, J = map(np.asarray, out)
+        assert len(p) == len(qs)
         for i, q in enumerate(qs):
             p_ref, R_ref, J_ref = mujoco_reference(robot, q, frame)
             np.testing.assert_allclose(p[i], p_ref, atol=1e-10, err_msg=frame)
@@ -103,12 +134,13 @@ def test_backends_match_c_mujoco_on_every_frame(name, backend):
 
 
 @pytest.mark.parametrize("name", ROBOTS)
-def test_chain_matches_mjx_kinematics(name):
+def test_chain_matches_mjx_kinematics(name, mjx_outputs):
     robot = joinjax.load_robot(name)
-    qs = random_q(robot, 16, seed=4)
+    qs_c, qs, by_frame = mjx_outputs(name)
     frame = robot.tool_frame
-    mjx_kernel = jax.jit(lambda x: robot.fk_jacobian(x, frame, backend="mjx"))
-    for a, b in zip(robot.fk_jacobian(qs, frame, backend="chain"), mjx_kernel(qs)):
+    mjx_out = [a[len(qs_c) :] for a in by_frame[frame]]
+    for a, b in zip(robot.fk_jacobian(qs, frame, backend="chain"), mjx_out, strict=True):
+        assert b.shape[0] == len(qs)
         np.testing.assert_allclose(a, b, atol=1e-10)
 
 
