@@ -99,10 +99,9 @@ def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(plann
     assert np.all(c[out] <= e[out] + 1e-6) and np.all(c[out] >= e[out] - SPHERE_SLACK - PROBE)
 
 
-def test_the_arm_coming_down_from_above_is_checked(planner, robot):
-    """A probe 0.15 m above the telescoping arm at q*: clear of q* itself, met when the lift
-    comes down from above (``arm_check_lifts`` reaching 0.2 m), so the grasp is removed."""
-    assert max(planner.cfg.arm_check_lifts) >= 0.2
+def _probe_above_the_arm(planner, robot):
+    """(the result with no obstacle near, a candidate it keeps, a point 0.15 m above that
+    candidate's telescoping arm at q*, by MuJoCo's FK of the MJCF)."""
     free = solve(planner, FAR)
     k = int(np.flatnonzero(np.asarray(free.removed_by) == 0)[0])
     m = robot.mj_model
@@ -110,6 +109,14 @@ def test_the_arm_coming_down_from_above_is_checked(planner, robot):
     data.qpos[:] = np.asarray(free.q_star[k], np.float64)
     mujoco.mj_kinematics(m, data)
     p = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "col_arm_l0")] + np.array([0.0, 0.0, 0.15])
+    return free, k, p
+
+
+def test_the_arm_coming_down_from_above_is_checked(planner, robot):
+    """A probe 0.15 m above the telescoping arm at q*: clear of q* itself, met when the lift
+    comes down from above (``arm_check_lifts`` reaching 0.2 m), so the grasp is removed."""
+    assert max(planner.cfg.arm_check_lifts) >= 0.2
+    free, k, p = _probe_above_the_arm(planner, robot)
     assert exact_arm_distance(robot, free.q_star[k], p, (0.0,)) > 0.05
     assert exact_arm_distance(robot, free.q_star[k], p, planner.cfg.arm_check_lifts) < 0.0
     res = solve(planner, _probe(p))
@@ -124,13 +131,7 @@ def test_a_robot_without_a_lift_joint_is_checked_at_q_star_alone(planner, robot)
     from joinjax.grasp import arm_clearance
 
     assert robot.spec.lift_joint == stretch3.LIFT_JOINT and planner.model.lift_idx == robot.joint_index("joint_lift")
-    free = solve(planner, FAR)
-    k = int(np.flatnonzero(np.asarray(free.removed_by) == 0)[0])
-    m = robot.mj_model
-    data = mujoco.MjData(m)
-    data.qpos[:] = np.asarray(free.q_star[k], np.float64)
-    mujoco.mj_kinematics(m, data)
-    p = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "col_arm_l0")] + np.array([0.0, 0.0, 0.15])
+    free, k, p = _probe_above_the_arm(planner, robot)
     problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
                                    obstacles=FAR, world=_probe(p))  # fmt: skip
     q = jax.numpy.asarray(free.q_star_base[k])
