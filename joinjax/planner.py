@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import functools
 import time
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Callable
 
 import jax
@@ -40,33 +40,45 @@ from joinjax import camera, geometry
 from joinjax import free_space as fs
 from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
-from joinjax.config_checks import ConfigError, check_planner_config, checked_settings
+from joinjax.config_checks import check_planner_config, checked_settings
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
 from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, REGISTRY, Robot, check_role, load_robot
+from joinjax.settings import from_mapping
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
     """Everything the planner needs; the phases' own configs plus the shape buckets.
 
-    n_boxes / n_capsules: obstacle bucket of the whole world (line of sight); n_body_boxes /
-    n_body_capsules: bucket of its `base_pose.BODY_GROUPS` part (footprint and arm checks);
-    worlds are padded to them, and a larger world is an error that names these fields;
-    depth_window: the deprojection median window (pixels);
-    tool_offset: the anchor gripper's TCP beyond pinch_site (m), for an anchor whose spec takes
-    a ``tool_offset`` option (the Gen3, `joinjax.robots.kinova_gen3`; other anchors ignore it);
-    free_space: the floor map of Phase 2's ``drive`` filter (`joinjax.free_space.FreeSpaceConfig`).
+    Each field is defined here once, with its ``#:`` comment; ``planner=default`` of the Hydra
+    configs is these defaults (`joinjax._hydra.register_configs`), and `from_dict` builds one
+    from plain data (`joinjax.settings.from_mapping`). Every key is optional; unknown keys are
+    errors naming them.
     """
 
+    #: Phase 2 (`joinjax.base_pose.BasePoseConfig`)
     base_pose: BasePoseConfig = field(default_factory=BasePoseConfig)
+    #: Phase 3 (`joinjax.grasp.GraspConfig`)
     grasp: GraspConfig = field(default_factory=GraspConfig)
+    #: the floor map of Phase 2's ``drive`` filter (`joinjax.free_space.FreeSpaceConfig`)
     free_space: fs.FreeSpaceConfig = field(default_factory=fs.FreeSpaceConfig)
+    #: obstacle bucket of the whole world (line of sight): worlds are padded to this many boxes
+    #: and ``n_capsules`` capsules, so scenes share one compiled planner; a larger world is an
+    #: error that names these fields
     n_boxes: int = 96
+    #: capsules of the whole world's obstacle bucket (see ``n_boxes``)
     n_capsules: int = 32
+    #: the same bucket for the `joinjax.base_pose.BODY_GROUPS` part of the world, the obstacles
+    #: the robot body is checked against (footprint and arm checks): boxes ...
     n_body_boxes: int = 32
+    #: ... and capsules
     n_body_capsules: int = 24
+    #: pixels: the (odd) median window of the target-pixel deprojection
     depth_window: int = 7
+    #: m: the anchor gripper's TCP beyond pinch_site (Robotiq 2F-85 on the Gen3), for an anchor
+    #: whose spec takes a ``tool_offset`` option (`joinjax.robots.kinova_gen3`; other anchors
+    #: ignore it)
     tool_offset: float = 0.120
 
     def __post_init__(self):
@@ -79,33 +91,14 @@ class PlannerConfig:
     @staticmethod
     @checked_settings  # ranges and types checked, every error a ConfigError naming the field
     def from_dict(d: dict | None) -> "PlannerConfig":
-        """From a plain (e.g. Hydra) dictionary; unknown keys are an error naming them."""
-        d = dict(d or {})
-        _no_unknown(d, PlannerConfig, "planner")
-        base = dict(d.pop("base_pose", None) or {})
-        grasp = dict(d.pop("grasp", None) or {})
-        free = dict(d.pop("free_space", None) or {})
-        _no_unknown(base, BasePoseConfig, "planner.base_pose")
-        _no_unknown(grasp, GraspConfig, "planner.grasp")
-        _no_unknown(free, fs.FreeSpaceConfig, "planner.free_space")
-        base = {k: _tuples(v) for k, v in base.items()}
-        grasp = {k: _tuples(v) for k, v in grasp.items()}
-        return PlannerConfig(base_pose=BasePoseConfig(**base), grasp=GraspConfig(**grasp),
-                             free_space=fs.FreeSpaceConfig(**free), **d)  # fmt: skip
+        """From a plain (e.g. Hydra) dictionary of any subset of the fields, nested groups as
+        dictionaries, lists for tuples (`joinjax.settings.from_mapping`); unknown keys are a
+        `ConfigError` naming them. ``PlannerConfig.from_dict(c.to_dict()) == c``."""
+        return from_mapping(PlannerConfig, d, "planner")
 
     def to_dict(self) -> dict:
+        """Every field as plain data (nested dictionaries; tuples kept as tuples)."""
         return asdict(self)
-
-
-def _no_unknown(d: dict, cls, where: str) -> None:
-    names = {f.name for f in fields(cls)}
-    unknown = sorted(set(d) - names, key=str)
-    if unknown:
-        raise ConfigError(f"unknown setting(s) {unknown}; valid: {sorted(names)}", field=where)
-
-
-def _tuples(v):
-    return tuple(_tuples(x) for x in v) if isinstance(v, (list, tuple)) else v
 
 
 @dataclass(frozen=True)

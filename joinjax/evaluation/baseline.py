@@ -104,13 +104,6 @@ class SamplerConfig:
     pregrasp_standoff: float = 0.05  # m of pre-grasp room the IK solution must leave (0: no check)
     seed: int = 0
 
-    @staticmethod
-    def from_dict(d: dict | None) -> "SamplerConfig":
-        d = dict(d or {})
-        if "depths" in d:
-            d["depths"] = tuple(float(x) for x in d["depths"])
-        return SamplerConfig(**d)
-
 
 @dataclasses.dataclass
 class GraspSet:
@@ -282,10 +275,6 @@ class BaseRuleConfig:
     drive_weight: float = 0.05  # w_drive (m/m): nearest among the comfortable poses
     min_separation: float = 0.15  # m: successive poses of the ranking (base adjustment) differ by this ...
     min_separation_deg: float = 30.0  # ... or by this heading
-
-    @staticmethod
-    def from_dict(d: dict | None) -> "BaseRuleConfig":
-        return BaseRuleConfig(**dict(d or {}))
 
 
 def comfortable_base_cost(candidates, p_world_target, p_world_start, o_base, u_base, cfg: BaseRuleConfig = BaseRuleConfig()) -> np.ndarray:

@@ -163,11 +163,12 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     from joinjax.evaluation.trial import TrialConfig, run_trial
     from joinjax.planner import PlannerConfig
     from joinjax.progress import TrialProgress
+    from joinjax.settings import from_mapping
 
     store = RowStore(results_dir)
     planner_config = _checked("planner", PlannerConfig.from_dict, settings["planner"])
     method = _checked("method", MethodConfig.from_dict, settings["method"])
-    noise = _checked("noise", lambda d: NoiseConfig(**d), settings["noise"])
+    noise = _checked("noise", lambda d: from_mapping(NoiseConfig, d, "noise"), settings["noise"])
     execution = _checked("execution", ExecutionConfig.from_dict, settings["execution"])
     seeds = [int(s) for s in seeds]
     written = []

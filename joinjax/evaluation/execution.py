@@ -49,6 +49,7 @@ from joinjax import free_space as fs
 from joinjax.geometry import wrap_angle
 from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
+from joinjax.settings import from_mapping
 from joinjax.evaluation.kinematics import rotation_vector
 from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
 from joinjax.evaluation.tasks import Segment, TaskSpec, build_task, task_kind
@@ -97,12 +98,8 @@ class ExecutionConfig:
 
     @staticmethod
     def from_dict(d: dict | None) -> "ExecutionConfig":
-        d = dict(d or {})
-        free = fs.FreeSpaceConfig(**dict(d.pop("free_space", None) or {}))
-        for key in ("standoffs", "joint_cost"):
-            if key in d:
-                d[key] = tuple(float(x) for x in d[key])
-        return ExecutionConfig(free_space=free, **d)
+        """From plain data (the eval config's ``execution`` block; `joinjax.settings.from_mapping`)."""
+        return from_mapping(ExecutionConfig, d, "execution")
 
 
 @dataclasses.dataclass

@@ -67,6 +67,7 @@ from joinjax.evaluation.kinematics import StretchKinematics
 from joinjax.grasp import TIE_TOL, GripperModel, NoFeasibleGrasp
 from joinjax.planner import cloud_world, stretch_base_transform
 from joinjax.scores import DEFAULT_WEIGHTS
+from joinjax.settings import from_mapping
 
 __all__ = ["MethodConfig", "Proposal", "BaseSearch", "start", "propose", "propose_first", "propose_at", "rerank", "METHODS"]
 
@@ -115,15 +116,9 @@ class MethodConfig:
 
     @staticmethod
     def from_dict(d: dict | None) -> "MethodConfig":
-        d = dict(d or {})
-        sampler = SamplerConfig.from_dict(d.pop("sampler", None))
-        base_rule = BaseRuleConfig.from_dict(d.pop("base_rule", None))
-        if "weights" in d:
-            d["weights"] = tuple(float(w) for w in d["weights"])
-        unknown = sorted(set(d) - {f.name for f in dataclasses.fields(MethodConfig)})
-        if unknown:
-            raise ValueError(f"method: unknown setting(s) {unknown}; valid: {sorted(f.name for f in dataclasses.fields(MethodConfig))}")
-        return MethodConfig(sampler=sampler, base_rule=base_rule, **d)
+        """From plain data (configs/method/*.yaml; `joinjax.settings.from_mapping`): its
+        ``sampler`` and ``base_rule`` blocks as dictionaries, unknown keys a `ConfigError`."""
+        return from_mapping(MethodConfig, d, "method")
 
 
 METHODS = {
