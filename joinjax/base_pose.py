@@ -68,50 +68,40 @@ class NoFeasibleBasePose(JoinError):
 
 @dataclass(frozen=True)
 class BasePoseConfig:
-    """Static settings of Phase 2 (changing a shape-setting field recompiles; weights do not).
+    """Static settings of Phase 2 (a shape-setting field recompiles when changed; weights do not).
+    Each field's ``#:`` comment is its one documentation (`joinjax.planner.PlannerConfig`)."""
 
-    extent: half-width (m) of the square grid around p*; spacing: grid step (m);
-    n_headings: base headings in [-pi, pi); weights: (w_d, w_oee, w_obase), default traced;
-    delta_star / sigma_d: S_d's Gaussian; reach_tol: position IK tolerance (m);
-    analytic_seed: start the reach IK and the head from the robot's closed forms where its spec
-    has them (`RobotSpec.reach_seed`; the Stretch's `joinjax.robots.stretch3.reach_seed`,
-    `look_at_seed`); off, or for a robot without one, the generic fallback: DLS from
-    ``fallback_seeds`` seeds (``q_nominal`` first, then spread over the joint ranges) for
-    ``fallback_ik_iterations`` steps, the head aimed by ``fallback_head_iterations`` steps;
-    ik_iterations: DLS iterations for the reach (from the closed-form seed); ik_damping_floor: the
-    constant of the DLS damping (1e-5 keeps the reach configuration insensitive to rounding at
-    the wrist-yaw singularity; see tests/reference); head_iterations: look-at
-    Gauss-Newton iterations;
-    margin: collision clearance (m); image_margin: pixels p* must keep from the image border;
-    camera: default (fx, fy, cx, cy, width, height) of the head camera, used when a problem is
-    built without intrinsics (the planner passes the observation's); min_depth / max_depth: the range
-    (m) at which the head camera sees p* usefully; refine: continuous optax refinement of the
-    ``refine_top_k`` best candidates (`refine`), ``refine_steps`` Adam steps at ``refine_lr``.
-    """
-
-    extent: float = 1.0
-    spacing: float = 0.1
-    n_headings: int = 12
+    extent: float = 1.0  #: m: half-width of the square grid of candidate base positions around p*
+    spacing: float = 0.1  #: m: the grid step
+    n_headings: int = 12  #: base headings in [-pi, pi) at every grid position
+    #: (w_d, w_oee, w_obase) of S = w_d S_d + w_oee S_oee + w_obase S_obase, normalised to sum 1;
+    #: the default of the problem's traced weights (changing them never recompiles)
     weights: tuple[float, float, float] = scores.DEFAULT_WEIGHTS
+    #: m: the base-to-target distance S_d prefers, S_d = exp(-(delta - delta*)^2 / sigma_d^2)
     delta_star: float = scores.DELTA_STAR
-    sigma_d: float = scores.SIGMA_D
-    reach_tol: float = 0.01
+    sigma_d: float = scores.SIGMA_D  #: m: sigma_d of S_d (its width)
+    reach_tol: float = 0.01  #: m: position tolerance of the reach IK
+    #: start the reach IK and the head from the robot's closed forms (`RobotSpec.reach_seed`; the
+    #: Stretch's `stretch3.reach_seed`, `look_at_seed`); off, or without one: the fallback below
     analytic_seed: bool = True
-    fallback_seeds: int = 4
-    fallback_ik_iterations: int = 24
-    fallback_head_iterations: int = 6
-    ik_iterations: int = 3
+    fallback_seeds: int = 4  #: the fallback's DLS seeds (``q_nominal`` first, then spread over the joint ranges) ...
+    fallback_ik_iterations: int = 24  #: ... its DLS steps from each seed ...
+    fallback_head_iterations: int = 6  #: ... and the steps that aim the head
+    ik_iterations: int = 3  #: DLS iterations of the reach (from the closed-form seed)
+    #: the constant of the DLS damping (1e-5 keeps the reach configuration insensitive to
+    #: rounding at the wrist-yaw singularity; see tests/reference)
     ik_damping_floor: float = 1e-5
-    head_iterations: int = 2
-    margin: float = 0.02
-    image_margin: float = 10.0
+    head_iterations: int = 2  #: look-at Gauss-Newton iterations of the head
+    margin: float = 0.02  #: m: collision clearance of the footprint and the arm
+    image_margin: float = 10.0  #: pixels p* must keep from the image border
+    #: (fx, fy, cx, cy, width, height) of the head camera without intrinsics (the planner passes the observation's)
     camera: tuple[float, float, float, float, int, int] = (462.0, 462.0, 319.5, 179.5, 640, 360)
-    min_depth: float = 0.25
-    max_depth: float = 3.0
-    refine: bool = False
-    refine_top_k: int = 8
-    refine_steps: int = 25
-    refine_lr: float = 0.01
+    min_depth: float = 0.25  #: m: the nearest range at which the head camera sees p* usefully ...
+    max_depth: float = 3.0  #: m: ... and the farthest
+    refine: bool = False  #: continuous optax refinement of the ``refine_top_k`` best candidates (`refine`)
+    refine_top_k: int = 8  #: candidates the refinement starts from
+    refine_steps: int = 25  #: Adam steps of the refinement ...
+    refine_lr: float = 0.01  #: ... at this learning rate
 
     def __post_init__(self):
         if min(self.fallback_seeds, self.fallback_ik_iterations, self.fallback_head_iterations) < 1:

@@ -45,19 +45,19 @@ class NoDrivePath(JoinError):
 
 @dataclass(frozen=True)
 class FreeSpaceConfig:
-    """Settings of the free-space map.
+    """Settings of the free-space map (each field's ``#:`` comment says what it is)."""
 
-    size: cells per side (a static shape: the map is padded to it); resolution: the finest
-    cell side (m), coarsened when the region does not fit ``size`` cells; margin: clearance
-    (m) added to every R_o; padding: m around the obstacles, the start and the candidate grid;
-    max_range: the map reaches at most this far (m) from the start; enabled: False gives a map where everything is drivable (the filter off).
-    """
-
+    #: cells per side (a static shape: the map is padded to it)
     size: int = 256
+    #: m: the finest cell side, coarsened when the region does not fit ``size`` cells
     resolution: float = 0.025
+    #: m: clearance added to every obstacle's R_o
     margin: float = 0.02
+    #: m: room around the obstacles, the start and the candidate grid
     padding: float = 0.5
+    #: m: the map reaches at most this far from the start
     max_range: float = 6.0
+    #: False: a map where everything is drivable (the ``drive`` filter off)
     enabled: bool = True
 
     def __post_init__(self):

@@ -133,63 +133,82 @@ class GraspConfig:
     """Settings of Phase 3. Shape-setting fields (counts, bucket, joint sets) recompile when
     changed; the task (betas, directions) is a traced input of `GraspProblem`.
 
-    n_directions / n_rolls: N x M candidates, rolls j * roll_range / M (see the module
-    docstring for why a half turn); n_seeds: IK seeds per candidate; point_bucket: the
-    point cloud is padded (or cropped and subsampled) to this many points;
-    open_width: gap (m) between the finger boxes' inner faces at the grasp centre (the URDF's
-    fixed fingers touch; they are opened about their URDF pivots to this width);
-    collision_margin: clearance (m) added to every gripper box; max_colliding_points: points
-    tolerated inside the gripper (depth outliers) before a candidate counts as colliding;
-    virtual_joints / virtual_limits: base joints of the base frame the IK may move, and their
-    bounds (m or rad); None: the complement's own (`RobotSpec.virtual_joints`: ``base_x``
-    within +-0.3 m for the Stretch, none for TIAGo), resolved by `for_robot`;
-    fallback_ik_iterations: DLS iterations from the generic seeds of a robot without a
-    closed-form grasp seed (`RobotSpec.grasp_seed`); ik_iterations, ik_damping, rot_weight (m/rad): DLS settings (see
-    `joinjax.robots.ik`); pos_tol (m) / rot_tol (rad): convergence; runway_t (s): sigma's
-    time scale; runway_damping: lambda of the damped pseudo-inverse; base_margin: clearance (m)
-    of the base footprint at q* and along the rollout; base_runway / base_runway_step: the
-    virtual joints' runway limits from the base's free travel (m, rad) sampled at this step
-    (module docstring, Ranking); arm_collision / arm_margin (m) / arm_check_lifts (m): filter 4
-    (module docstring) on / off, its clearance and the offsets of the robot's lift joint
-    (`RobotSpec.lift_joint`) above q* it also checks; rollout ...: the task-motion rollout
-    filter (module docstring, filter 5): on / off, waypoints K, resolved-rate iterations per
-    waypoint, per-joint cost (virtual joints then the robot's arm joints; None: the robot's
-    `RobotSpec.task_joint_cost`), damping, tracking tolerances (m, rad), and the first turn
-    (rad) a grasp must manage of a main rotation that allows regrasps
-    (`joinjax.task_motion.TaskMotion.for_rollout`).
+    Each field's ``#:`` comment says what it is (its one home: ``planner=default`` of the Hydra
+    configs is these defaults, `joinjax.planner.PlannerConfig`).
     """
 
+    #: N approach directions (a Fibonacci sphere) ...
     n_directions: int = 64
+    #: ... times M rolls per direction, j * roll_range / M (the module docstring says why a
+    #: half turn)
     n_rolls: int = 4
+    #: rad: the span of the rolls
     roll_range: float = math.pi
+    #: IK seeds per candidate
     n_seeds: int = 4
+    #: the close-range point cloud is padded (or cropped and subsampled) to this many points
     point_bucket: int = 4096
+    #: m: gap between the finger boxes' inner faces at the grasp centre (the URDF's fixed
+    #: fingers touch; they are opened about their URDF pivots to this width)
     open_width: float = 0.10
+    #: m: clearance added to every gripper box
     collision_margin: float = 0.005
+    #: points tolerated inside the gripper (depth outliers) before a candidate counts as colliding
     max_colliding_points: int = 0
+    #: base joints of the base frame the IK may move; None: the complement's own
+    #: (`RobotSpec.virtual_joints`: ``[base_x]`` for the Stretch, none for TIAGo), resolved by
+    #: `for_robot`
     virtual_joints: tuple[str, ...] | None = None
+    #: bounds (m or rad) of ``virtual_joints``, one (lo, hi) each; None: the complement's (the
+    #: Stretch's base_x within [-0.3, 0.3] m)
     virtual_limits: tuple[tuple[float, float], ...] | None = None
+    #: DLS iterations of the grasp IK (see `joinjax.robots.ik`)
     ik_iterations: int = 12
+    #: DLS iterations from the generic seeds of a robot without a closed-form grasp seed
+    #: (`RobotSpec.grasp_seed`)
     fallback_ik_iterations: int = 40
+    #: DLS damping of the grasp IK
     ik_damping: float = 1e-2
+    #: m/rad: weight of the orientation error in the grasp IK
     rot_weight: float = 0.3
+    #: m: position convergence of the grasp IK
     pos_tol: float = 5e-3
+    #: rad: orientation convergence of the grasp IK
     rot_tol: float = 5e-2
+    #: s: sigma's time scale, sigma = tanh(Delta_limit / runway_t)
     runway_t: float = scores.RUNWAY_T
+    #: lambda of sigma's damped pseudo-inverse
     runway_damping: float = 1e-3
+    #: m: clearance of the base footprint at q* and along the rollout
     base_margin: float = 0.02
+    #: the virtual joints' runway limits from the base's free travel (module docstring, Ranking)
     base_runway: bool = True
+    #: m, rad: the step at which the base's free travel is sampled
     base_runway_step: float = 0.025
+    #: filter 4: the complement's grasp_arm geoms (the Stretch's lift, arm, wrist) at q* and
+    #: raised vs everything known (beyond the paper; module docstring)
     arm_collision: bool = True
+    #: m: filter 4's clearance
     arm_margin: float = 0.0
+    #: m: the offsets of the robot's lift joint (`RobotSpec.lift_joint`) above q* filter 4 also checks
     arm_check_lifts: tuple[float, ...] = (0.0, 0.1, 0.2)
+    #: filter 5: roll the task motion forward from every feasible q* (module docstring;
+    #: `joinjax.task_motion.TaskMotion.for_rollout`); the method ``join_plus`` turns it on
     rollout: bool = False
+    #: K waypoints of the rollout
     rollout_steps: int = 32
+    #: resolved-rate iterations per waypoint
     rollout_iterations: int = 3
+    #: per-joint cost of the rollout's resolved rate (the virtual joints, then the robot's arm
+    #: joints); None: the robot's `RobotSpec.task_joint_cost`
     rollout_joint_cost: tuple[float, ...] | None = None
+    #: damping of the rollout's resolved rate
     rollout_damping: float = 1e-4
+    #: m: the rollout's position tracking tolerance
     rollout_pos_tol: float = 0.01
+    #: rad: the rollout's orientation tracking tolerance
     rollout_rot_tol: float = math.radians(3.0)
+    #: rad: the first turn a grasp must manage of a main rotation that allows regrasps
     rollout_regrasp_span: float = math.radians(90.0)
     #: bounds of the virtual joints during the rollout (None: unbounded, the footprint check and
     #: the floor stop the base, as in `joinjax.evaluation.execution`); ``virtual_limits`` bound
