@@ -1,5 +1,6 @@
-"""Plan every scene of configs/scene/ x seeds with the default planner and record what a plan
-chose: the Phase-2 base pose, the grasp pose, its approach axis and q* (or the error raised).
+"""Plan every scene of configs/scene/ x seeds with the default planner (`PlannerConfig()`, what
+``planner=default`` composes to) and record what a plan chose: the Phase-2 base pose, the grasp
+pose, its approach axis and q* (or the error raised).
 
     python experiments/check_plan_invariance.py record before.npz [--seeds 0 1 2] [--scenes pour ...]
     python experiments/check_plan_invariance.py compare before.npz after.npz
@@ -20,14 +21,6 @@ import numpy as np
 FIELDS = ("base_pose_world", "T_world_grasp", "approach_world", "q_grasp", "q_view")
 
 
-def _planner_dict() -> dict:
-    import yaml
-
-    from joinjax.resources import configs_dir
-
-    return yaml.safe_load((configs_dir() / "planner" / "default.yaml").read_text())
-
-
 def record(out: Path, seeds, scenes, robots: dict) -> None:
     from joinjax.errors import JoinError
     from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
@@ -35,7 +28,7 @@ def record(out: Path, seeds, scenes, robots: dict) -> None:
     from joinjax.scene import build_world
 
     names = scenes or sorted(p.stem for p in (configs_dir() / "scene").glob("*.yaml"))
-    planner = JoinPlanner(PlannerConfig.from_dict(_planner_dict()), **robots)
+    planner = JoinPlanner(PlannerConfig(), **robots)  # `planner=default` of the CLI (tests/test_settings.py)
     rows = {}
     for name in names:
         for seed in seeds:

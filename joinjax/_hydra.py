@@ -1,6 +1,7 @@
-"""What the two Hydra entry points share (`joinjax.cli` and `joinjax.evaluation.cli`): running a
-task under Hydra with one-line configuration errors, the JAX compilation cache, and the planner's
-warm-up behind a progress bar. Private: import it from those two modules only.
+"""What the two Hydra entry points share (`joinjax.cli` and `joinjax.evaluation.cli`): the config
+nodes made from the settings dataclasses (`register_configs`), running a task under Hydra with
+one-line configuration errors, the JAX compilation cache, and the planner's warm-up behind a
+progress bar. Private: import it from those two modules (and tests that compose configs) only.
 """
 
 from __future__ import annotations
@@ -15,6 +16,29 @@ from joinjax.errors import JoinError
 from joinjax.resources import configs_dir
 
 log = logging.getLogger("joinjax.cli")
+
+
+# ---------------------------------------------------------------------- config nodes
+def register_configs() -> None:
+    """Store ``planner/default`` in Hydra's ConfigStore: every field of
+    `joinjax.planner.PlannerConfig` at its default, generated from the dataclass, so the
+    defaults are written once (there is no configs/planner/default.yaml to drift from them).
+
+    The node is the plain data of ``PlannerConfig()`` (`joinjax.settings.to_plain`), not the
+    dataclass as an OmegaConf structured config: OmegaConf 2.3 has no node type for a tuple of
+    tuples (``grasp.virtual_limits``) nor for a tuple of mixed kinds (``base_pose.camera``).
+    Types and ranges are checked where the config is built (`PlannerConfig.from_dict`); Hydra's
+    struct mode still refuses an override of a key the node lacks (``planner.grasp.n_rollz=8``),
+    naming it, and a ``+`` key reaches ``from_dict``, whose `ConfigError` names it too.
+    Idempotent; `run_hydra` calls it, and the ConfigStore travels to sweep workers with Hydra's
+    singleton state (joblib, submitit)."""
+    from hydra.core.config_store import ConfigStore
+
+    from joinjax.planner import PlannerConfig
+    from joinjax.settings import to_plain
+
+    ConfigStore.instance().store(group="planner", name="default", node=to_plain(PlannerConfig()),
+                                 provider="joinjax")  # fmt: skip
 
 
 # ---------------------------------------------------------------------- errors
@@ -117,6 +141,7 @@ def run_hydra(config_name: str, fn, overrides: list[str], *, command: str | None
 
     command = command or config_name
     status = {"rc": 0}
+    register_configs()
 
     @hydra.main(config_path=str(configs_dir()), config_name=config_name, version_base=None)
     def _main(cfg):

@@ -128,11 +128,12 @@ def run_plan(cfg, *, header: bool = False) -> int:
         print(robots_summary(), "\n", flush=True)
     try:
         robots = robot_pair(cfg)  # before any output: a bad name is the one line on stderr
+        config = PlannerConfig.from_dict(OmegaConf.to_container(cfg.planner, resolve=True))  # so is a bad setting
         print(f"building scene {cfg.scene.get('name')!r} (seed {cfg.seed}) and the planner ...", file=sys.stderr, flush=True)
         log.info("building scene %s seed %s with anchor %s, complement %s", cfg.scene.get("name"), cfg.seed,
                  robots["anchor"], robots["complement"])  # fmt: skip
         world = build_world(OmegaConf.to_container(cfg.scene, resolve=True), seed=cfg.seed, **robots)
-        planner = JoinPlanner(PlannerConfig.from_dict(OmegaConf.to_container(cfg.planner, resolve=True)), **robots)
+        planner = JoinPlanner(config, **robots)
         compile_s = compile_planner(planner, cache)
         compiles = planner.compile_count
         log.info("planning scene %s", world.name)

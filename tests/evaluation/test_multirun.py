@@ -57,6 +57,9 @@ def test_the_same_sweep_runs_through_submitit_local(tmp_path, planner):
 def _compose(overrides):
     from hydra import compose, initialize_config_dir
 
+    from joinjax._hydra import register_configs
+
+    register_configs()  # planner/default (what `joinjax eval` stores before composing)
     with initialize_config_dir(config_dir=str(REPO / "configs"), version_base=None):
         return compose("eval", overrides=overrides, return_hydra_config=True)
 
