@@ -29,7 +29,7 @@ import difflib
 import functools
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, TypeVar
 
 from joinjax.config_checks import ConfigError
@@ -69,10 +69,10 @@ def to_plain(config: Any) -> Any:
     """A settings dataclass as plain data: dictionaries of its fields, tuples as lists, recursively."""
     if dataclasses.is_dataclass(config) and not isinstance(config, type):
         return {f.name: to_plain(getattr(config, f.name)) for f in dataclasses.fields(config)}
-    if isinstance(config, (list, tuple)):
-        return [to_plain(v) for v in config]
     if isinstance(config, Mapping):
         return {k: to_plain(v) for k, v in config.items()}
+    if isinstance(config, Sequence) and not isinstance(config, (str, bytes)):
+        return [to_plain(v) for v in config]
     return config
 
 
@@ -112,7 +112,7 @@ def _convert(hint: Any, value: Any, where: str) -> Any:
 
 
 def _tuple(args: tuple, value: Any, where: str) -> tuple:
-    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (list, tuple)):
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):  # a list, tuple, OmegaConf ListConfig
         raise ConfigError(f"expected a list, got {value!r:.60}", field=where)
     if len(args) == 2 and args[1] is Ellipsis:
         element = [args[0]] * len(value)

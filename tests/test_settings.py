@@ -138,6 +138,15 @@ def test_tuples_are_tuples_all_the_way_down():
     assert hash(c)  # frozen and hashable: the eval CLI caches planners by config
 
 
+def test_an_omegaconf_config_builds_as_its_plain_data():
+    from omegaconf import OmegaConf
+
+    data = {"grasp": {"virtual_joints": ["base_x"], "virtual_limits": [[-0.1, 0.1]]}, "base_pose": {"weights": [1, 1, 2]}}
+    config = from_mapping(PlannerConfig, OmegaConf.create(data), "planner")  # DictConfig / ListConfig nodes
+    assert config == PlannerConfig.from_dict(data)
+    assert config.grasp.virtual_limits == ((-0.1, 0.1),) and config.base_pose.weights == (0.25, 0.25, 0.5)
+
+
 def test_null_is_kept_where_optional_and_means_the_defaults_for_a_block():
     c = PlannerConfig.from_dict({"grasp": {"virtual_joints": None, "rollout_joint_cost": None}, "free_space": None})
     assert c.grasp.virtual_joints is None and c.free_space == FreeSpaceConfig()
