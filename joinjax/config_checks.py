@@ -39,7 +39,8 @@ MAX_GRASP_CANDIDATES = 65_536
 
 
 class ConfigError(JoinError, ValueError):
-    """A planner setting out of its range; ``field`` is its dotted path."""
+    """A setting out of its range, of the wrong kind or unknown (planner, method, execution,
+    noise: `joinjax.settings.from_mapping`); ``field`` is its dotted path."""
 
     def __init__(self, message: str, *, field: str):
         self.field = field
