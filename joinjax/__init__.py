@@ -10,7 +10,7 @@ The public surface is re-exported here; see README.md for the data flow.
 
 import logging
 
-from joinjax import scores
+from joinjax import _hydra, scores
 from joinjax.base_pose import BasePoseConfig, NoFeasibleBasePose
 from joinjax.errors import JoinError, ShapeError, UnknownFrameError, UnknownRobotError
 from joinjax.grasp import GraspConfig, NoFeasibleGrasp
@@ -21,6 +21,10 @@ from joinjax.robots import Robot, load_robot
 from joinjax.vlm.errors import AnnotationError
 
 logging.getLogger("joinjax").addHandler(logging.NullHandler())  # library code logs; the CLI configures
+
+# Hydra's ``planner/default`` node, generated from `PlannerConfig` (there is no YAML copy of the
+# defaults): stored on import, so Hydra's compose API finds it in any program that imports joinjax
+_hydra.register_configs()
 
 __version__ = "0.1.0"
 
