@@ -8,6 +8,8 @@ defaults:
   - scene: pour
   - planner: default
   - method: join
+  - noise: default     # robustness axes (joinjax.evaluation.noise.NoiseConfig, stored from the dataclass):
+                        # noise.angle_deg, pixel_std, depth_std, hole_fraction, hole_size
   - _self_
   - experiment: null
   - override hydra/launcher: local      # hydra-joblib-launcher (configs/hydra/launcher/local.yaml); slurm: submitit
@@ -20,12 +22,6 @@ n_seeds: 1             # trials of this job: seeds seed .. seed + n_seeds - 1 (o
 weights: null          # [w_d, w_oee, w_obase]: overrides method.weights
 simplex_step: 0.05     # the weight simplex grid (231 points at 0.05) ...
 simplex_index: null    # ... and the point of it to use: overrides weights (sweep range(0,231))
-noise:                 # robustness axes (joinjax.evaluation.noise)
-  angle_deg: 0.0       # VLM direction error: every direction turned by exactly this angle
-  pixel_std: 0.0       # VLM target pixel error: Gaussian std (pixels)
-  depth_std: 0.0       # depth noise: std at 1 m (m), growing with z^2
-  hole_fraction: 0.0   # depth holes: fraction of the image without depth
-  hole_size: 8         # pixels, side of each square hole
 execution: {}          # joinjax.evaluation.execution.ExecutionConfig fields, e.g. {standoffs: [0.1]} (task extents: the scene's task_motion block)
 adjustment: true       # measure the grasp adjustment (executes alternatives until one succeeds)
 max_adjust_candidates: 64

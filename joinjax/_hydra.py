@@ -1,7 +1,8 @@
 """What the two Hydra entry points share (`joinjax.cli` and `joinjax.evaluation.cli`): the config
 nodes made from the settings dataclasses (`register_configs`), running a task under Hydra with
 one-line configuration errors, the JAX compilation cache, and the planner's warm-up behind a
-progress bar. Private: import it from those two modules (and tests that compose configs) only.
+progress bar. Private: imported by those two modules and by the package root (which stores the
+config nodes on import, so Hydra's compose API works in any program that imports joinjax).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ def register_configs() -> None:
     """Store ``planner/default`` in Hydra's ConfigStore: every field of
     `joinjax.planner.PlannerConfig` at its default, generated from the dataclass, so the
     defaults are written once (there is no configs/planner/default.yaml to drift from them).
+    `joinjax.evaluation` stores its own nodes likewise when it is imported (``noise/default``,
+    ``joinjax/method/defaults``).
 
     The node is the plain data of ``PlannerConfig()`` (`joinjax.settings.to_plain`), not the
     dataclass as an OmegaConf structured config: OmegaConf 2.3 has no node type for a tuple of
@@ -37,8 +40,7 @@ def register_configs() -> None:
     from joinjax.planner import PlannerConfig
     from joinjax.settings import to_plain
 
-    ConfigStore.instance().store(group="planner", name="default", node=to_plain(PlannerConfig()),
-                                 provider="joinjax")  # fmt: skip
+    ConfigStore.instance().store(group="planner", name="default", node=to_plain(PlannerConfig()), provider="joinjax")
 
 
 # ---------------------------------------------------------------------- errors

@@ -357,19 +357,23 @@ def test_the_comment_reader_sees_a_missing_comment():
     assert comments == {"a": "documented, in metres", "b": "", "c": "documented at the end of its line"}
 
 
-def test_a_plain_import_of_joinjax_is_enough_for_hydra_compose(tmp_path):
-    """Hydra's compose API (notebooks, a user's own ``@hydra.main``) finds ``planner/default``
-    in a fresh interpreter that only imported joinjax: the node is stored on import."""
+def test_a_plain_import_is_enough_for_hydra_compose(tmp_path):
+    """Hydra's compose API (notebooks, a user's own ``@hydra.main``) finds the generated nodes
+    in a fresh interpreter: ``planner/default`` once joinjax is imported, ``noise/default`` and
+    the method defaults once joinjax.evaluation is; a method composes to its `METHODS` entry."""
     import subprocess
     import sys
 
     code = textwrap.dedent(f"""
-        import joinjax.evaluation.results  # any joinjax import stores the node
+        import joinjax
         from hydra import compose, initialize_config_dir
         with initialize_config_dir(config_dir={str(REPO / "configs")!r}, version_base=None):
             cfg = compose("plan", overrides=["planner.grasp.n_rolls=8"])
-        print(cfg.planner.grasp.n_rolls, cfg.planner.n_boxes)
+            print(cfg.planner.grasp.n_rolls, cfg.planner.n_boxes)
+            from joinjax.evaluation import METHODS, MethodConfig
+            cfg = compose("eval", overrides=["method=anygrasp_standin", "noise.angle_deg=5"])
+            print(cfg.noise.angle_deg, cfg.noise.hole_size, MethodConfig.from_dict(cfg.method) == METHODS["anygrasp_standin"])
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["8", str(PlannerConfig().n_boxes)]
+    assert out.stdout.split() == ["8", str(PlannerConfig().n_boxes), "5", str(NoiseConfig().hole_size), "True"]

@@ -3,6 +3,9 @@
 # Jacobian, inside the same jitted call) and removes the grasps whose rollout leaves the joint
 # limits or drives the base into an obstacle; when no grasp survives at the best base pose, the
 # next ranked poses are tried (base_fallbacks). Everything else as `join`.
+defaults:  # every MethodConfig field at its default (stored from the dataclass), then this file's
+  - /joinjax/method@_here_: defaults
+  - _self_
 name: join_plus
 base: join
 grasp: join

@@ -2,6 +2,9 @@
 # of the max_bases best feasible Phase-2 poses (by S, each 0.15 m / 30 deg from the ones before)
 # it executes the max_grasps best Phase-3 candidates (by w_task) and keeps the first that
 # succeeds: the ceiling of the table. Rows record oracle_executions / oracle_bases_tried.
+defaults:  # every MethodConfig field at its default (stored from the dataclass), then this file's
+  - /joinjax/method@_here_: defaults
+  - _self_
 name: teleop_oracle
 base: oracle
 grasp: oracle

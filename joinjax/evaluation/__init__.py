@@ -47,3 +47,23 @@ __all__ = [
     "task_kind",
     "trial_key",
 ]
+
+
+def _store_config_nodes() -> None:
+    """Hydra's nodes of `joinjax eval`, generated from the dataclasses so that no YAML repeats a
+    default: ``noise/default`` (`NoiseConfig`, eval.yaml's ``noise: default``) and
+    ``joinjax/method/defaults`` (every `MethodConfig` field at its default: each
+    configs/method/*.yaml lists it first and sets only what makes it that method). Stored when
+    this package is imported (any ``joinjax.evaluation`` import), as `joinjax` stores
+    ``planner/default``."""
+    from hydra.core.config_store import ConfigStore
+
+    from joinjax.settings import to_plain
+
+    store = ConfigStore.instance()
+    store.store(group="noise", name="default", node=to_plain(NoiseConfig()), provider="joinjax")
+    store.store(group="joinjax/method", name="defaults", node=to_plain(MethodConfig()), provider="joinjax")
+
+
+_store_config_nodes()
+

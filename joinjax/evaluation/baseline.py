@@ -88,21 +88,21 @@ __all__ = [
 
 @dataclasses.dataclass(frozen=True)
 class SamplerConfig:
-    n_samples: int = 160
-    n_rolls: int = 4
-    depths: tuple[float, ...] = (0.0, 0.015)
-    k_normals: int = 12
-    max_object_points: int = 2048
-    max_scene_points: int = 8192
-    min_points: int = 15
-    open_width: float = 0.10
-    collision_margin: float = 0.005
-    ik_top_k: int = 48
+    n_samples: int = 160  # surface points of the segmented object grasps are sampled at
+    n_rolls: int = 4  # finger axes per point (over a half turn)
+    depths: tuple[float, ...] = (0.0, 0.015)  # m the grasp centre is pushed in along the approach
+    k_normals: int = 12  # neighbours of each point's PCA normal
+    max_object_points: int = 2048  # the segmented object's cloud subsampled to at most this many points
+    max_scene_points: int = 8192  # the scene cloud (collisions) likewise
+    min_points: int = 15  # object points needed between the fingers
+    open_width: float = 0.10  # m between the open fingers
+    collision_margin: float = 0.005  # m the fingers and palm keep from the scene cloud
+    ik_top_k: int = 48  # best-quality candidates checked for reachability (IK)
     approach_distance: float = 0.10  # m swept back along the approach (the executor's first standoff)
     approach_step: float = 0.02  # m between swept poses (thinner than any object part it must catch)
     approach_top_k: int = 64  # best-quality valid candidates whose approach is swept
     pregrasp_standoff: float = 0.05  # m of pre-grasp room the IK solution must leave (0: no check)
-    seed: int = 0
+    seed: int = 0  # of the sampler's random draws
 
 
 @dataclasses.dataclass

@@ -69,7 +69,10 @@ def test_method_table_matches_the_configs():
 
     d = Path(__file__).resolve().parents[2] / "configs" / "method"
     for path in d.glob("*.yaml"):
-        cfg = MethodConfig.from_dict(yaml.safe_load(path.read_text()))
+        data = yaml.safe_load(path.read_text())
+        # Hydra's defaults list: every MethodConfig field at its default first (joinjax.evaluation)
+        assert data.pop("defaults") == [{"/joinjax/method@_here_": "defaults"}, "_self_"], path.name
+        cfg = MethodConfig.from_dict(data)
         assert cfg.name == path.stem
         ref = METHODS[cfg.name]
         assert cfg == ref, path.name  # every field, sampler and base rule included
