@@ -52,7 +52,13 @@ class RobotSpec:
       ``reach_joints`` and ``look_at(p_base_target) -> (pan, tilt)`` over ``head_joints``) and
       ``grasp_seed`` (an object with ``seeds(q_base, a, phi, p_target, lower, upper, n_seeds)
       -> [n_seeds, nq]``). Without them the phases fall back to generic damped least squares
-      from several seeds.
+      from several seeds;
+    * for the simulated evaluation (`joinjax.evaluation`), optional: ``host_ik_seed``
+      (``hook(kinematics) -> seed(p_target, R_target, q_nominal) -> q``, a closed-form seed of
+      the host IK of `joinjax.evaluation.kinematics.RobotKinematics`; without it, DLS from
+      several generic seeds) and ``arm_axis`` (``hook(robot) -> (o_base, u_base)``: the tool
+      with the arm retracted and the direction the arm extends, base frame; the stand-in
+      baseline's OK-Robot base rule needs it).
     """
 
     name: str
@@ -80,6 +86,8 @@ class RobotSpec:
     T_mount_base: np.ndarray | None = None
     reach_seed: Callable | None = None
     grasp_seed: Callable | None = None
+    host_ik_seed: Callable | None = None
+    arm_axis: Callable | None = None
 
     def geoms(self, role: str) -> tuple[str, ...]:
         """The collision geoms of ``role`` (`collision_geoms`), or a `KeyError` naming the roles."""

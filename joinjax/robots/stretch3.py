@@ -413,6 +413,51 @@ class WristGraspSeed:
         return jax.vmap(one)(jnp.asarray(yaw_offsets(n_seeds), dtype))
 
 
+def host_wrist_seed(kin):
+    """The evaluation's host IK seed hook of the Stretch (`RobotSpec.host_ik_seed`): a function
+    ``seed(p_target, R_target, q_nominal) -> q`` over ``kin`` (a
+    `joinjax.evaluation.kinematics.RobotKinematics` of this robot, numpy), as
+    `WristGraspSeed`'s seed 0: wrist yaw / pitch from the approach axis (the frame's x), roll
+    from its finger axis, then lift / arm / base_x by one FK (the base at its frame's origin)."""
+    import math
+
+    r = kin.robot
+    i = {n: r.joint_index(n) for n in BASE_JOINTS + ("joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll")}
+
+    def seed(p_target, R_target, q_nominal) -> np.ndarray:
+        a, y = R_target[:, 0], R_target[:, 1]
+        q = np.asarray(q_nominal, np.float64).copy()
+        q[[i["base_x"], i["base_y"], i["base_yaw"]]] = 0.0
+        yaw = math.atan2(a[0], -a[1])
+        if yaw < kin.lower[i["joint_wrist_yaw"]]:
+            yaw += 2 * math.pi
+        pitch = math.asin(float(np.clip(a[2], -1.0, 1.0)))
+        q[i["joint_wrist_yaw"]], q[i["joint_wrist_pitch"]], q[i["joint_wrist_roll"]] = yaw, pitch, 0.0
+        q[i["joint_lift"]], q[i["joint_arm"]] = 0.0, 0.0
+        q = np.clip(q, kin.lower, kin.upper)
+        _, R0, _ = kin.fk_jacobian(q)
+        # roll: the angle about a from the roll-0 finger axis to the target's
+        y0 = R0[:, 1]
+        q[i["joint_wrist_roll"]] = math.atan2(float(np.cross(y0, y) @ a), float(y0 @ y))
+        q = np.clip(q, kin.lower, kin.upper)
+        p, _, _ = kin.fk_jacobian(q)
+        d = np.asarray(p_target) - p
+        q[i["joint_lift"]] += d[2]
+        q[i["joint_arm"]] += -d[1]
+        q[i["base_x"]] += d[0]
+        return q
+
+    return seed
+
+
+def arm_axis(robot) -> tuple[np.ndarray, np.ndarray]:
+    """The baseline's arm axis hook (`RobotSpec.arm_axis`): (o_base, u_base), the grasp centre
+    with the arm retracted and the wrist yaw at 0, and the telescope's extension direction, both
+    in the base frame (`reach_geometry`: o = c + r0, u = e_arm)."""
+    geom = reach_geometry(robot)
+    return geom.c + geom.r0, geom.e_arm
+
+
 SPEC = RobotSpec(
     name=NAME,
     asset="stretch3.xml",
@@ -437,4 +482,6 @@ SPEC = RobotSpec(
     lift_joint=LIFT_JOINT,
     reach_seed=lambda robot: ClosedFormReach(reach_geometry(robot)),
     grasp_seed=lambda robot: WristGraspSeed.of(robot),
+    host_ik_seed=host_wrist_seed,
+    arm_axis=arm_axis,
 )
