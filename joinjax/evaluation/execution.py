@@ -3,33 +3,40 @@
 The stages (in the order of `joinjax.hardware.execute.plan_commands` on the robot; every step of
 every stage is checked against the scene, `joinjax.evaluation.sim`):
 
-1. drive (`drive`): at the summon pose the lift rises to the travel height (the pre-grasp
-   height, or higher so the grasp centre is ``travel_clearance`` (0.25 m) above the table top),
+1. drive (`drive`): at the summon pose the lift (`RobotSpec.lift_joint`; none for TIAGo: it
+   drives with its arm tucked) rises to the travel height (the pre-grasp height, or higher so
+   the grasp centre is ``travel_clearance`` (0.25 m) above the table top),
    then the base drives to the Phase-2 pose along the shortest path through the floor's
    rotation-safe free space (`joinjax.free_space`, built from the scene's body obstacles
-   once per simulator, the same map as Phase 2's ``drive`` filter): turn to face each
+   once per simulator with the complement's own footprint geoms, the same map as Phase 2's
+   ``drive`` filter): turn to face each
    waypoint, translate, and at the goal turn in place to its heading; every 2 cm and 2
    degrees is checked against the whole scene (the target included). A goal outside the
    start's free component, or a path that collides (the raised arm meeting something the map
    leaves out), fails the drive.
-2. reach: the wrist turns to q*'s angles (arm retracted), the arm extends and the base
-   translates along its heading to the pre-grasp configuration q_pre (still at the travel
-   height), then the lift moves to q_pre's. q_pre is ``standoff`` back from the grasp along
-   the approach axis, solved on the three prismatic motions (base forward, lift, arm); the
-   gripper is open (its finger boxes at the Phase-3 opening). When this or the approach
-   collides, the next of ``standoffs`` (0.10, 0.05, 0.02 m) is tried.
-3. approach: q_pre -> q* along the approach axis. The fingers may touch the target PART (they
-   close on it: a kinematic model cannot let the part centre itself between them), the palm
-   only within the last ``near_target`` (2 cm); anything else is a collision.
-4. grasp: the grasped (object, part) is the part nearest the grasp centre at q* (MuJoCo's FK),
-   if within ``contact_tol`` (2 cm); it must be the scene's target part. The gripper closes;
-   the carried geoms (`joinjax.evaluation.tasks`) follow the grasp frame.
+2. reach: the arm's revolute joints turn to q*'s (the prismatic ones where they are: the
+   Stretch's wrist turns with its arm retracted), then the arm and the base, translating along
+   its heading, move to the pre-grasp configuration q_pre (still at the travel height), then
+   the lift moves to q_pre's. q_pre is ``standoff`` back from the grasp along the approach
+   axis with the grasp frame's orientation held (`pregrasp`); the gripper is open (a parallel
+   gripper's finger boxes at the Phase-3 opening). When this or the approach collides, the
+   next of ``standoffs`` (0.10, 0.05, 0.02 m) is tried.
+3. approach: q_pre -> q* (a straight line along the approach for the Stretch, whose pre-grasp
+   moves prismatic joints only). The fingers may touch the target PART (they close on it: a
+   kinematic model cannot let the part centre itself between them), the palm only within the
+   last ``near_target`` (2 cm); anything else is a collision.
+4. grasp: the grasped (object, part) is the part nearest the tool frame at q* (MuJoCo's FK),
+   if within ``contact_tol`` (2 cm); it must be the scene's target part. The gripper closes
+   (a fixed hand, TIAGo's Hey5, keeps its shape: the same rule judges its grasp); the carried
+   geoms (`joinjax.evaluation.tasks`) follow the grasp frame.
 5. task motion: resolved-rate tracking of the task program (`joinjax.evaluation.tasks`), step
    by step (5 mm / 1.5 degrees), weighted as the Stretch's own IK weighs its joints:
    q <- q + W^-1 J^T (J W^-1 J^T + damping I)^-1 e (three iterations a step), J the grasp
-   frame's Jacobian over base forward, lift, arm, wrist yaw, pitch and roll, W =
-   diag(``joint_cost``) (default `joinjax.robots.stretch3.TASK_JOINT_COST`: the base's
-   translation 10, lift and arm 1, wrist 0.5), clipped to the joint limits; the base's travel
+   frame's Jacobian over the complement's task joints (`task_joints`: the base's forward
+   motion along its heading, then the spec's arm joints; Stretch: base forward, lift, arm,
+   wrist yaw, pitch, roll; TIAGo: base forward, torso, arm 1-7), W = diag(``joint_cost``)
+   (default the spec's `RobotSpec.task_joint_cost`; Stretch: the base's translation 10, lift
+   and arm 1, wrist 0.5), clipped to the joint limits; the base's travel
    during the task is recorded (``task_base_travel``); a step whose tracking error stays above ``track_pos_tol`` /
    ``track_rot_tol`` means a joint ran out (a limit, or a singularity); a rotation task then
    regrasps (`joinjax.evaluation.tasks`), any other task stops there.
@@ -47,10 +54,9 @@ import numpy as np
 
 from joinjax import free_space as fs
 from joinjax.geometry import wrap_angle
-from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
-from joinjax.evaluation.kinematics import rotation_vector
-from joinjax.evaluation.sim import ARM, BASE_X, BASE_Y, BASE_YAW, LIFT, PITCH, ROLL, YAW, KinematicSim
+from joinjax.evaluation.sim import KinematicSim
+from joinjax.evaluation.task_joints import active_jacobian, apply_rate, offset_pose, pose_error, pregrasp, task_joints
 from joinjax.evaluation.tasks import Segment, TaskSpec, build_task, task_kind
 
 __all__ = [
@@ -62,9 +68,8 @@ __all__ = [
     "grasped_part",
     "pregrasp",
     "point_geom_distance",
+    "task_joints",
 ]
-
-_ACTIVE = (LIFT, ARM, YAW, PITCH, ROLL)  # with the base's forward motion in front
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,15 +90,15 @@ class ExecutionConfig:
     max_regrasps: int = 12
     min_regrasp_gain_deg: float = 10.0
     travel_clearance: float = 0.25  # m: the grasp centre above the table top while travelling
-    #: cost of base forward, lift, arm, wrist yaw, pitch, roll in the task's resolved rate
-    joint_cost: tuple[float, ...] = tuple(stretch3.TASK_JOINT_COST[j] for j in (
-        "base_x", "joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch", "joint_wrist_roll"))  # fmt: skip
+    #: cost of each of the complement's `task_joints` in the task's resolved rate (Stretch: base
+    #: forward, lift, arm, wrist yaw, pitch, roll); None: its spec's ``task_joint_cost``
+    joint_cost: tuple[float, ...] | None = None
     free_space: fs.FreeSpaceConfig = dataclasses.field(default_factory=fs.FreeSpaceConfig)
 
     def __post_init__(self):
-        if len(self.joint_cost) != 6 or min(self.joint_cost) <= 0:
-            raise ValueError(f"ExecutionConfig.joint_cost needs 6 positive costs (base forward, lift, arm, wrist "
-                             f"yaw, pitch, roll); got {self.joint_cost}")  # fmt: skip
+        if self.joint_cost is not None and (len(self.joint_cost) == 0 or min(self.joint_cost) <= 0):
+            raise ValueError(f"ExecutionConfig.joint_cost needs one positive cost per task joint of the complement "
+                             f"(Stretch: base forward, lift, arm, wrist yaw, pitch, roll); got {self.joint_cost}")  # fmt: skip
 
     @staticmethod
     def from_dict(d: dict | None) -> "ExecutionConfig":
@@ -140,11 +145,14 @@ class ExecutionResult:
 
 
 # ----------------------------------------------------------------------------- paths
-def _interpolate(qa: np.ndarray, qb: np.ndarray, cfg: ExecutionConfig) -> list[np.ndarray]:
-    """Joint-space straight line qa -> qb in steps of at most ``joint_step`` / ``angle_step``."""
+def _interpolate(sim: KinematicSim, qa: np.ndarray, qb: np.ndarray, cfg: ExecutionConfig) -> list[np.ndarray]:
+    """Joint-space straight line qa -> qb in steps of at most ``joint_step`` (base translation,
+    prismatic joints) / ``angle_step`` (base heading, revolute joints)."""
     d = qb - qa
-    lin = max(math.hypot(d[BASE_X], d[BASE_Y]), abs(d[LIFT]), abs(d[ARM]))
-    ang = max(abs(d[BASE_YAW]), *np.abs(d[YAW:]))
+    moving = np.ones(len(d), bool)
+    moving[[sim.base_x, sim.base_y, sim.base_yaw]] = False
+    lin = max(math.hypot(d[sim.base_x], d[sim.base_y]), *np.abs(d[moving & sim.prismatic]))
+    ang = max(abs(d[sim.base_yaw]), *np.abs(d[moving & ~sim.prismatic]))
     n = max(1, int(math.ceil(max(lin / cfg.joint_step, ang / math.radians(cfg.angle_step_deg)))))
     return [qa + d * (k / n) for k in range(1, n + 1)]
 
@@ -165,9 +173,10 @@ def _follow(sim: KinematicSim, qs, forgive=None) -> tuple[bool, int, str]:
     return True, len(qs), ""
 
 
-def _base_path(q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig) -> tuple[list[np.ndarray], float]:
+def _base_path(sim: KinematicSim, q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig) -> tuple[list[np.ndarray], float]:
     """Rotate to face each waypoint (driving forward or backward, whichever turns less), translate,
     and finally rotate to ``goal_yaw``: the configurations along it and the distance driven."""
+    BASE_X, BASE_Y, BASE_YAW = sim.base_x, sim.base_y, sim.base_yaw
     qs, q, length = [], q0.copy(), 0.0
     astep, lstep = math.radians(cfg.angle_step_deg), 2 * cfg.joint_step
 
@@ -203,16 +212,16 @@ def _base_path(q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig)
 
 
 def free_space_of(sim: KinematicSim, start_xy, cfg: ExecutionConfig = ExecutionConfig()) -> fs.FreeSpace:
-    """The floor's free space of the simulated scene from ``start_xy`` (cached on ``sim``)."""
+    """The floor's free space of the simulated scene from ``start_xy`` for the complement's own
+    footprint (`RobotSpec.collision_geoms` ``"footprint"``, swept turning in place; cached on ``sim``)."""
     key = (np.asarray(start_xy, np.float64).round(6).tobytes(), cfg.free_space)
     cached = getattr(sim, "_free_space", None)
     if cached is not None and cached[0] == key:
         return cached[1]
     from joinjax.base_pose import BODY_GROUPS, footprint_sweep
-    from joinjax.robots import load_robot
 
     body = sim.world.collision_world(include_target=True).select(*BODY_GROUPS)
-    free = fs.build_free_space(body, footprint_sweep(load_robot("stretch3")), start_xy, cfg.free_space)
+    free = fs.build_free_space(body, footprint_sweep(sim.world.complement), start_xy, cfg.free_space)
     sim._free_space = (key, free)
     return free
 
@@ -221,63 +230,23 @@ def drive(sim: KinematicSim, q_start: np.ndarray, base_goal, cfg: ExecutionConfi
     """Drive the stowed complement from ``q_start`` to ``base_goal`` (x, y, theta) (see stage 1)."""
     q_start = np.asarray(q_start, np.float64).copy()
     gx, gy, gth = (float(v) for v in base_goal)
+    xy = q_start[[sim.base_x, sim.base_y]]
     try:
-        waypoints = fs.shortest_path(free_space_of(sim, q_start[:2], cfg), q_start[:2], (gx, gy))
+        waypoints = fs.shortest_path(free_space_of(sim, xy, cfg), xy, (gx, gy))
     except fs.NoDrivePath as err:
         return DriveResult(False, q_start, "", float("nan"), f"no drive path: {err}")
-    qs, length = _base_path(q_start, [tuple(w) for w in waypoints], gth, cfg)
+    qs, length = _base_path(sim, q_start, [tuple(w) for w in waypoints], gth, cfg)
     ok, _, contact = _follow(sim, qs)
     if not ok:
         sim.set_q(q_start)
         return DriveResult(False, q_start, "", float("nan"), f"the free-space path collides: {contact}")
     q_end = (qs[-1] if qs else q_start).copy()
-    q_end[BASE_X], q_end[BASE_Y], q_end[BASE_YAW] = gx, gy, gth
+    q_end[sim.base_x], q_end[sim.base_y], q_end[sim.base_yaw] = gx, gy, gth
     sim.set_q(q_end)
     return DriveResult(True, q_end, "path", length)
 
 
 # ----------------------------------------------------------------------------- grasp
-def _active_jacobian(sim: KinematicSim) -> np.ndarray:
-    J = sim.jacobian()
-    th = sim.q[BASE_YAW]
-    fwd = math.cos(th) * J[:, BASE_X] + math.sin(th) * J[:, BASE_Y]
-    return np.column_stack([fwd, J[:, list(_ACTIVE)]])
-
-
-def _apply(sim: KinematicSim, q: np.ndarray, dq_a: np.ndarray) -> np.ndarray:
-    q = q.copy()
-    th = q[BASE_YAW]
-    q[BASE_X] += dq_a[0] * math.cos(th)
-    q[BASE_Y] += dq_a[0] * math.sin(th)
-    q[list(_ACTIVE)] += dq_a[1:]
-    return np.clip(q, sim.lower, sim.upper)
-
-
-def pregrasp(sim: KinematicSim, q_grasp: np.ndarray, approach_world, standoff: float) -> tuple[np.ndarray, float]:
-    """(q_pre, standoff used): q* moved ``standoff`` back along the approach by base forward, lift
-    and arm (a linear solve on their position Jacobian columns; shortened at the lift / arm limits)."""
-    q_grasp = np.asarray(q_grasp, np.float64)
-    sim.set_q(q_grasp)
-    J = _active_jacobian(sim)[:3, :3]
-    a = np.asarray(approach_world, np.float64)
-    a = a / np.linalg.norm(a)
-    dq = np.linalg.lstsq(J, -a, rcond=None)[0]  # per metre
-    s = float(standoff)
-    for k, i in ((1, LIFT), (2, ARM)):
-        if dq[k] > 1e-12:
-            s = min(s, (sim.upper[i] - q_grasp[i]) / dq[k])
-        elif dq[k] < -1e-12:
-            s = min(s, (sim.lower[i] - q_grasp[i]) / dq[k])
-    s = max(s, 0.0)
-    q = q_grasp.copy()
-    th = q[BASE_YAW]
-    q[BASE_X] += s * dq[0] * math.cos(th)
-    q[BASE_Y] += s * dq[0] * math.sin(th)
-    q[LIFT] += s * dq[1]
-    q[ARM] += s * dq[2]
-    return q, s
-
-
 def grasped_part(sim: KinematicSim) -> tuple[str, str, float]:
     """(object, part, distance) of the object part nearest the grasp centre at the current state."""
     world = sim.world
@@ -292,15 +261,11 @@ def grasped_part(sim: KinematicSim) -> tuple[str, str, float]:
     return best
 
 
-def _pose_error(T_ref: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """[p_ref - p; log(R_ref R^T)] (`joinjax.evaluation.kinematics.rotation_vector`)."""
-    return np.concatenate([T_ref[:3, 3] - T[:3, 3], rotation_vector(T_ref[:3, :3] @ T[:3, :3].T)])
-
-
 def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float, str, str, int]:
     """Track ``seg`` from the current pose: (fraction done, "done" | "limit" | "collision", contact, steps)."""
     T0 = sim.T_world_grasp()
-    w_inv = 1.0 / np.asarray(cfg.joint_cost, np.float64)
+    active, cost = task_joints(sim, cfg.joint_cost)
+    w_inv = 1.0 / cost
     n = max(1, int(math.ceil(max(seg.length / cfg.task_step, seg.rotation / math.radians(cfg.task_angle_step_deg)))))
     rot_tol = math.radians(cfg.track_rot_tol_deg)
     for k in range(1, n + 1):
@@ -308,13 +273,14 @@ def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float
         q_prev = sim.q.copy()
         q = q_prev
         for _ in range(3):
-            e = _pose_error(T_ref, sim.T_world_grasp())
-            J = _active_jacobian(sim)
+            e = pose_error(T_ref, sim.T_world_grasp())
+            J = active_jacobian(sim, active)
             dq = w_inv * (J.T @ np.linalg.solve((J * w_inv) @ J.T + cfg.damping * np.eye(6), e))
-            q = _apply(sim, q, dq)
+            q = apply_rate(sim, q, dq, active)
             sim.set_q(q)
-        e = _pose_error(T_ref, sim.T_world_grasp())
-        sim.base_travel = getattr(sim, "base_travel", 0.0) + math.hypot(q[BASE_X] - q_prev[BASE_X], q[BASE_Y] - q_prev[BASE_Y])
+        e = pose_error(T_ref, sim.T_world_grasp())
+        bx, by = sim.base_x, sim.base_y
+        sim.base_travel = getattr(sim, "base_travel", 0.0) + math.hypot(q[bx] - q_prev[bx], q[by] - q_prev[by])
         if np.linalg.norm(e[:3]) > cfg.track_pos_tol or np.linalg.norm(e[3:]) > rot_tol:
             sim.set_q(q_prev)
             return (k - 1) / n, "limit", "", k - 1
@@ -396,10 +362,11 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
     target = world.objects[truth.target_object]
     target_geoms = np.array(target.all_geom_ids, int)
     part_geoms = np.array(target.geom_ids[truth.target_part], int)
+    head = list(sim.head_idx)
     q_summon = np.asarray(world.q_complement, np.float64).copy()
-    q_summon[[8, 9]] = np.asarray(q_view, np.float64)[[8, 9]]
+    q_summon[head] = np.asarray(q_view, np.float64)[head]
     q_grasp = np.asarray(q_grasp, np.float64).copy()
-    q_grasp[[8, 9]] = q_summon[[8, 9]]
+    q_grasp[head] = q_summon[head]
     if not (np.all(q_grasp >= sim.lower - 1e-6) and np.all(q_grasp <= sim.upper + 1e-6)):
         out.stage, out.reason = "reach", "q* is outside the joint limits"
         return out
@@ -408,27 +375,35 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
 
     sim.set_q(q_grasp)
     p_goal = sim.T_world_grasp()[:3, 3].copy()
-    fingers = sim.gripper_geoms[1:]
+    fingers = sim.finger_geoms
     # the fingers close on the target part: their contact with it is the grasp, never a
     # collision; the palm may touch it in the last near_target only
     sim.ignore(fingers, part_geoms)
 
     def forgive(s):
         if np.linalg.norm(s.T_world_grasp()[:3, 3] - p_goal) < cfg.near_target:
-            return sim.gripper_geoms[:1], part_geoms
+            return sim.palm_geoms, part_geoms
         return None
 
+    lift_joint = world.complement.spec.lift_joint
+    i_lift = None if lift_joint is None else sim.index(lift_joint)
+    # the arm's revolute joints (the Stretch's wrist): turned to q*'s before the arm extends
+    turn = [i for i in sim.arm_idx if not sim.prismatic[i]]
     failure = None
     for standoff in cfg.standoffs:
-        q_pre, out.standoff = pregrasp(sim, q_grasp, approach_world, standoff)
+        q_pre, out.standoff = pregrasp(sim, q_grasp, approach_world, standoff, joint_cost=cfg.joint_cost, damping=cfg.damping)
         sim.set_q(q_pre)
         z_pre = sim.T_world_grasp()[2, 3]
-        lift_safe = float(np.clip(q_pre[LIFT] + max(0.0, z_table + cfg.travel_clearance - z_pre), sim.lower[LIFT], sim.upper[LIFT]))
         # 1. lift to the travel height at the summon pose, drive there (arm retracted)
         q0 = q_summon.copy()
-        q0[LIFT] = max(lift_safe, q_summon[LIFT])
+        raise_by = max(0.0, z_table + cfg.travel_clearance - z_pre)
+        if i_lift is not None:
+            lift_safe = float(np.clip(q_pre[i_lift] + raise_by, sim.lower[i_lift], sim.upper[i_lift]))
+            q0[i_lift] = max(lift_safe, q_summon[i_lift])
+        else:  # no lift (TIAGo): q_pre raised to the travel height by the arm, orientation held
+            q_high = offset_pose(sim, q_pre, (0.0, 0.0, raise_by), joint_cost=cfg.joint_cost, damping=cfg.damping)
         sim.set_q(q_summon)
-        ok, steps, contact = _follow(sim, _interpolate(q_summon, q0, cfg))
+        ok, steps, contact = _follow(sim, _interpolate(sim, q_summon, q0, cfg))
         out.steps += steps
         if not ok:
             failure = failure or ("drive", f"raising the lift at the summon pose: collision {contact}")
@@ -439,18 +414,22 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
             failure = failure or ("drive", d.reason)
             break  # the same drive for every standoff
         # 2. reach: wrist, arm + base forward at the travel height, then the lift to q_pre's
+        # (without a lift: the arm to q_pre raised to the travel height, then down onto q_pre)
         q1 = d.q.copy()
-        q1[[YAW, PITCH, ROLL]] = q_grasp[[YAW, PITCH, ROLL]]
-        q2 = q_pre.copy()
-        q2[LIFT] = q1[LIFT]
-        path = _interpolate(d.q, q1, cfg) + _interpolate(q1, q2, cfg) + _interpolate(q2, q_pre, cfg)
+        if i_lift is not None:
+            q1[turn] = q_grasp[turn]
+            q2 = q_pre.copy()
+            q2[i_lift] = q1[i_lift]
+        else:
+            q2 = q_high
+        path = _interpolate(sim, d.q, q1, cfg) + _interpolate(sim, q1, q2, cfg) + _interpolate(sim, q2, q_pre, cfg)
         ok, steps, contact = _follow(sim, path)
         out.steps += steps
         if not ok:
             failure = failure or ("reach", f"collision {contact}")
             continue
         # 3. approach
-        ok, steps, contact = _follow(sim, _interpolate(q_pre, q_grasp, cfg), forgive)
+        ok, steps, contact = _follow(sim, _interpolate(sim, q_pre, q_grasp, cfg), forgive)
         out.steps += steps
         if not ok:
             failure = failure or ("approach", f"collision {contact}")

@@ -55,6 +55,7 @@ import time
 import numpy as np
 
 from joinjax import camera, geometry
+from joinjax.errors import JoinError
 from joinjax.evaluation.baseline import (
     BaseRuleConfig,
     SamplerConfig,
@@ -63,12 +64,29 @@ from joinjax.evaluation.baseline import (
     pregrasp_room,
     sample_grasps,
 )
-from joinjax.evaluation.kinematics import StretchKinematics
+from joinjax.evaluation.kinematics import RobotKinematics
 from joinjax.grasp import TIE_TOL, GripperModel, NoFeasibleGrasp
-from joinjax.planner import cloud_world, stretch_base_transform
+from joinjax.planner import cloud_world, planar_base_transform
 from joinjax.scores import DEFAULT_WEIGHTS
 
-__all__ = ["MethodConfig", "Proposal", "BaseSearch", "start", "propose", "propose_first", "propose_at", "rerank", "METHODS"]
+__all__ = ["MethodConfig", "Proposal", "BaseSearch", "start", "propose", "propose_first", "propose_at", "rerank", "METHODS",
+           "UnsupportedRobotError", "check_method_robot"]  # fmt: skip
+
+
+class UnsupportedRobotError(JoinError, ValueError):
+    """A method that cannot run with the chosen complement (the stand-in's base rule needs the
+    arm axis of `RobotSpec.arm_axis`); the message names the field and the fix. Not a trial
+    outcome: `joinjax.evaluation.trial.run_trial` re-raises it, the eval CLI refuses the job."""
+
+
+def check_method_robot(method: "MethodConfig", spec) -> None:
+    """`UnsupportedRobotError` unless ``method`` can run with the complement of `RobotSpec` ``spec``."""
+    if method.base == "comfortable" and spec.arm_axis is None:
+        raise UnsupportedRobotError(
+            f"method {method.name!r} (method.base='comfortable': OK-Robot's base rule along the arm's extension axis) "
+            f"needs RobotSpec.arm_axis, which complement {spec.name!r} has no hook for (it is the Stretch's telescope); "
+            f"use robots.complement=stretch3, or add an arm_axis hook to joinjax/robots/{spec.name}.py"
+        )
 
 BASES = ("join", "comfortable", "oracle")
 GRASPS = ("join", "isotropic", "no_runway", "random", "geometric", "oracle")
@@ -144,7 +162,7 @@ METHODS = {
 class Proposal:
     """A method's answer: where to drive, the grasp, and the candidate set it chose from.
 
-    ``candidates``: (T_world_grasp[K, 4, 4], q_grasp[K, 10], approach_world[K, 3]) of every
+    ``candidates``: (T_world_grasp[K, 4, 4], q_grasp[K, nq], approach_world[K, 3]) of every
     feasible candidate of the method's set; ``chosen`` indexes the proposal among them.
     """
 
@@ -174,7 +192,7 @@ class BaseSearch:
     planner: object
     annotator: object
     observe: object
-    kin: StretchKinematics
+    kin: RobotKinematics
     drive: object  # joinjax.planner.DriveResult of Phase 2
     order: np.ndarray
     timings: dict[str, float]
@@ -186,13 +204,15 @@ def _tie_break(score: np.ndarray, roll: np.ndarray, roll_mid: float) -> int:
     return int(np.argmin(np.where(near, np.abs(roll - roll_mid), np.inf)))
 
 
-def rerank(kind: str, g, kin: StretchKinematics | None = None, rng: np.random.Generator | None = None) -> tuple[int, np.ndarray]:
-    """(index, score[K]) of the grasp ``kind`` picks from a `GraspResult` ``g`` (numpy arrays)."""
+def rerank(kind: str, g, kin: RobotKinematics, rng: np.random.Generator | None = None) -> tuple[int, np.ndarray]:
+    """(index, score[K]) of the grasp ``kind`` picks from a `GraspResult` ``g`` (numpy arrays);
+    ties within ``TIE_TOL`` go to the roll joint (``kin.roll_idx``) nearest 0, or to the first
+    tied candidate where the robot has none."""
     feasible = np.asarray(g.removed_by) == 0
     if not feasible.any():
         raise NoFeasibleGrasp("no feasible grasp candidate to re-rank", g.counts())
     q_b = np.asarray(g.q_star_base)
-    roll_i = kin.robot.joint_index("joint_wrist_roll") if kin is not None else 7
+    roll_i = kin.roll_idx
     roll_mid = 0.0
     if kind == "join":
         score = np.asarray(g.w_task, np.float64)
@@ -208,17 +228,22 @@ def rerank(kind: str, g, kin: StretchKinematics | None = None, rng: np.random.Ge
     else:
         raise ValueError(f"no re-ranking {kind!r}")
     score = np.where(feasible, score, -np.inf)
+    if roll_i is None:
+        top = np.max(score)
+        return int(np.argmax(score >= top - TIE_TOL * max(1.0, abs(top)))), score
     return _tie_break(score, q_b[:, roll_i], roll_mid), score
 
 
 def _planar(pose) -> np.ndarray:
-    return stretch_base_transform(pose)
+    return planar_base_transform(pose)
 
 
-def start(method: MethodConfig, world, planner, annotator, observe, kin: StretchKinematics | None = None) -> BaseSearch:
+def start(method: MethodConfig, world, planner, annotator, observe, kin: RobotKinematics | None = None) -> BaseSearch:
     """Phases 1 and 2 of ``method`` on ``world`` and its ranking of the feasible base poses
-    (raises NoFeasibleBasePose / AnnotationError / DepthError as the planner does)."""
-    kin = kin or StretchKinematics(planner.complement)
+    (raises NoFeasibleBasePose / AnnotationError / DepthError as the planner does;
+    `UnsupportedRobotError` for a method the complement cannot run, `check_method_robot`)."""
+    check_method_robot(method, planner.complement.spec)
+    kin = kin or RobotKinematics(planner.complement)
     obs = observe(None)
     drive = planner.drive(obs, obstacles=world.collision_world(include_target=True), annotator=annotator,
                           weights=np.asarray(method.weights, np.float64))  # fmt: skip
@@ -228,10 +253,10 @@ def start(method: MethodConfig, world, planner, annotator, observe, kin: Stretch
     cands, removed = np.asarray(b.candidates, np.float64), np.asarray(b.removed_by)
     rule = method.base_rule
     if method.base == "comfortable":
-        geom = _reach_geometry(planner.complement)
-        o_base = geom.c + geom.r0  # grasp centre, arm retracted, wrist yaw 0
-        order = comfortable_base_order(cands, removed, drive.p_world_target, np.asarray(obs.q_complement)[:2],
-                                       o_base, geom.e_arm, rule, method.max_bases)  # fmt: skip
+        o_base, u_base = _arm_axis(planner.complement)  # the tool with the arm retracted, the extension axis
+        xy_start = np.asarray(obs.q_complement)[list(planner.complement.base_idx[:2])]
+        order = comfortable_base_order(cands, removed, drive.p_world_target, xy_start,
+                                       o_base, u_base, rule, method.max_bases)  # fmt: skip
     else:  # join, its ablations, the oracle: by S; element 0 is the planner's argmax
         score = np.asarray(b.score, np.float64)
         order = diverse_order(cands, -score, removed, method.max_bases, rule.min_separation, rule.min_separation_deg)
@@ -242,7 +267,7 @@ def start(method: MethodConfig, world, planner, annotator, observe, kin: Stretch
 
 
 def propose(method: MethodConfig, world, planner, annotator, observe, rng: np.random.Generator,
-            kin: StretchKinematics | None = None) -> Proposal:  # fmt: skip
+            kin: RobotKinematics | None = None) -> Proposal:  # fmt: skip
     """Run ``method`` on ``world``: Phases 1-3 with the planner at the method's own base pose
     (raises NoFeasibleBasePose / NoFeasibleGrasp / AnnotationError / DepthError as the planner
     does). ``observe(q)`` renders the head view at q (with the trial's depth noise)."""
@@ -324,15 +349,14 @@ def propose_at(search: BaseSearch, i: int, rng: np.random.Generator) -> Proposal
     )  # fmt: skip
 
 
-_REACH: dict = {}
+_ARM_AXIS: dict = {}
 
 
-def _reach_geometry(robot):
-    from joinjax.robots import stretch3
-
-    if id(robot) not in _REACH:
-        _REACH[id(robot)] = stretch3.reach_geometry(robot)
-    return _REACH[id(robot)]
+def _arm_axis(robot):
+    """(o_base, u_base) of the robot's `RobotSpec.arm_axis` hook (cached per robot)."""
+    if id(robot) not in _ARM_AXIS:
+        _ARM_AXIS[id(robot)] = robot.spec.arm_axis(robot)
+    return _ARM_AXIS[id(robot)]
 
 
 _GRIPPERS: dict = {}
@@ -341,7 +365,7 @@ _GRIPPERS: dict = {}
 def _gripper(robot, width: float) -> GripperModel:
     key = (id(robot), width)
     if key not in _GRIPPERS:
-        _GRIPPERS[key] = GripperModel.from_model(robot.mj_model, width)
+        _GRIPPERS[key] = GripperModel.from_model(robot.mj_model, width, frame=robot.spec.tool_frame, gripper=robot.spec.gripper)
     return _GRIPPERS[key]
 
 
@@ -377,17 +401,19 @@ def _propose_geometric(method, world, planner, annotator, drive, close, kin, T_w
                    "object_points": int(len(obj_base))})  # fmt: skip
     order = np.flatnonzero(gs.usable)
     order = order[np.argsort(-gs.quality[order], kind="stable")][: cfg.ik_top_k]
+    base = list(kin.robot.base_idx)
     q_nominal = np.asarray(drive.q_view, np.float64).copy()
-    q_nominal[:3] = 0.0
+    q_nominal[base] = 0.0
     reach = []
-    cols = [kin.robot.joint_index(n) for n in ("base_x", "joint_lift", "joint_arm")]
+    # the motions that back the tool off without turning it (Stretch: base_x, lift, arm)
+    cols = [kin.robot.joint_index(n) for n in kin.prismatic_columns]
+    jcols = [kin.columns.index(n) for n in kin.prismatic_columns]
     lo, hi = np.asarray(kin.lower)[cols], np.asarray(kin.upper)[cols]
     for k in order:
-        q0 = kin.seed(gs.p[k], gs.R[k], q_nominal)
-        q, ok, _, _ = kin.ik(gs.p[k], gs.R[k], q0)
+        q, ok, _, _ = kin.solve(gs.p[k], gs.R[k], q_nominal)
         if ok and cfg.pregrasp_standoff > 0:
             _, _, J = kin.fk_jacobian(q)
-            ok = pregrasp_room(J[:3, :3], q[cols], lo, hi, gs.R[k][:, 0]) >= cfg.pregrasp_standoff
+            ok = pregrasp_room(J[:3, jcols], q[cols], lo, hi, gs.R[k][:, 0]) >= cfg.pregrasp_standoff
         if ok:
             reach.append((k, q))
     counts["grasp_feasible"] = len(reach)
@@ -406,7 +432,7 @@ def _propose_geometric(method, world, planner, annotator, drive, close, kin, T_w
         T[:3, :3], T[:3, 3] = gs.R[k], gs.p[k]
         T_all.append(T_wb @ T)
         qw = q.copy()
-        qw[:3] = geometry.compose_planar(np.asarray(drive.base_pose_world, np.float64), q[:3])
+        qw[base] = geometry.compose_planar(np.asarray(drive.base_pose_world, np.float64), q[base])
         q_all.append(qw)
         a_all.append(R_wb @ gs.R[k][:, 0])
     T_all, q_all, a_all = np.array(T_all), np.array(q_all), np.array(a_all)

@@ -17,11 +17,21 @@ gripper and the part it holds) are dropped after MuJoCo reports them.
 
 Carrying (kinematic attach): `attach` records, for each geom of the grasped part, its pose in
 the grasp frame; every `set_q` afterwards moves those geoms (``geom_pos`` / ``geom_quat`` in
-their object's body) so they follow ``link_grasp_center``; `detach` leaves them where they are.
+their object's body) so they follow the complement's tool frame (`RobotSpec.tool_frame`);
+`detach` leaves them where they are.
 
-The gripper: the MJCF's SG3 fingers are frozen touching each other. While the gripper is open
-(`set_gripper`), the finger boxes are turned about their URDF pivots to the Phase-3 opening
-(`joinjax.grasp.GripperModel`), so the approach is checked with the fingers as they really are.
+The robot is data: joint indices are looked up by name in the complement's `RobotSpec`
+(``base_joints`` (x, y, yaw), ``arm_joints``, ``head_joints``), the tool frame and the gripper
+geoms come from it (`RobotSpec.gripper`). The gripper (`GripperGeometry.kind`):
+
+* ``"parallel"`` (the Stretch's SG3, the JACO2's hand): the MJCF's fingers are frozen closed;
+  while the gripper is open (`set_gripper`) the finger boxes are turned about their pivots to
+  the Phase-3 opening (`joinjax.grasp.GripperModel`), so the approach is checked with the
+  fingers as they really are;
+* ``"fixed_hand"`` (TIAGo's Hey5, frozen open): the boxes stay where the MJCF has them, open or
+  "closed" alike; the grasp is judged as the Stretch's is (`joinjax.evaluation.execution`: the
+  target part within ``contact_tol`` of the tool frame, the fingers allowed to touch it, then a
+  kinematic attach), the hand simply never changes shape.
 """
 
 from __future__ import annotations
@@ -33,20 +43,15 @@ import mujoco
 import numpy as np
 
 from joinjax.grasp import GripperModel
-from joinjax.robots import stretch3
-from joinjax.robots.stretch3 import GRIPPER_GEOMS
-
-# ANCHOR_HAND_GEOMS: the anchor's hand, the geoms that touch the object the anchor holds
 from joinjax.scene._se3 import R_to_quat, quat_to_R
-from joinjax.scene.labels import ANCHOR_HAND_GEOMS, ANCHOR_PREFIX, COMPLEMENT_PREFIX
+from joinjax.scene.labels import ANCHOR_PREFIX, COMPLEMENT_PREFIX
 
-__all__ = ["KinematicSim", "Contact", "GRASP_SITE", "GRIPPER_GEOMS", "ANCHOR_HAND_GEOMS"]
+__all__ = ["KinematicSim", "Contact", "SimRobotError"]
 
-GRASP_SITE = COMPLEMENT_PREFIX + "link_grasp_center"
-#: q indices, looked up by name in `joinjax.robots.stretch3.JOINTS`
-BASE_X, BASE_Y, BASE_YAW, LIFT, ARM, YAW, PITCH, ROLL, PAN, TILT = (stretch3.JOINTS.index(n) for n in (
-    "base_x", "base_y", "base_yaw", "joint_lift", "joint_arm", "joint_wrist_yaw", "joint_wrist_pitch",
-    "joint_wrist_roll", "joint_head_pan", "joint_head_tilt"))  # fmt: skip
+
+class SimRobotError(ValueError):
+    """A complement the kinematic simulation cannot execute (no planar base, no gripper); the
+    message names the `RobotSpec` field to add."""
 
 
 class Contact(tuple):
@@ -71,37 +76,64 @@ class KinematicSim:
         self.penetration_tol = float(penetration_tol)
         self.labels = list(world.geom_labels)
         self.names = [m.geom(g).name for g in range(m.ngeom)]
+        robot = world.complement
+        spec = robot.spec
+        if len(robot.base_idx) != 3:
+            raise SimRobotError(f"complement {robot.name!r}: execution drives a planar base (x, y, yaw); its "
+                                f"RobotSpec.base_joints are {spec.base_joints} (name three)")  # fmt: skip
+        if spec.gripper is None:
+            raise SimRobotError(f"complement {robot.name!r} has no RobotSpec.gripper (a GripperGeometry): nothing to grasp with")
+        #: q indices of the complement (its `RobotSpec` roles, looked up by name)
+        self.base_x, self.base_y, self.base_yaw = (int(i) for i in robot.base_idx)
+        self.arm_idx = tuple(int(i) for i in robot.arm_idx)
+        self.head_idx = tuple(int(i) for i in robot.head_idx)
+        self.gripper_kind = spec.gripper.kind
         self.complement_geoms = np.array(world.geoms_labelled("complement"), int)
         self.floor_geoms = np.array(world.geoms_labelled("floor"), int)
         by_name = {n: g for g, n in enumerate(self.names)}
-        self.gripper_geoms = np.array([by_name[COMPLEMENT_PREFIX + n] for n in GRIPPER_GEOMS], int)
+        #: palm first, then the fingers (`GripperGeometry.geoms`)
+        self.gripper_geoms = np.array([by_name[COMPLEMENT_PREFIX + n] for n in spec.gripper.geoms], int)
+        self.palm_geoms = self.gripper_geoms[: len(spec.gripper.palm)]
+        self.finger_geoms = self.gripper_geoms[len(spec.gripper.palm) :]
         self.anchor_geoms = np.array(world.geoms_labelled("anchor"), int)
-        self.anchor_hand_geoms = np.array([by_name[ANCHOR_PREFIX + n] for n in ANCHOR_HAND_GEOMS if ANCHOR_PREFIX + n in by_name], int)
+        hand = world.anchor.spec.collision_geoms.get("hand", ())
+        self.anchor_hand_geoms = np.array([by_name[ANCHOR_PREFIX + n] for n in hand if ANCHOR_PREFIX + n in by_name], int)
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
         m.geom_margin[:] = 0.0
         m.geom_gap[:] = 0.0
-        self.site = m.site(GRASP_SITE).id
+        self.grasp_site = COMPLEMENT_PREFIX + spec.tool_frame
+        self.site = m.site(self.grasp_site).id
         self._comp_adr = np.asarray(world.complement_qpos_adr, int)
         self._anchor_adr = np.asarray(world.anchor_qpos_adr, int)
         self._comp_dof = np.array([m.jnt_dofadr[m.joint(COMPLEMENT_PREFIX + n).id] for n in world.complement.joint_names])
+        #: per complement joint: prismatic (True) or revolute (False), from the MJCF
+        self.prismatic = np.array([int(m.jnt_type[m.joint(COMPLEMENT_PREFIX + n).id]) == int(mujoco.mjtJoint.mjJNT_SLIDE)
+                                   for n in world.complement.joint_names])  # fmt: skip
         self.lower = np.asarray(world.complement.lower, np.float64)
         self.upper = np.asarray(world.complement.upper, np.float64)
-        # fingers: closed (as in the MJCF) and opened to the Phase-3 width
-        self._finger_closed = {g: (m.geom_pos[g].copy(), m.geom_quat[g].copy()) for g in self.gripper_geoms[1:]}
-        self._finger_open = self._opened_fingers(world.complement.mj_model, open_width)
+        # fingers: closed (as in the MJCF) and, for a parallel gripper, opened to the Phase-3 width
+        self._finger_closed = {g: (m.geom_pos[g].copy(), m.geom_quat[g].copy()) for g in self.finger_geoms}
+        if self.gripper_kind == "parallel":
+            self._finger_open = self._opened_fingers(world.complement.mj_model, spec.gripper, open_width)
+        else:  # a fixed hand: open as modelled
+            self._finger_open = self._finger_closed
         self._saved = {k: getattr(m, k).copy() for k in ("geom_pos", "geom_quat", "geom_contype", "geom_conaffinity")}
         self.reset()
 
+    def index(self, joint: str) -> int:
+        """The q index of the complement joint ``joint`` (a `KeyError` naming the joints)."""
+        return int(self.world.complement.joint_index(joint))
+
     # ------------------------------------------------------------------ setup
-    def _opened_fingers(self, robot_model, open_width: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        gm = GripperModel.from_model(robot_model, open_width)
+    def _opened_fingers(self, robot_model, gripper, open_width: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        gm = GripperModel.from_model(robot_model, open_width, frame=self.world.complement.spec.tool_frame, gripper=gripper)
         m = self.model
         R_body_site = quat_to_R(m.site_quat[self.site])
         p_body_site = m.site_pos[self.site].copy()
         out = {}
-        for k, g in enumerate(self.gripper_geoms[1:], start=1):
+        for k, g in enumerate(self.finger_geoms, start=len(self.palm_geoms)):
             if int(m.geom_bodyid[g]) != int(m.site_bodyid[self.site]):
-                raise ValueError(f"{self.names[g]} is not on the body of {GRASP_SITE}")
+                raise ValueError(f"{self.names[g]} is not on the body of {self.grasp_site}")
             out[g] = (p_body_site + R_body_site @ gm.center[k], R_to_quat(R_body_site @ gm.rot[k]))
         return out
 
@@ -135,7 +167,7 @@ class KinematicSim:
         self.gripper_open = open_
 
     def set_q(self, q) -> None:
-        """Put the complement at ``q`` (10 joints, world base pose); carried geoms follow."""
+        """Put the complement at ``q`` (its joints, `Robot.joint_names` order, world base pose); carried geoms follow."""
         q = np.asarray(q, np.float64)
         self.q = q.copy()
         self.data.qpos[self._comp_adr] = q
@@ -166,7 +198,7 @@ class KinematicSim:
         return T
 
     def jacobian(self) -> np.ndarray:
-        """J[6, 10] of ``link_grasp_center`` (world axes at the site; linear rows first) over the
+        """J[6, nq] of the tool frame (world axes at the site; linear rows first) over the
         complement's joints at the current state."""
         jp, jr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
         mujoco.mj_comPos(self.model, self.data)  # mj_jac reads cdof / subtree_com

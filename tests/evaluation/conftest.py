@@ -13,10 +13,10 @@ SCENE, SEED = "box_lift", 0
 
 @pytest.fixture(scope="session")
 def planner(join_planner):
-    """(JoinPlanner, StretchKinematics) of the session."""
-    from joinjax.evaluation.kinematics import StretchKinematics
+    """(JoinPlanner, RobotKinematics) of the session."""
+    from joinjax.evaluation.kinematics import RobotKinematics
 
-    return join_planner, StretchKinematics(join_planner.complement)
+    return join_planner, RobotKinematics(join_planner.complement)
 
 
 @pytest.fixture(scope="session")

@@ -8,12 +8,16 @@ import pytest
 
 from joinjax.evaluation.execution import ExecutionConfig, _run_task, _track, execute, grasped_part
 from joinjax.evaluation.methods import Proposal
-from joinjax.evaluation.sim import LIFT, ROLL, KinematicSim
+from joinjax.evaluation.sim import KinematicSim
 from joinjax.evaluation.tasks import TaskSpec
 from joinjax.evaluation.trial import TrialConfig, grasp_adjustment, run_trial
+from joinjax.robots import stretch3
 from joinjax.task_motion import Rotate, TaskMotion, Translate
 
 from .conftest import SCENE, SEED
+
+#: q indices of the Stretch (the session planner's complement)
+LIFT, ROLL = (stretch3.JOINTS.index(j) for j in ("joint_lift", "joint_wrist_roll"))
 
 
 def test_join_proposal_executes_and_lifts_the_box(planned):
@@ -155,7 +159,7 @@ def test_the_tracking_error_is_scipys_rotation_vector():
     random poses and angles from 1e-6 rad to just under pi."""
     from scipy.spatial.transform import Rotation
 
-    from joinjax.evaluation.execution import _pose_error
+    from joinjax.evaluation.task_joints import pose_error as _pose_error
 
     rng = np.random.default_rng(7)
     for angle in (1e-6, 1e-3, 0.3, 2.0, math.pi - 1e-4):

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from joinjax.evaluation.kinematics import IK_COLUMNS, StretchKinematics
+from joinjax.evaluation.kinematics import RobotKinematics, ik_columns
 from joinjax.evaluation.methods import METHODS, MethodConfig, rerank
 from joinjax.grasp import NoFeasibleGrasp
 
@@ -15,7 +15,7 @@ from joinjax.grasp import NoFeasibleGrasp
 def kin():
     from joinjax.robots import load_robot
 
-    return StretchKinematics(load_robot("stretch3"))
+    return RobotKinematics(load_robot("stretch3"))
 
 
 def _grasps(n=6):
@@ -34,10 +34,7 @@ def _grasps(n=6):
 
 
 class _FakeKin:
-    class robot:  # noqa: N801
-        @staticmethod
-        def joint_index(name):
-            return 7
+    roll_idx = 7  # the tie-break joint
 
     @staticmethod
     def yoshikawa(q):
@@ -82,7 +79,7 @@ def test_method_table_matches_the_configs():
 def test_numpy_jacobian_matches_the_jax_robot(kin):
     rng = np.random.default_rng(3)
     r = kin.robot
-    cols = [r.joint_index(j) for j in IK_COLUMNS]
+    cols = [r.joint_index(j) for j in ik_columns(r.spec)]
     for _ in range(3):
         q = rng.uniform(np.where(np.isfinite(r.lower), r.lower, -1), np.where(np.isfinite(r.upper), r.upper, 1))
         p, R, J = kin.fk_jacobian(q)
