@@ -2,12 +2,14 @@
 #   joinjax eval scene=pour method=join seed=0 n_seeds=5            one job, five trials
 #   joinjax eval -m method=join,anygrasp_standin scene=box_lift,pour seed='range(0,10)'
 #   joinjax eval -m experiment=paper_table                          a predefined sweep
+#   joinjax eval robots.anchor=jaco2 robots.complement=tiago        another pair of robots
 # A Hydra job runs the trials seed .. seed + n_seeds - 1 of one configuration; every finished
 # trial is a row file under results_dir/rows, skipped when run again (resume).
 defaults:
   - scene: pour
   - planner: default
   - method: join
+  - robots: default     # robots.anchor / robots.complement (configs/robots/default.yaml)
   - _self_
   - experiment: null
   - override hydra/launcher: local      # hydra-joblib-launcher (configs/hydra/launcher/local.yaml); slurm: submitit

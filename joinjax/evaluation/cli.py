@@ -4,13 +4,16 @@
     joinjax eval -m method=join,anygrasp_standin scene=box_lift,pour seed='range(0,10)'
     joinjax eval -m experiment=paper_table              # configs/experiment/*.yaml
     joinjax eval -m experiment=weight_simplex hydra/launcher=slurm hydra.launcher.partition=cpu
+    joinjax eval robots.anchor=jaco2 robots.complement=tiago scene=pour method=join
+    joinjax eval -m experiment=embodiment                   # every anchor x complement pair
 
 One Hydra job runs the trials of seeds ``seed .. seed + n_seeds - 1`` of one configuration;
 a multirun spreads jobs over processes (hydra-joblib-launcher, ``hydra.launcher.n_jobs``) or a
 SLURM cluster (``hydra/launcher=slurm``, hydra-submitit-launcher). Each process keeps one
 `JoinPlanner` per planner configuration and reuses it for every trial it runs (the planner
 compiles once per shape bucket; weights and noise are traced values or host-side, so a weight
-or noise sweep never recompiles). Each finished trial is one row file under
+or noise sweep never recompiles); the pair of robots (``robots.anchor``, ``robots.complement``,
+configs/robots/) is part of every trial and of its key. Each finished trial is one row file under
 ``results_dir/rows`` (`joinjax.evaluation.results`); trials already there are skipped
 (``resume=true``). At the end of a multirun the callback `CollectResults` merges them into
 ``results_dir/trials.parquet``.
@@ -71,15 +74,19 @@ def simplex_weights(index: int, step: float = 0.05) -> tuple[float, float, float
     raise ValueError(f"simplex_index {index} out of range: the simplex at step {step} has {simplex_size(step)} points (0..{simplex_size(step) - 1})")
 
 
-def get_planner(planner_config):
-    """The process's `JoinPlanner` for ``planner_config`` (built once, kept for reuse)."""
-    from joinjax.evaluation.kinematics import StretchKinematics
+def get_planner(planner_config, anchor: str | None = None, complement: str | None = None):
+    """The process's (`JoinPlanner`, `RobotKinematics`) for ``planner_config`` and the pair of
+    robots (default: the paper's), built once, kept for reuse."""
+    from joinjax.evaluation.kinematics import RobotKinematics
     from joinjax.planner import JoinPlanner
+    from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT
 
-    if planner_config in _PLANNERS:
-        _PLANNERS.move_to_end(planner_config)
-        return _PLANNERS[planner_config]
-    planner = JoinPlanner(planner_config)
+    robots = {"anchor": anchor or DEFAULT_ANCHOR, "complement": complement or DEFAULT_COMPLEMENT}
+    key = (planner_config, robots["anchor"], robots["complement"])
+    if key in _PLANNERS:
+        _PLANNERS.move_to_end(key)
+        return _PLANNERS[key]
+    planner = JoinPlanner(planner_config, **robots)
     if hasattr(planner, "warmup"):  # compile now, so no trial's planner times include compilation
         from jax import config as jax_config
 
@@ -87,10 +94,10 @@ def get_planner(planner_config):
 
         cache = jax_config.jax_compilation_cache_dir
         compile_planner(planner, Path(cache) if cache else None, progress=_PROGRESS["enabled"])
-    _PLANNERS[planner_config] = (planner, StretchKinematics(planner.complement))
+    _PLANNERS[key] = (planner, RobotKinematics(planner.complement))
     while len(_PLANNERS) > _MAX_PLANNERS:
         _PLANNERS.popitem(last=False)
-    return _PLANNERS[planner_config]
+    return _PLANNERS[key]
 
 
 def _deep_merge(base: dict, over: dict) -> dict:
@@ -117,6 +124,7 @@ def trial_settings(cfg) -> dict:
     method["weights"] = [float(w) for w in weights]
     return {
         "scene": c["scene"],
+        "robots": _robot_pair(c.get("robots")),
         "method": method,
         "noise": dict(c.get("noise") or {}),
         "planner": planner,
@@ -132,7 +140,9 @@ def trial_settings(cfg) -> dict:
 def _summary_columns(settings: dict, planner_config) -> dict:
     m, n = settings["method"], settings["noise"]
     b, g = planner_config.base_pose, planner_config.grasp
+    robots = _robots(settings)
     return {
+        "anchor": robots["anchor"], "complement": robots["complement"],
         "method": m.get("name", "join"), "method_base": m.get("base", "join"), "method_grasp": m.get("grasp", "join"),
         "w_d": m["weights"][0], "w_oee": m["weights"][1], "w_obase": m["weights"][2],
         "simplex_index": settings["simplex_index"],
@@ -141,6 +151,34 @@ def _summary_columns(settings: dict, planner_config) -> dict:
         "noise_angle_deg": float(n.get("angle_deg", 0.0)), "noise_pixel_std": float(n.get("pixel_std", 0.0)),
         "noise_depth_std": float(n.get("depth_std", 0.0)), "noise_hole_fraction": float(n.get("hole_fraction", 0.0)),
     }  # fmt: skip
+
+
+def _robot_pair(robots) -> dict:
+    """``{"anchor", "complement"}`` of the ``robots`` group (configs/robots/; defaults: the
+    paper's pair), each checked for its role (`joinjax.robots.check_role`); an
+    `EvalConfigError` naming the override otherwise."""
+    from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, check_role
+
+    robots = dict(robots or {})
+    unknown = sorted(set(robots) - {"anchor", "complement"})
+    if unknown:
+        raise EvalConfigError(f"robots: unknown setting(s) {unknown}; valid: ['anchor', 'complement']")
+    out = {"anchor": str(robots.get("anchor") or DEFAULT_ANCHOR), "complement": str(robots.get("complement") or DEFAULT_COMPLEMENT)}
+    for role, name in out.items():
+        try:
+            check_role(name, role)
+        except JoinError as err:
+            raise EvalConfigError(f"robots.{role}: {err}") from err
+    return out
+
+
+def _robots(settings: dict) -> dict:
+    """``settings["robots"]`` with the defaults filled in (settings made before robots were a
+    setting name none)."""
+    from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT
+
+    r = dict(settings.get("robots") or {})
+    return {"anchor": r.get("anchor") or DEFAULT_ANCHOR, "complement": r.get("complement") or DEFAULT_COMPLEMENT}
 
 
 def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", resume: bool = True,
@@ -152,7 +190,8 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     excluded).
 
     Raises:
-        EvalConfigError: a planner, method, noise or execution setting that its config rejects.
+        EvalConfigError: a planner, method, noise or execution setting that its config rejects,
+            or a method the complement cannot run (`joinjax.evaluation.methods.check_method_robot`).
     """
     import json
 
@@ -169,6 +208,8 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     method = _checked("method", MethodConfig.from_dict, settings["method"])
     noise = _checked("noise", lambda d: NoiseConfig(**d), settings["noise"])
     execution = _checked("execution", ExecutionConfig.from_dict, settings["execution"])
+    robots = _robots(settings)
+    _check_pair(method, robots)
     seeds = [int(s) for s in seeds]
     written = []
     bar = TrialProgress(len(seeds), desc=f"{method.name} on {_scene_name(settings['scene'])}", enabled=progress)
@@ -179,17 +220,18 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
             say(f"[{i}/{len(seeds)}] {key} finished before: skipped")
             bar.update({"skipped": True})
             continue
-        planner, kin = get_planner(planner_config)
+        planner, kin = get_planner(planner_config, **robots)
         compiles = planner.compile_count
         t0 = time.perf_counter()
-        trial = TrialConfig(settings["scene"], seed, method, noise, execution, settings["adjustment"], settings["max_adjust_candidates"])
+        trial = TrialConfig(settings["scene"], seed, method, noise, execution, settings["adjustment"],
+                            settings["max_adjust_candidates"], **robots)  # fmt: skip
         try:
             row = run_trial(trial, planner, kin)
         except Exception as err:  # noqa: BLE001 - a bug must not end a sweep; the row says what happened
             import traceback
 
             tb = traceback.extract_tb(err.__traceback__)[-1]
-            row = {"seed": seed, "method": method.name, "scene": _scene_name(settings["scene"]), "success": False,
+            row = {"seed": seed, "method": method.name, "scene": _scene_name(settings["scene"]), **robots, "success": False,
                    "stage": "error", "completion": 0.0,
                    "reason": f"{type(err).__name__}: {err} ({Path(tb.filename).name}:{tb.lineno})"[:500]}  # fmt: skip
             log.warning("trial %s raised %s", key, row["reason"])
@@ -208,6 +250,19 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     if bar.counts:
         log.info("trials of %s: %s", method.name, bar.postfix())
     return written
+
+
+def _check_pair(method, robots: dict) -> None:
+    """`EvalConfigError` for a robot name that cannot take its role, or a method the
+    complement cannot run (before any trial: a sweep does not fill with failed rows)."""
+    from joinjax.evaluation.methods import UnsupportedRobotError, check_method_robot
+    from joinjax.robots import REGISTRY
+
+    robots = _robot_pair(robots)
+    try:
+        check_method_robot(method, REGISTRY[robots["complement"]])
+    except UnsupportedRobotError as err:
+        raise EvalConfigError(str(err)) from err
 
 
 def _checked(field: str, build, value):

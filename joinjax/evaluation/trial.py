@@ -42,6 +42,10 @@ operator's adjustment, and t_grasp measures that adjustment. Simulated here:
   ``t_execute``: the kinematic execution (not a robot time); ``t_adjust`` / ``t_oracle``: the
   searches.
 
+The pair of robots (``anchor``, ``complement``: registered names, `joinjax.robots.REGISTRY`)
+is part of the trial: the scene is built with them and the planner must have been built with
+them too; every row records them (``anchor``, ``complement`` columns).
+
 A trial that cannot be planned (NoFeasibleBasePose, NoFeasibleGrasp, an annotation the view
 cannot support, a scene that does not build) is a failed trial with ``stage`` = "scene" or
 "plan" and ``reason`` the error's type and message, never a crash.
@@ -56,11 +60,20 @@ import time
 import numpy as np
 
 from joinjax.evaluation.execution import ExecutionConfig, ExecutionResult, execute
-from joinjax.evaluation.methods import BaseSearch, MethodConfig, Proposal, propose_at, propose_first, start
+from joinjax.evaluation.methods import (
+    BaseSearch,
+    MethodConfig,
+    Proposal,
+    UnsupportedRobotError,
+    propose_at,
+    propose_first,
+    start,
+)
 from joinjax.evaluation.noise import NoiseConfig, NoisyAnnotator, NoisyObserver
 from joinjax.evaluation.sim import KinematicSim
 from joinjax.evaluation.tasks import task_kind
 from joinjax.geometry import wrap_angle
+from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT
 
 __all__ = ["TrialConfig", "run_trial", "grasp_adjustment", "base_adjustment", "oracle_search", "ROT_SCALE"]
 
@@ -79,6 +92,8 @@ class TrialConfig:
     execution: ExecutionConfig = dataclasses.field(default_factory=ExecutionConfig)
     adjustment: bool = True
     max_adjust_candidates: int = 64
+    anchor: str = DEFAULT_ANCHOR
+    complement: str = DEFAULT_COMPLEMENT
 
 
 def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
@@ -200,10 +215,15 @@ def run_trial(trial: TrialConfig, planner, kin=None) -> dict:
     from joinjax.errors import JoinError
     from joinjax.scene import OracleAnnotator, build_world
 
-    row: dict = {"seed": int(trial.seed), "method": trial.method.name, "scene": _scene_name(trial.scene)}
+    row: dict = {"seed": int(trial.seed), "method": trial.method.name, "scene": _scene_name(trial.scene),
+                 "anchor": trial.anchor, "complement": trial.complement}  # fmt: skip
+    robots = (planner.anchor.name, planner.complement.name)
+    if robots != (trial.anchor, trial.complement):
+        raise ValueError(f"run_trial: the planner's robots (anchor {robots[0]}, complement {robots[1]}) are not the trial's "
+                         f"(anchor {trial.anchor}, complement {trial.complement}); build the planner with the trial's robots")  # fmt: skip
     t0 = time.perf_counter()
     try:
-        world = build_world(trial.scene, seed=trial.seed)
+        world = build_world(trial.scene, seed=trial.seed, anchor=trial.anchor, complement=trial.complement)
     except (JoinError, ValueError) as err:
         row.update(_failed("scene", err))
         return row
@@ -232,6 +252,8 @@ def run_trial(trial: TrialConfig, planner, kin=None) -> dict:
                 raise NoFeasibleGrasp(f"teleop oracle: no feasible grasp at any of {info['oracle_bases_tried']} base poses", {})
         else:
             proposal = propose_first(search, rng_method)
+    except UnsupportedRobotError:
+        raise  # a configuration error, not a trial outcome
     except (JoinError, ValueError) as err:  # NoFeasibleBasePose / NoFeasibleGrasp / AnnotationError / DepthError
         row.update(_failed("plan", err))
         row["success_adjusted"] = False

@@ -59,7 +59,7 @@ def fake_trials(monkeypatch):
                 "stage": "" if ok else "motion", "reason": "" if ok else "a joint ran out", "completion": 1.0 if ok else 0.4,
                 "regrasps": 0, "adjust_rotation_deg": float("nan"), "t_phase2": 0.5}
 
-    monkeypatch.setattr(cli, "get_planner", lambda cfg: (FakePlanner(), None))
+    monkeypatch.setattr(cli, "get_planner", lambda cfg, **robots: (FakePlanner(), None))
     monkeypatch.setattr("joinjax.evaluation.trial.run_trial", fake_run_trial)
     return calls
 
