@@ -163,6 +163,8 @@ def test_version_prints_the_package_version():
         (["eval", "simplex_index=999"], "simplex_index 999 out of range"),
         (["eval", "noise.angle_deg=abc"], "noise:"),
         (["eval", "method.weights=[1,2]"], "method.weights must be three"),
+        (["eval", "method=anygrasp_standin", "robots.complement=tiago"], "RobotSpec.arm_axis"),
+        (["eval", "robots.complement=jaco2"], "robots.complement"),
         (["plan", "viz=x"], "viz must be one of none, rrd, spawn"),
         (["plan", "seed=abc"], "seed must be an integer"),
     ],
