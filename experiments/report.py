@@ -17,6 +17,10 @@ committed report is only rewritten when asked for. Into that folder:
   sentence per term); the teleop oracle's search cost; the time the sweep took (from the rows'
   ``finished_at`` and ``t_trial``); links to the plots. Tables use the NOMINAL trials: no
   noise, the method's own weights (no simplex point), the most common planner density;
+* with rows of more than one pair of robots (the ``anchor`` / ``complement`` columns, e.g. the
+  ``embodiment`` experiment; rows without them are the paper's pair, kinova_gen3 + stretch3):
+  success per pair per task and method, k/n with Wilson 95 % intervals, and per pair overall
+  (`pair_table`); the tables above then pool the pairs;
 * ``success_by_task.png``: success rate per task and method with Wilson 95 % intervals;
 * ``failures_by_stage.png``: where trials failed, stacked bars per task, one panel per method;
 * ``planner_time.png``: mean planner wall-clock per phase and method (compiling trials left out);
@@ -226,6 +230,52 @@ def markdown_table(rows: Rows) -> str:
             sa = f"**{ka}/{na}** | {_ci(ka, na)}" if na else "-- | --"
             lines.append(f"| **overall** | {method} | **{k}/{n}** ({100.0 * k / n:.0f}%) | {_ci(k, n)} | {sa} |" + " |" * (len(head) - 6))
     return "\n".join(lines)
+
+
+#: the pair of robots of a row without ``anchor`` / ``complement`` columns (the paper's)
+DEFAULT_PAIR = ("kinova_gen3", "stretch3")
+
+
+def robot_pairs(rows: Rows) -> np.ndarray:
+    """Per row its pair of robots as "anchor + complement" (`DEFAULT_PAIR` where a row has none)."""
+    def col(name, default):
+        v = rows[name] if rows.has(name) else np.full(rows.n, "", dtype=object)
+        return np.array([str(x) if isinstance(x, str) and x else default for x in v], dtype=object)
+
+    return np.array([f"{a} + {c}" for a, c in zip(col("anchor", DEFAULT_PAIR[0]), col("complement", DEFAULT_PAIR[1]))], dtype=object)
+
+
+def pair_table(rows: Rows) -> str:
+    """Success as proposed per pair of robots x task x method (nominal trials), k/n with Wilson
+    95 % intervals, then one overall row per pair and method; "" when the rows hold one pair."""
+    sub = nominal(rows)
+    pairs = robot_pairs(sub)
+    present = _order(pairs, [f"{DEFAULT_PAIR[0]} + {DEFAULT_PAIR[1]}"])
+    if len(present) < 2:
+        return ""
+    ok = _success(sub)
+    head = ["Pair (anchor + complement)", "Task", "Method", "Success", "95% CI", "Completion", "Failed at (stage: count)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
+    scenes = _order(sub["scene"], TASK_ORDER)
+    methods = _order(sub["method"], METHOD_ORDER)
+    overall = []
+    for pair in present:
+        for method in methods:
+            pm = (pairs == pair) & (sub["method"] == method)
+            if not pm.any():
+                continue
+            for scene in scenes:
+                m = pm & (sub["scene"] == scene)
+                if not m.any():
+                    continue
+                k, n = int(ok[m].sum()), int(m.sum())
+                stages = sorted({str(x) for x in sub["stage"][m & ~ok]})
+                failed = ", ".join(f"{st or '?'}: {int(np.sum(m & ~ok & (sub['stage'] == st)))}" for st in stages) or "--"
+                lines.append(f"| {pair} | {scene} | {method} | {k}/{n} | {_ci(k, n)} | {_mean_std(sub['completion'][m])} | {failed} |")
+            k, n = int(ok[pm].sum()), int(pm.sum())
+            overall.append(f"| **{pair}** | **overall** | {method} | **{k}/{n}** ({100.0 * k / n:.0f}%) | {_ci(k, n)} | "
+                           f"{_mean_std(sub['completion'][pm])} | |")  # fmt: skip
+    return "\n".join(lines + overall)
 
 
 def _stage_counts(sub: Rows, mask: np.ndarray, present) -> list[int]:
@@ -653,6 +703,12 @@ def report(paths, out: Path, command: str | None = None) -> Path:
         "![where trials failed](failures_by_stage.png)" if main_plots else "",
         "",
     ]
+    pairs = pair_table(rows)
+    if pairs:
+        text += ["## Success per pair of robots (nominal trials)", "",
+                 "The same trials by pair of robots (anchor + complement): success as proposed, Wilson 95 % intervals, "
+                 "the completion (mean ± std) and where the failed trials stopped. The tables above pool the pairs.",
+                 "", pairs, ""]  # fmt: skip
     abl = ablation_table(rows, load_claims(paths))
     if abl:
         text += ["## Ablations (nominal trials, every task)", "",

@@ -186,3 +186,26 @@ def test_main_plots_are_written(report, protocol_dir, tmp_path):
     report.report([protocol_dir], tmp_path)
     for name in ("success_by_task.png", "failures_by_stage.png", "planner_time.png"):
         assert (tmp_path / name).stat().st_size > 5000, name
+
+
+def test_pair_table_splits_success_by_pair_of_robots(report, tmp_path_factory, tmp_path):
+    """Rows of two pairs (the paper's pair without robot columns, as old rows are, and jaco2 +
+    tiago): one row per pair x task with its own k/n and Wilson interval; one pair: no table."""
+    d = tmp_path_factory.mktemp("pairs")
+    store = RowStore(d)
+    outcomes = [("", "", True), ("", "", True), ("", "", False),  # the paper's pair: 2/3
+                ("jaco2", "tiago", True), ("jaco2", "tiago", False), ("jaco2", "tiago", False), ("jaco2", "tiago", False)]  # 1/4
+    for i, (anchor, complement, ok) in enumerate(outcomes):
+        kw = {"anchor": anchor, "complement": complement} if anchor else {}
+        store.write(f"p{i:04d}", _row(i, "join", "pour", ok, **kw))
+    text = report.report([d], tmp_path).read_text()
+    assert "## Success per pair of robots" in text
+    lines = {tuple(c.strip() for c in line.strip("|").split("|")[:4]): line for line in text.splitlines() if line.startswith("| ")}
+    paper = lines[("kinova_gen3 + stretch3", "pour", "join", "2/3")]
+    assert report._ci(2, 3) in paper and "motion: 1" in paper
+    other = lines[("jaco2 + tiago", "pour", "join", "1/4")]
+    lo, hi = report.wilson(1, 4)
+    assert f"{100 * lo:.0f}–{100 * hi:.0f}%" in other and "motion: 3" in other
+    assert "**1/4** (25%)" in text and "**2/3** (67%)" in text
+    one = report.Rows.load([d])
+    assert report.pair_table(one.where(report.robot_pairs(one) == "jaco2 + tiago")) == ""
