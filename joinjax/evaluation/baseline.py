@@ -18,7 +18,9 @@ here) with OK-Robot's base placement. What it is, and what it is not:
 Base pose (OK-Robot: drive to the nearest navigable pose from which the arm reaches the object
 comfortably, facing it; `comfortable_base_order`). In the base frame the Stretch's grasp
 centre at wrist yaw 0 moves along the arm axis u (the base's -y) from o (arm retracted), read
-off the model (`joinjax.robots.stretch3.reach_geometry`). For candidate i with the target at
+off the model by the complement's `RobotSpec.arm_axis` hook (`joinjax.robots.stretch3.arm_axis`;
+a complement without one cannot run this baseline: `methods.UnsupportedRobotError`). For
+candidate i with the target at
 t_i (base frame, XY):
 
     s_i = (t_i - o) . u,   l_i = (t_i - o) . u_perp,   phi_i = atan2(|l_i|, s_i)
