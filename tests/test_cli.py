@@ -165,6 +165,7 @@ def test_version_prints_the_package_version():
         (["eval", "method.weights=[1,2]"], "method.weights must be three"),
         (["eval", "method=anygrasp_standin", "robots.complement=tiago"], "RobotSpec.arm_axis"),
         (["eval", "robots.complement=jaco2"], "robots.complement"),
+        (["eval", "robots.complement=tiago", "+execution.joint_cost=[10,1,1,0.5,0.5,0.5]"], "execution.joint_cost: tiago has 9"),
         (["plan", "viz=x"], "viz must be one of none, rrd, spawn"),
         (["plan", "seed=abc"], "seed must be an integer"),
     ],

@@ -209,7 +209,7 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     noise = _checked("noise", lambda d: NoiseConfig(**d), settings["noise"])
     execution = _checked("execution", ExecutionConfig.from_dict, settings["execution"])
     robots = _robots(settings)
-    _check_pair(method, robots)
+    _check_pair(method, robots, execution)
     seeds = [int(s) for s in seeds]
     written = []
     bar = TrialProgress(len(seeds), desc=f"{method.name} on {_scene_name(settings['scene'])}", enabled=progress)
@@ -252,17 +252,23 @@ def run_trials(settings: dict, seeds, results_dir, *, sweep: str = "default", re
     return written
 
 
-def _check_pair(method, robots: dict) -> None:
-    """`EvalConfigError` for a robot name that cannot take its role, or a method the
-    complement cannot run (before any trial: a sweep does not fill with failed rows)."""
+def _check_pair(method, robots: dict, execution=None) -> None:
+    """`EvalConfigError` for a robot name that cannot take its role, a method the complement
+    cannot run, or an ``execution.joint_cost`` of the wrong length for it (before any trial: a
+    sweep does not fill with failed rows)."""
     from joinjax.evaluation.methods import UnsupportedRobotError, check_method_robot
     from joinjax.robots import REGISTRY
 
     robots = _robot_pair(robots)
+    spec = REGISTRY[robots["complement"]]
     try:
-        check_method_robot(method, REGISTRY[robots["complement"]])
+        check_method_robot(method, spec)
     except UnsupportedRobotError as err:
         raise EvalConfigError(str(err)) from err
+    cost = getattr(execution, "joint_cost", None)
+    if cost is not None and len(cost) != 1 + len(spec.arm_joints):
+        raise EvalConfigError(f"execution.joint_cost: {spec.name} has {1 + len(spec.arm_joints)} task joints (base forward, "
+                              f"{', '.join(spec.arm_joints)}); got {len(cost)} costs {tuple(cost)}")  # fmt: skip
 
 
 def _checked(field: str, build, value):
