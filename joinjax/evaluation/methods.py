@@ -80,13 +80,23 @@ class UnsupportedRobotError(JoinError, ValueError):
 
 
 def check_method_robot(method: "MethodConfig", spec) -> None:
-    """`UnsupportedRobotError` unless ``method`` can run with the complement of `RobotSpec` ``spec``."""
-    if method.base == "comfortable" and spec.arm_axis is None:
+    """`UnsupportedRobotError` unless ``method`` can run with the complement of `RobotSpec` ``spec``.
+
+    The stand-in's two halves are the Stretch's geometry: OK-Robot's base rule
+    (``method.base='comfortable'``) places the base along the arm's extension axis, and the
+    geometric grasp (``method.grasp='geometric'``) asks for pre-grasp room along the prismatic
+    back-off (base forward, lift, telescope, `baseline.pregrasp_room`). Both need a telescoping
+    arm, which a spec declares by its ``arm_axis`` hook."""
+    uses = [f"method.{k}={v!r}" for k, v in (("base", method.base), ("grasp", method.grasp)) if (k, v) in
+            (("base", "comfortable"), ("grasp", "geometric"))]  # fmt: skip
+    if uses and spec.arm_axis is None:
         raise UnsupportedRobotError(
-            f"method {method.name!r} (method.base='comfortable': OK-Robot's base rule along the arm's extension axis) "
-            f"needs RobotSpec.arm_axis, which complement {spec.name!r} has no hook for (it is the Stretch's telescope); "
-            f"use robots.complement=stretch3, or add an arm_axis hook to joinjax/robots/{spec.name}.py"
+            f"method {method.name!r} ({', '.join(uses)}: the stand-in's OK-Robot base rule along the arm's extension "
+            f"axis / pre-grasp room along its prismatic back-off) needs RobotSpec.arm_axis, which complement "
+            f"{spec.name!r} has no hook for (it is the Stretch's telescope); use robots.complement=stretch3, or add an "
+            f"arm_axis hook to joinjax/robots/{spec.name}.py"
         )
+
 
 BASES = ("join", "comfortable", "oracle")
 GRASPS = ("join", "isotropic", "no_runway", "random", "geometric", "oracle")

@@ -179,6 +179,10 @@ def test_the_stand_in_refuses_a_complement_without_an_arm_axis(tmp_path, monkeyp
     check_method_robot(METHODS["join"], tiago.SPEC)
     with pytest.raises(UnsupportedRobotError, match=r"RobotSpec\.arm_axis.*robots\.complement=stretch3"):
         check_method_robot(METHODS["anygrasp_standin"], REGISTRY["tiago"])
+    from joinjax.evaluation.methods import MethodConfig
+
+    with pytest.raises(UnsupportedRobotError, match=r"method.grasp='geometric'"):  # either half alone
+        check_method_robot(MethodConfig("mixed", base="join", grasp="geometric"), tiago.SPEC)
     monkeypatch.setattr(cli, "get_planner", lambda *a, **kw: pytest.fail("no planner may be built"))
     settings = {**SETTINGS, "robots": {"anchor": "jaco2", "complement": "tiago"},
                 "method": {"name": "anygrasp_standin", "base": "comfortable", "grasp": "geometric", "weights": [1.0, 0.0, 0.0]}}  # fmt: skip
