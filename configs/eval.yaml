@@ -2,6 +2,7 @@
 #   joinjax eval scene=pour method=join seed=0 n_seeds=5            one job, five trials
 #   joinjax eval -m method=join,anygrasp_standin scene=box_lift,pour seed='range(0,10)'
 #   joinjax eval -m experiment=paper_table                          a predefined sweep
+#   joinjax eval robots.anchor=jaco2 robots.complement=tiago        another pair of robots
 # A Hydra job runs the trials seed .. seed + n_seeds - 1 of one configuration; every finished
 # trial is a row file under results_dir/rows, skipped when run again (resume).
 defaults:
@@ -10,6 +11,7 @@ defaults:
   - method: join
   - noise: default     # robustness axes (joinjax.evaluation.noise.NoiseConfig, stored from the dataclass):
                         # noise.angle_deg, pixel_std, depth_std, hole_fraction, hole_size
+  - robots: default     # robots.anchor / robots.complement (configs/robots/default.yaml)
   - _self_
   - experiment: null
   - override hydra/launcher: local      # hydra-joblib-launcher (configs/hydra/launcher/local.yaml); slurm: submitit
