@@ -44,6 +44,7 @@ SPECIAL = {
     "virtual_joints": ["base_x"],
     "virtual_limits": [[-0.2, 0.25]],
     "rollout_joint_cost": [1.0, 2.0, 3.0],
+    "joint_cost": [10.0, 1.0, 1.0, 0.5, 0.5, 0.25],  # ExecutionConfig: None means the complement spec's
     "rollout_virtual_limits": [[-1.0, 1.5]],
     "planner": {"grasp": {"rollout": True}},
     "name": "renamed",
