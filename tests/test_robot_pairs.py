@@ -161,3 +161,43 @@ def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base():
     assert np.max(np.linalg.norm(p - T[:, :3, 3], axis=-1)) <= planner.cfg.pos_tol + 1e-5
     cos = (np.einsum("kij,kij->k", R, T[:, :3, :3]) - 1.0) / 2.0
     assert np.max(np.arccos(np.clip(cos, -1.0, 1.0))) <= planner.cfg.rot_tol + 1e-4
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+@pytest.mark.parametrize("scene", ["pour", "open_bottle", "tray_lift"])
+def test_jaco2_anchor_grasp_not_turned_a_quarter_off_the_approach(scene):
+    """Regression (issue 16): the scene IK asked the JACO2's j2s6s200_end_effector, whose +x is the
+    approach, for the scenes' tcp axes (+z the approach), so it sought the hand a quarter turn
+    off the grasp; every such arm went through the table and pour, open_bottle and tray_lift did
+    not build. With `RobotSpec.R_tool_tcp` they build from the seed's own draw, and the hand's
+    geometry (URDF sites only, not R_tool_tcp) points along the asked grasp: link_6 -> the tool
+    point is the approach, the finger tips lie across it along the closing axis."""
+    from joinjax.scene import build_world
+
+    w = build_world(scene, seed=0, anchor="jaco2")
+    assert w.redraws == 0 and w.anchor.name == "jaco2"
+    T_wb, T_g = w.T_world_anchor_base, w.T_world_anchor_grasp
+    p = {f: T_wb[:3, :3] @ np.asarray(w.anchor.fk(w.q_anchor, f)[0]) + T_wb[:3, 3]
+         for f in ("j2s6s200_link_6", "j2s6s200_end_effector", "j2s6s200_link_finger_tip_1", "j2s6s200_link_finger_tip_2")}  # fmt: skip
+    np.testing.assert_allclose(p["j2s6s200_end_effector"], T_g[:3, 3], atol=1e-3)
+    approach, closing = T_g[:3, 2], T_g[:3, 1]
+    assert _unit(p["j2s6s200_end_effector"] - p["j2s6s200_link_6"]) @ approach > np.cos(np.radians(1.0))
+    across = _unit(p["j2s6s200_link_finger_tip_1"] - p["j2s6s200_link_finger_tip_2"])
+    assert abs(across @ closing) > np.cos(np.radians(1.0)) and abs(across @ approach) < 0.02
+    # the world's tcp pose carries the same axes (the tool frame's site composed with R_tool_tcp)
+    np.testing.assert_allclose(w.T_world_anchor_tcp, T_g, atol=2e-2)
+
+
+def test_r_tool_tcp_is_a_rotation_and_the_gen3_needs_none():
+    from joinjax.robots import jaco2, kinova_gen3
+
+    R = jaco2.R_TOOL_TCP
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.isclose(np.linalg.det(R), 1.0)
+    # tcp +z (approach) is the tool frame's +x, tcp +y (closing) its +y
+    np.testing.assert_array_equal(R[:, 2], [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(R[:, 1], [0.0, 1.0, 0.0])
+    assert kinova_gen3.SPEC.R_tool_tcp is None

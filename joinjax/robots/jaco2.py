@@ -29,8 +29,15 @@ ARM = (0, 1, 2, 3, 4, 5)
 #: the mounting frame (root of the model): the anchor mount pose of a scene places it
 MOUNT_FRAME = "base"
 #: tool centre point: the URDF's j2s6s200_end_effector, 0.16 m out of link_6 between the
-#: fingers; x along the approach, the fingers on +-y, their joint axes along +-z
+#: fingers; x along the approach, the fingers on +-y, their joint axes along +-z (the scenes'
+#: tcp axes are R_TOOL_TCP in it)
 TOOL_FRAME = "j2s6s200_end_effector"
+#: the scenes' anchor tcp axes (+z the approach, +y the closing direction) in TOOL_FRAME: the
+#: approach is TOOL_FRAME's +x (out of link_6 between the fingers), the fingers close along its
+#: +-y, so tcp = (-z, y, x) of TOOL_FRAME, a quarter turn about its y (the Gen3's tcp has its
+#: +z on the approach already). Without it the scene's IK turned the hand a quarter turn off
+#: the asked grasp (its z, across the fingers, on the approach).
+R_TOOL_TCP = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 #: the JACO2 carries no camera
 CAMERA_FRAME: str | None = None
 #: every site of the model (the URDF frames the planner and the tests use)
@@ -82,4 +89,5 @@ SPEC = RobotSpec(
     named_configurations={"home": HOME, "stowed": STOWED},
     gripper=GRIPPER,
     collision_geoms=COLLISION_GEOMS,
+    R_tool_tcp=R_TOOL_TCP,
 )

@@ -45,6 +45,10 @@ class RobotSpec:
     * ``stow``: arm joint values for looking (the close-range view is taken with the arm stowed);
     * ``T_mount_base``: an anchor's base frame in the scene's anchor mount frame (4x4; None:
       the identity, the base frame on the mount);
+    * ``R_tool_tcp``: an anchor's tcp axes in its ``tool_frame`` (3x3; None: the identity), the
+      tcp being the scenes' anchor grasp frame (+z the approach, out of the gripper; +y the
+      direction the fingers close along): the scene builder's IK asks ``tool_frame`` for
+      ``R_world_tcp R_tool_tcp^T``;
     * ``grasp_roll_joint``: the joint whose mid-range breaks Phase 3's ties (None: the first of
       the tied candidates);
     * optional closed-form seeds, each ``hook(robot) -> object``, built once per planner:
@@ -84,6 +88,7 @@ class RobotSpec:
     grasp_roll_joint: str | None = None
     lift_joint: str | None = None
     T_mount_base: np.ndarray | None = None
+    R_tool_tcp: np.ndarray | None = None
     reach_seed: Callable | None = None
     grasp_seed: Callable | None = None
     host_ik_seed: Callable | None = None

@@ -1,5 +1,7 @@
-"""The anchor grasp of a scene build: the Gen3 tcp targets (with their jitter) and the anchor IK,
-batched over seeds and rolls, keeping the nearest converged solution whose arm penetrates nothing.
+"""The anchor grasp of a scene build: the tcp targets (with their jitter; +z the approach, +y the
+closing direction, asked of the anchor's tool frame through its `RobotSpec.R_tool_tcp`) and the
+anchor IK, batched over seeds and rolls, keeping the nearest converged solution whose arm
+penetrates nothing.
 
 A mixin of `joinjax.scene.build._Builder` (``self.cfg``, ``self.rng``, ``self.anchor``,
 ``self.T_world_part``, ``self.T_world_anchor_base``).
@@ -75,6 +77,9 @@ class _AnchorGrasp:
         # the Gen3 model's FK is in its own base frame: express the targets there
         T_base_world = np.linalg.inv(self.T_world_anchor_base)
         targets_base = [T_base_world @ T for T in targets]
+        if robot.spec.R_tool_tcp is not None:  # the tcp axes asked of the robot's own tool frame
+            R_tcp_tool = np.asarray(robot.spec.R_tool_tcp, np.float64).T
+            targets_base = [_se3.make_T(T[:3, :3] @ R_tcp_tool, T[:3, 3]) for T in targets_base]
         R = np.stack([T[:3, :3] for T in targets_base] + [targets_base[0][:3, :3]] * (_N_ROLLS - len(targets)))
         p = targets_base[0][:3, 3]
         res = _anchor_ik(robot.name)(jnp.asarray(seeds)[:, None, :], jnp.asarray(p), jnp.asarray(R)[None])

@@ -38,8 +38,9 @@ When the anchor arm or the summon pose collides in a layout, the layout is drawn
 (``_LAYOUT_ATTEMPTS``, the first generator restarted). ``seed=None`` builds the nominal scene,
 with no jitter at all.
 
-The anchor configuration is solved by `joinjax.robots.ik.solve_ik` on the Gen3 ``tcp`` frame
-(position and orientation, batched over IK seeds and, when the grasp leaves the roll free,
+The anchor configuration is solved by `joinjax.robots.ik.solve_ik` on the anchor's tool frame
+(the Gen3 ``tcp``; another anchor's with the tcp axes of its `RobotSpec.R_tool_tcp`: +z the
+approach, +y the closing direction) (position and orientation, batched over IK seeds and, when the grasp leaves the roll free,
 12 rolls about the approach axis); of the converged solutions the one nearest the seed whose
 arm does not penetrate the table, room, wheelchair, user or objects (the hand may touch the
 object it holds) is kept. Otherwise `SceneError`, with the residuals or the colliding pair.
@@ -172,9 +173,13 @@ class World:
 
     @property
     def T_world_anchor_tcp(self) -> np.ndarray:
-        """World pose of the anchor's tool (``anchor/tcp``) at ``q_anchor``."""
-        sid = self.model.site(ANCHOR_PREFIX + "tcp").id
-        return _se3.make_T(self.data.site_xmat[sid].reshape(3, 3).copy(), self.data.site_xpos[sid].copy())
+        """World pose of the anchor's tcp at ``q_anchor``: its tool frame (``anchor/tcp`` for the
+        Gen3) with the tcp axes of `RobotSpec.R_tool_tcp` (+z the approach, +y the closing)."""
+        sid = self.model.site(ANCHOR_PREFIX + self.anchor.tool_frame).id
+        R = self.data.site_xmat[sid].reshape(3, 3).copy()
+        if self.anchor.spec.R_tool_tcp is not None:
+            R = R @ np.asarray(self.anchor.spec.R_tool_tcp, np.float64)
+        return _se3.make_T(R, self.data.site_xpos[sid].copy())
 
     @property
     def p_world_anchor_ee(self) -> np.ndarray:
