@@ -201,3 +201,53 @@ def test_r_tool_tcp_is_a_rotation_and_the_gen3_needs_none():
     np.testing.assert_array_equal(R[:, 2], [1.0, 0.0, 0.0])
     np.testing.assert_array_equal(R[:, 1], [0.0, 1.0, 0.0])
     assert kinova_gen3.SPEC.R_tool_tcp is None
+
+
+def test_anchor_reach_is_the_jaco2_link_lengths():
+    """`arm_reach`'s sampled workspace radius about the shoulder is at most the sum of the link
+    lengths shoulder -> tool (the URDF sites at home, by the chain FK) and within 1 cm of it."""
+    from joinjax.scene.anchor import arm_reach
+
+    robot = joinjax.load_robot("jaco2")
+    joint, p_shoulder, reach = arm_reach("jaco2")
+    chain = [f"j2s6s200_link_{i}" for i in range(2, 7)] + [robot.tool_frame]
+    pts = [np.asarray(robot.fk(robot.home, f)[0]) for f in chain]
+    np.testing.assert_allclose(p_shoulder, pts[0], atol=1e-9)  # link_2's origin is on joint 2's axis
+    links = sum(np.linalg.norm(b - a) for a, b in zip(pts, pts[1:]))
+    assert joint == "j2s6s200_joint_2" and links - 0.01 <= reach <= links + 1e-9, (reach, links)
+
+
+def test_an_anchor_out_of_reach_says_so_with_the_distance_and_what_to_change():
+    """A mount 0.9 m behind the scene's puts the pour mug out of the JACO2's reach: the error names
+    the anchor, the target's distance from the shoulder against the reach, and the mounts."""
+    import re
+
+    import yaml
+
+    from joinjax.scene import SceneError, build_world, scenes_dir
+    from joinjax.scene.anchor import arm_reach
+
+    scene = yaml.safe_load((scenes_dir() / "pour.yaml").read_text())
+    scene["wheelchair"]["anchor_mount"] = {"pos": [-0.7, -0.38, 0.6]}
+    with pytest.raises(SceneError, match="out of the jaco2's reach") as info:
+        build_world(scene, None, anchor="jaco2")
+    msg = str(info.value)
+    assert "wheelchair.anchor_mount" in msg and "RobotSpec.T_mount_base" in msg, msg
+    p_base = np.array(ast.literal_eval(re.search(r"(\[[^\]]*\]) in the anchor base frame", msg).group(1)))
+    distance, reach = map(float, re.search(r"the target is ([\d.]+) m from the shoulder .*the reach from it ([\d.]+) m", msg).groups())
+    assert abs(distance - np.linalg.norm(p_base - arm_reach("jaco2")[1])) < 2e-3 and distance > reach
+    assert abs(reach - arm_reach("jaco2")[2]) < 1e-3
+
+
+def test_a_grasp_within_reach_that_fails_points_at_the_orientation_not_the_mount(monkeypatch):
+    """The JACO2 without its tcp axes (the issue-16 bug) misses tray_lift's seed-0 grasp (the last
+    redraw's) 0.4 m from its shoulder: the error says the target is within reach and names the
+    orientation fields."""
+    import dataclasses
+
+    from joinjax.robots import jaco2
+    from joinjax.scene import SceneError, build_world
+
+    monkeypatch.setitem(REGISTRY, "jaco2", dataclasses.replace(jaco2.SPEC, R_tool_tcp=None))
+    with pytest.raises(SceneError, match=r"the reach from it 0\.98\d m: within reach.*anchor_grasp\.approach.*R_tool_tcp"):
+        build_world("tray_lift", 0, anchor="jaco2")

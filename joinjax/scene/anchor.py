@@ -91,14 +91,22 @@ class _AnchorGrasp:
         ok = np.asarray(res.converged).ravel() & valid & np.asarray(robot.within_limits(jnp.asarray(q), 1e-9))
         if not ok.any():
             i = int(np.argmin(np.where(valid, pos_err + 0.3 * rot_err, np.inf)))
+            joint, p_shoulder, reach = arm_reach(robot.name)
+            distance = float(np.linalg.norm(p - p_shoulder))
+            if distance > reach:
+                verdict = (f"out of the {robot.name}'s reach: move the arm's mount (the scene's wheelchair.anchor_mount, "
+                           f"or the robot's RobotSpec.T_mount_base for every scene), the object or the wheelchair")  # fmt: skip
+            else:
+                verdict = ("within reach, so the asked orientation or the joint limits stop it: change "
+                           "anchor_grasp.approach / closing / q_init, or check the robot's RobotSpec.R_tool_tcp")  # fmt: skip
             raise SceneError(
                 f"anchor IK failed: the {robot.name} tool frame {robot.tool_frame} cannot reach the grasp of "
                 f"{g.object}/{g.part} at {np.round(targets[0][:3, 3], 3).tolist()} (world; "
                 f"{np.round(p, 3).tolist()} in the anchor base frame); best residuals over "
                 f"{len(seeds)} seeds x {len(targets)} rolls: position {pos_err[i] * 1000:.1f} mm, rotation "
                 f"{np.degrees(rot_err[i]):.2f} deg (tolerances {_IK_POS_TOL * 1000:.0f} mm, "
-                f"{np.degrees(_IK_ROT_TOL):.2f} deg); move the object or the wheelchair, or change "
-                f"anchor_grasp.approach",
+                f"{np.degrees(_IK_ROT_TOL):.2f} deg); the target is {distance:.3f} m from the shoulder ({joint}), "
+                f"the reach from it {reach:.3f} m: {verdict}",
                 field="anchor_grasp",
             )
         q = _wrap_continuous(q, q_ref, robot)
@@ -112,7 +120,7 @@ class _AnchorGrasp:
             if not collision:
                 return q[i], (float(pos_err[i]), float(rot_err[i])), int(roll_index[i])
         raise SceneError(
-            f"every converged anchor IK solution for {g.object}/{g.part} collides ({int(ok.sum())} tried); "
+            f"every converged {robot.name} anchor IK solution for {g.object}/{g.part} collides ({int(ok.sum())} tried); "
             f"the nearest to the IK seed: {collision}. Change anchor_grasp.approach / q_init or the layout",
             field="anchor_grasp",
         )
@@ -139,6 +147,41 @@ class _AnchorGrasp:
                 if dist < -PENETRATION_TOL:
                     return f"{m.geom(ga).name} penetrates {m.geom(gb).name} by {-dist * 1000:.1f} mm"
         return ""
+
+
+#: configurations sampled (uniform in the limits, unlimited joints in [-pi, pi]) for `arm_reach`
+_REACH_SAMPLES = 4096
+
+
+@functools.lru_cache(maxsize=8)
+def arm_reach(name: str) -> tuple[str, np.ndarray, float]:
+    """(shoulder joint, p_base_shoulder [3], reach [m]) of the registered anchor ``name``.
+
+    The shoulder is the anchor point of the second arm joint at home (base frame); the reach is
+    the sampled workspace's radius about it,
+
+        reach = max_k || p_tool(q_k) - p_shoulder(q_k) ||,  q_k ~ U(limits), k < _REACH_SAMPLES
+
+    (C MuJoCo FK, a fixed seed; at most the sum of the link lengths from the shoulder to the
+    tool: JACO2 0.985 m, Gen3 1.022 m with its 0.12 m tool).
+    """
+    robot = load_robot(name)
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    joint = robot.spec.arm_joints[1]
+    j, site = m.joint(joint).id, m.site(robot.tool_frame).id
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    qs = np.random.default_rng(0).uniform(lo, hi, (_REACH_SAMPLES, robot.nq))
+    adr = np.asarray(robot.joint_qposadr)
+    reach = 0.0
+    for q in qs:
+        d.qpos[adr] = q
+        mujoco.mj_kinematics(m, d)
+        reach = max(reach, float(np.linalg.norm(d.site_xpos[site] - d.xanchor[j])))
+    d.qpos[adr] = robot.home
+    mujoco.mj_kinematics(m, d)
+    return joint, d.xanchor[j].copy(), reach
 
 
 def _ik_seeds(q_ref: np.ndarray) -> np.ndarray:
