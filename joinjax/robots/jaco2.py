@@ -36,7 +36,9 @@ TOOL_FRAME = "j2s6s200_end_effector"
 #: approach is TOOL_FRAME's +x (out of link_6 between the fingers), the fingers close along its
 #: +-y, so tcp = (-z, y, x) of TOOL_FRAME, a quarter turn about its y (the Gen3's tcp has its
 #: +z on the approach already). Without it the scene's IK turned the hand a quarter turn off
-#: the asked grasp (its z, across the fingers, on the approach).
+#: the asked grasp (its z, across the fingers, on the approach). example-robot-data re-oriented
+#: this frame (its URDF keeps kinova-ros's rpy="pi 0 pi/2", z on the approach, in a comment and
+#: uses rpy="pi pi/2 0"); the tcp is kinova-ros's frame turned a quarter about the approach.
 R_TOOL_TCP = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 #: the JACO2 carries no camera
 CAMERA_FRAME: str | None = None
