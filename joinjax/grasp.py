@@ -10,14 +10,16 @@ Candidates (N directions x M rolls, index k = i * M + j)
             is a_i, so before the final approach the gripper sits at p3* - s a_i, s > 0: a_i =
             -z is a top-down grasp, a_i = -y points straight out along the arm (the Stretch's
             arm extends along the base's -y), a_i = +x along the base's heading.
-    phi_j = j * roll_range / M, j = 0 .. M-1, roll_range = pi by default: rolls about a_i over
+    phi_j = j * roll_range / M, j = 0 .. M-1, roll_range = pi for a parallel gripper: rolls about a_i over
             a HALF turn. The SG3's two fingers are mirror images under a half-turn about the
             approach axis (they swap; their boxes differ by ~1.5 mm), and the grasp centre lies
             on the wrist-roll axis, so phi + pi gives the same Jacobian (the roll column has no
             linear part there) and the same finger volume: a full turn would rank every grasp
             twice. What the half turn gives up is the side of the palm box that carries the
             D405 gripper camera (it sticks out 9 cm on the grasp frame's +z side, 4.7 cm on
-            -z): it stays on the "up" side; ``roll_range = 2 pi`` samples both.
+            -z): it stays on the "up" side; ``roll_range = 2 pi`` samples both. A fixed open
+            hand (TIAGo's Hey5) is one-sided (the object in front of the palm): palm down and
+            palm up differ, so its default is a full turn.
     T_B_grasp^(k) = (R(a_i, phi_j), p3*), R from `geometry.rotation_from_approach_roll`
             (phi = 0: fingers close horizontally; for the Stretch phi is the wrist-roll angle).
 
@@ -142,8 +144,10 @@ class GraspConfig:
     #: ... times M rolls per direction, j * roll_range / M (the module docstring says why a
     #: half turn)
     n_rolls: int = 4
-    #: rad: the span of the rolls
-    roll_range: float = math.pi
+    #: rad: the span of the rolls; None: the gripper's (`for_robot`): pi for a ``"parallel"``
+    #: gripper (its fingers swap under a half turn, the module docstring says why), 2 pi for a
+    #: ``"fixed_hand"`` (one-sided: palm down and palm up are different grasps)
+    roll_range: float | None = None
     #: IK seeds per candidate
     n_seeds: int = 4
     #: the close-range point cloud is padded (or cropped and subsampled) to this many points
@@ -254,7 +258,8 @@ class GraspConfig:
     def for_robot(self, spec) -> "GraspConfig":
         """This config with the robot's defaults filled in (`joinjax.robots.spec.RobotSpec`):
         ``virtual_joints`` / ``virtual_limits`` None become the spec's; a virtual joint given
-        without limits takes the spec's limits for it. Checks what needs the robot: the virtual
+        without limits takes the spec's limits for it; ``roll_range`` None becomes the
+        gripper's (pi, or 2 pi for a one-sided fixed hand). Checks what needs the robot: the virtual
         joints are its base joints, the rollout's per-joint costs match virtual + arm joints."""
         spec_limits = dict(zip(spec.virtual_joints, spec.virtual_limits))
         joints = tuple(spec.virtual_joints if self.virtual_joints is None else self.virtual_joints)
@@ -270,7 +275,11 @@ class GraspConfig:
                 raise ValueError(f"GraspConfig.virtual_limits: {spec.name} has no default limits for virtual joints "
                                  f"{missing}; give virtual_limits, one (lower, upper) pair per virtual joint")  # fmt: skip
             limits = tuple(tuple(spec_limits[j]) for j in joints)
-        out = replace(self, virtual_joints=joints, virtual_limits=limits)
+        roll_range = self.roll_range
+        if roll_range is None:
+            one_sided = spec.gripper is not None and spec.gripper.kind == "fixed_hand"
+            roll_range = 2.0 * math.pi if one_sided else math.pi
+        out = replace(self, virtual_joints=joints, virtual_limits=limits, roll_range=float(roll_range))
         if out.rollout_virtual_limits is not None and len(out.rollout_virtual_limits) != len(joints):
             raise ValueError(f"GraspConfig.rollout_virtual_limits needs one (lower <= upper) pair per virtual joint "
                              f"{joints}, or null for none; got {out.rollout_virtual_limits}")  # fmt: skip
@@ -310,8 +319,10 @@ class GripperModel:
     ``half[3, 3]``. The grasp region (points there are the object between the fingers, not a
     collision) is where both ``inner_normal[f] . p > inner_offset[f]`` (inside both fingers'
     inner faces) with ``region_x[0] <= p_x <= region_x[1]`` (palm front to fingertips) and
-    ``|p_z| <= region_half_z`` (the fingers' height). ``radius``: every box lies inside this
-    distance of the grasp centre (points farther away can never collide).
+    ``|p_z| <= region_half_z`` (the fingers' height); a ``"fixed_hand"`` has none (``region_x``
+    = (inf, -inf)): every point in any of its boxes collides, and its tool frame is the point
+    in front of the palm the object occupies (TIAGo's grasp_center). ``radius``: every box lies
+    inside this distance of the grasp centre (points farther away can never collide).
     """
 
     center: np.ndarray
@@ -373,13 +384,17 @@ class GripperModel:
 
         normals, offsets = zip(*(_inner_face(center[f], rot[f], half[f]) for f in (1, 2)))
         corners = _corners(center, rot, half)  # [3, 8, 3]
+        # a fixed open hand (TIAGo's Hey5) has no region between opposed finger faces: its
+        # thumb and fingers lie in the palm's plane and the object sits in front of the palm,
+        # clear of every box (the tool frame is put there); a point in any box collides
+        region_x = (float(corners[0, :, 0].max()), float(corners[1:, :, 0].max())) if gripper.kind == "parallel" else (math.inf, -math.inf)
         return GripperModel(
             center=center,
             rot=rot,
             half=half,
             inner_normal=np.array(normals),
             inner_offset=np.array(offsets),
-            region_x=(float(corners[0, :, 0].max()), float(corners[1:, :, 0].max())),
+            region_x=region_x,
             region_half_z=float(np.abs(corners[1:, :, 2]).max()),
             open_angle=(float(angles[0]), float(angles[1])),
             radius=float(np.linalg.norm(corners, axis=-1).max()),

@@ -35,7 +35,9 @@ and its meshes):
   parent is exactly  R = R_1 ... R_n (constant),  p(q) = p(0) + q v,  v = (R_1 a_1 + R_1R_2 a_2 +
   ... + R_1...R_n a_n) / n, so the joint axis (in the last link's frame) is R^T v.
 * Writes a site at every frame listed in the recipe's sites at its exact URDF pose (quaternions
-  with full repr precision).
+  with full repr precision), and each of the recipe's ``offset_sites`` (a point that is no URDF
+  frame, e.g. TIAGo's grasp_center) at a fixed offset in a URDF frame, with that frame's
+  orientation.
 * Fits one box per geom of the recipe around the URDF collision geometry (meshes loaded with
   trimesh, <box>/<sphere>/<cylinder> primitives as their bounding corners) transformed into the
   body frame: the axis-aligned box of the vertices in whichever candidate frame (the body frame
@@ -95,6 +97,10 @@ class Recipe:
     contype: int = 2
     conaffinity: int = 1
     group: int = 3
+    #: sites that are no URDF frame: (name, URDF frame, offset [3] in that frame), written at
+    #: the frame's pose translated by the offset (the frame's orientation); e.g. TIAGo's
+    #: grasp_center, where the object sits in the closing Hey5 (see `TIAGO`)
+    offset_sites: tuple[tuple[str, str, tuple[float, float, float]], ...] = ()
     extra: dict = field(default_factory=dict)
 
 
@@ -247,8 +253,10 @@ _TIAGO_HEADER = """<!--
     Every body frame is the URDF frame of the link it is named after; qpos0 = 0.
     Frozen at 0: the wheels (continuous) and every Hey5 hand joint (hand_*: the open hand).
   Sites: the URDF frames of the same names, exact (checked against Pinocchio in
-    tests/robots/test_new_robots.py). hand_grasping_frame is the tool frame,
-    xtion_rgb_optical_frame the head camera (optical convention: z forward, x right, y down).
+    tests/robots/test_new_robots.py), and grasp_center, the tool frame: no URDF frame but
+    hand_grasping_frame (on the palm's surface at the finger roots) moved 3 cm along its +y,
+    in front of the palm, where the closing Hey5 holds the object (the recipe says why).
+    xtion_rgb_optical_frame is the head camera (optical convention: z forward, x right, y down).
   Collision geometry (class {name}_collision, group 3): boxes fitted to the URDF collision
     geometry, contype 2 / conaffinity 1 as stretch3.xml (collides with default world geoms,
     never with itself). Densities give each box its URDF link masses (inertias are the boxes',
@@ -301,6 +309,19 @@ TIAGO = Recipe(
         )),
     ),  # fmt: skip
     header=_TIAGO_HEADER,
+    # The grasp centre: where the object sits when the open Hey5 closes on it. PAL's
+    # hand_grasping_frame (x along the fingers, y the palm normal on the grasping side, z across
+    # the hand toward the thumb) is the point of the palm's surface at the finger roots: the
+    # fingers' abduction joints are at x = -0.0135 .. 0.0035 of it, and it lies 2.4 mm inside
+    # col_palm (whose grasping face is at y = +0.0024) and 1.1 cm in front of the finger plane
+    # (col_fingers spans y = -0.022 .. -0.0053, col_thumb -0.0127 .. +0.0074). The flex joints
+    # curl the fingers (and the thumb) toward +y, so the object they close on lies in front of
+    # the palm: grasp_center is 3 cm along +y, 2.8 cm clear of col_palm's face and 2.3 cm of
+    # col_thumb's (the middle of a 5 cm part resting on the palm; points of the part up to
+    # 1.8 cm toward the palm clear Phase 3's 5 mm box margin), at the same x (between col_thumb's
+    # centre, x = -0.022, and col_fingers', x = +0.046) and z (the palm's centre line: col_palm's
+    # centre is at z = +0.0035, the four finger roots average z = -0.0027).
+    offset_sites=(("grasp_center", "hand_grasping_frame", (0.0, 0.03, 0.0)),),
 )
 
 RECIPES = {r.name: r for r in (STRETCH3, JACO2, TIAGO)}
@@ -756,6 +777,10 @@ def emit_body(body: Body, depth: int, out: list[str], recipe: Recipe):
     for site in recipe.sites:
         if site in body.links:
             out.append(f'{ind}  <site name="{site}" class="{recipe.name}_frame"{pose_attrs(body.links[site])}/>')
+    for site, frame, offset in recipe.offset_sites:
+        if frame in body.links:
+            T = body.links[frame] @ make_T(p=np.asarray(offset, np.float64))
+            out.append(f'{ind}  <site name="{site}" class="{recipe.name}_frame"{pose_attrs(T)}/>')
     for g in body.geoms:
         out.append(f"{ind}  {geom_xml(g, recipe.name + '_collision')}")
     for c in body.children:

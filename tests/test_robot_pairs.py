@@ -161,3 +161,50 @@ def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base():
     assert np.max(np.linalg.norm(p - T[:, :3, 3], axis=-1)) <= planner.cfg.pos_tol + 1e-5
     cos = (np.einsum("kij,kij->k", R, T[:, :3, :3]) - 1.0) / 2.0
     assert np.max(np.arccos(np.clip(cos, -1.0, 1.0))) <= planner.cfg.rot_tol + 1e-4
+
+
+def _box_on_table(p_top, half=0.06, spacing=0.01):
+    """Surface points (base frame) of a cube of half-size ``half`` whose top face is centred at
+    ``p_top``, standing on a table plane (+-0.3 m around it), every ``spacing``."""
+    g = np.arange(-half, half + 1e-9, spacing)
+    u, v = np.meshgrid(g, g, indexing="ij")
+    u, v = u.ravel(), v.ravel()
+    top = np.stack([u, v, np.zeros_like(u)], -1)
+    h = np.stack([u, np.full_like(u, half), (v - half)], -1)  # the four sides, 2 half tall
+    sides = [h, h * [1, -1, 1], h[:, [1, 0, 2]], h[:, [1, 0, 2]] * [-1, 1, 1]]
+    t = np.arange(-0.3, 0.3 + 1e-9, 2 * spacing)
+    tu, tv = np.meshgrid(t, t, indexing="ij")
+    table = np.stack([tu.ravel(), tv.ravel(), np.full(tu.size, -2 * half)], -1)
+    table = table[np.max(np.abs(table[:, :2]), axis=1) > half]
+    return np.asarray(p_top) + np.concatenate([top, *sides, table])
+
+
+def test_tiago_phase3_grasps_a_box_on_a_table():
+    """Regression (issue 16: every TIAGo candidate removed by gripper_collision, 256/256): on
+    the close-range cloud of a 12 cm box on a table, the target the middle of its top face,
+    Phase 3 keeps feasible candidates, with the open Hey5 clear of every point (TIAGo's tool
+    frame is grasp_center, in front of the palm; the roll spans a full turn for a one-sided
+    hand, so palm-down grasps are among the candidates)."""
+    from joinjax.grasp import GraspPlanner, GripperModel, gripper_collision
+
+    robot = joinjax.load_robot("tiago")
+    planner = GraspPlanner(robot, GraspConfig(n_directions=16, point_bucket=1024))
+    assert planner.cfg.roll_range == pytest.approx(2 * np.pi)
+    q_reach = robot.home.copy()
+    q_reach[list(robot.joint_indices(tiago.ARM_JOINTS))] = [1.2, 0.3, -1.0, 1.4, 0.5, -0.6, 0.2]
+    p_target = np.asarray(robot.fk(q_reach, robot.tool_frame)[0])
+    points = _box_on_table(p_target)
+    problem = planner.make_problem(p_target, [0.0, 0.0, 1.0], None, points, motion_type="linear", q_nominal=q_reach)
+    res = planner.solve(problem)
+    ok = np.asarray(res.removed_by) == 0
+    assert ok.sum() >= 1, res.counts()
+    assert np.all(np.asarray(res.n_colliding)[ok] == 0)
+    # with PAL's hand_grasping_frame (inside the palm box) as the grasp centre nothing passes
+    # the gripper filter: the regression this pins
+
+    inside = GripperModel.from_model(robot.mj_model, frame=tiago.GRASPING_FRAME, gripper=tiago.GRIPPER)
+
+    T = np.asarray(res.T_base_grasp)
+    pts, valid = np.asarray(problem.points), np.asarray(problem.valid)
+    counts = [int(gripper_collision(inside, planner.cfg.collision_margin, T[k, :3, :3], T[k, :3, 3], pts, valid)) for k in np.flatnonzero(ok)]
+    assert min(counts) > 0

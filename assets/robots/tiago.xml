@@ -17,8 +17,10 @@
     Every body frame is the URDF frame of the link it is named after; qpos0 = 0.
     Frozen at 0: the wheels (continuous) and every Hey5 hand joint (hand_*: the open hand).
   Sites: the URDF frames of the same names, exact (checked against Pinocchio in
-    tests/robots/test_new_robots.py). hand_grasping_frame is the tool frame,
-    xtion_rgb_optical_frame the head camera (optical convention: z forward, x right, y down).
+    tests/robots/test_new_robots.py), and grasp_center, the tool frame: no URDF frame but
+    hand_grasping_frame (on the palm's surface at the finger roots) moved 3 cm along its +y,
+    in front of the palm, where the closing Hey5 holds the object (the recipe says why).
+    xtion_rgb_optical_frame is the head camera (optical convention: z forward, x right, y down).
   Collision geometry (class tiago_collision, group 3): boxes fitted to the URDF collision
     geometry, contype 2 / conaffinity 1 as stretch3.xml (collides with default world geoms,
     never with itself). Densities give each box its URDF link masses (inertias are the boxes',
@@ -82,6 +84,7 @@
                       <site name="wrist_ft_tool_link" class="tiago_frame" pos="-1.6305640904259447e-13 6.230909324563873e-14 0.066575" quat="-0.4999999999976035 0.4999999999999484 0.5000000000024999 0.4999999999999484"/>
                       <site name="hand_palm_link" class="tiago_frame" pos="-1.6305640904259447e-13 6.230909324563873e-14 0.066575" quat="-0.4999999999976035 0.4999999999999484 0.5000000000024999 0.4999999999999484"/>
                       <site name="hand_grasping_frame" class="tiago_frame" pos="0.019999999999200387 7.03002107206309e-13 0.19657500000009792" quat="-0.4999999999976035 0.4999999999999484 0.5000000000024999 0.4999999999999484"/>
+                      <site name="grasp_center" class="tiago_frame" pos="0.049999999999200385 7.092068004188961e-13 0.19657500000024483" quat="-0.4999999999976035 0.4999999999999484 0.5000000000024999 0.4999999999999484"/>
                       <geom name="col_wrist" class="tiago_collision" type="box" size="0.025001 0.025001 0.013476" pos="0 0 0.057975" density="4452.69"/>
                       <geom name="col_palm" class="tiago_collision" type="box" size="0.027975 0.045486 0.071732" pos="-0.005526 0.003484 0.138305" density="547.841"/>
                       <geom name="col_thumb" class="tiago_collision" type="box" size="0.043752 0.008547 0.007138" pos="0.017371 0.072356 0.174688" quat="0.24508904077406213 0.6632732182828746 0.49755057828443433 0.5024374807376073" density="2717.23"/>

@@ -29,17 +29,22 @@ HEAD = (11, 12)
 
 #: the base frame on the floor (URDF base_footprint: z = 0 on the floor, x forward)
 BASE_FRAME = "base_footprint"
-#: tool centre point: the Hey5's hand_grasping_frame (x along the fingers, on the palm's
-#: grasping side)
-TOOL_FRAME = "hand_grasping_frame"
+#: PAL's grasping frame of the Hey5: on the palm's surface at the finger roots (x along the
+#: fingers, y the palm normal on the grasping side, z across the hand toward the thumb); it
+#: lies 2.4 mm inside col_palm, so it cannot be the point the object occupies
+GRASPING_FRAME = "hand_grasping_frame"
+#: tool centre point: grasp_center, GRASPING_FRAME moved 3 cm along its +y (the generator's
+#: ``offset_sites``, scripts/build_robot_mjcf.py says why): in front of the palm, between the
+#: thumb and the fingers, where the object sits when the open hand closes on it; same axes
+TOOL_FRAME = "grasp_center"
 #: the head camera, optical convention (z forward, x right, y down)
 CAMERA_FRAME = "xtion_rgb_optical_frame"
 DEPTH_FRAME = "xtion_depth_optical_frame"
-#: every site of the model (the URDF frames the planner and the tests use)
+#: every site of the model (the URDF frames the planner and the tests use, and grasp_center)
 FRAMES = (
     "base_footprint", "base_link", "torso_lift_link",
     *(f"arm_{i}_link" for i in range(1, 8)),
-    "arm_tool_link", "wrist_ft_tool_link", "hand_palm_link", TOOL_FRAME,
+    "arm_tool_link", "wrist_ft_tool_link", "hand_palm_link", GRASPING_FRAME, TOOL_FRAME,
     "head_1_link", "head_2_link", CAMERA_FRAME, DEPTH_FRAME,
 )  # fmt: skip
 

@@ -74,8 +74,21 @@ def pin_models():
             model = pin.buildModelFromUrdf(urdf_path(name), root)
         else:
             model = pin.buildModelFromUrdf(urdf_path(name))
+        add_offset_sites(model, name)
         out[name] = (model, model.createData())
     return out
+
+
+def add_offset_sites(model, name):
+    """The sites that are no URDF frame (the generator's ``offset_sites``: TIAGo's grasp_center)
+    as Pinocchio frames at their offset in the URDF frame they are defined on, that frame's
+    orientation: so every site is compared with Pinocchio, these as a fixed offset of URDF FK."""
+    import pinocchio as pin
+
+    for site, frame, offset in _generator().RECIPES[name].offset_sites:
+        parent = model.frames[model.getFrameId(frame)]
+        placement = parent.placement * pin.SE3(np.eye(3), np.asarray(offset, np.float64))
+        model.addFrame(pin.Frame(site, parent.parentJoint, model.getFrameId(frame), placement, pin.FrameType.OP_FRAME))
 
 
 def pin_configuration(model, joint_names, q):
@@ -415,3 +428,51 @@ def test_tiago_stow_tucks_the_hand_over_the_base():
 def test_new_robots_take_no_load_options(name):
     with pytest.raises(TypeError, match="no load options"):
         joinjax.load_robot(name, tool_offset=0.1)
+
+
+def _box_clearance(d, m, geom, p):
+    """Distance from the world point ``p`` to the MJCF box ``geom`` (0 inside), and ``p`` in
+    the box's coordinates."""
+    g = m.geom(geom).id
+    loc = (p - d.geom_xpos[g]) @ d.geom_xmat[g].reshape(3, 3)
+    return float(np.linalg.norm(np.maximum(np.abs(loc) - m.geom_size[g], 0.0))), loc
+
+
+def _box_corners(d, m, geom):
+    g = m.geom(geom).id
+    signs = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)], float)
+    return d.geom_xpos[g] + (signs * m.geom_size[g]) @ d.geom_xmat[g].reshape(3, 3).T
+
+
+def test_tiago_grasp_center_is_in_front_of_the_palm_between_thumb_and_fingers():
+    """Regression (issue 16: Phase 3 removed every TIAGo candidate by gripper_collision, the tool
+    frame hand_grasping_frame lying inside col_palm). From the MJCF's boxes at a random
+    configuration: the tool frame (grasp_center) clears every hand box by more than Phase 3's
+    collision margin; it is in front of a face of col_palm (outside it along one box axis only:
+    the palm normal) with col_thumb and col_fingers wholly behind it along that normal (they
+    close toward it); along the fingers (the frame's x) it lies between the thumb's and the
+    fingers' box centres. hand_grasping_frame fails the first check (the test has teeth)."""
+    from joinjax.grasp import GraspConfig
+
+    robot = joinjax.load_robot("tiago")
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[:] = random_q(robot, 1, seed=21)[0]
+    mujoco.mj_kinematics(m, d)
+    margin = GraspConfig().collision_margin
+    palm, (thumb, fingers) = tiago.GRIPPER.palm[0], tiago.GRIPPER.fingers
+    site = m.site(tiago.TOOL_FRAME).id
+    p, R = d.site_xpos[site], d.site_xmat[site].reshape(3, 3)
+    for g in tiago.GRIPPER.geoms:
+        assert _box_clearance(d, m, g, p)[0] > margin, g
+    assert _box_clearance(d, m, palm, d.site_xpos[m.site(tiago.GRASPING_FRAME).id])[0] == 0.0
+    _, loc = _box_clearance(d, m, palm, p)
+    outside = np.abs(loc) > m.geom_size[m.geom(palm).id]
+    assert outside.sum() == 1
+    k = int(np.argmax(outside))
+    normal = np.sign(loc[k]) * d.geom_xmat[m.geom(palm).id].reshape(3, 3)[:, k]  # the palm face's, toward p
+    for g in (thumb, fingers):
+        assert np.max((_box_corners(d, m, g) - p) @ normal) < -margin, g
+    x = R[:, 0]
+    c_thumb, c_fingers = (d.geom_xpos[m.geom(g).id] for g in (thumb, fingers))
+    assert c_thumb @ x < p @ x < c_fingers @ x
