@@ -98,8 +98,6 @@ _GRASP_RULES = {
     "rot_weight": ("real", 0.0, False), "pos_tol": ("real", 0.0, True), "rot_tol": ("real", 0.0, True),
     "runway_t": ("real", 0.0, True), "runway_damping": ("real", 0.0, False),
 }  # fmt: skip
-#: fields that may be None (a default resolved per robot: `GraspConfig.for_robot`)
-_NULLABLE = frozenset({"roll_range"})
 _TOP_RULES = {
     "n_boxes": ("int", 0), "n_capsules": ("int", 0), "n_body_boxes": ("int", 0), "n_body_capsules": ("int", 0),
     "depth_window": ("int", 1), "tool_offset": ("real", 0.0, False),
@@ -112,8 +110,6 @@ def _apply(obj: Any, rules: dict, where: str) -> None:
         if name not in values:  # not given, or a field another version of the config does not have
             continue
         value = values[name]
-        if value is None and name in _NULLABLE:  # resolved later (e.g. per robot)
-            continue
         if rule[0] == "int":
             _int(f"{where}.{name}", value, lo=rule[1])
         else:

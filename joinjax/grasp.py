@@ -10,7 +10,7 @@ Candidates (N directions x M rolls, index k = i * M + j)
             is a_i, so before the final approach the gripper sits at p3* - s a_i, s > 0: a_i =
             -z is a top-down grasp, a_i = -y points straight out along the arm (the Stretch's
             arm extends along the base's -y), a_i = +x along the base's heading.
-    phi_j = j * roll_range / M, j = 0 .. M-1, roll_range = pi for a parallel gripper: rolls about a_i over
+    phi_j = j * roll_range / M, j = 0 .. M-1, roll_range = pi by default: rolls about a_i over
             a HALF turn. The SG3's two fingers are mirror images under a half-turn about the
             approach axis (they swap; their boxes differ by ~1.5 mm), and the grasp centre lies
             on the wrist-roll axis, so phi + pi gives the same Jacobian (the roll column has no
@@ -19,7 +19,7 @@ Candidates (N directions x M rolls, index k = i * M + j)
             D405 gripper camera (it sticks out 9 cm on the grasp frame's +z side, 4.7 cm on
             -z): it stays on the "up" side; ``roll_range = 2 pi`` samples both. A fixed open
             hand (TIAGo's Hey5) is one-sided (the object in front of the palm): palm down and
-            palm up differ, so its default is a full turn.
+            palm up differ, so it rolls over twice roll_range (`GripperModel.one_sided`).
     T_B_grasp^(k) = (R(a_i, phi_j), p3*), R from `geometry.rotation_from_approach_roll`
             (phi = 0: fingers close horizontally; for the Stretch phi is the wrist-roll angle).
 
@@ -144,10 +144,10 @@ class GraspConfig:
     #: ... times M rolls per direction, j * roll_range / M (the module docstring says why a
     #: half turn)
     n_rolls: int = 4
-    #: rad: the span of the rolls; None: the gripper's (`for_robot`): pi for a ``"parallel"``
-    #: gripper (its fingers swap under a half turn, the module docstring says why), 2 pi for a
-    #: ``"fixed_hand"`` (one-sided: palm down and palm up are different grasps)
-    roll_range: float | None = None
+    #: rad: the span of the rolls of a ``"parallel"`` gripper (its fingers swap under a half
+    #: turn, the module docstring says why); a ``"fixed_hand"`` is one-sided (palm down and palm
+    #: up are different grasps) and rolls over twice this span (`GripperModel.one_sided`)
+    roll_range: float = math.pi
     #: IK seeds per candidate
     n_seeds: int = 4
     #: the close-range point cloud is padded (or cropped and subsampled) to this many points
@@ -258,8 +258,7 @@ class GraspConfig:
     def for_robot(self, spec) -> "GraspConfig":
         """This config with the robot's defaults filled in (`joinjax.robots.spec.RobotSpec`):
         ``virtual_joints`` / ``virtual_limits`` None become the spec's; a virtual joint given
-        without limits takes the spec's limits for it; ``roll_range`` None becomes the
-        gripper's (pi, or 2 pi for a one-sided fixed hand). Checks what needs the robot: the virtual
+        without limits takes the spec's limits for it. Checks what needs the robot: the virtual
         joints are its base joints, the rollout's per-joint costs match virtual + arm joints."""
         spec_limits = dict(zip(spec.virtual_joints, spec.virtual_limits))
         joints = tuple(spec.virtual_joints if self.virtual_joints is None else self.virtual_joints)
@@ -275,11 +274,7 @@ class GraspConfig:
                 raise ValueError(f"GraspConfig.virtual_limits: {spec.name} has no default limits for virtual joints "
                                  f"{missing}; give virtual_limits, one (lower, upper) pair per virtual joint")  # fmt: skip
             limits = tuple(tuple(spec_limits[j]) for j in joints)
-        roll_range = self.roll_range
-        if roll_range is None:
-            one_sided = spec.gripper is not None and spec.gripper.kind == "fixed_hand"
-            roll_range = 2.0 * math.pi if one_sided else math.pi
-        out = replace(self, virtual_joints=joints, virtual_limits=limits, roll_range=float(roll_range))
+        out = replace(self, virtual_joints=joints, virtual_limits=limits)
         if out.rollout_virtual_limits is not None and len(out.rollout_virtual_limits) != len(joints):
             raise ValueError(f"GraspConfig.rollout_virtual_limits needs one (lower <= upper) pair per virtual joint "
                              f"{joints}, or null for none; got {out.rollout_virtual_limits}")  # fmt: skip
@@ -334,6 +329,10 @@ class GripperModel:
     region_half_z: float
     open_angle: tuple[float, float]  # rad, rotation of (left, right) about +z (left > 0 opens)
     radius: float
+    #: a fixed hand: one-sided (the object in front of the palm), so the candidates roll over
+    #: twice `GraspConfig.roll_range` (palm down and palm up differ); a parallel gripper's
+    #: mirror-image fingers make half a turn enough
+    one_sided: bool = False
 
     @staticmethod
     def from_model(mj_model, open_width: float = 0.10, frame: str | None = None,
@@ -398,6 +397,7 @@ class GripperModel:
             region_half_z=float(np.abs(corners[1:, :, 2]).max()),
             open_angle=(float(angles[0]), float(angles[1])),
             radius=float(np.linalg.norm(corners, axis=-1).max()),
+            one_sided=gripper.kind == "fixed_hand",
         )
 
 
@@ -602,11 +602,14 @@ def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> GraspModel:
 # ----------------------------------------------------------------------------- candidates
 
 
-def grasp_candidates(p_base_target, cfg: GraspConfig):
-    """(R_base_grasp[K, 3, 3], approach[K, 3], roll[K]) for K = N * M, index k = i * M + j."""
+def grasp_candidates(p_base_target, cfg: GraspConfig, one_sided: bool = False):
+    """(R_base_grasp[K, 3, 3], approach[K, 3], roll[K]) for K = N * M, index k = i * M + j;
+    phi_j = j * span / M, span = ``roll_range`` (twice that for a ``one_sided`` gripper,
+    `GripperModel.one_sided`)."""
     dtype = p_base_target.dtype
     a = geometry.fibonacci_sphere(cfg.n_directions, dtype)
-    phi = jnp.arange(cfg.n_rolls, dtype=dtype) * (cfg.roll_range / cfg.n_rolls)
+    span = cfg.roll_range * (2.0 if one_sided else 1.0)
+    phi = jnp.arange(cfg.n_rolls, dtype=dtype) * (span / cfg.n_rolls)
     a_k = jnp.repeat(a, cfg.n_rolls, axis=0)
     phi_k = jnp.tile(phi, cfg.n_directions)
     return geometry.rotation_from_approach_roll(a_k, phi_k), a_k, phi_k
@@ -842,7 +845,7 @@ def rollout(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_star):
 def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> GraspResult:
     """Generate, filter and rank every candidate (pure JAX; jit with ``model`` and ``cfg`` static)."""
     dtype = problem.p_base_target.dtype
-    R, a, phi = grasp_candidates(problem.p_base_target, cfg)
+    R, a, phi = grasp_candidates(problem.p_base_target, cfg, model.gripper.one_sided)
     bi = jnp.asarray(model.base_idx)
     q_base = problem.q_nominal.astype(dtype).at[bi].set(0.0)
     rl, ru = jnp.asarray(model.runway_lower, dtype), jnp.asarray(model.runway_upper, dtype)

@@ -189,7 +189,7 @@ def test_tiago_phase3_grasps_a_box_on_a_table():
 
     robot = joinjax.load_robot("tiago")
     planner = GraspPlanner(robot, GraspConfig(n_directions=16, point_bucket=1024))
-    assert planner.cfg.roll_range == pytest.approx(2 * np.pi)
+    assert planner.model.gripper.one_sided and not GraspPlanner(joinjax.load_robot("stretch3")).model.gripper.one_sided
     q_reach = robot.home.copy()
     q_reach[list(robot.joint_indices(tiago.ARM_JOINTS))] = [1.2, 0.3, -1.0, 1.4, 0.5, -0.6, 0.2]
     p_target = np.asarray(robot.fk(q_reach, robot.tool_frame)[0])
@@ -199,6 +199,7 @@ def test_tiago_phase3_grasps_a_box_on_a_table():
     ok = np.asarray(res.removed_by) == 0
     assert ok.sum() >= 1, res.counts()
     assert np.all(np.asarray(res.n_colliding)[ok] == 0)
+    np.testing.assert_allclose(np.asarray(res.roll)[:4], np.arange(4) * np.pi / 2)  # a full turn: palm down and up
     # with PAL's hand_grasping_frame (inside the palm box) as the grasp centre nothing passes
     # the gripper filter: the regression this pins
 
@@ -206,5 +207,6 @@ def test_tiago_phase3_grasps_a_box_on_a_table():
 
     T = np.asarray(res.T_base_grasp)
     pts, valid = np.asarray(problem.points), np.asarray(problem.valid)
-    counts = [int(gripper_collision(inside, planner.cfg.collision_margin, T[k, :3, :3], T[k, :3, 3], pts, valid)) for k in np.flatnonzero(ok)]
+    margin = planner.cfg.collision_margin
+    counts = [int(gripper_collision(inside, margin, T[k, :3, :3], T[k, :3, 3], pts, valid)) for k in np.flatnonzero(ok)]
     assert min(counts) > 0

@@ -45,7 +45,6 @@ SPECIAL = {
     "virtual_limits": [[-0.2, 0.25]],
     "rollout_joint_cost": [1.0, 2.0, 3.0],
     "joint_cost": [10.0, 1.0, 1.0, 0.5, 0.5, 0.25],  # ExecutionConfig: None means the complement spec's
-    "roll_range": 2.0,  # GraspConfig: None means the gripper's (pi, or 2 pi for a fixed hand)
     "rollout_virtual_limits": [[-1.0, 1.5]],
     "planner": {"grasp": {"rollout": True}},
     "name": "renamed",
