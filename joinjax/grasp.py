@@ -17,7 +17,9 @@ Candidates (N directions x M rolls, index k = i * M + j)
             linear part there) and the same finger volume: a full turn would rank every grasp
             twice. What the half turn gives up is the side of the palm box that carries the
             D405 gripper camera (it sticks out 9 cm on the grasp frame's +z side, 4.7 cm on
-            -z): it stays on the "up" side; ``roll_range = 2 pi`` samples both.
+            -z): it stays on the "up" side; ``roll_range = 2 pi`` samples both. A fixed open
+            hand (TIAGo's Hey5) is one-sided (the object in front of the palm): palm down and
+            palm up differ, so it rolls over twice roll_range (`GripperModel.one_sided`).
     T_B_grasp^(k) = (R(a_i, phi_j), p3*), R from `geometry.rotation_from_approach_roll`
             (phi = 0: fingers close horizontally; for the Stretch phi is the wrist-roll angle).
 
@@ -142,7 +144,9 @@ class GraspConfig:
     #: ... times M rolls per direction, j * roll_range / M (the module docstring says why a
     #: half turn)
     n_rolls: int = 4
-    #: rad: the span of the rolls
+    #: rad: the span of the rolls of a ``"parallel"`` gripper (its fingers swap under a half
+    #: turn, the module docstring says why); a ``"fixed_hand"`` is one-sided (palm down and palm
+    #: up are different grasps) and rolls over twice this span (`GripperModel.one_sided`)
     roll_range: float = math.pi
     #: IK seeds per candidate
     n_seeds: int = 4
@@ -310,8 +314,10 @@ class GripperModel:
     ``half[3, 3]``. The grasp region (points there are the object between the fingers, not a
     collision) is where both ``inner_normal[f] . p > inner_offset[f]`` (inside both fingers'
     inner faces) with ``region_x[0] <= p_x <= region_x[1]`` (palm front to fingertips) and
-    ``|p_z| <= region_half_z`` (the fingers' height). ``radius``: every box lies inside this
-    distance of the grasp centre (points farther away can never collide).
+    ``|p_z| <= region_half_z`` (the fingers' height); a ``"fixed_hand"`` has none (``region_x``
+    = (inf, -inf)): every point in any of its boxes collides, and its tool frame is the point
+    in front of the palm the object occupies (TIAGo's grasp_center). ``radius``: every box lies
+    inside this distance of the grasp centre (points farther away can never collide).
     """
 
     center: np.ndarray
@@ -323,6 +329,10 @@ class GripperModel:
     region_half_z: float
     open_angle: tuple[float, float]  # rad, rotation of (left, right) about +z (left > 0 opens)
     radius: float
+    #: a fixed hand: one-sided (the object in front of the palm), so the candidates roll over
+    #: twice `GraspConfig.roll_range` (palm down and palm up differ); a parallel gripper's
+    #: mirror-image fingers make half a turn enough
+    one_sided: bool = False
 
     @staticmethod
     def from_model(mj_model, open_width: float = 0.10, frame: str | None = None,
@@ -373,16 +383,21 @@ class GripperModel:
 
         normals, offsets = zip(*(_inner_face(center[f], rot[f], half[f]) for f in (1, 2)))
         corners = _corners(center, rot, half)  # [3, 8, 3]
+        # a fixed open hand (TIAGo's Hey5) has no region between opposed finger faces: its
+        # thumb and fingers lie in the palm's plane and the object sits in front of the palm,
+        # clear of every box (the tool frame is put there); a point in any box collides
+        region_x = (float(corners[0, :, 0].max()), float(corners[1:, :, 0].max())) if gripper.kind == "parallel" else (math.inf, -math.inf)
         return GripperModel(
             center=center,
             rot=rot,
             half=half,
             inner_normal=np.array(normals),
             inner_offset=np.array(offsets),
-            region_x=(float(corners[0, :, 0].max()), float(corners[1:, :, 0].max())),
+            region_x=region_x,
             region_half_z=float(np.abs(corners[1:, :, 2]).max()),
             open_angle=(float(angles[0]), float(angles[1])),
             radius=float(np.linalg.norm(corners, axis=-1).max()),
+            one_sided=gripper.kind == "fixed_hand",
         )
 
 
@@ -587,11 +602,14 @@ def grasp_model(robot, cfg: GraspConfig = GraspConfig()) -> GraspModel:
 # ----------------------------------------------------------------------------- candidates
 
 
-def grasp_candidates(p_base_target, cfg: GraspConfig):
-    """(R_base_grasp[K, 3, 3], approach[K, 3], roll[K]) for K = N * M, index k = i * M + j."""
+def grasp_candidates(p_base_target, cfg: GraspConfig, one_sided: bool = False):
+    """(R_base_grasp[K, 3, 3], approach[K, 3], roll[K]) for K = N * M, index k = i * M + j;
+    phi_j = j * span / M, span = ``roll_range`` (twice that for a ``one_sided`` gripper,
+    `GripperModel.one_sided`)."""
     dtype = p_base_target.dtype
     a = geometry.fibonacci_sphere(cfg.n_directions, dtype)
-    phi = jnp.arange(cfg.n_rolls, dtype=dtype) * (cfg.roll_range / cfg.n_rolls)
+    span = cfg.roll_range * (2.0 if one_sided else 1.0)
+    phi = jnp.arange(cfg.n_rolls, dtype=dtype) * (span / cfg.n_rolls)
     a_k = jnp.repeat(a, cfg.n_rolls, axis=0)
     phi_k = jnp.tile(phi, cfg.n_directions)
     return geometry.rotation_from_approach_roll(a_k, phi_k), a_k, phi_k
@@ -827,7 +845,7 @@ def rollout(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_star):
 def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> GraspResult:
     """Generate, filter and rank every candidate (pure JAX; jit with ``model`` and ``cfg`` static)."""
     dtype = problem.p_base_target.dtype
-    R, a, phi = grasp_candidates(problem.p_base_target, cfg)
+    R, a, phi = grasp_candidates(problem.p_base_target, cfg, model.gripper.one_sided)
     bi = jnp.asarray(model.base_idx)
     q_base = problem.q_nominal.astype(dtype).at[bi].set(0.0)
     rl, ru = jnp.asarray(model.runway_lower, dtype), jnp.asarray(model.runway_upper, dtype)
