@@ -20,7 +20,12 @@ every stage is checked against the scene, `joinjax.evaluation.sim`):
    the lift moves to q_pre's. q_pre is ``standoff`` back from the grasp along the approach
    axis with the grasp frame's orientation held (`pregrasp`); the gripper is open (a parallel
    gripper's finger boxes at the Phase-3 opening). When this or the approach collides, the
-   next of ``standoffs`` (0.10, 0.05, 0.02 m) is tried.
+   next of ``standoffs`` (0.10, 0.05, 0.02 m) is tried. Without a lift (TIAGo) the arm unfolds
+   at the goal, after the drive (the unfolded arm leaves the footprint the drive map sweeps):
+   stowed -> the spec's ``reach_via`` configurations -> q_pre raised to the travel height ->
+   q_pre, through the first 0, 1, 2, ... of the vias whose whole path is collision-free
+   (TIAGo: PAL's ``unfold_arm``; the direct joint-space move sweeps the forearm through the
+   table top).
 3. approach: q_pre -> q* (a straight line along the approach for the Stretch, whose pre-grasp
    moves prismatic joints only). The fingers may touch the target PART (they close on it: a
    kinematic model cannot let the part centre itself between them), the palm only within the
@@ -168,6 +173,37 @@ def _follow(sim: KinematicSim, qs, forgive=None) -> tuple[bool, int, str]:
         if contacts:
             return False, k, str(contacts[0])
     return True, len(qs), ""
+
+
+def _via_sequences(sim: KinematicSim, q: np.ndarray, via) -> list[list[np.ndarray]]:
+    """The candidate via sequences of the reach from ``q`` (`RobotSpec.reach_via`): none, the first
+    one, the first two, ...; each via is ``q`` with its joints set (clipped to the limits)."""
+    qs = []
+    for v in via:
+        qv = q.copy()
+        for name, value in v.items():
+            i = sim.index(name)
+            qv[i] = float(np.clip(value, sim.lower[i], sim.upper[i]))
+        qs.append(qv)
+    return [qs[:k] for k in range(len(qs) + 1)]
+
+
+def _unfold(sim: KinematicSim, q_start: np.ndarray, q_high: np.ndarray, q_pre: np.ndarray, via, cfg: ExecutionConfig) -> tuple[bool, int, str]:
+    """The reach of an arm without a lift joint, at the goal: q_start (stowed) -> via_1 .. via_k
+    -> q_high -> q_pre, each leg a checked joint-space line, k the first of 0, 1, .., len(via)
+    whose whole path is collision-free; (ok, steps checked over all tries, the direct move's
+    first contact and, where every try collides, the last one's)."""
+    steps, contacts = 0, []
+    for seq in _via_sequences(sim, q_start, via):
+        knots = [q_start, *seq, q_high, q_pre]
+        path = [q for a, b in zip(knots[:-1], knots[1:]) for q in _interpolate(sim, a, b, cfg)]
+        sim.set_q(q_start)
+        ok, n, contact = _follow(sim, path)
+        steps += n
+        if ok:
+            return True, steps, ""
+        contacts.append(f"{contact} (via {len(seq)})")
+    return False, steps, contacts[0] if len(contacts) == 1 else f"{contacts[0]}; {contacts[-1]}"
 
 
 def _base_path(sim: KinematicSim, q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig) -> tuple[list[np.ndarray], float]:
@@ -412,16 +448,17 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
             break  # the same drive for every standoff
         # 2. reach: wrist, arm + base forward at the travel height, then the lift to q_pre's
         # (without a lift: the arm to q_pre raised to the travel height, then down onto q_pre)
-        q1 = d.q.copy()
         if i_lift is not None:
+            q1 = d.q.copy()
             q1[turn] = q_grasp[turn]
             q2 = q_pre.copy()
             q2[i_lift] = q1[i_lift]
+            path = _interpolate(sim, d.q, q1, cfg) + _interpolate(sim, q1, q2, cfg) + _interpolate(sim, q2, q_pre, cfg)
+            ok, steps, contact = _follow(sim, path)
+            out.steps += steps
         else:
-            q2 = q_high
-        path = _interpolate(sim, d.q, q1, cfg) + _interpolate(sim, q1, q2, cfg) + _interpolate(sim, q2, q_pre, cfg)
-        ok, steps, contact = _follow(sim, path)
-        out.steps += steps
+            ok, steps, contact = _unfold(sim, d.q, q_high, q_pre, world.complement.spec.reach_via, cfg)
+            out.steps += steps
         if not ok:
             failure = failure or ("reach", f"collision {contact}")
             continue

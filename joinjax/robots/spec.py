@@ -43,6 +43,11 @@ class RobotSpec:
     * ``task_joint_cost``: the relative cost of moving each joint (virtual base joints by name,
       then the arm joints) in Phase 3's rollout and in execution;
     * ``stow``: arm joint values for looking (the close-range view is taken with the arm stowed);
+    * ``reach_via``: arm configurations (joint name -> value, each a partial configuration over
+      the arm joints) the executor's reach may pass through, in order, from the stowed arm to
+      the pre-grasp, for a robot without a ``lift_joint`` (its arm unfolds at the goal, after
+      the drive): the first collision-free of the direct joint-space move and the moves through
+      the first 1, 2, ... of them is taken; ``()``: the direct move only;
     * ``T_mount_base``: an anchor's base frame in the scene's anchor mount frame (4x4; None:
       the identity, the base frame on the mount);
     * ``R_tool_tcp``: an anchor's tcp axes in its ``tool_frame`` (3x3; None: the identity), the
@@ -85,6 +90,7 @@ class RobotSpec:
     virtual_limits: tuple[tuple[float, float], ...] = ()
     task_joint_cost: dict[str, float] = field(default_factory=dict)
     stow: dict[str, float] = field(default_factory=dict)
+    reach_via: tuple[dict[str, float], ...] = ()
     grasp_roll_joint: str | None = None
     lift_joint: str | None = None
     T_mount_base: np.ndarray | None = None

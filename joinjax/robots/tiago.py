@@ -63,6 +63,20 @@ TASK_JOINT_COST = {"base_x": 10.0, "torso_lift_joint": 2.0, **{j: 1.0 for j in A
 #: footprint, out of the head camera's view of the workspace
 STOW = {"arm_1_joint": 0.20, "arm_2_joint": -1.34, "arm_3_joint": -0.20, "arm_4_joint": 1.94,
         "arm_5_joint": -1.57, "arm_6_joint": 1.37, "arm_7_joint": 0.0}  # fmt: skip
+#: the arm's way out of the tuck at the goal (`RobotSpec.reach_via`, tried as prefixes: none,
+#: the first, the first two, all three): the torso up to its top (0.35 m, as PAL's play_motion
+#: ``home`` moves the torso before the arm), then the folded arm swung out to the robot's side by
+#: the shoulder (arm_1 0.2 -> 2.5 rad, away from a table in front), then the upper arm raised
+#: with the elbow still folded (arm_2 -1.34 -> 0.9, arm_4 at STOW's 1.94, as in PAL's ``home``
+#: waypoint), the hand above the shoulder. PAL's own ``unfold_arm`` (arm_2 0.35 with the elbow
+#: opened to 0.8 in front) and the direct joint-space move from STOW both sweep the forearm
+#: forward at table height (3-19 mm into stir_pot's table top at the Phase-2 stance), the side
+#: swing does not; every via lies outside the drive's footprint, so the arm unfolds after the drive
+UNFOLD = (
+    {"torso_lift_joint": 0.35},
+    {"torso_lift_joint": 0.35, "arm_1_joint": 2.5},
+    {"torso_lift_joint": 0.35, "arm_1_joint": 2.5, "arm_2_joint": 0.9},
+)
 #: base at the origin, torso at 0.15 m, arm tucked, head straight ahead tilted down 0.6 rad
 HOME = np.array([0.0, 0.0, 0.0, 0.15, *STOW.values(), 0.0, -0.6])
 #: joint speed limits (m/s for base x, y and the torso, rad/s otherwise): the URDF's for the
@@ -112,5 +126,6 @@ SPEC = RobotSpec(
     virtual_limits=(),
     task_joint_cost=TASK_JOINT_COST,
     stow=STOW,
+    reach_via=UNFOLD,
     lift_joint=None,  # the torso lift is one of the grasp IK's joints, not a descent: q* alone is checked
 )
