@@ -188,11 +188,11 @@ def _via_sequences(sim: KinematicSim, q: np.ndarray, via) -> list[list[np.ndarra
     return [qs[:k] for k in range(len(qs) + 1)]
 
 
-def _unfold(sim: KinematicSim, q_start: np.ndarray, q_high: np.ndarray, q_pre: np.ndarray, via, cfg: ExecutionConfig) -> tuple[bool, int, str]:
+def _unfold(sim: KinematicSim, q_start: np.ndarray, q_high: np.ndarray, q_pre: np.ndarray, via, cfg: ExecutionConfig) -> tuple[bool, int, str, int]:
     """The reach of an arm without a lift joint, at the goal: q_start (stowed) -> via_1 .. via_k
     -> q_high -> q_pre, each leg a checked joint-space line, k the first of 0, 1, .., len(via)
     whose whole path is collision-free; (ok, steps checked over all tries, the direct move's
-    first contact and, where every try collides, the last one's)."""
+    first contact and, where every try collides, the last one's; k, -1 where none is free)."""
     steps, contacts = 0, []
     for seq in _via_sequences(sim, q_start, via):
         knots = [q_start, *seq, q_high, q_pre]
@@ -201,9 +201,9 @@ def _unfold(sim: KinematicSim, q_start: np.ndarray, q_high: np.ndarray, q_pre: n
         ok, n, contact = _follow(sim, path)
         steps += n
         if ok:
-            return True, steps, ""
+            return True, steps, "", len(seq)
         contacts.append(f"{contact} (via {len(seq)})")
-    return False, steps, contacts[0] if len(contacts) == 1 else f"{contacts[0]}; {contacts[-1]}"
+    return False, steps, contacts[0] if len(contacts) == 1 else f"{contacts[0]}; {contacts[-1]}", -1
 
 
 def _base_path(sim: KinematicSim, q0: np.ndarray, waypoints, goal_yaw: float, cfg: ExecutionConfig) -> tuple[list[np.ndarray], float]:
@@ -457,7 +457,7 @@ def execute(world, base_pose_world, q_view, q_grasp, approach_world, cfg: Execut
             ok, steps, contact = _follow(sim, path)
             out.steps += steps
         else:
-            ok, steps, contact = _unfold(sim, d.q, q_high, q_pre, world.complement.spec.reach_via, cfg)
+            ok, steps, contact, _ = _unfold(sim, d.q, q_high, q_pre, world.complement.spec.reach_via, cfg)
             out.steps += steps
         if not ok:
             failure = failure or ("reach", f"collision {contact}")

@@ -13,10 +13,10 @@ import pytest
 
 import joinjax
 from joinjax.evaluation import cli
-from joinjax.evaluation.execution import ExecutionConfig, _track, execute
+from joinjax.evaluation.execution import ExecutionConfig, _follow, _interpolate, _track, _unfold, _via_sequences, execute
 from joinjax.evaluation.methods import METHODS, UnsupportedRobotError, check_method_robot
 from joinjax.evaluation.sim import KinematicSim
-from joinjax.evaluation.task_joints import pregrasp, task_joints
+from joinjax.evaluation.task_joints import offset_pose, pregrasp, task_joints
 from joinjax.robots import REGISTRY, stretch3, tiago
 from joinjax.scene.labels import COMPLEMENT_PREFIX
 from joinjax.task_motion import Translate
@@ -131,6 +131,44 @@ def test_a_tiago_execution_runs_every_stage_to_the_grasp_check(tiago_world):
     assert r.approach_collision_free and r.standoff == pytest.approx(0.10, abs=1e-3) and r.drive_kind == "path"
     assert r.grasp_distance > ExecutionConfig().contact_tol and r.steps > 0
     np.testing.assert_array_equal(tiago_world.data.qpos[tiago_world.complement_qpos_adr], tiago_world.q_complement)
+
+
+def test_tiago_unfolds_through_its_via_where_the_direct_move_hits_the_table(tiago_world):
+    """stir_pot seed 0's Phase-2 stance (base at (-0.953, -0.010), heading 1.601 rad, the table's
+    edge beside the tucked arm) and its pre-grasp over the table top: the joint-space line from
+    the tuck straight to q_pre (or to q_pre raised to the travel height) dips the arm into the
+    table top; the reach takes the via prefix
+    (torso up, arm swung out, upper arm raised) instead, and every step of that path is clear."""
+    sim = KinematicSim(tiago_world)
+    cfg = ExecutionConfig()
+    q_stow = tiago_world.q_complement.astype(np.float64).copy()
+    q_stow[list(sim.world.complement.base_idx)] = [-0.9529655, -0.01049031, 1.60124803]
+    q_pre = q_stow.copy()
+    q_pre[list(sim.arm_idx)] = [0.21, 0.83, 0.24, 1.02, 1.01, -1.93, 1.40, 1.85]
+    for q in (q_stow, q_pre):
+        sim.set_q(q)
+        assert sim.contacts() == []
+        assert sim.T_world_grasp()[2, 3] > tiago_world.T_world_table[2, 3]
+    sim.set_q(q_stow)
+    direct_ok, _, contact = _follow(sim, _interpolate(sim, q_stow, q_pre, cfg))
+    assert not direct_ok and "table/top" in contact
+    sim.set_q(q_pre)  # q_pre raised to the travel height, as the executor does
+    raise_by = tiago_world.T_world_table[2, 3] + cfg.travel_clearance - sim.T_world_grasp()[2, 3]
+    q_high = offset_pose(sim, q_pre, (0.0, 0.0, raise_by), joint_cost=cfg.joint_cost, damping=cfg.damping)
+    sim.set_q(q_stow)
+    direct_ok, _, _ = _follow(sim, _interpolate(sim, q_stow, q_high, cfg))
+    assert not direct_ok
+    ok, _, _, k = _unfold(sim, q_stow, q_high, q_pre, tiago.SPEC.reach_via, cfg)
+    assert ok and k >= 1
+    vias = _via_sequences(sim, q_stow, tiago.SPEC.reach_via)[k]
+    knots = [q_stow, *vias, q_high, q_pre]
+    path = [q for a, b in zip(knots[:-1], knots[1:]) for q in _interpolate(sim, a, b, cfg)]
+    for v, spec in zip(vias, tiago.UNFOLD):  # the path passes through each via, as spec'd
+        assert any(np.allclose(q, v, rtol=0, atol=1e-12) for q in path)
+        assert all(v[sim.index(j)] == value for j, value in spec.items())
+    for q in path:
+        sim.set_q(q)
+        assert sim.contacts() == []
 
 
 def test_tiago_tracks_a_task_motion_with_its_arm_and_drives_forward_when_it_must(tiago_world):
