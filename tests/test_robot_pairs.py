@@ -116,6 +116,26 @@ def test_each_pair_plans_or_says_why_with_counts(anchor, complement, scene):
     assert robot.within_limits(plan.q_grasp, 1e-6)
 
 
+@pytest.mark.parametrize("anchor,complement", [p[:2] for p in PAIRS], ids=["-".join(p[:2]) for p in PAIRS])
+def test_a_pair_never_recompiles_across_scenes(anchor, complement):
+    """The 0-recompile property per pair: after the warm-up, scenes of the same buckets (other
+    objects, furniture, seeds) plan, or say why, with no new compilation."""
+    from joinjax.base_pose import NoFeasibleBasePose
+    from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+    from joinjax.scene import build_world
+
+    cfg = PlannerConfig.from_dict({"base_pose": {"spacing": 0.2}, "grasp": {"n_directions": 32, "point_bucket": 1024}})
+    planner = JoinPlanner(cfg, anchor=anchor, complement=complement).warmup()
+    compiled = planner.compile_count
+    outcomes = []
+    for scene, seed in (("box_lift", 1), ("laundry_basket", 2)):
+        try:
+            outcomes.append(plan_scene(build_world(scene, seed=seed, anchor=anchor, complement=complement), planner).mode)
+        except (NoFeasibleBasePose, NoFeasibleGrasp) as err:
+            outcomes.append(type(err).__name__)
+    assert planner.compile_count == compiled, outcomes
+
+
 @pytest.mark.parametrize("override, needle", [
     ("robots.anchor=jaco", "robots.anchor: unknown robot 'jaco'; valid anchor robots: jaco2, kinova_gen3"),
     ("robots.complement=kinova_gen3", "valid complement robots: stretch3, tiago"),
