@@ -19,8 +19,11 @@ $(STAMP): pyproject.toml constraints.txt setup.py
 demo: $(STAMP)
 	$(VENV)/bin/joinjax demo
 
+# two pytest-xdist workers, one test file each at a time (module fixtures stay in one process);
+# they share the session's compilation cache (tests/conftest.py). TEST_WORKERS=0: one process.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 bench: $(STAMP)
 	$(VENV)/bin/joinjax bench-kinematics

@@ -6,8 +6,10 @@
   exempts one of its tests): float64 is on while its fixtures are set up and while it runs,
   and off again after it.
 * JAX's persistent compilation cache in a temporary folder of this session (never the user's
-  home): the multirun test's worker processes load what this process compiled. Set
-  JOINJAX_TEST_JAX_CACHE to keep one across sessions.
+  home), shared by pytest-xdist's workers (`make test` runs two) and the processes tests start:
+  the multirun test's workers load what this process compiled. Set JOINJAX_TEST_JAX_CACHE to
+  keep one across sessions.
+* XLA's backend at -O0 for the session (``--xla_backend_optimization_level=0``, see below).
 * One planner for the session at test densities (`join_planner`, the `smoke` experiment's coarse
   grid) for every test that needs "a planner", and every (scene, seed) world built once
   (`get_world`). Tests that mutate a world (execution moves ``world.data``) build their own.
@@ -21,11 +23,21 @@ import shutil
 import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
+# The suite is bound by XLA compilation (hundreds of distinct programs, each run a few times):
+# LLVM's -O0 compiles them ~40 % faster and runs them slower, a net gain here. Only the test
+# session (and the processes it starts) is built this way: IEEE semantics are the same (XLA's
+# fast-math stays off), the numbers a test compares are computed under one setting, and no
+# timing is asserted. JOINJAX_TEST_XLA_FLAGS replaces it ("" = XLA's defaults).
+_flags = os.environ.get("JOINJAX_TEST_XLA_FLAGS", "--xla_backend_optimization_level=0")
+os.environ["XLA_FLAGS"] = " ".join(f for f in (os.environ.get("XLA_FLAGS", ""), _flags) if f)
 if os.environ.get("JOINJAX_TEST_JAX_CACHE"):
     os.environ["JOINJAX_JAX_CACHE"] = os.environ["JOINJAX_TEST_JAX_CACHE"]
+elif os.environ.get("PYTEST_XDIST_WORKER") and os.environ.get("_JOINJAX_TEST_SESSION_CACHE"):
+    # a pytest-xdist worker: the controller's session folder, so workers load each other's programs
+    os.environ["JOINJAX_JAX_CACHE"] = os.environ["_JOINJAX_TEST_SESSION_CACHE"]
 else:
     _cache = tempfile.mkdtemp(prefix="joinjax-test-jax-cache-")
-    os.environ["JOINJAX_JAX_CACHE"] = _cache
+    os.environ["JOINJAX_JAX_CACHE"] = os.environ["_JOINJAX_TEST_SESSION_CACHE"] = _cache
     atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 
 from pathlib import Path  # noqa: E402

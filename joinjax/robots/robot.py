@@ -340,10 +340,12 @@ class Robot:
 
     def clip(self, q: Float[Array, "*batch nq"]) -> Float[Array, "*batch nq"]:
         """``q`` clipped into the joint limits (unlimited joints untouched)."""
+        q = jnp.asarray(q)  # a float64 numpy q is float32 under JAX's default precision
         return jnp.clip(q, jnp.asarray(self.lower, q.dtype), jnp.asarray(self.upper, q.dtype))
 
     def within_limits(self, q: Float[Array, "*batch nq"], tol: float = 0.0) -> Bool[Array, "*batch"]:
         """True where every joint of ``q[..., nq]`` lies within its limits (+- ``tol``)."""
+        q = jnp.asarray(q)  # as in `clip`: no float64 request (and warning) when x64 is off
         lo, hi = jnp.asarray(self.lower, q.dtype), jnp.asarray(self.upper, q.dtype)
         return jnp.all((q >= lo - tol) & (q <= hi + tol), axis=-1)
 

@@ -101,7 +101,10 @@ def mjx_outputs():
             robot = joinjax.load_robot(name)
             qs_c, qs_chain = random_q(robot, 12, seed=3), random_q(robot, 16, seed=4)
             frames = _mjx_frames(robot)
-            kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend="mjx") for frame in frames])
+            # XLA's full optimisation for this kernel: at the suite's -O0 (tests/conftest.py) MJX's
+            # per-body loops compile no faster and run minutes instead of a fraction of a second
+            kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend="mjx") for frame in frames],
+                             compiler_options={"xla_backend_optimization_level": 2})
             outs = kernel(np.concatenate([qs_c, qs_chain]))
             cache[name] = qs_c, qs_chain, {f: tuple(map(np.asarray, o)) for f, o in zip(frames, outs, strict=True)}
         return cache[name]
