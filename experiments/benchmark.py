@@ -62,8 +62,10 @@ TARGETS = {
         "phase2_speedup": (">=", 50.0, "JAX Phase 2 vs reference (min over grids >= 1e4)"),
         "phase3_speedup": (">=", 20.0, "JAX Phase 3 vs reference (256 candidates)"),
         "end_to_end_ms": ("<=", 50.0, "end-to-end plan, warm, default densities (ms)"),
+        "host_share": ("<=", 0.10, "host work outside the two jitted kernels, share of the warm plan"),
         "cold_start_s": ("<=", 10.0, "cold start: import + first plan (s)"),
         "cold_start_cached_s": ("<=", 3.0, "cold start with the persistent compilation cache (s)"),
+        "cold_start_cache_ratio": ("<=", 1 / 3, "cold start with the cache / without it"),
         "recompiles_after_first": ("<=", 0, "phase recompiles over 10 scenes after the first"),
         "weight_sweep_speedup": (">=", 100.0, "weight sweep (>= 1000 weights) in one call vs Phase-2 plans one by one"),
     },
@@ -379,13 +381,23 @@ def bench_end_to_end(ctx: Context, args, phase2_rows, phase3_rows) -> dict:
         totals.append(time.perf_counter() - t0)
         parts.append(plan.timings)
     keys = parts[0].keys()
+    # the two jitted kernels alone on this plan's own problems: what is left of the plan is host work
+    import jax
+
+    planner = ctx.planner
+    kernels = {name: median_time(lambda ph=phase, pb=problem: jax.block_until_ready(ph.solve(pb)), max(args.repeats, 10),
+                                 args.budget_s)[0] * 1e3
+               for name, phase, problem in (("phase2", planner.phase2, ctx.phase2_problem),
+                                            ("phase3", planner.phase3, ctx.phase3_problem))}  # fmt: skip
     row = {
         "scene": ctx.scene, "seed": ctx.seed, "n_phase2": ctx.planner.config.base_pose.n_candidates,
         "n_phase3": ctx.planner.config.grasp.n_candidates, "ms": statistics.median(totals) * 1e3,
         "times_ms": [t * 1e3 for t in totals],
         "timings_ms": {k: statistics.median(p[k] for p in parts) * 1e3 for k in keys},
-        "first_plan_s": ctx.first_plan_s,
+        "first_plan_s": ctx.first_plan_s, "kernels_ms": kernels,
     }  # fmt: skip
+    row["host_ms"] = row["ms"] - sum(kernels.values())
+    row["host_share"] = row["host_ms"] / row["ms"]
     # the reference's end to end: its per-candidate costs at the default densities (Phase 1,
     # deprojection and the cloud transform are the planner's own numpy, shared)
     n2 = row["n_phase2"]
@@ -396,7 +408,8 @@ def bench_end_to_end(ctx: Context, args, phase2_rows, phase3_rows) -> dict:
         row["ref_ms_estimated"] = p2["ref_us_per_candidate"] * 1e-3 * n2 + p3["ref_ms"] + shared
         row["speedup_estimated"] = row["ref_ms_estimated"] / row["ms"]
     print(f"end to end ({ctx.scene}): {row['ms']:.1f} ms warm median; "
-          + ", ".join(f"{k} {v:.1f}" for k, v in row["timings_ms"].items()), flush=True)
+          + ", ".join(f"{k} {v:.1f}" for k, v in row["timings_ms"].items())
+          + f"; kernels alone {' + '.join(f'{v:.1f}' for v in kernels.values())} ms, host {row['host_share']:.0%}", flush=True)
     return row
 
 
@@ -693,11 +706,15 @@ def targets(result: dict) -> dict:
             values["phase3_speedup"] = p3[256]["speedup"]
     if result.get("end_to_end"):
         values["end_to_end_ms"] = result["end_to_end"]["ms"]
+        if "host_share" in result["end_to_end"]:
+            values["host_share"] = result["end_to_end"]["host_share"]
     cold = result.get("cold_start") or {}
     if "total_s" in cold.get("no_cache", {}):
         values["cold_start_s"] = cold["no_cache"]["total_s"]
     if "total_s" in cold.get("cache", {}):
         values["cold_start_cached_s"] = cold["cache"]["total_s"]
+        if "total_s" in cold.get("no_cache", {}):
+            values["cold_start_cache_ratio"] = cold["cache"]["total_s"] / cold["no_cache"]["total_s"]
     if result.get("recompiles"):
         values["recompiles_after_first"] = result["recompiles"]["phase_compiles_after_first"]
     ws = result.get("weight_sweep")
@@ -709,6 +726,36 @@ def targets(result: dict) -> dict:
         met = None if v is None else (v >= bound if op == ">=" else v <= bound)
         out[key] = {"what": what, "target": f"{op} {bound:g}", "value": v, "met": met}
     return out
+
+
+#: issue 13's side-by-side targets: (what, wanted op, bound, the baseline's value / this run's) per key
+COMPARED = {
+    "end_to_end": ("warm end-to-end plan, default densities", ">=", 4.0,
+                   lambda r: (r.get("end_to_end") or {}).get("ms")),
+    "cold_start": ("cold start, import + build + first plan, no cache", ">=", 2.0,
+                   lambda r: ((r.get("cold_start") or {}).get("no_cache") or {}).get("total_s")),
+    "cold_start_cached": ("cold start with the persistent cache", None, None,
+                          lambda r: ((r.get("cold_start") or {}).get("cache") or {}).get("total_s")),
+    "phase2_1e4": ("Phase 2 warm, ~1e4 candidates", None, None,
+                   lambda r: next((x["jax_s"] for x in r.get("phase2") or [] if 5e3 <= x["n_candidates"] < 5e4), None)),
+    "phase3_256": ("Phase 3 warm, 256 candidates", None, None,
+                   lambda r: next((x["jax_ms"] for x in r.get("phase3") or [] if x["n_candidates"] == 256), None)),
+}  # fmt: skip
+
+
+def compare(result: dict, baseline: dict, baseline_name: str, baseline_rev: str | None) -> dict:
+    """This run against ``baseline`` (another revision's benchmark JSON, same machine, same
+    session): per `COMPARED` key the two values and baseline / this (a speed-up: > 1 is faster)."""
+    rows = {}
+    for key, (what, op, bound, get) in COMPARED.items():
+        mine, theirs = get(result), get(baseline)
+        ratio = theirs / mine if mine and theirs else None
+        met = None if ratio is None or op is None else ratio >= bound
+        rows[key] = {"what": what, "this": mine, "baseline": theirs, "speedup": ratio,
+                     "target": f"{op} {bound:g}" if op else "-", "met": met}  # fmt: skip
+    env = baseline.get("environment", {})
+    return {"baseline_file": baseline_name, "baseline_rev": baseline_rev or env.get("git_rev"),
+            "baseline_date": env.get("date"), "baseline_loadavg_start": env.get("loadavg_start"), "rows": rows}  # fmt: skip
 
 
 def _g(x, digits=3):
@@ -733,6 +780,17 @@ def tables(result: dict) -> str:
         for k, v in t.items():
             mark = "met" if v["met"] else ("**missed**" if v["met"] is False else "not measured")
             lines.append(f"| {v['what']} | {v['target']} | {_g(v['value'])} | {mark} |")
+        lines.append("")
+    cmp = result.get("comparison")
+    if cmp:
+        la_b = cmp.get("baseline_loadavg_start")
+        lines += [f"Against `{cmp['baseline_rev']}` ([{cmp['baseline_file']}]({cmp['baseline_file']}), its own benchmark "
+                  f"script run on this machine in the same session, {cmp['baseline_date']}, load average at start "
+                  f"{', '.join(f'{x:.1f}' for x in la_b) if la_b else '?'}):", "",
+                  "| measure | baseline | this run | speed-up | wanted | |", "|---|---:|---:|---:|---:|---|"]  # fmt: skip
+        for v in cmp["rows"].values():
+            mark = "met" if v["met"] else ("**missed**" if v["met"] is False else "")
+            lines.append(f"| {v['what']} | {_g(v['baseline'])} | {_g(v['this'])} | {_g(v['speedup'])} | {v['target']} | {mark} |")
         lines.append("")
     if result.get("phase2"):
         lines += ["Phase 2 (base pose) throughput:", "",
@@ -760,8 +818,10 @@ def tables(result: dict) -> str:
         parts = ", ".join(f"{k} {v:.1f}" for k, v in e["timings_ms"].items())
         est = f"; reference (estimated from its per-candidate costs) {e['ref_ms_estimated'] / 1e3:.1f} s, x{e['speedup_estimated']:.0f}" \
             if "ref_ms_estimated" in e else ""  # fmt: skip
+        host = (f"; the two kernels alone {' + '.join(f'{v:.1f}' for v in e['kernels_ms'].values())} ms, so host work "
+                f"is {e['host_ms']:.1f} ms ({e['host_share']:.0%})") if "kernels_ms" in e else ""  # fmt: skip
         lines += [f"End to end (`JoinPlanner.plan`, {e['n_phase2']} + {e['n_phase3']} candidates, warm, annotations "
-                  f"and close view replayed): **{e['ms']:.1f} ms** median ({parts} ms){est}.", ""]  # fmt: skip
+                  f"and close view replayed): **{e['ms']:.1f} ms** median ({parts} ms){est}{host}.", ""]  # fmt: skip
     c = result.get("cold_start")
     if c:
         lines += ["Cold start (fresh interpreter; import + build + first plan):", "",
@@ -886,6 +946,9 @@ def parse(argv=None):
     ap.add_argument("--docs", default=None, help="markdown whose generated part is rewritten from the benchmark JSONs "
                     "next to --out (default <out-dir>/benchmarks.md; docs/benchmarks.md updates the committed one; "
                     "'' to skip)")
+    ap.add_argument("--compare", default=None, help="another revision's benchmark JSON, run on this machine in this "
+                    "session (e.g. by that revision's own script in a worktree): the side-by-side table")
+    ap.add_argument("--compare-rev", default=None, help="that revision (when its JSON does not record it)")
     ap.add_argument("--cold-child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--cache", default=None, help=argparse.SUPPRESS)
     return ap.parse_args(argv)
@@ -933,6 +996,9 @@ def main(argv=None) -> dict:
         result["ablations"] = bench_ablations(ctx, args)
     result["environment"]["loadavg_end"] = os.getloadavg()
     result["targets"] = targets(result)
+    if args.compare:
+        result["comparison"] = compare(result, json.loads(Path(args.compare).read_text()), Path(args.compare).name,
+                                       args.compare_rev)  # fmt: skip
 
     tag = env["platform"]
     run_dir = Path(args.out_dir) if args.out_dir else REPO / "outputs" / "bench" / time.strftime("%Y-%m-%d_%H-%M-%S")

@@ -1,0 +1,50 @@
+"""experiments/benchmark.py's bookkeeping (no timing): the targets it derives from a result and the
+side-by-side comparison against another revision's JSON, on hand-made results."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).parents[1] / "experiments" / "benchmark.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("_benchmark_script", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _result(plan_ms, cold_s, cached_s, kernels=(40.0, 20.0), p3_ms=30.0):
+    return {
+        "environment": {"platform": "cpu", "device": "cpu:cpu", "cpu_count": 2, "processor": "x86_64", "date": "d",
+                        "jax": "0", "precision": "float32", "loadavg_start": [1.0, 1.0, 1.0], "git_rev": "abc"},
+        "end_to_end": {"ms": plan_ms, "n_phase2": 1, "n_phase3": 1, "timings_ms": {"phase2": 1.0},
+                       "kernels_ms": {"phase2": kernels[0], "phase3": kernels[1]},
+                       "host_ms": plan_ms - sum(kernels), "host_share": (plan_ms - sum(kernels)) / plan_ms},
+        "cold_start": {"no_cache": {"total_s": cold_s}, "cache": {"total_s": cached_s}},
+        "phase3": [{"n_candidates": 256, "jax_ms": p3_ms}],
+    }  # fmt: skip
+
+
+def test_host_share_and_cache_ratio_targets(bench):
+    t = bench.targets(_result(plan_ms=100.0, cold_s=9.0, cached_s=2.0))
+    assert t["host_share"]["value"] == pytest.approx(0.4) and t["host_share"]["met"] is False
+    assert t["cold_start_cache_ratio"]["value"] == pytest.approx(2 / 9) and t["cold_start_cache_ratio"]["met"] is True
+    t = bench.targets(_result(plan_ms=65.0, cold_s=9.0, cached_s=4.0))
+    assert t["host_share"]["met"] is True and t["cold_start_cache_ratio"]["met"] is False
+
+
+def test_comparison_is_baseline_over_this_run_and_marks_the_targets(bench):
+    new, old = _result(plan_ms=50.0, cold_s=6.0, cached_s=2.0, p3_ms=10.0), _result(plan_ms=250.0, cold_s=10.0, cached_s=5.0)
+    rows = bench.compare(new, old, "benchmark_old.json", "68ec960")["rows"]
+    assert rows["end_to_end"]["speedup"] == pytest.approx(5.0) and rows["end_to_end"]["met"] is True
+    assert rows["cold_start"]["speedup"] == pytest.approx(10 / 6) and rows["cold_start"]["met"] is False
+    assert rows["phase3_256"]["speedup"] == pytest.approx(3.0) and rows["phase3_256"]["met"] is None  # no target
+    assert rows["phase2_1e4"]["speedup"] is None  # neither run measured it
+    table = bench.tables({**new, "phase3": [], "comparison": bench.compare(new, old, "benchmark_old.json", "68ec960")})
+    assert "Against `68ec960`" in table and "| warm end-to-end plan, default densities | 250 | 50 | 5 | >= 4 | met |" in table
