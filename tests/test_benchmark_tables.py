@@ -46,5 +46,5 @@ def test_comparison_is_baseline_over_this_run_and_marks_the_targets(bench):
     assert rows["cold_start"]["speedup"] == pytest.approx(10 / 6) and rows["cold_start"]["met"] is False
     assert rows["phase3_256"]["speedup"] == pytest.approx(3.0) and rows["phase3_256"]["met"] is None  # no target
     assert rows["phase2_1e4"]["speedup"] is None  # neither run measured it
-    table = bench.tables({**new, "phase3": [], "comparison": bench.compare(new, old, "benchmark_old.json", "68ec960")})
+    table = bench.tables({**new, "phase3": [], "cold_start": {}, "comparison": bench.compare(new, old, "benchmark_old.json", "68ec960")})
     assert "Against `68ec960`" in table and "| warm end-to-end plan, default densities | 250 | 50 | 5 | >= 4 | met |" in table
