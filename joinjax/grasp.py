@@ -912,6 +912,12 @@ class GraspPlanner:
         # is per function object, shared by every jit of the same function
         self._solve = jax.jit(functools.partial(solve_grasp), static_argnums=1)
 
+    @property
+    def crop_radius(self) -> float:
+        """m around p3* that `make_problem` keeps of the cloud: the gripper's bounding radius plus
+        the collision margin on a box corner (sqrt(3) x margin); no farther point can touch it."""
+        return float(self.model.gripper.radius + self.cfg.collision_margin * math.sqrt(3.0))
+
     def solve(self, problem: GraspProblem) -> GraspResult:
         if problem.points.shape != (self.cfg.point_bucket, 3) or problem.valid.shape != (self.cfg.point_bucket,):
             raise ShapeError(
@@ -983,8 +989,7 @@ class GraspPlanner:
         pts = np.asarray(points, np.float64).reshape(-1, 3)
         if valid is not None:
             pts = pts[np.asarray(valid, bool).reshape(-1)]
-        margin = self.cfg.collision_margin * math.sqrt(3.0)
-        pts, ok = pad_points(pts, self.cfg.point_bucket, center=p, radius=self.model.gripper.radius + margin)
+        pts, ok = pad_points(pts, self.cfg.point_bucket, center=p, radius=self.crop_radius)
         q_nominal = self.robot.home if q_nominal is None else q_nominal
         K = self.cfg.rollout_steps
         if task_motion is None:

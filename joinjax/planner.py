@@ -272,7 +272,7 @@ class JoinPlanner:
         R_wb, t_wb = T_world_base[:3, :3], T_world_base[:3, 3]
         p_base_target = R_wb.T @ (p_world_refined - t_wb)
         to_base = lambda d: None if d is None else R_wb.T @ d  # noqa: E731
-        points_base = (cloud_world(close_obs) - t_wb) @ R_wb
+        points_base = (cloud_world(close_obs, near=(p_world_refined, self.phase3.crop_radius)) - t_wb) @ R_wb
         t1 = time.perf_counter()
         motion_type = str(ann.motion_type.value if hasattr(ann.motion_type, "value") else ann.motion_type)
         M_base, main = self._task_waypoints(task_motion, motion_type, drive, p_world_refined, T_world_base)
@@ -373,12 +373,42 @@ stretch_base_transform = planar_base_transform
 MAX_CLOUD_DEPTH = 10.0
 
 
-def cloud_world(obs) -> np.ndarray:
-    """World-frame points [P, 3] of every valid depth pixel of ``obs`` (finite, in (0, MAX_CLOUD_DEPTH] m)."""
+def _near_pixels(obs, p_world, radius: float, slack: float = 1e-6) -> np.ndarray:
+    """[H, W] bool: the pixels of `cloud_world`'s ``near`` test (``slack``: m / ray slope of
+    room for the rounding of p*'s camera coordinates)."""
+    T = np.asarray(obs.T_world_cam, np.float64)
+    x_s, y_s, z_s = (np.asarray(p_world, np.float64) - T[:3, 3]) @ T[:3, :3]  # p* in the camera frame
+    depth = obs.depth.astype(np.float64)
+    keep = np.abs(depth - z_s) <= radius + slack
+    if z_s - radius > slack:  # the ball lies in front of the camera: its rays fill a window of slopes
+        K = obs.intrinsics
+        zs = (z_s - radius, z_s + radius)
+        for axis, c_s, f, c in ((1, x_s, K.fx, K.cx), (0, y_s, K.fy, K.cy)):
+            slopes = [(c_s + sgn * radius) / z for sgn in (-1.0, 1.0) for z in zs]
+            pix = (np.arange(depth.shape[axis], dtype=np.float64) - c) / f
+            inside = (pix >= min(slopes) - slack) & (pix <= max(slopes) + slack)
+            keep &= inside[None, :] if axis == 1 else inside[:, None]
+    return keep
+
+
+def cloud_world(obs, near: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+    """World-frame points [P, 3] of every valid depth pixel of ``obs`` (finite, in (0, MAX_CLOUD_DEPTH] m),
+    in pixel order.
+
+    ``near = (p_world, radius)`` keeps only pixels that can hold a point within ``radius`` of
+    p_world (camera coordinates p* = (x*, y*, z*), r = radius): depth |z - z*| <= r (a coordinate
+    difference is never more than the distance) and, when z* > r, the pixel's ray slope
+    (u - cx) / fx within the extremes of x / z over x in [x* - r, x* + r], z in [z* - r, z* + r]
+    (likewise v), found before deprojecting. A superset of the ball, for a caller that crops to
+    it exactly (Phase 3 keeps the points within the gripper's reach of p3*; the rest of a
+    640 x 360 frame was most of its host time).
+    """
     H, W = obs.depth.shape
     v, u = np.mgrid[0:H, 0:W]
     depth = obs.depth.astype(np.float64)
     ok = np.isfinite(depth) & (depth > 0) & (depth <= MAX_CLOUD_DEPTH)
+    if near is not None:
+        ok &= _near_pixels(obs, near[0], float(near[1]))
     uv = np.stack([u[ok], v[ok]], axis=-1).astype(np.float64)
     p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]

@@ -825,3 +825,34 @@ def test_direct_construction_is_checked_too():
     with pytest.raises(ConfigError, match="planner.base_pose.n_headings"):
         PlannerConfig(base_pose=BasePoseConfig(n_headings=2.5))
     assert PlannerConfig().base_pose.weights == pytest.approx((0.30, 0.35, 0.35))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_near_crop_keeps_every_point_of_the_ball_and_changes_nothing_after_the_exact_crop(seed):
+    """`cloud_world(obs, near=(p, r))` is a superset of the full cloud's points within r of p
+    (in pixel order), so Phase 3's exact crop (`pad_points`) is the same with and without it;
+    centres in front of, around and behind the camera, on random depths with holes and outliers."""
+    from joinjax.grasp import pad_points
+    from joinjax.planner import cloud_world
+
+    rng = np.random.default_rng(seed)
+    depth = rng.uniform(0.2, 3.0, (36, 64)).astype(np.float32)
+    depth[rng.random((36, 64)) < 0.1] = 0.0  # holes
+    obs = _observation(depth=depth, T_world_cam=_rigid(seed))
+    full = cloud_world(obs)
+    T = obs.T_world_cam
+    for z_cam in (1.0, 0.25, -0.5):  # the ball in front of the camera, around it, behind it
+        centre = full[rng.integers(len(full))]
+        centre = T[:3, 3] + (centre - T[:3, 3]) * z_cam / ((centre - T[:3, 3]) @ T[:3, 2])
+        for radius in (0.05, 0.3, 1.0):
+            near = cloud_world(obs, near=(centre, radius))
+            ball = full[np.linalg.norm(full - centre, axis=1) <= radius]
+            assert len(near) <= len(full)
+            kept = {tuple(p) for p in near}
+            assert all(tuple(p) in kept for p in ball), (z_cam, radius)
+            for bucket in (16, 4096):
+                a, b = pad_points(full, bucket, centre, radius), pad_points(near, bucket, centre, radius)
+                assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    # and the crop is a real one: a small ball in front of the camera keeps a small part of the frame
+    centre = T[:3, 3] + 1.5 * T[:3, 2]
+    assert len(cloud_world(obs, near=(centre, 0.1))) < 0.2 * len(full)
