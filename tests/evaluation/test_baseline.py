@@ -205,3 +205,70 @@ def test_pregrasp_room_is_the_distance_to_the_first_joint_limit():
     # 45 degrees down and out: both move at 1/sqrt(2) per metre; the arm runs out first
     a = np.array([0.0, -1.0, -1.0]) / math.sqrt(2)
     assert pregrasp_room(J, q, lo, hi, a) == pytest.approx(0.03 * math.sqrt(2))
+
+
+def _full_counts(gripper, margin, R, p, points):
+    """Reference: `gripper_collision` of every candidate against every point (no culling)."""
+    import jax
+    import jax.numpy as jnp
+
+    from joinjax.grasp import gripper_collision
+
+    f = jnp.result_type(float)
+    fn = jax.vmap(lambda g_R, g_p: gripper_collision(gripper, jnp.asarray(margin, f), g_R, g_p,
+                                                     jnp.asarray(points, f), jnp.ones(len(points), bool)))  # fmt: skip
+    return np.asarray(fn(jnp.asarray(R, f), jnp.asarray(p, f)))
+
+
+def _random_frames(rng, n):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.random(n, random_state=rng.integers(1 << 31)).as_matrix()
+
+
+def test_culled_collision_counts_equal_the_full_cloud_on_a_rendered_scene(gripper):
+    """The counts against the points `near_points` keeps (bucket-padded) are those against the
+    whole close-range cloud of a shipped scene, for candidates on the target and off it."""
+    from joinjax.evaluation.baseline import _collision_counts, near_points
+    from joinjax.scene import build_world
+
+    world = build_world("pour", seed=0)
+    rgbd = world.render()
+    cloud = rgbd.points_world
+    cloud = cloud[np.random.default_rng(0).choice(len(cloud), 4096, replace=False)]
+    target = rgbd.mask(world.truth.target_object).reshape(-1)[rgbd.pixels[:, 1] * rgbd.intrinsics.width + rgbd.pixels[:, 0]]
+    obj = rgbd.points_world[target]
+    assert len(obj) > 50
+    rng = np.random.default_rng(3)
+    p = obj[rng.choice(len(obj), 96)] + rng.normal(0.0, 0.02, (96, 3))
+    R = _random_frames(rng, 96)
+    ref = _full_counts(gripper, 0.005, R, p, cloud)
+    assert ref.min() == 0 and ref.max() > 0, "the case must have both colliding and free candidates"
+    assert near_points(gripper, 0.005, p, cloud, np.ones(len(cloud), bool)).sum() < len(cloud), "the bound culls"
+    got = _collision_counts(gripper, 0.005, R, p, cloud, np.ones(len(cloud), bool), 128)
+    np.testing.assert_array_equal(got, ref)
+
+
+def test_culling_keeps_a_point_just_inside_the_bound_and_drops_one_just_outside(gripper):
+    """Points on the palm's far corner (grown by the margin) are counted; `near_points` keeps
+    them, and drops a point just past centroid spread + radius + sqrt(3) margin + slack."""
+    from joinjax.evaluation.baseline import _CULL_SLACK, _collision_counts, near_points
+
+    margin = 0.005
+    # the gripper corner farthest from the grasp centre, pushed out by the margin on each axis
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+    corners = gripper.center[:, None] + np.einsum("bij,bkj->bki", gripper.rot, signs * (gripper.half[:, None] + margin * 0.999))
+    b, c = np.unravel_index(np.argmax(np.linalg.norm(corners, axis=-1)), corners.shape[:2])
+    corner = corners[b, c]
+    R = np.stack([np.eye(3), np.eye(3)])
+    p = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    reach = gripper.radius + math.sqrt(3) * margin + _CULL_SLACK
+    far = corner / np.linalg.norm(corner) * (reach * 1.0001)
+    pts = np.stack([corner, far, np.array([5.0, 5.0, 5.0])])
+    keep = near_points(gripper, margin, p, pts, np.ones(3, bool))
+    assert keep.tolist() == [True, False, False]
+    ref = _full_counts(gripper, margin, R, p, pts)
+    assert ref.tolist() == [1, 1], "the grown corner point collides (the bound is tight there)"
+    np.testing.assert_array_equal(_collision_counts(gripper, margin, R, p, pts, np.ones(3, bool), 4), ref)
+    # invalid points are never counted, culled or not
+    np.testing.assert_array_equal(_collision_counts(gripper, margin, R, p, pts, np.zeros(3, bool), 4), [0, 0])
