@@ -126,19 +126,21 @@ def render(
     hit = (gid >= 0) & (dist > 0) & (dist <= max_depth)
     gid = np.where(hit, gid, -1)
     depth = np.where(hit, dist, 0.0)
+    valid_idx = np.flatnonzero(hit)
 
-    # colour: geom rgb under a head light
-    normal = normal.reshape(n, 3)
-    ray_unit = vec / np.linalg.norm(vec, axis=1, keepdims=True)
-    cos = np.abs(np.einsum("ij,ij->i", normal, ray_unit))
+    # colour: geom rgb under a head light (row-wise, so computed for the hit pixels alone)
+    v_hit = vec[valid_idx]
+    ray_unit = v_hit / np.linalg.norm(v_hit, axis=1, keepdims=True)
+    cos = np.abs(np.einsum("ij,ij->i", normal.reshape(n, 3)[valid_idx], ray_unit))
     shade = 0.35 + 0.65 * cos
-    colour = m.geom_rgba[np.maximum(gid, 0), :3] * shade[:, None]
-    rgb = np.where(hit[:, None], np.clip(colour * 255.0 + 0.5, 0, 255), _BACKGROUND).astype(np.uint8)
+    colour = m.geom_rgba[gid[valid_idx], :3] * shade[:, None]
+    rgb = np.empty((n, 3), dtype=np.uint8)
+    rgb[:] = _BACKGROUND
+    rgb[valid_idx] = np.clip(colour * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
     H, W = K.height, K.width
-    valid_idx = np.flatnonzero(hit)
     points_cam = rays_cam[valid_idx] * depth[valid_idx, None]
-    points_world = p + vec[valid_idx] * depth[valid_idx, None]
+    points_world = p + v_hit * depth[valid_idx, None]
     pixels = np.stack([valid_idx % W, valid_idx // W], axis=-1)
     return RGBD(
         rgb=rgb.reshape(H, W, 3),
