@@ -162,58 +162,21 @@ def _frames(a: np.ndarray, rolls: np.ndarray) -> np.ndarray:
 
 _COLLIDE: dict = {}
 
-#: m of slack on top of the exact reach bound of `near_points` (float32 rounding of the kernel)
-_CULL_SLACK = 1e-3
-
-
-def near_points(gripper: GripperModel, margin: float, p, points, valid) -> np.ndarray:
-    """[P] bool: the valid ``points`` [P, 3] that some gripper at a centre of ``p`` [K, 3] can
-    touch. Every box of `GripperModel` lies within ``radius`` of the grasp centre and
-    `gripper_collision` grows each box by ``margin`` along its three axes, so a colliding point
-    is within r = radius + sqrt(3) margin of its candidate's centre (any R); with the
-    candidates' centroid c and spread s = max_k ||p_k - c||,
-
-        near = valid & (||x - c|| <= s + r + slack)
-
-    keeps every point any candidate can count (``slack`` `_CULL_SLACK` covers the kernel's
-    float32 rounding): `gripper_collision` summed over the kept points is the full count."""
-    p = np.asarray(p, np.float64)
-    points = np.asarray(points, np.float64)
-    c = p.mean(axis=0)
-    spread = float(np.sqrt(np.max(np.sum((p - c) ** 2, axis=1))))
-    reach = spread + gripper.radius + math.sqrt(3.0) * abs(float(margin)) + _CULL_SLACK
-    return np.asarray(valid, bool) & (np.sum((points - c) ** 2, axis=1) <= reach * reach)
-
-
-def _point_bucket(n: int, minimum: int = 256) -> int:
-    """The power of two >= ``n`` (at least ``minimum``): the padded cloud size (few compilations)."""
-    return max(minimum, 1 << max(int(n) - 1, 0).bit_length())
-
 
 def _collision_counts(gripper: GripperModel, margin: float, R, p, points, valid, bucket: int) -> np.ndarray:
-    """`gripper_collision` for every candidate (padded to ``bucket`` rows: one compilation),
-    against the valid points within reach of some candidate (`near_points`), padded to a
-    power-of-two bucket (``valid`` False): the same counts as the whole cloud."""
-    k = len(R)
-    if k == 0:
-        return np.zeros(0, np.int32)
-    points = np.asarray(points, np.float64)
-    keep = np.flatnonzero(near_points(gripper, margin, p, points, valid))
-    n_pts = min(_point_bucket(len(keep)), max(len(points), 1))
-    pts = np.zeros((n_pts, 3))
-    ok = np.zeros(n_pts, bool)
-    pts[: len(keep)], ok[: len(keep)] = points[keep], True
-    key = (id(gripper), bucket, pts.shape)
+    """`gripper_collision` for every candidate (padded to ``bucket`` rows: one compilation)."""
+    key = (id(gripper), bucket, points.shape)
     if key not in _COLLIDE:
-        if len(_COLLIDE) >= 16:
+        if len(_COLLIDE) >= 4:
             _COLLIDE.pop(next(iter(_COLLIDE)))
         _COLLIDE[key] = jax.jit(jax.vmap(lambda m, g_R, g_p, pts, ok: gripper_collision(gripper, m, g_R, g_p, pts, ok),
                                          in_axes=(None, 0, 0, None, None)))  # fmt: skip
+    k = len(R)
     Rb = np.broadcast_to(np.eye(3), (bucket, 3, 3)).copy()
     pb = np.full((bucket, 3), 1e3)
     Rb[:k], pb[:k] = R, p
     f = jnp.result_type(float)
-    out = _COLLIDE[key](jnp.asarray(margin, f), jnp.asarray(Rb, f), jnp.asarray(pb, f), jnp.asarray(pts, f), jnp.asarray(ok))
+    out = _COLLIDE[key](jnp.asarray(margin, f), jnp.asarray(Rb, f), jnp.asarray(pb, f), jnp.asarray(points, f), jnp.asarray(valid))
     return np.asarray(out)[:k]
 
 
