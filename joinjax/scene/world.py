@@ -161,6 +161,7 @@ class World:
     redraws: int = 0  # whole variation redraws the seed needed (`joinjax.scene.build`); 0: its own draw
     _scratch: mujoco.MjData = dataclasses.field(repr=False, default=None)
     _views: list = dataclasses.field(repr=False, default_factory=list)
+    _renders: dict = dataclasses.field(repr=False, default_factory=dict)  # `render`'s memo: key -> RGBD
 
     # ------------------------------------------------------------------ basic views
     @property
@@ -277,9 +278,30 @@ class World:
     # ------------------------------------------------------------------ sensing
     def render(self, q_complement=None, intrinsics: Intrinsics | None = None, **kwargs) -> RGBD:
         """Head RGB-D at ``q_complement`` (default: the summon pose); see `joinjax.scene.depth.render`."""
-        from joinjax.scene.depth import render
+        from joinjax.scene.depth import DEFAULT_INTRINSICS, render
 
-        return render(self, self.q_complement if q_complement is None else q_complement, intrinsics, **kwargs)
+        q = self.q_complement if q_complement is None else q_complement
+        q = np.asarray(q, dtype=np.float64)
+        key = self._render_key(q, DEFAULT_INTRINSICS if intrinsics is None else intrinsics, kwargs)
+        hit = self._renders.pop(key, None)
+        if hit is None:
+            hit = render(self, q, intrinsics, **kwargs)
+            for f in ("rgb", "depth", "segmentation", "T_world_cam", "points_world", "points_cam", "pixels"):
+                getattr(hit, f).setflags(write=False)  # shared by every caller of this view
+        self._renders[key] = hit  # most recent last
+        while len(self._renders) > 4:
+            self._renders.pop(next(iter(self._renders)))
+        return hit
+
+    def _render_key(self, q: np.ndarray, intrinsics: Intrinsics, kwargs) -> tuple:
+        """Everything a frame depends on: the complement's q, the anchor's, the camera, the
+        render options, and the model arrays the ray cast and the shading read (geometry,
+        placement, groups, colours, the default qpos of every other joint)."""
+        m = self.model
+        arrays = (m.qpos0, m.body_pos, m.body_quat, m.geom_pos, m.geom_quat, m.geom_size, m.geom_rgba, m.geom_type,
+                  m.geom_group, m.geom_dataid, m.geom_bodyid)  # fmt: skip
+        return (q.tobytes(), np.asarray(self.q_anchor, np.float64).tobytes(), intrinsics, tuple(sorted(kwargs.items())),
+                b"".join(np.ascontiguousarray(a).tobytes() for a in arrays))  # fmt: skip
 
     def observe(self, q_complement=None, intrinsics: Intrinsics | None = None) -> Observation:
         """What the robots provide to the planner at ``q_complement`` (default: the summon pose).

@@ -160,3 +160,42 @@ def test_aim_head_turns_around(get_world):
     T = w.T_world_camera(q)
     p_cam = T[:3, :3].T @ (behind - T[:3, 3])
     assert p_cam[2] > 0 and np.hypot(p_cam[0], p_cam[1]) / p_cam[2] < 1e-4
+
+
+def _same_frame(a: RGBD, b: RGBD) -> bool:
+    fields = ("rgb", "depth", "segmentation", "T_world_cam", "points_world", "points_cam", "pixels")
+    return all(getattr(a, f).dtype == getattr(b, f).dtype and np.array_equal(getattr(a, f), getattr(b, f)) for f in fields)
+
+
+def test_world_render_memo_is_the_fresh_render_and_follows_every_input():
+    """`World.render` reuses a frame only for the very same inputs: each result equals a fresh
+    `depth.render` (no memo), after a head move, an anchor move, a moved or recoloured geom."""
+    world = build_world("pour", seed=1)
+    q = world.q_complement.copy()
+    a = world.render(q)
+    assert world.render(q.copy()) is a, "the same view is not cast again"
+    assert _same_frame(a, render(world, q))
+    with pytest.raises(ValueError):
+        a.depth[0, 0] = 1.0  # the shared frame is read-only
+    q2 = q.copy()
+    q2[-1] += 0.05  # head tilt
+    b = world.render(q2)
+    assert b is not a and _same_frame(b, render(world, q2)) and not _same_frame(a, b)
+    assert world.render(q, include_self=False) is not a
+    assert _same_frame(world.render(q, include_self=False), render(world, q, include_self=False))
+
+    tgt = world.target_object.all_geom_ids[0]
+    seen = a.segmentation == tgt
+    assert seen.any(), "the target is in view"
+    world.model.geom_rgba[tgt, :3] = [1.0, 0.0, 0.0]
+    c = world.render(q)
+    assert c is not a and _same_frame(c, render(world, q)) and not np.array_equal(c.rgb, a.rgb)
+    world.model.geom_pos[tgt, 2] += 0.05
+    d = world.render(q)
+    assert d is not c and _same_frame(d, render(world, q)) and not np.array_equal(d.depth, c.depth)
+    qa = np.asarray(world.q_anchor, np.float64).copy()
+    world.q_anchor = qa + 0.3
+    e = world.render(q)
+    assert e is not d and _same_frame(e, render(world, q))
+    world.q_anchor = qa
+    assert _same_frame(world.render(q), d)
