@@ -276,20 +276,22 @@ def _line_free(drivable: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> 
     return bool(np.all(drivable[i, j]))
 
 
-def shortest_path(free: FreeSpace, start_xy, goal_xy) -> np.ndarray:
-    """Waypoints [k, 2] (world, the goal last, the start not included) of the shortest path
-    through the drivable cells, shortcut where the straight line stays in drivable cells.
-    Raises `NoDrivePath` when the start or the goal is not drivable."""
+_TREES: dict = {}  # `_dijkstra_from`'s memo: (drivable bytes, start cell) -> (cells, idx, pred)
+
+
+def _dijkstra_from(drivable: np.ndarray, s: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cells [m, 2], idx [n, n] (cell -> node, -1 off the map), pred [m]): the 8-connected graph
+    of the drivable cells (edge weight the step length) and its shortest-path tree from cell
+    ``s`` (scipy's dijkstra predecessors). Memoized per exact map and start (the drives of one
+    trial all start at the summon pose): a pure function of them."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    drivable = np.asarray(free.drivable, bool)
+    key = (drivable.shape, drivable.tobytes(), s)
+    hit = _TREES.get(key)
+    if hit is not None:
+        return hit
     n = drivable.shape[0]
-    s, g = _cell(free, start_xy), _cell(free, goal_xy)
-    for name, c in (("start", s), ("goal", g)):
-        if not (0 <= c[0] < n and 0 <= c[1] < n and drivable[c]):
-            raise NoDrivePath(f"the {name} {np.round(np.asarray(start_xy if name == 'start' else goal_xy), 3)} "
-                              "is not in the start's free component of the floor")  # fmt: skip
     idx = -np.ones((n, n), int)
     cells = np.argwhere(drivable)
     idx[cells[:, 0], cells[:, 1]] = np.arange(len(cells))
@@ -307,6 +309,26 @@ def shortest_path(free: FreeSpace, start_xy, goal_xy) -> np.ndarray:
     m = len(cells)
     graph = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m)).tocsr()
     _, pred = dijkstra(graph, directed=False, indices=idx[s], return_predecessors=True)
+    for arr in (cells, idx, pred):
+        arr.setflags(write=False)
+    while len(_TREES) >= 4:
+        _TREES.pop(next(iter(_TREES)))
+    _TREES[key] = (cells, idx, pred)
+    return cells, idx, pred
+
+
+def shortest_path(free: FreeSpace, start_xy, goal_xy) -> np.ndarray:
+    """Waypoints [k, 2] (world, the goal last, the start not included) of the shortest path
+    through the drivable cells, shortcut where the straight line stays in drivable cells.
+    Raises `NoDrivePath` when the start or the goal is not drivable."""
+    drivable = np.asarray(free.drivable, bool)
+    n = drivable.shape[0]
+    s, g = _cell(free, start_xy), _cell(free, goal_xy)
+    for name, c in (("start", s), ("goal", g)):
+        if not (0 <= c[0] < n and 0 <= c[1] < n and drivable[c]):
+            raise NoDrivePath(f"the {name} {np.round(np.asarray(start_xy if name == 'start' else goal_xy), 3)} "
+                              "is not in the start's free component of the floor")  # fmt: skip
+    cells, idx, pred = _dijkstra_from(drivable, s)
     chain = [idx[g]]
     while chain[-1] != idx[s]:
         chain.append(pred[chain[-1]])

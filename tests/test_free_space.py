@@ -139,3 +139,33 @@ def test_phase2_drive_filter_removes_exactly_the_poses_off_the_start_component()
     assert np.sum(r_off == 0) > 0 and on.counts()["drive"] == np.sum(r_off == 0)  # all behind the wall
     with pytest.raises(NoFeasibleBasePose, match="drive"):
         planner.plan(make_problem(p_target, p_anchor, T_a, world, stretch.home, free_space=free))
+
+
+def test_the_memoized_shortest_path_tree_gives_the_fresh_paths_and_follows_the_map():
+    """Paths from one start to several goals are those computed with an empty memo; a map with
+    the door closed (another drivable array) is never served the open map's tree."""
+    start = np.array([-1.2, 1.2])
+    goals = [np.array([1.2, 1.2]), np.array([1.2, -1.0]), np.array([-1.0, -1.2])]
+    free = fs.build_free_space(room_with_wall(1.2), SWEEP, start, CFG)
+    fs._TREES.clear()
+    fresh = []
+    for g in goals:
+        fresh.append(fs.shortest_path(free, start, g))
+        fs._TREES.clear()
+    fs.shortest_path(free, start, goals[0])
+    for g, ref in zip(goals, fresh):
+        np.testing.assert_array_equal(fs.shortest_path(free, start, g), ref)
+    closed = fs.build_free_space(room_with_wall(0.5), SWEEP, start, CFG)
+    with pytest.raises(fs.NoDrivePath, match="goal"):
+        fs.shortest_path(closed, start, goals[0])
+    # the same cells drivable but one more blocked near the straight line: a different tree
+    d = np.array(free.drivable, bool)
+    i, j = fs._cell(free, [-1.0, -0.4])
+    assert d[i, j]
+    d[i - 3 : i + 4, j - 3 : j + 4] = False
+    blocked = fs.FreeSpace(d, free.origin, free.resolution)
+    fs._TREES.clear()
+    ref = fs.shortest_path(blocked, start, goals[2])
+    fs.shortest_path(free, start, goals[2])
+    np.testing.assert_array_equal(fs.shortest_path(blocked, start, goals[2]), ref)
+    assert not np.array_equal(ref, fresh[2]), "the block moves the path"
