@@ -301,6 +301,7 @@ def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float
     w_inv = 1.0 / cost
     n = max(1, int(math.ceil(max(seg.length / cfg.task_step, seg.rotation / math.radians(cfg.task_angle_step_deg)))))
     rot_tol = math.radians(cfg.track_rot_tol_deg)
+    damping = cfg.damping * np.eye(6)
     for k in range(1, n + 1):
         T_ref = seg.pose(k / n, T0)
         q_prev = sim.q.copy()
@@ -308,7 +309,7 @@ def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float
         for _ in range(3):
             e = pose_error(T_ref, sim.T_world_grasp())
             J = active_jacobian(sim, active)
-            dq = w_inv * (J.T @ np.linalg.solve((J * w_inv) @ J.T + cfg.damping * np.eye(6), e))
+            dq = w_inv * (J.T @ np.linalg.solve((J * w_inv) @ J.T + damping, e))
             q = apply_rate(sim, q, dq, active)
             sim.set_q(q)
         e = pose_error(T_ref, sim.T_world_grasp())

@@ -22,6 +22,9 @@ import numpy as np
 
 __all__ = ["RobotKinematics", "ik_columns", "rotation_vector"]
 
+_I6 = np.eye(6)  # read-only: scaled (a new array) wherever it is used
+_I6.setflags(write=False)
+
 
 def ik_columns(spec) -> tuple[str, ...]:
     """The joints of Phase 3's grasp IK: ``spec.virtual_joints`` then ``spec.arm_joints``."""
@@ -104,7 +107,7 @@ class RobotKinematics:
                 break
             e, Jw = e * w, J * w[:, None]
             lam = damping * float(e @ e) + 1e-9
-            dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + lam * np.eye(6), e)
+            dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + lam * _I6, e)
             q[self.cols] += dq
             q = np.clip(q, lo, hi)
         p, R, _ = self.fk_jacobian(q)

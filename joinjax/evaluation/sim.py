@@ -48,6 +48,9 @@ from joinjax.scene.labels import ANCHOR_PREFIX, COMPLEMENT_PREFIX
 
 __all__ = ["KinematicSim", "Contact", "SimRobotError"]
 
+_I4 = np.eye(4)  # read-only template of the homogeneous transforms (copied, then filled)
+_I4.setflags(write=False)
+
 
 class SimRobotError(ValueError):
     """A complement the kinematic simulation cannot execute (no planar base, no gripper); the
@@ -177,7 +180,7 @@ class KinematicSim:
             m, d = self.model, self.data
             for g, T_gg in self.carried.items():
                 b = int(m.geom_bodyid[g])
-                T_wb = np.eye(4)
+                T_wb = _I4.copy()
                 T_wb[:3, :3] = d.xmat[b].reshape(3, 3)
                 T_wb[:3, 3] = d.xpos[b]
                 T_bg = np.linalg.inv(T_wb) @ T_wg @ T_gg
@@ -186,13 +189,13 @@ class KinematicSim:
             mujoco.mj_kinematics(m, d)
 
     def T_world_grasp(self) -> np.ndarray:
-        T = np.eye(4)
+        T = _I4.copy()
         T[:3, :3] = self.data.site_xmat[self.site].reshape(3, 3)
         T[:3, 3] = self.data.site_xpos[self.site]
         return T
 
     def T_world_geom(self, g: int) -> np.ndarray:
-        T = np.eye(4)
+        T = _I4.copy()
         T[:3, :3] = self.data.geom_xmat[g].reshape(3, 3)
         T[:3, 3] = self.data.geom_xpos[g]
         return T

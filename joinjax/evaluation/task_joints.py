@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from joinjax.evaluation.kinematics import rotation_vector
+from joinjax.evaluation.kinematics import _I6, rotation_vector
 from joinjax.evaluation.sim import KinematicSim
 
 __all__ = ["task_joints", "active_jacobian", "apply_rate", "offset_pose", "pregrasp", "pose_error"]
@@ -122,7 +122,7 @@ def offset_pose(sim: KinematicSim, q: np.ndarray, dp_world, *, joint_cost=None, 
         if np.linalg.norm(e[:3]) < 1e-4 and np.linalg.norm(e[3:]) < 1e-3:
             break
         J = active_jacobian(sim, active)
-        dq = w_inv * (J.T @ np.linalg.solve((J * w_inv) @ J.T + damping * np.eye(6), e))
+        dq = w_inv * (J.T @ np.linalg.solve((J * w_inv) @ J.T + damping * _I6, e))
         q = apply_rate(sim, q, dq, active)
         sim.set_q(q)
     return q
