@@ -205,3 +205,35 @@ def test_pregrasp_room_is_the_distance_to_the_first_joint_limit():
     # 45 degrees down and out: both move at 1/sqrt(2) per metre; the arm runs out first
     a = np.array([0.0, -1.0, -1.0]) / math.sqrt(2)
     assert pregrasp_room(J, q, lo, hi, a) == pytest.approx(0.03 * math.sqrt(2))
+
+
+def test_chunked_collision_counts_equal_one_vmap_over_a_rendered_scene_cloud(gripper):
+    """`_collision_counts` (candidates in chunks) gives, candidate by candidate, the count of a
+    single vmap of `gripper_collision` over all of them, on a shipped scene's close cloud with
+    candidates on and around the target (some free, some colliding), for a bucket that is not
+    a multiple of the chunk."""
+    import jax
+    import jax.numpy as jnp
+    from scipy.spatial.transform import Rotation
+
+    from joinjax.evaluation.baseline import _collision_counts
+    from joinjax.grasp import gripper_collision
+    from joinjax.scene import build_world
+
+    world = build_world("pour", seed=0)
+    rgbd = world.render()
+    rng = np.random.default_rng(0)
+    cloud = rgbd.points_world[rng.choice(len(rgbd.points_world), 4096, replace=False)]
+    valid = rng.random(4096) > 0.1
+    seen = rgbd.mask(world.truth.target_object)[rgbd.pixels[:, 1], rgbd.pixels[:, 0]]
+    obj = rgbd.points_world[seen]
+    K = 101
+    p = obj[rng.choice(len(obj), K)] + rng.normal(0.0, 0.03, (K, 3))
+    R = Rotation.random(K, random_state=3).as_matrix()
+    f = jnp.result_type(float)
+    ref = jax.vmap(lambda g_R, g_p: gripper_collision(gripper, jnp.asarray(0.005, f), g_R, g_p, jnp.asarray(cloud, f),
+                                                      jnp.asarray(valid)))(jnp.asarray(R, f), jnp.asarray(p, f))  # fmt: skip
+    ref = np.asarray(ref)
+    assert (ref == 0).any() and (ref > 0).any(), "the case needs free and colliding candidates"
+    np.testing.assert_array_equal(_collision_counts(gripper, 0.005, R, p, cloud, valid, 101), ref)
+    np.testing.assert_array_equal(_collision_counts(gripper, 0.005, R[:7], p[:7], cloud, valid, 128), ref[:7])
