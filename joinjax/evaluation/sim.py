@@ -178,12 +178,15 @@ class KinematicSim:
         if self.carried:
             T_wg = self.T_world_grasp()
             m, d = self.model, self.data
+            T_bw_wg: dict[int, np.ndarray] = {}  # body -> inv(T_wb) @ T_wg (the carried geoms share bodies)
             for g, T_gg in self.carried.items():
                 b = int(m.geom_bodyid[g])
-                T_wb = _I4.copy()
-                T_wb[:3, :3] = d.xmat[b].reshape(3, 3)
-                T_wb[:3, 3] = d.xpos[b]
-                T_bg = np.linalg.inv(T_wb) @ T_wg @ T_gg
+                if b not in T_bw_wg:
+                    T_wb = _I4.copy()
+                    T_wb[:3, :3] = d.xmat[b].reshape(3, 3)
+                    T_wb[:3, 3] = d.xpos[b]
+                    T_bw_wg[b] = np.linalg.inv(T_wb) @ T_wg
+                T_bg = T_bw_wg[b] @ T_gg
                 m.geom_pos[g] = T_bg[:3, 3]
                 m.geom_quat[g] = R_to_quat(T_bg[:3, :3])
             mujoco.mj_kinematics(m, d)
