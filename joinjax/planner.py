@@ -376,12 +376,11 @@ MAX_CLOUD_DEPTH = 10.0
 def cloud_world(obs) -> np.ndarray:
     """World-frame points [P, 3] of every valid depth pixel of ``obs`` (finite, in (0, MAX_CLOUD_DEPTH] m)."""
     H, W = obs.depth.shape
-    depth = obs.depth.astype(np.float64).reshape(-1)
+    v, u = np.mgrid[0:H, 0:W]
+    depth = obs.depth.astype(np.float64)
     ok = np.isfinite(depth) & (depth > 0) & (depth <= MAX_CLOUD_DEPTH)
-    idx = np.flatnonzero(ok)  # row-major: (v, u) = divmod(idx, W)
-    v, u = np.divmod(idx, W)
-    uv = np.stack([u, v], axis=-1).astype(np.float64)
-    p_cam = np.asarray(camera.deproject(uv, depth[idx], obs.intrinsics), np.float64)
+    uv = np.stack([u[ok], v[ok]], axis=-1).astype(np.float64)
+    p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]
 
 
