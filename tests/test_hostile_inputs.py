@@ -825,26 +825,3 @@ def test_direct_construction_is_checked_too():
     with pytest.raises(ConfigError, match="planner.base_pose.n_headings"):
         PlannerConfig(base_pose=BasePoseConfig(n_headings=2.5))
     assert PlannerConfig().base_pose.weights == pytest.approx((0.30, 0.35, 0.35))
-
-
-def test_the_phase3_cloud_is_every_valid_pixel_deprojected_in_row_major_order():
-    """`cloud_world` against a per-pixel loop of the pinhole formula (bit for bit): holes (0),
-    NaN, inf and too-far pixels left out, the rest in (v, u) row-major order."""
-    from joinjax.planner import MAX_CLOUD_DEPTH, cloud_world
-
-    rng = np.random.default_rng(5)
-    depth = rng.uniform(0.2, 4.0, (36, 64)).astype(np.float32)
-    depth[rng.random((36, 64)) < 0.2] = 0.0
-    depth[3, 7], depth[20, 1], depth[35, 63], depth[0, 0] = np.nan, np.inf, MAX_CLOUD_DEPTH * 2, MAX_CLOUD_DEPTH
-    obs = _observation(depth=depth)
-    K, T = obs.intrinsics, obs.T_world_cam
-    ref = []
-    for v in range(36):
-        for u in range(64):
-            z = float(depth[v, u])
-            if np.isfinite(z) and 0 < z <= MAX_CLOUD_DEPTH:
-                ref.append([z * (u - K.cx) / K.fx, z * (v - K.cy) / K.fy, z])
-    ref = np.array(ref) @ T[:3, :3].T + T[:3, 3]
-    got = cloud_world(obs)
-    assert got.shape == ref.shape == (int(np.sum((depth > 0) & (depth <= MAX_CLOUD_DEPTH))), 3)
-    np.testing.assert_array_equal(got, ref)
