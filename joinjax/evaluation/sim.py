@@ -48,6 +48,9 @@ from joinjax.scene.labels import ANCHOR_PREFIX, COMPLEMENT_PREFIX
 
 __all__ = ["KinematicSim", "Contact", "SimRobotError"]
 
+_I4 = np.eye(4)  # read-only template of the homogeneous transforms (copied, then filled)
+_I4.setflags(write=False)
+
 
 class SimRobotError(ValueError):
     """A complement the kinematic simulation cannot execute (no planar base, no gripper); the
@@ -175,24 +178,27 @@ class KinematicSim:
         if self.carried:
             T_wg = self.T_world_grasp()
             m, d = self.model, self.data
+            T_bw_wg: dict[int, np.ndarray] = {}  # body -> inv(T_wb) @ T_wg (the carried geoms share bodies)
             for g, T_gg in self.carried.items():
                 b = int(m.geom_bodyid[g])
-                T_wb = np.eye(4)
-                T_wb[:3, :3] = d.xmat[b].reshape(3, 3)
-                T_wb[:3, 3] = d.xpos[b]
-                T_bg = np.linalg.inv(T_wb) @ T_wg @ T_gg
+                if b not in T_bw_wg:
+                    T_wb = _I4.copy()
+                    T_wb[:3, :3] = d.xmat[b].reshape(3, 3)
+                    T_wb[:3, 3] = d.xpos[b]
+                    T_bw_wg[b] = np.linalg.inv(T_wb) @ T_wg
+                T_bg = T_bw_wg[b] @ T_gg
                 m.geom_pos[g] = T_bg[:3, 3]
                 m.geom_quat[g] = R_to_quat(T_bg[:3, :3])
             mujoco.mj_kinematics(m, d)
 
     def T_world_grasp(self) -> np.ndarray:
-        T = np.eye(4)
+        T = _I4.copy()
         T[:3, :3] = self.data.site_xmat[self.site].reshape(3, 3)
         T[:3, 3] = self.data.site_xpos[self.site]
         return T
 
     def T_world_geom(self, g: int) -> np.ndarray:
-        T = np.eye(4)
+        T = _I4.copy()
         T[:3, :3] = self.data.geom_xmat[g].reshape(3, 3)
         T[:3, 3] = self.data.geom_xpos[g]
         return T
