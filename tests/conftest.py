@@ -118,3 +118,22 @@ def get_world():
         return cache[key]
 
     return get
+
+
+@pytest.fixture(scope="session")
+def load_script():
+    """``load_script(path, name)``: a repository script (experiments/, scripts/: not part of the
+    package) imported as a module, once per path for the session."""
+    import importlib.util
+
+    cache = {}
+
+    def load(path: Path, name: str):
+        if path not in cache:
+            spec = importlib.util.spec_from_file_location(name, path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            cache[path] = module
+        return cache[path]
+
+    return load

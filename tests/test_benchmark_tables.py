@@ -3,7 +3,6 @@ side-by-side comparison against another revision's JSON, on hand-made results.""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
@@ -12,11 +11,8 @@ SCRIPT = Path(__file__).parents[1] / "experiments" / "benchmark.py"
 
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("_benchmark_script", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(load_script):
+    return load_script(SCRIPT, "_benchmark_script")
 
 
 def _result(plan_ms, cold_s, cached_s, kernels=(40.0, 20.0), p3_ms=30.0):

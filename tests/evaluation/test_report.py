@@ -1,6 +1,5 @@
 """experiments/report.py on a tiny synthetic results table with known answers."""
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -14,11 +13,8 @@ REPORT = Path(__file__).resolve().parents[2] / "experiments" / "report.py"
 
 
 @pytest.fixture(scope="module")
-def report():
-    spec = importlib.util.spec_from_file_location("report", REPORT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def report(load_script):
+    return load_script(REPORT, "report")
 
 
 def _row(i, method, scene, success, **kw):

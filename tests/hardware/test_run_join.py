@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import subprocess
 import sys
@@ -22,11 +21,8 @@ SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "run_join.py"
 
 
 @pytest.fixture(scope="module")
-def run_join():
-    spec = importlib.util.spec_from_file_location("run_join", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def run_join(load_script):
+    return load_script(SCRIPT, "run_join")
 
 
 def robots_over_fakes(fake):
