@@ -12,6 +12,9 @@
 #
 # The image there has JAX with CUDA and Python 3.12 but not MuJoCo, Hydra or pydantic: their
 # wheels travel in .whl/ (see the device tool's README) and are installed first when present.
+# The device copies the working tree (64 MiB at most): the committed sweep rows (experiments/results/
+# paper_table, embodiment: ~50 MB) plus the wheels (~25 MB) do not fit, and nothing here reads
+# them: move those two folders out of the checkout for the call and back after it.
 set -uo pipefail
 OUT=${OUT:-outputs/gpu}
 mkdir -p "$OUT"
