@@ -468,6 +468,28 @@ def gripper_collision(gripper: GripperModel, margin, R_B_grasp, p_B_grasp, point
     return jnp.sum(colliding, dtype=jnp.int32)
 
 
+#: candidates per step of `gripper_collision_counts`' loop: a [chunk, P, 14] working set stays
+#: in cache, where one vmap over every candidate streams [K, P, 14] through memory (and on CPU
+#: page-faults that much fresh memory on every call)
+COLLIDE_CHUNK = 8
+
+
+def gripper_collision_counts(gripper: GripperModel, margin, R_B_grasp, p_B_grasp, points, valid, chunk: int = COLLIDE_CHUNK):
+    """`gripper_collision` of every candidate, R_B_grasp[K, 3, 3] and p_B_grasp[K, 3] (or [3],
+    shared), ``chunk`` candidates at a time (`jax.lax.map` over chunks of the same vmap; K is
+    padded to a multiple of ``chunk`` and the padding dropped): counts[K], int32, each equal to
+    the one-candidate kernel's."""
+    k = R_B_grasp.shape[0]
+    p_B_grasp = jnp.broadcast_to(p_B_grasp, (k, 3))
+    pad = -k % chunk
+    if pad:
+        R_B_grasp = jnp.concatenate([R_B_grasp, jnp.broadcast_to(R_B_grasp[:1], (pad, 3, 3))])
+        p_B_grasp = jnp.concatenate([p_B_grasp, jnp.broadcast_to(p_B_grasp[:1], (pad, 3))])
+    one = jax.vmap(lambda g_R, g_p: gripper_collision(gripper, margin, g_R, g_p, points, valid))
+    counts = jax.lax.map(lambda rp: one(*rp), (R_B_grasp.reshape(-1, chunk, 3, 3), p_B_grasp.reshape(-1, chunk, 3)))
+    return counts.reshape(-1)[:k]
+
+
 # ----------------------------------------------------------------------------- problem / result
 
 
@@ -673,14 +695,15 @@ def _unit_or_zero(d):
 
 
 def _evaluate_candidate(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi,
-                        runway_lower=None, runway_upper=None):  # fmt: skip
+                        runway_lower=None, runway_upper=None, n_col=None):  # fmt: skip
     p_target = problem.p_base_target
     dtype = p_target.dtype
     runway_lower = jnp.asarray(model.runway_lower, dtype) if runway_lower is None else runway_lower
     runway_upper = jnp.asarray(model.runway_upper, dtype) if runway_upper is None else runway_upper
 
-    # 1. gripper against the point cloud
-    n_col = gripper_collision(model.gripper, cfg.collision_margin, R_target, p_target, problem.points, problem.valid)
+    # 1. gripper against the point cloud (``n_col``: counted beforehand, `gripper_collision_counts`)
+    if n_col is None:
+        n_col = gripper_collision(model.gripper, cfg.collision_margin, R_target, p_target, problem.points, problem.valid)
     collision = n_col > cfg.max_colliding_points
 
     # 2. IK from every seed, keep the best (converged first, then smallest error)
@@ -853,7 +876,10 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
     if cfg.base_runway and n_virtual:
         lo, hi = base_travel_limits(model, cfg, problem, q_base)
         rl, ru = rl.at[:n_virtual].set(lo), ru.at[:n_virtual].set(hi)
-    out = jax.vmap(lambda R_k, a_k, phi_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru))(R, a, phi)
+    # the gripper-vs-cloud counts in chunks of candidates (the largest working set of the phase)
+    n_col = gripper_collision_counts(model.gripper, cfg.collision_margin, R, problem.p_base_target, problem.points, problem.valid)
+    out = jax.vmap(lambda R_k, a_k, phi_k, n_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru, n_k))(
+        R, a, phi, n_col)
     n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by, d_base, d_arm, done, travel = out
     q_world = q_b.at[:, bi].set(geometry.compose_planar(problem.base_pose.astype(dtype), q_b[:, bi]))
     feasible = removed_by == 0

@@ -27,6 +27,7 @@ from joinjax.grasp import (
     GraspPlanner,
     NoFeasibleGrasp,
     gripper_collision,
+    gripper_collision_counts,
 )
 from joinjax.robots.stretch3 import ARM_JOINTS, FINGER_PIVOTS
 from joinjax.vlm.errors import AnnotationError
@@ -272,6 +273,27 @@ def test_gripper_collision_constructed_points(gripper, seed):
     inside = np.stack([R_B_g @ gripper.center[f] + p_B_g for f in range(3)])
     assert int(gripper_collision(gripper, 0.005, jnp.asarray(R_B_g), jnp.asarray(p_B_g), jnp.asarray(inside),
                                  jnp.asarray([True, False, True]))) == 2  # fmt: skip
+
+
+@pytest.mark.parametrize("k, chunk", [(13, 8), (16, 8), (5, 1), (3, 8)])
+def test_chunked_collision_counts_are_the_one_candidate_kernel(gripper, k, chunk):
+    """`gripper_collision_counts` (chunks of candidates, padding dropped) gives each candidate the
+    count of `gripper_collision` on its own: points scattered over and around the fingers and
+    palm of random poses, some invalid, so the counts vary and a wrong row order or a padding
+    row left in would show."""
+    rng = np.random.default_rng(k)
+    poses = [_random_pose(s) for s in range(k)]
+    R = np.stack([p[0] for p in poses])
+    p = np.stack([p[1] for p in poses])
+    near = np.concatenate([R[i] @ (gripper.center[f] + rng.normal(0, 0.02, (40, 3))).T for i in range(k) for f in range(3)], axis=1).T
+    points = near + np.repeat(p, 120, axis=0)
+    valid = rng.random(len(points)) > 0.2
+    args = (jnp.asarray(points), jnp.asarray(valid))
+    one = [int(gripper_collision(gripper, 0.005, jnp.asarray(R[i]), jnp.asarray(p[i]), *args)) for i in range(k)]
+    counts = np.asarray(gripper_collision_counts(gripper, 0.005, jnp.asarray(R), jnp.asarray(p), *args, chunk=chunk))
+    assert counts.shape == (k,) and counts.dtype == np.int32
+    np.testing.assert_array_equal(counts, one)
+    assert len(set(one)) > 2  # the case discriminates
 
 
 def test_collision_filter_on_a_table(planner, gripper):

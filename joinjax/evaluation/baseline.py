@@ -72,7 +72,7 @@ from scipy.spatial import cKDTree
 
 from joinjax.base_pose import FILTERS, NoFeasibleBasePose
 from joinjax.geometry import wrap_angle
-from joinjax.grasp import GripperModel, gripper_collision
+from joinjax.grasp import COLLIDE_CHUNK, GripperModel, gripper_collision_counts
 
 __all__ = [
     "SamplerConfig",
@@ -162,32 +162,22 @@ def _frames(a: np.ndarray, rolls: np.ndarray) -> np.ndarray:
 
 _COLLIDE: dict = {}
 
-#: candidates per step of `_collision_counts`' loop: a [chunk, P, 14] working set stays in
-#: cache, where one vmap over every candidate streams [K, P, 14] through memory (10x slower)
-_COLLIDE_CHUNK = 8
 
-
-def _collision_kernel(gripper: GripperModel, chunk: int):
-    """jit(margin, R[B, 3, 3], p[B, 3], points[P, 3], valid[P]) -> counts[B] (B a multiple of
-    ``chunk``): `gripper_collision` of each candidate, ``chunk`` candidates at a time."""
-    one = jax.vmap(lambda m, g_R, g_p, pts, ok: gripper_collision(gripper, m, g_R, g_p, pts, ok), in_axes=(None, 0, 0, None, None))
-
-    def counts(m, R, p, pts, ok):
-        Rc, pc = R.reshape(-1, chunk, 3, 3), p.reshape(-1, chunk, 3)
-        return jax.lax.map(lambda rp: one(m, rp[0], rp[1], pts, ok), (Rc, pc)).reshape(-1)
-
-    return jax.jit(counts)
+def _collision_kernel(gripper: GripperModel):
+    """jit(margin, R[B, 3, 3], p[B, 3], points[P, 3], valid[P]) -> counts[B]: Phase 3's
+    `joinjax.grasp.gripper_collision_counts` (candidates a chunk at a time)."""
+    return jax.jit(lambda m, R, p, pts, ok: gripper_collision_counts(gripper, m, R, p, pts, ok))
 
 
 def _collision_counts(gripper: GripperModel, margin: float, R, p, points, valid, bucket: int) -> np.ndarray:
     """`gripper_collision` for every candidate (padded to ``bucket`` rows, rounded up to a
-    multiple of `_COLLIDE_CHUNK`: one compilation)."""
-    bucket = -(-int(bucket) // _COLLIDE_CHUNK) * _COLLIDE_CHUNK
+    multiple of `joinjax.grasp.COLLIDE_CHUNK`: one compilation)."""
+    bucket = -(-int(bucket) // COLLIDE_CHUNK) * COLLIDE_CHUNK
     key = (id(gripper), bucket, points.shape)
     if key not in _COLLIDE:
         if len(_COLLIDE) >= 4:
             _COLLIDE.pop(next(iter(_COLLIDE)))
-        _COLLIDE[key] = _collision_kernel(gripper, _COLLIDE_CHUNK)
+        _COLLIDE[key] = _collision_kernel(gripper)
     k = len(R)
     Rb = np.broadcast_to(np.eye(3), (bucket, 3, 3)).copy()
     pb = np.full((bucket, 3), 1e3)
