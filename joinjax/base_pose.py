@@ -471,12 +471,14 @@ def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: Colli
         camera = BasePoseConfig.camera
     elif hasattr(camera, "fx"):
         camera = (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+    # host (numpy) arrays of JAX's float dtype: jit moves them in its one dispatch, where an
+    # eager jnp.asarray per leaf cost more than the rest of the host side of Phase 2
     f = jnp.result_type(float)
-    arr = lambda x, shape, name: _checked(jnp.asarray(x, f), shape, name)  # noqa: E731
+    arr = lambda x, shape, name: _checked(np.array(x, f), shape, name)  # noqa: E731
     obstacles = world.select(*BODY_GROUPS)
     if buckets is not None:
         world, obstacles = world.padded(*buckets[0]), obstacles.padded(*buckets[1])
-    cast = lambda w: jax.tree.map(lambda a: jnp.asarray(a, f) if np.issubdtype(np.asarray(a).dtype, np.floating) else jnp.asarray(a), w)  # noqa: E731
+    cast = lambda w: jax.tree.map(lambda a: np.array(a, f) if np.issubdtype(np.asarray(a).dtype, np.floating) else np.array(a), w)  # noqa: E731
     return BasePoseProblem(
         p_world_target=arr(p_world_target, (3,), "p_world_target"),
         p_world_anchor_ee=arr(p_world_anchor_ee, (3,), "p_world_anchor_ee"),
@@ -484,7 +486,7 @@ def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: Colli
         world=cast(world),
         obstacles=cast(obstacles),
         weights=arr(weights, (3,), "weights"),
-        q_nominal=jnp.asarray(q_nominal, f),
+        q_nominal=np.array(q_nominal, f),
         camera=arr(camera, (6,), "camera"),
         free_space=_free_space(free_space if free_space is not None else unrestricted(), f),
     )
@@ -496,7 +498,7 @@ def _free_space(free: FreeSpace, f) -> FreeSpace:
         from joinjax.errors import ShapeError
 
         raise ShapeError(f"free_space.drivable must be a square [size, size] map, got {drivable.shape}")
-    return FreeSpace(jnp.asarray(drivable, bool), jnp.asarray(free.origin, f), jnp.asarray(free.resolution, f))
+    return FreeSpace(np.array(drivable, bool), np.array(free.origin, f), np.array(free.resolution, f))
 
 
 def _checked(a, shape, name):
@@ -504,6 +506,6 @@ def _checked(a, shape, name):
 
     if a.shape != shape:
         raise ShapeError(f"{name} must have shape {shape}, got {a.shape}")
-    if not bool(jnp.all(jnp.isfinite(a))):
+    if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} has non-finite values: {np.asarray(a)}")
     return a

@@ -468,26 +468,38 @@ def gripper_collision(gripper: GripperModel, margin, R_B_grasp, p_B_grasp, point
     return jnp.sum(colliding, dtype=jnp.int32)
 
 
+#: the rollout's completion at which a candidate counts as having finished the task motion
+ROLLOUT_COMPLETE = 1.0 - 1e-6
+
 #: candidates per step of `gripper_collision_counts`' loop: a [chunk, P, 14] working set stays
 #: in cache, where one vmap over every candidate streams [K, P, 14] through memory (and on CPU
 #: page-faults that much fresh memory on every call)
 COLLIDE_CHUNK = 8
+#: candidates per step of the arm-clearance loop of `solve_grasp` (the same reason: spheres x
+#: the world's primitives x the checked lifts, per candidate)
+ARM_CHUNK = 16
+
+
+def chunked_vmap(fn, xs, chunk: int):
+    """``jax.vmap(fn)(xs)`` computed ``chunk`` rows at a time (`jax.lax.map` over chunks of the
+    vmap; ``xs`` a pytree of arrays with one leading axis K, padded to a multiple of ``chunk``
+    with copies of row 0, the padding dropped): the same per-row kernel with a working set of
+    ``chunk`` rows instead of K."""
+    k = jax.tree.leaves(xs)[0].shape[0]
+    pad = -k % chunk
+    grow = lambda x: jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad,) + x.shape[1:])]) if pad else x  # noqa: E731
+    xs = jax.tree.map(lambda x: grow(x).reshape((-1, chunk) + x.shape[1:]), xs)
+    out = jax.lax.map(jax.vmap(fn), xs)
+    return jax.tree.map(lambda y: y.reshape((-1,) + y.shape[2:])[:k], out)
 
 
 def gripper_collision_counts(gripper: GripperModel, margin, R_B_grasp, p_B_grasp, points, valid, chunk: int = COLLIDE_CHUNK):
     """`gripper_collision` of every candidate, R_B_grasp[K, 3, 3] and p_B_grasp[K, 3] (or [3],
-    shared), ``chunk`` candidates at a time (`jax.lax.map` over chunks of the same vmap; K is
-    padded to a multiple of ``chunk`` and the padding dropped): counts[K], int32, each equal to
-    the one-candidate kernel's."""
-    k = R_B_grasp.shape[0]
-    p_B_grasp = jnp.broadcast_to(p_B_grasp, (k, 3))
-    pad = -k % chunk
-    if pad:
-        R_B_grasp = jnp.concatenate([R_B_grasp, jnp.broadcast_to(R_B_grasp[:1], (pad, 3, 3))])
-        p_B_grasp = jnp.concatenate([p_B_grasp, jnp.broadcast_to(p_B_grasp[:1], (pad, 3))])
-    one = jax.vmap(lambda g_R, g_p: gripper_collision(gripper, margin, g_R, g_p, points, valid))
-    counts = jax.lax.map(lambda rp: one(*rp), (R_B_grasp.reshape(-1, chunk, 3, 3), p_B_grasp.reshape(-1, chunk, 3)))
-    return counts.reshape(-1)[:k]
+    shared), ``chunk`` candidates at a time (`chunked_vmap`): counts[K], int32, each equal to the
+    one-candidate kernel's."""
+    p_B_grasp = jnp.broadcast_to(p_B_grasp, (R_B_grasp.shape[0], 3))
+    one = lambda rp: gripper_collision(gripper, margin, rp[0], rp[1], points, valid)  # noqa: E731
+    return chunked_vmap(one, (R_B_grasp, p_B_grasp), chunk)
 
 
 # ----------------------------------------------------------------------------- problem / result
@@ -695,7 +707,11 @@ def _unit_or_zero(d):
 
 
 def _evaluate_candidate(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi,
-                        runway_lower=None, runway_upper=None, n_col=None):  # fmt: skip
+                        runway_lower=None, runway_upper=None, n_col=None, defer_arm: bool = False):  # fmt: skip
+    """Everything Phase 3 knows about one candidate (the tuple `solve_grasp` unpacks). ``n_col``:
+    its gripper-vs-cloud count when counted beforehand; ``defer_arm``: leave filter 4 to the
+    caller (d_arm = inf here; `solve_grasp` runs `arm_clearance` in chunks and re-applies
+    `removed_by_code`)."""
     p_target = problem.p_base_target
     dtype = p_target.dtype
     runway_lower = jnp.asarray(model.runway_lower, dtype) if runway_lower is None else runway_lower
@@ -729,26 +745,31 @@ def _evaluate_candidate(model: GraspModel, cfg: GraspConfig, problem: GraspProbl
 
     # 3. the base at q* (the virtual base motion included)
     d_base = base_clearance(model, problem, q)
-    base_ok = d_base > cfg.base_margin
 
     # 4. the arm at q* and above it
-    if cfg.arm_collision:
+    if cfg.arm_collision and not defer_arm:
         d_arm = arm_clearance(model, cfg, problem, q)
     else:
         d_arm = jnp.full((), jnp.inf, dtype)
-    arm_ok = d_arm > cfg.arm_margin
 
     # 5. the task motion, rolled forward from q*
     if cfg.rollout:
         completion, travel = rollout(model, cfg, problem, q)
-        rollout_ok = completion >= 1.0 - 1e-6
     else:
-        completion, travel, rollout_ok = jnp.ones((), dtype), jnp.zeros((), dtype), jnp.ones((), bool)
+        completion, travel = jnp.ones((), dtype), jnp.zeros((), dtype)
 
-    removed_by = jnp.where(collision, 1, jnp.where(~converged, 2, jnp.where(~base_ok, 3, jnp.where(~arm_ok, 4,
-                           jnp.where(~rollout_ok, 5, 0)))))  # fmt: skip
+    removed_by = removed_by_code(cfg, collision, converged, d_base, d_arm, completion)
     return (n_col, collision, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task,
-            removed_by.astype(jnp.int32), d_base, d_arm, completion, travel)  # fmt: skip
+            removed_by, d_base, d_arm, completion, travel)  # fmt: skip
+
+
+def removed_by_code(cfg: GraspConfig, collision, converged, d_base, d_arm, completion):
+    """The index into `FILTERS` of the first filter that removes a candidate (0: feasible): the
+    gripper collides, the IK did not converge, d_base <= ``base_margin``, d_arm <= ``arm_margin``,
+    the rollout's completion < 1."""
+    base_ok, arm_ok, rollout_ok = d_base > cfg.base_margin, d_arm > cfg.arm_margin, completion >= ROLLOUT_COMPLETE
+    return jnp.where(collision, 1, jnp.where(~converged, 2, jnp.where(~base_ok, 3, jnp.where(~arm_ok, 4,
+                     jnp.where(~rollout_ok, 5, 0))))).astype(jnp.int32)  # fmt: skip
 
 
 def base_travel_limits(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_base):
@@ -878,9 +899,12 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
         rl, ru = rl.at[:n_virtual].set(lo), ru.at[:n_virtual].set(hi)
     # the gripper-vs-cloud counts in chunks of candidates (the largest working set of the phase)
     n_col = gripper_collision_counts(model.gripper, cfg.collision_margin, R, problem.p_base_target, problem.points, problem.valid)
-    out = jax.vmap(lambda R_k, a_k, phi_k, n_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru, n_k))(
-        R, a, phi, n_col)
+    out = jax.vmap(lambda R_k, a_k, phi_k, n_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru, n_k,
+                                                                    defer_arm=True))(R, a, phi, n_col)  # fmt: skip
     n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by, d_base, d_arm, done, travel = out
+    if cfg.arm_collision:  # filter 4 at every q*, a chunk of candidates at a time (its working set is the phase's largest)
+        d_arm = chunked_vmap(lambda q: arm_clearance(model, cfg, problem, q), q_b, ARM_CHUNK)
+        removed_by = removed_by_code(cfg, collision, converged, d_base, d_arm, done)
     q_world = q_b.at[:, bi].set(geometry.compose_planar(problem.base_pose.astype(dtype), q_b[:, bi]))
     feasible = removed_by == 0
     score = jnp.where(feasible, w_task, -jnp.inf)
@@ -1020,24 +1044,25 @@ class GraspPlanner:
         K = self.cfg.rollout_steps
         if task_motion is None:
             task_motion = np.broadcast_to(np.eye(4), (K, 4, 4))
+        # host (numpy) arrays of JAX's float dtype: jit moves them in its one dispatch
         return GraspProblem(
-            p_base_target=jnp.asarray(p, f),
-            d_base_linear=jnp.asarray(dirs[0], f),
-            d_base_angular=jnp.asarray(dirs[1], f),
-            betas=jnp.asarray(betas, f),
-            points=jnp.asarray(pts, f),
-            valid=jnp.asarray(ok),
-            base_pose=jnp.asarray(_checked(np.asarray(base_pose, np.float64), (3,), "base_pose"), f),
-            q_nominal=jnp.asarray(_checked(np.asarray(q_nominal, np.float64), (self.robot.nq,), "q_nominal"), f),
+            p_base_target=np.array(p, f),
+            d_base_linear=np.array(dirs[0], f),
+            d_base_angular=np.array(dirs[1], f),
+            betas=np.array(betas, f),
+            points=np.array(pts, f),
+            valid=np.array(ok),
+            base_pose=np.array(_checked(np.asarray(base_pose, np.float64), (3,), "base_pose"), f),
+            q_nominal=np.array(_checked(np.asarray(q_nominal, np.float64), (self.robot.nq,), "q_nominal"), f),
             obstacles=_cast_world(CollisionWorld.empty().padded(1, 1) if obstacles is None else obstacles, f),
             world=_cast_world(CollisionWorld.empty().padded(1, 1) if world is None else world, f),
-            task_motion=jnp.asarray(_checked(np.asarray(task_motion, np.float64), (K, 4, 4), "task_motion"), f),
-            task_main=jnp.asarray(np.ones(K, bool) if task_main is None else np.asarray(task_main, bool).reshape(K)),
+            task_motion=np.array(_checked(np.asarray(task_motion, np.float64), (K, 4, 4), "task_motion"), f),
+            task_main=np.array(np.ones(K, bool) if task_main is None else np.asarray(task_main, bool).reshape(K)),
         )
 
 
 def _cast_world(world: CollisionWorld, f) -> CollisionWorld:
-    return jax.tree.map(lambda a: jnp.asarray(a, f) if np.issubdtype(np.asarray(a).dtype, np.floating) else jnp.asarray(a), world)
+    return jax.tree.map(lambda a: np.array(a, f) if np.issubdtype(np.asarray(a).dtype, np.floating) else np.array(a), world)
 
 
 def _checked(a, shape, name):

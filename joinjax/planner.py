@@ -358,10 +358,15 @@ def _value(x) -> str:
     return str(getattr(x, "value", x))
 
 
+#: `geometry.T_world_base_from_pose` compiled (one program in float64; eager, its dozen ops cost
+#: more host time per plan than the cloud crop)
+_T_world_base = jax.jit(geometry.T_world_base_from_pose)
+
+
 def planar_base_transform(pose) -> np.ndarray:
     """T_world_base of a planar pose (x, y, theta), float64 numpy (`geometry.T_world_base_from_pose`)."""
     with jax.enable_x64(True):
-        return np.asarray(geometry.T_world_base_from_pose(np.asarray(pose, np.float64)), np.float64)
+        return np.asarray(_T_world_base(np.asarray(pose, np.float64)), np.float64)
 
 
 #: the name before any mobile complement's base was planar (kept for its callers)
@@ -373,22 +378,24 @@ stretch_base_transform = planar_base_transform
 MAX_CLOUD_DEPTH = 10.0
 
 
-def _near_pixels(obs, p_world, radius: float, slack: float = 1e-6) -> np.ndarray:
-    """[H, W] bool: the pixels of `cloud_world`'s ``near`` test (``slack``: m / ray slope of
-    room for the rounding of p*'s camera coordinates)."""
+def _near_window(obs, p_world, radius: float, slack: float = 1e-6):
+    """(rows, cols, z*) of `cloud_world`'s ``near`` test: the slices of the image whose ray slopes
+    can reach the ball (the whole frame when the ball does not lie in front of the camera) and p*'s
+    depth in the camera frame (``slack``: m / ray slope of room for the rounding of p*'s camera
+    coordinates)."""
     T = np.asarray(obs.T_world_cam, np.float64)
     x_s, y_s, z_s = (np.asarray(p_world, np.float64) - T[:3, 3]) @ T[:3, :3]  # p* in the camera frame
-    depth = obs.depth.astype(np.float64)
-    keep = np.abs(depth - z_s) <= radius + slack
+    H, W = obs.depth.shape
+    window = [slice(0, H), slice(0, W)]
     if z_s - radius > slack:  # the ball lies in front of the camera: its rays fill a window of slopes
         K = obs.intrinsics
         zs = (z_s - radius, z_s + radius)
         for axis, c_s, f, c in ((1, x_s, K.fx, K.cx), (0, y_s, K.fy, K.cy)):
             slopes = [(c_s + sgn * radius) / z for sgn in (-1.0, 1.0) for z in zs]
-            pix = (np.arange(depth.shape[axis], dtype=np.float64) - c) / f
-            inside = (pix >= min(slopes) - slack) & (pix <= max(slopes) + slack)
-            keep &= inside[None, :] if axis == 1 else inside[:, None]
-    return keep
+            pix = (np.arange((H, W)[axis], dtype=np.float64) - c) / f
+            inside = np.flatnonzero((pix >= min(slopes) - slack) & (pix <= max(slopes) + slack))  # one interval
+            window[axis] = slice(int(inside[0]), int(inside[-1]) + 1) if len(inside) else slice(0, 0)
+    return window[0], window[1], z_s
 
 
 def cloud_world(obs, near: tuple[np.ndarray, float] | None = None) -> np.ndarray:
@@ -399,17 +406,20 @@ def cloud_world(obs, near: tuple[np.ndarray, float] | None = None) -> np.ndarray
     p_world (camera coordinates p* = (x*, y*, z*), r = radius): depth |z - z*| <= r (a coordinate
     difference is never more than the distance) and, when z* > r, the pixel's ray slope
     (u - cx) / fx within the extremes of x / z over x in [x* - r, x* + r], z in [z* - r, z* + r]
-    (likewise v), found before deprojecting. A superset of the ball, for a caller that crops to
-    it exactly (Phase 3 keeps the points within the gripper's reach of p3*; the rest of a
-    640 x 360 frame was most of its host time).
+    (likewise v): a window of rows and columns, cut out before any per-pixel work. A superset of
+    the ball, for a caller that crops to it exactly (Phase 3 keeps the points within the
+    gripper's reach of p3*; the rest of a 640 x 360 frame was most of its host time).
     """
-    H, W = obs.depth.shape
-    v, u = np.mgrid[0:H, 0:W]
-    depth = obs.depth.astype(np.float64)
+    rows, cols = slice(0, obs.depth.shape[0]), slice(0, obs.depth.shape[1])
+    if near is not None:
+        slack = 1e-6
+        rows, cols, z_s = _near_window(obs, near[0], float(near[1]), slack)
+    depth = obs.depth[rows, cols].astype(np.float64)
     ok = np.isfinite(depth) & (depth > 0) & (depth <= MAX_CLOUD_DEPTH)
     if near is not None:
-        ok &= _near_pixels(obs, near[0], float(near[1]))
-    uv = np.stack([u[ok], v[ok]], axis=-1).astype(np.float64)
+        ok &= np.abs(depth - z_s) <= float(near[1]) + slack
+    v, u = np.nonzero(ok)  # row-major: pixel order
+    uv = np.stack([u + cols.start, v + rows.start], axis=-1).astype(np.float64)
     p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]
 

@@ -82,16 +82,35 @@ def test_stow_reads_the_spec():
 #: (anchor, complement, scene): the pairs beyond the paper's, each on a scene (seed 0), with a
 #: coarse planner (the verdict, not the paper's numbers)
 PAIRS = [("jaco2", "stretch3", "stir_pot"), ("kinova_gen3", "tiago", "stir_pot"), ("jaco2", "tiago", "stir_pot")]
+#: the coarse planner's settings
+PAIR_PLANNER = {"base_pose": {"spacing": 0.2}, "grasp": {"n_directions": 32, "point_bucket": 1024}}
+
+
+@pytest.fixture(scope="module")
+def pair_planner():
+    """``pair_planner(anchor, complement)``: one warmed-up coarse `JoinPlanner` per pair for this
+    module (the plan test and the recompile test of a pair share it)."""
+    from joinjax.planner import JoinPlanner, PlannerConfig
+
+    cache = {}
+
+    def get(anchor, complement):
+        if (anchor, complement) not in cache:
+            cfg = PlannerConfig.from_dict(PAIR_PLANNER)
+            cache[anchor, complement] = JoinPlanner(cfg, anchor=anchor, complement=complement).warmup()
+        return cache[anchor, complement]
+
+    return get
 
 
 @pytest.mark.parametrize("anchor,complement,scene", PAIRS, ids=["-".join(p) for p in PAIRS])
-def test_each_pair_plans_or_says_why_with_counts(anchor, complement, scene):
+def test_each_pair_plans_or_says_why_with_counts(anchor, complement, scene, pair_planner):
     from joinjax.base_pose import NoFeasibleBasePose
-    from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+    from joinjax.planner import plan_scene
     from joinjax.scene import build_world
 
-    cfg = PlannerConfig.from_dict({"base_pose": {"spacing": 0.2}, "grasp": {"n_directions": 32, "point_bucket": 1024}})
-    planner = JoinPlanner(cfg, anchor=anchor, complement=complement)
+    planner = pair_planner(anchor, complement)
+    cfg = planner.config
     world = build_world(scene, seed=0, anchor=anchor, complement=complement)
     assert (world.anchor.name, world.complement.name) == (anchor, complement)
     assert world.q_anchor.shape == (planner.anchor.nq,) and world.q_complement.shape == (planner.complement.nq,)
@@ -117,15 +136,14 @@ def test_each_pair_plans_or_says_why_with_counts(anchor, complement, scene):
 
 
 @pytest.mark.parametrize("anchor,complement", [p[:2] for p in PAIRS], ids=["-".join(p[:2]) for p in PAIRS])
-def test_a_pair_never_recompiles_across_scenes(anchor, complement):
+def test_a_pair_never_recompiles_across_scenes(anchor, complement, pair_planner):
     """The 0-recompile property per pair: after the warm-up, scenes of the same buckets (other
     objects, furniture, seeds) plan, or say why, with no new compilation."""
     from joinjax.base_pose import NoFeasibleBasePose
-    from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+    from joinjax.planner import plan_scene
     from joinjax.scene import build_world
 
-    cfg = PlannerConfig.from_dict({"base_pose": {"spacing": 0.2}, "grasp": {"n_directions": 32, "point_bucket": 1024}})
-    planner = JoinPlanner(cfg, anchor=anchor, complement=complement).warmup()
+    planner = pair_planner(anchor, complement)
     compiled = planner.compile_count
     outcomes = []
     for scene, seed in (("box_lift", 1), ("laundry_basket", 2)):
@@ -153,15 +171,21 @@ def test_joinjax_plan_refuses_an_unknown_robot_in_one_line(tmp_path, override, n
     assert lines[0].startswith("joinjax plan: UnknownRobotError: ") and needle in lines[0], lines[0]
 
 
-def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base():
+@pytest.fixture(scope="module")
+def tiago_grasp():
+    """One coarse Phase-3 planner of TIAGo (16 directions x 4 rolls, 1024 points) for this module."""
+    from joinjax.grasp import GraspPlanner
+
+    return GraspPlanner(joinjax.load_robot("tiago"), GraspConfig(n_directions=16, point_bucket=1024))
+
+
+def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base(tiago_grasp):
     """TIAGo has no virtual base-x: Phase 3's IK is over the torso lift and the 7-DoF arm from
     generic seeds around the Phase-2 reach configuration; q* puts hand_grasping_frame on each
     feasible candidate's pose (FK, independent of the IK's own error) and leaves the base where
     Phase 2 put it."""
-    from joinjax.grasp import GraspPlanner
-
-    robot = joinjax.load_robot("tiago")
-    planner = GraspPlanner(robot, GraspConfig(n_directions=16, n_rolls=4, point_bucket=64))
+    planner = tiago_grasp
+    robot = planner.robot
     assert planner.cfg.virtual_joints == () and planner.model.seed is None
     assert sorted(planner.model.active) == sorted(robot.arm_idx)
     q_reach = robot.home.copy()
@@ -289,7 +313,7 @@ def _box_on_table(p_top, half=0.06, spacing=0.01):
     return np.asarray(p_top) + np.concatenate([top, *sides, table])
 
 
-def test_tiago_phase3_grasps_a_box_on_a_table():
+def test_tiago_phase3_grasps_a_box_on_a_table(tiago_grasp):
     """Regression (issue 16: every TIAGo candidate removed by gripper_collision, 256/256): on
     the close-range cloud of a 12 cm box on a table, the target the middle of its top face,
     Phase 3 keeps feasible candidates, with the open Hey5 clear of every point (TIAGo's tool
@@ -297,8 +321,8 @@ def test_tiago_phase3_grasps_a_box_on_a_table():
     hand, so palm-down grasps are among the candidates)."""
     from joinjax.grasp import GraspPlanner, GripperModel, gripper_collision
 
-    robot = joinjax.load_robot("tiago")
-    planner = GraspPlanner(robot, GraspConfig(n_directions=16, point_bucket=1024))
+    planner = tiago_grasp
+    robot = planner.robot
     assert planner.model.gripper.one_sided and not GraspPlanner(joinjax.load_robot("stretch3")).model.gripper.one_sided
     q_reach = robot.home.copy()
     q_reach[list(robot.joint_indices(tiago.ARM_JOINTS))] = [1.2, 0.3, -1.0, 1.4, 0.5, -0.6, 0.2]

@@ -437,4 +437,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m joinjax.evaluation.cli`: run the importable module's `main`, not this __main__
+    # copy. A launcher pickles the job function; one of __main__ travels by value with a fresh
+    # copy of its globals per job (the process's planners, `get_planner`, rebuilt for every job
+    # of a joblib worker), one of the package module by reference.
+    from joinjax.evaluation.cli import main as _main
+
+    sys.exit(_main())

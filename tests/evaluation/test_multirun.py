@@ -33,6 +33,9 @@ def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
         assert all(r[col] is not None for r in rows), col
     assert re.search(r"Done\s+4 out of\s+4", out.stdout + out.stderr)  # joblib's progress
     assert "Failed to import" not in out.stdout  # no mujoco.mjx.warp print, from any worker either
+    # each of the 2 workers builds the planner once and keeps it for its next job (the job function
+    # is the package module's, pickled by reference, not a fresh copy of __main__'s globals per job)
+    assert (out.stdout + out.stderr).count("compiling the planner") == 2, out.stderr[-3000:]
     # run again: every trial is found finished and skipped
     again = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and again.stdout.count("finished before: skipped") == 4
