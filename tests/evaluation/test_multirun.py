@@ -22,8 +22,8 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
     cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=smoke", f"results_root={tmp_path}",
-           f"hydra.sweep.dir={tmp_path / 'hydra'}", "adjustment=false", "hydra.launcher.n_jobs=2"]  # fmt: skip
-    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
+           f"hydra.sweep.dir={tmp_path / 'hydra'}", "adjustment=false"]  # fmt: skip
+    out = subprocess.run([*cmd, "hydra.launcher.n_jobs=2"], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     table = pq.read_table(tmp_path / "smoke" / "trials.parquet")
     assert table.num_rows == 4
@@ -36,25 +36,26 @@ def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
     # each of the 2 workers builds the planner once and keeps it for its next job (the job function
     # is the package module's, pickled by reference, not a fresh copy of __main__'s globals per job)
     assert (out.stdout + out.stderr).count("compiling the planner") == 2, out.stderr[-3000:]
-    # run again: every trial is found finished and skipped
-    again = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
+    # run again (the same jobs, in-process: resuming is the job's code, not the launcher's): every
+    # trial is found finished and skipped
+    again = subprocess.run([*cmd, "hydra/launcher=basic"], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and again.stdout.count("finished before: skipped") == 4
 
 
 def test_the_same_sweep_runs_through_submitit_local(tmp_path, planner):
     cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=smoke", "hydra/launcher=submitit_local",
-           "scene=box_lift,pour", "seed=0", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}",
+           "scene=pour", "seed=0,1", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}",
            "adjustment=false"]  # fmt: skip
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     rows = pq.read_table(tmp_path / "smoke" / "trials.parquet").to_pylist()
-    assert sorted((r["scene"], r["seed"]) for r in rows) == [("box_lift", 0), ("pour", 0)]
+    assert sorted((r["scene"], r["seed"]) for r in rows) == [("pour", 0), ("pour", 1)]
     for col in REQUIRED_COLUMNS:
         assert all(r[col] is not None for r in rows), col
     # submitit ran each job in its own process and kept its logs
     logs = list((tmp_path / "hydra").rglob("*_log.out"))
     assert len(logs) == 2, [p.name for p in (tmp_path / "hydra").rglob("*")]
-    assert any("box_lift seed 0" in p.read_text() for p in logs)
+    assert any("pour seed 1" in p.read_text() for p in logs)
 
 
 def _compose(overrides):
