@@ -54,7 +54,7 @@ from dataclasses import replace
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SECTIONS = ("phase2", "phase3", "end_to_end", "weight_sweep", "cold_start", "recompiles", "ablations")
+SECTIONS = ("phase2", "phase3", "end_to_end", "roofline", "weight_sweep", "cold_start", "recompiles", "ablations")
 #: grid shapes per decade: (spacing m, headings) at extent 1 m -> n_xy^2 * headings candidates
 GRIDS = {3: (0.2, 8), 4: (0.1, 24), 5: (0.05, 60), 6: (0.02, 98), 7: (0.01, 248), 8: (0.004, 398)}
 TARGETS = {
@@ -414,6 +414,71 @@ def bench_end_to_end(ctx: Context, args, phase2_rows, phase3_rows) -> dict:
 
 
 # ============================================================================ weight sweep
+def _flops(fn, *args) -> float:
+    """XLA's FLOP count of ``jit(fn)(*args)`` (its cost model; exact for a loop-free program)."""
+    import jax
+
+    cost = jax.jit(fn).lower(*args).compile().cost_analysis()
+    return float((cost[0] if isinstance(cost, (list, tuple)) else cost).get("flops", math.nan))
+
+
+def bench_roofline(ctx: Context, end_to_end=None) -> dict:
+    """The work of the two kernels per candidate at the default densities, counted from the model:
+    the signed distances (spheres x the bucket's primitives, every one evaluated: the padding
+    too) at XLA's FLOP count of one sphere-box / sphere-capsule pair, and Phase 3's point test at
+    XLA's count of one candidate's `gripper_collision`; with XLA's cost model of each whole
+    compiled kernel (it counts a loop body once: the IK iterations and chunk loops are not
+    multiplied, so it is a lower bound) and the achieved rate of the counted work at the
+    end-to-end section's kernel times."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from joinjax.collision import CollisionWorld, robot_world_distance
+    from joinjax.grasp import gripper_collision
+
+    planner = ctx.planner
+    f = jnp.result_type(float)
+    cast = lambda w: jax.tree.map(lambda a: jnp.asarray(a, f) if np.issubdtype(np.asarray(a).dtype, np.floating) else jnp.asarray(a), w)  # noqa: E731
+    pair = {}
+    for kind, w in (("box", CollisionWorld.build(boxes=[(np.zeros(3), np.eye(3), np.ones(3), 0)])),
+                    ("capsule", CollisionWorld.build(capsules=[(np.zeros(3), np.ones(3), 0.1, 0)]))):  # fmt: skip
+        pair[kind] = _flops(lambda c, r, w: robot_world_distance(c, r, w)[0], jnp.zeros((1, 3), f), jnp.ones(1, f), cast(w))
+
+    def prim_flops(world) -> float:  # one sphere against every primitive of a (padded) world
+        return world.n_boxes * pair["box"] + world.n_capsules * pair["capsule"]
+
+    p2, p3 = ctx.phase2_problem, ctx.phase3_problem
+    m2, m3, g = planner.phase2.model, planner.phase3.model, planner.config.grasp
+    n_foot, n_arm2, n_arm3 = len(m2.footprint.radius), len(m2.arm.radius), len(m3.arm.radius)
+    lifts = len(g.arm_check_lifts) if m3.lift_idx is not None else 1
+    gripper = _flops(lambda R, p, pts, ok: gripper_collision(m3.gripper, g.collision_margin, R, p, pts, ok),
+                     jnp.eye(3, dtype=f), jnp.zeros(3, f), jnp.asarray(p3.points), jnp.asarray(p3.valid))  # fmt: skip
+    counted = {
+        "phase2": {"footprint and arm distances": (n_foot + n_arm2) * prim_flops(p2.obstacles)},
+        "phase3": {"gripper vs cloud": gripper, "arm distances": n_arm3 * lifts * prim_flops(p3.world),
+                   "base at q*": n_foot * prim_flops(p3.obstacles)},
+    }  # fmt: skip
+    out = {"pair_flops": pair}
+    for name, phase, problem, n in (("phase2", planner.phase2, p2, planner.config.base_pose.n_candidates),
+                                    ("phase3", planner.phase3, p3, g.n_candidates)):  # fmt: skip
+        cost = phase._solve.lower(phase.model, phase.cfg, problem).compile().cost_analysis()
+        cost = cost[0] if isinstance(cost, (list, tuple)) else cost
+        per = sum(counted[name].values())
+        row = {"n_candidates": n, "counted_flops_per_candidate": per, "counted": counted[name],
+               "xla_flops_per_candidate": float(cost.get("flops", math.nan)) / n,
+               "xla_bytes_per_candidate": float(cost.get("bytes accessed", math.nan)) / n}  # fmt: skip
+        ms = ((end_to_end or {}).get("kernels_ms") or {}).get(name)
+        if ms:
+            row.update({"warm_ms": ms, "achieved_gflop_s": per * n / ms / 1e6})
+        out[name] = row
+        print(f"roofline {name}: {per:.3g} FLOP per candidate counted ("
+              + ", ".join(f"{k} {v:.3g}" for k, v in counted[name].items())
+              + f"); XLA's model {row['xla_flops_per_candidate']:.3g} FLOP, {row['xla_bytes_per_candidate']:.3g} bytes"
+              + (f"; {row['achieved_gflop_s']:.1f} GFLOP/s achieved" if ms else ""), flush=True)  # fmt: skip
+    return out
+
+
 def sweep_strides(cfg, n: int) -> list[tuple[int, int]]:
     """Up to ``n`` (k_xy, k_heading) sub-grid strides of ``cfg``'s grid, finest first."""
     ks_xy = [k for k in range(1, cfg.n_xy) if (cfg.n_xy - 1) % k == 0 and (cfg.n_xy - 1) // k >= 2]
@@ -834,6 +899,23 @@ def tables(result: dict) -> str:
                 lines.append(f"| {k} | {r['import_s']:.1f} | {r['build_s']:.2f} | {r['first_plan_s']:.1f} | {r['total_s']:.1f} "
                              f"| {r['process_wall_s']:.1f} | {r['second_plan_s'] * 1e3:.0f} |")  # fmt: skip
         lines.append("")
+    rf = result.get("roofline")
+    if rf:
+        pf = rf.get("pair_flops", {})
+        lines += ["Work per candidate at the default densities (`roofline` section): the distances and point tests "
+                  f"counted from the model (sphere-box pair {_g(pf.get('box'))} FLOP, sphere-capsule "
+                  f"{_g(pf.get('capsule'))}, XLA's count), XLA's cost model of the whole compiled kernel (loop bodies "
+                  "once: a lower bound), and the counted work's rate at the end-to-end kernel times:", "",
+                  "| kernel | candidates | counted FLOP / candidate | of it | XLA FLOP / candidate | XLA bytes / candidate "
+                  "| warm (ms) | counted GFLOP/s |", "|---|---:|---:|---|---:|---:|---:|---:|"]  # fmt: skip
+        for k in ("phase2", "phase3"):
+            r = rf.get(k)
+            if r:
+                parts = ", ".join(f"{n} {_g(v)}" for n, v in r["counted"].items())
+                lines.append(f"| {k} | {r['n_candidates']} | {_g(r['counted_flops_per_candidate'])} | {parts} "
+                             f"| {_g(r['xla_flops_per_candidate'])} | {_g(r['xla_bytes_per_candidate'])} "
+                             f"| {_g(r.get('warm_ms'))} | {_g(r.get('achieved_gflop_s'))} |")  # fmt: skip
+        lines.append("")
     ws = result.get("weight_sweep")
     if ws:
         lines += [f"Weight sweep (`joinjax.weight_sweep`): the best of {ws['n_candidates']} Phase-2 candidates for "
@@ -986,6 +1068,8 @@ def main(argv=None) -> dict:
         result["phase3"] = bench_phase3(ctx, args, use_ref=ref_robot is not None)
     if "end_to_end" in only:
         result["end_to_end"] = bench_end_to_end(ctx, args, result.get("phase2", []), result.get("phase3", []))
+    if "roofline" in only:
+        result["roofline"] = bench_roofline(ctx, result.get("end_to_end"))
     if "weight_sweep" in only:
         result["weight_sweep"] = bench_weight_sweep(ctx, args, result.get("end_to_end"))
     if "cold_start" in only:

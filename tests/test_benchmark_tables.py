@@ -44,3 +44,16 @@ def test_comparison_is_baseline_over_this_run_and_marks_the_targets(bench):
     assert rows["phase2_1e4"]["speedup"] is None  # neither run measured it
     table = bench.tables({**new, "phase3": [], "cold_start": {}, "comparison": bench.compare(new, old, "benchmark_old.json", "68ec960")})
     assert "Against `68ec960`" in table and "| warm end-to-end plan, default densities | 250 | 50 | 5 | >= 4 | met |" in table
+
+
+def test_roofline_rows_are_the_counted_work_per_candidate_and_its_rate(bench):
+    rf = {"pair_flops": {"box": 41.0, "capsule": 37.0},
+          "phase2": {"n_candidates": 1000, "counted_flops_per_candidate": 2.0e6, "counted": {"distances": 2.0e6},
+                     "xla_flops_per_candidate": 2.5e6, "xla_bytes_per_candidate": 4.0e5, "warm_ms": 100.0,
+                     "achieved_gflop_s": 20.0},
+          "phase3": {"n_candidates": 256, "counted_flops_per_candidate": 3.0e5, "counted": {"a": 1.0e5, "b": 2.0e5},
+                     "xla_flops_per_candidate": 2.0e5, "xla_bytes_per_candidate": 1.0e5}}  # fmt: skip
+    table = bench.tables({**_result(plan_ms=50.0, cold_s=6.0, cached_s=2.0), "phase3": [], "cold_start": {}, "roofline": rf})
+    assert "| phase2 | 1000 | 2.00e+06 | distances 2.00e+06 | 2.50e+06 | 4.00e+05 | 100 | 20 |" in table, table
+    assert "| phase3 | 256 | 3.00e+05 | a 1.00e+05, b 2.00e+05 | 2.00e+05 | 1.00e+05 | - | - |" in table, table
+    assert "sphere-box pair 41 FLOP, sphere-capsule 37" in table
