@@ -60,26 +60,6 @@ def pytest_configure(config):
     config.addinivalue_line("markers", "x64: run this test (and set up its fixtures) with JAX's float64 on")
 
 
-#: the slowest test files (seconds of one fresh-clone `make test`, 2026-12-17), run first: with
-#: ``--dist loadfile`` pytest-xdist hands files to the workers in collection order as they come
-#: free, so the long ones first (longest-processing-time order) keep the two workers busy to the
-#: end, where in directory order a long file last ran alone for minutes. Only the order changes.
-SLOW_FILES = (
-    "tests/test_robot_pairs.py", "tests/reference/test_reference_agreement.py", "tests/evaluation/test_multirun.py",
-    "tests/robots/test_kinematics.py", "tests/test_base_pose.py", "tests/test_grasp.py", "tests/test_grasp_rollout.py",
-    "tests/test_packaging.py", "tests/test_planner.py", "tests/test_cli.py", "tests/test_settings.py",
-    "tests/test_grasp_arm.py", "tests/test_viz.py", "tests/test_weight_sweep.py",
-)  # fmt: skip
-
-
-def pytest_collection_modifyitems(session, config, items):
-    rank = {f: i for i, f in enumerate(SLOW_FILES)}
-    root = Path(str(config.rootpath))
-    order = {id(item): (rank.get(Path(str(item.path)).relative_to(root).as_posix(), len(SLOW_FILES)), i)
-             for i, item in enumerate(items)}  # fmt: skip
-    items.sort(key=lambda item: order[id(item)])
-
-
 def _x64(item) -> bool:
     """``@pytest.mark.x64`` (or ``x64(True)``) on the test, its class or module; the closest
     one wins, so ``x64(False)`` exempts a test of an x64 module."""
