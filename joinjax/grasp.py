@@ -44,7 +44,9 @@ Filters, in order (``removed_by`` codes, see ``FILTERS``)
        complement but the gripper, checked by filter 1, and the footprint, filter 3; the
        Stretch's lift, arm and wrist) at q* and at q* with the lift joint (`RobotSpec.lift_joint`)
        raised by each of ``arm_check_lifts`` (the arm comes down onto the pre-grasp from the
-       travel height; q* alone for a robot without one) against the whole known
+       travel height; q* alone for a robot without one) and at the pre-grasp ``arm_check_standoff``
+       (2 cm) back along the approach (`pregrasp_q`: every approach of the executor passes
+       through it; a wrist that clears the world at q* can still meet a neighbour 2 cm back) against the whole known
        world (``GraspProblem.world``: the objects, the target among them, as well as the body
        obstacles), clearance > ``arm_margin``. Phase 2 checks the arm at its reach
        configuration against the body obstacles only (it reaches among the objects), and the
@@ -196,6 +198,10 @@ class GraspConfig:
     arm_margin: float = 0.0
     #: m: the offsets of the robot's lift joint (`RobotSpec.lift_joint`) above q* filter 4 also checks
     arm_check_lifts: tuple[float, ...] = (0.0, 0.1, 0.2)
+    #: m: filter 4 also checks the pre-grasp this far back along the approach (`pregrasp_q`; the
+    #: executor's closest standoff, `joinjax.evaluation.execution.ExecutionConfig.standoffs`,
+    #: which every approach passes through); 0: not checked
+    arm_check_standoff: float = 0.02
     #: filter 5: roll the task motion forward from every feasible q* (module docstring;
     #: `joinjax.task_motion.TaskMotion.for_rollout`); the method ``join_plus`` turns it on
     rollout: bool = False
@@ -252,6 +258,8 @@ class GraspConfig:
         if not self.arm_check_lifts or min(self.arm_check_lifts) < 0 or self.arm_margin < 0:
             raise ValueError(f"GraspConfig: arm_check_lifts needs >= 1 non-negative lift offsets (m) and arm_margin "
                              f">= 0; got {self.arm_check_lifts}, {self.arm_margin}")  # fmt: skip
+        if not 0.0 <= self.arm_check_standoff <= 0.2:
+            raise ValueError(f"GraspConfig.arm_check_standoff must be in [0, 0.2] m (0: off); got {self.arm_check_standoff}")
         if min(self.base_margin, self.rollout_damping, self.rollout_pos_tol, self.rollout_rot_tol) < 0:
             raise ValueError("GraspConfig: base_margin, rollout_damping and the rollout tolerances must be >= 0")
 
@@ -805,14 +813,34 @@ def base_clearance(model: GraspModel, problem: GraspProblem, q_b):
     return d
 
 
+def pregrasp_q(model: GraspModel, cfg: GraspConfig, q_b):
+    """The pre-grasp of one candidate: ``q_b`` with its grasp frame moved ``arm_check_standoff``
+    back along the approach (the frame's x axis), the orientation held, by one weighted
+    resolved-rate step over the IK's joints (the task motion's costs W and damping):
+
+        dq_a = W^-1 J_a^T (J_a W^-1 J_a^T + lambda I)^-1 [-s x_grasp; 0],   clipped to the limits
+
+    (the Stretch's six columns are square: base-x, lift and arm carry the translation, the
+    wrist holds still, as in `joinjax.evaluation.task_joints.pregrasp`)."""
+    dtype = q_b.dtype
+    _, R, J = model.robot.chain(model.grasp_frame).fk_jacobian(q_b)
+    active = jnp.asarray(model.active)
+    w_inv = 1.0 / jnp.asarray(model.joint_cost, dtype)
+    e = jnp.concatenate([-cfg.arm_check_standoff * R[:, 0], jnp.zeros(3, dtype)])
+    Ja = J[:, active]
+    dq = w_inv * (Ja.T @ jnp.linalg.solve((Ja * w_inv) @ Ja.T + cfg.rollout_damping * jnp.eye(6, dtype=dtype), e))
+    return jnp.clip(q_b.at[active].add(dq), jnp.asarray(model.lower, dtype), jnp.asarray(model.upper, dtype))
+
+
 def arm_clearance(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_b):
     """Signed clearance (m) of the arm spheres (the spec's ``"grasp_arm"`` collision geoms: the
     Stretch's lift, arm and wrist) to everything known (``problem.world``), the minimum over
-    q_b and q_b with the lift joint (`RobotSpec.lift_joint`) raised by each of
-    ``arm_check_lifts`` (clipped at its upper limit): filter 4, one candidate. A robot without a
-    lift joint is checked at q_b alone.
+    q_b, q_b with the lift joint (`RobotSpec.lift_joint`) raised by each of ``arm_check_lifts``
+    (clipped at its upper limit) and the pre-grasp `pregrasp_q` (``arm_check_standoff`` > 0):
+    filter 4, one candidate. A robot without a lift joint is checked at q_b (and the pre-grasp).
 
-        d_arm = min_{dz in lifts} min_{s, o} d(sphere_s(q_b + dz e_lift), o)
+        d_arm = min( min_{dz in lifts} min_{s, o} d(sphere_s(q_b + dz e_lift), o),
+                     min_{s, o} d(sphere_s(q_pre), o) )
     """
     dtype = q_b.dtype
     arm = model.arm
@@ -823,9 +851,13 @@ def arm_clearance(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_
         return d
 
     if model.lift_idx is None:
-        return at(q_b)
-    lift, top = model.lift_idx, jnp.asarray(model.upper[model.lift_idx], dtype)
-    return jnp.min(jax.vmap(lambda dz: at(q_b.at[lift].set(jnp.minimum(q_b[lift] + dz, top))))(jnp.asarray(cfg.arm_check_lifts, dtype)))
+        qs = q_b[None]
+    else:
+        lift, top = model.lift_idx, jnp.asarray(model.upper[model.lift_idx], dtype)
+        qs = jax.vmap(lambda dz: q_b.at[lift].set(jnp.minimum(q_b[lift] + dz, top)))(jnp.asarray(cfg.arm_check_lifts, dtype))
+    if cfg.arm_check_standoff > 0:
+        qs = jnp.concatenate([qs, pregrasp_q(model, cfg, q_b)[None]])
+    return jnp.min(jax.vmap(at)(qs))
 
 
 def rollout(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_star):

@@ -47,16 +47,20 @@ def solve(planner, world, obstacles=FAR):
     return jax.device_get(planner.solve(problem))
 
 
-def exact_arm_distance(robot, q, p, lifts) -> float:
-    """min over ``lifts`` and the MJCF's ARM_GEOMS of the signed distance from point ``p`` (MuJoCo FK)."""
+def exact_arm_distance(robot, q, p, lifts, also=()) -> float:
+    """min over ``lifts`` (and the configurations ``also``) and the MJCF's ARM_GEOMS of the
+    signed distance from point ``p`` (MuJoCo FK)."""
     m = robot.mj_model
     d = mujoco.MjData(m)
     lift = robot.joint_index("joint_lift")
     ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ARM_GEOMS]
     best = np.inf
+    configs = []
     for dz in lifts:
         qk = np.array(q, np.float64)
         qk[lift] = min(qk[lift] + dz, robot.upper[lift])
+        configs.append(qk)
+    for qk in [*configs, *(np.asarray(x, np.float64) for x in also)]:
         d.qpos[:] = qk
         mujoco.mj_kinematics(m, d)
         best = min(best, *(point_geom_distance(m, d, g, p) for g in ids))
@@ -86,7 +90,8 @@ def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(plann
     # arm's geoms decides, up to the spheres' slack
     earlier = np.asarray(res.collision) | ~np.asarray(res.ik_converged) | (removed == FILTERS.index("base_collision"))
     lifts = planner.cfg.arm_check_lifts
-    exact = np.array([exact_arm_distance(robot, res.q_star[i], p, lifts) - PROBE for i in range(len(removed))])
+    q_pre = pregrasp_world(planner, res)  # checked against MuJoCo's FK below
+    exact = np.array([exact_arm_distance(robot, res.q_star[i], p, lifts, [q_pre[i]]) - PROBE for i in range(len(removed))])
     hit = removed == FILTERS.index("arm_collision")
     assert np.all(hit[~earlier & (exact < -1e-3)])  # the probe inside a geom: always removed
     assert not np.any(hit[~earlier & (exact > SPHERE_SLACK)])  # clear by more than the slack: never
@@ -97,6 +102,77 @@ def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(plann
     out = e > 0
     assert out.sum() > 5
     assert np.all(c[out] <= e[out] + 1e-6) and np.all(c[out] >= e[out] - SPHERE_SLACK - PROBE)
+
+
+def pregrasp_world(planner, res) -> np.ndarray:
+    """[K, nq] the planner's pre-grasp (`joinjax.grasp.pregrasp_q`) of every candidate, in the
+    world (the base pose of these problems is the origin, so base frame = world)."""
+    from joinjax.grasp import pregrasp_q
+
+    return np.asarray(jax.vmap(lambda q: pregrasp_q(planner.model, planner.cfg, q))(jax.numpy.asarray(res.q_star_base)))
+
+
+def _grasp_frame(robot, q):
+    m = robot.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[:] = np.asarray(q, np.float64)
+    mujoco.mj_kinematics(m, d)
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, stretch3.TOOL_FRAME)
+    return d.site_xpos[site].copy(), d.site_xmat[site].reshape(3, 3).copy()
+
+
+def test_the_pregrasp_is_the_grasp_frame_moved_back_along_its_approach(planner, robot):
+    """MuJoCo's FK at the planner's pre-grasp: the grasp frame ``arm_check_standoff`` back along
+    its own x axis (the approach), the orientation unchanged."""
+    free = solve(planner, FAR)
+    ok = np.flatnonzero(np.asarray(free.removed_by) == 0)
+    s = planner.cfg.arm_check_standoff
+    assert s == 0.02 and len(ok) > 5
+    q_pre = pregrasp_world(planner, free)
+    for k in ok:
+        p0, R0 = _grasp_frame(robot, free.q_star[k])
+        p1, R1 = _grasp_frame(robot, q_pre[k])
+        np.testing.assert_allclose(p1, p0 - s * R0[:, 0], atol=2e-4)
+        np.testing.assert_allclose(R1, R0, atol=1e-3)
+
+
+def test_a_neighbour_the_pregrasp_meets_removes_the_grasp(planner, robot):
+    """A probe behind the wrist along the approach, outside every arm geom at q* and on the
+    lift's way down by more than the spheres' slack, inside one at the pre-grasp: kept with
+    ``arm_check_standoff`` = 0, removed with it on (6 cm here: the default 2 cm is within the
+    fitted spheres' slack of q*, so no probe tells the two apart there)."""
+    from dataclasses import replace
+
+    from joinjax.grasp import arm_clearance, pregrasp_q
+
+    on, off = (replace(planner.cfg, arm_check_standoff=s) for s in (0.06, 0.0))
+    clearance = {cfg.arm_check_standoff: jax.jit(lambda problem, q, cfg=cfg: arm_clearance(planner.model, cfg, problem, q))
+                 for cfg in (on, off)}  # fmt: skip
+    free = solve(planner, FAR)
+    lifts = planner.cfg.arm_check_lifts
+    q_pre = np.asarray(jax.vmap(lambda q: pregrasp_q(planner.model, on, q))(jax.numpy.asarray(free.q_star_base)))
+    m = robot.mj_model
+    data = mujoco.MjData(m)
+    tried = 0
+    for k in np.flatnonzero(np.asarray(free.removed_by) == 0)[:8]:
+        _, R0 = _grasp_frame(robot, free.q_star[k])
+        data.qpos[:] = q_pre[k]
+        mujoco.mj_kinematics(m, data)
+        for geom in ("col_wrist_pitch", "col_wrist_yaw", "col_wrist_roll"):
+            c = data.geom_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, geom)].copy()
+            for t in np.linspace(0.0, 0.08, 33):
+                p = c - t * R0[:, 0]
+                if exact_arm_distance(robot, q_pre[k], p, (0.0,)) < -2 * PROBE and \
+                        exact_arm_distance(robot, free.q_star[k], p, lifts) > SPHERE_SLACK + PROBE:  # fmt: skip
+                    tried += 1
+                    problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
+                                                   obstacles=FAR, world=_probe(p))  # fmt: skip
+                    q = jax.numpy.asarray(free.q_star_base[k])
+                    if float(clearance[0.0](problem, q)) > planner.cfg.arm_margin:  # the spheres at q* clear it too
+                        assert float(clearance[0.06](problem, q)) <= planner.cfg.arm_margin
+                        return
+                    break
+    pytest.fail(f"no point behind the wrist that only the pre-grasp meets ({tried} tried)")
 
 
 def _probe_above_the_arm(planner, robot):
@@ -146,3 +222,6 @@ def test_bad_arm_settings_are_refused():
         GraspConfig(arm_check_lifts=())
     with pytest.raises(ValueError, match="arm_check_lifts"):
         GraspConfig(arm_check_lifts=(0.0, -0.1))
+    for bad in (-0.01, 0.5):
+        with pytest.raises(ValueError, match="arm_check_standoff"):
+            GraspConfig(arm_check_standoff=bad)

@@ -18,8 +18,10 @@ roll phi_j = j roll_range / M, R = [x, y0, z0] Rx(phi) with x = a, z0 = up proje
    against ``problem.obstacles`` (exact distances, MuJoCo + coal: `joinjax.reference.collision`);
 4. arm collision (``arm_collision``): every MJCF collision geom that moves with the lift but the
    gripper's palm and fingers, at q* and at q* with the lift raised by each of
-   ``arm_check_lifts`` (clipped at its upper limit), against ``problem.world`` (everything
-   known), exact distances as in 3, clearance > ``arm_margin``;
+   ``arm_check_lifts`` (clipped at its upper limit), and at the pre-grasp (q* moved
+   ``arm_check_standoff`` back along the approach by one weighted resolved-rate step,
+   `ReferenceGrasp.pregrasp_q`), against ``problem.world`` (everything known), exact distances
+   as in 3, clearance > ``arm_margin``;
 the task-motion rollout (filter 5 of `joinjax.grasp`) is not mirrored (off in the tests);
 
 ranked at q* by w_task = (beta_v ||J_p^T d_v|| + beta_w ||J_r^T d_w||) tanh(Delta_limit / t)
@@ -265,11 +267,29 @@ class ReferenceGrasp:
         """Filter 4: the least clearance (m) of the arm's geoms to everything known, at ``q_b``
         and with the lift raised by each of ``arm_check_lifts`` (clipped at its upper limit)."""
         m, best = self.model, np.inf
+        qs = []
         for dz in self.cfg.arm_check_lifts:
             q = np.asarray(q_b, np.float64).copy()
             q[m.lift] = min(q[m.lift] + dz, m.pin.upper[m.lift])
+            qs.append(q)
+        if self.cfg.arm_check_standoff > 0:
+            qs.append(self.pregrasp_q(q_b))
+        for q in qs:
             best = min(best, m.arm_geoms.distance(self._world_q(q), self._world))
         return best
+
+    def pregrasp_q(self, q_b) -> np.ndarray:
+        """q_b with the grasp frame ``arm_check_standoff`` back along its x axis (the approach),
+        orientation held: one step dq = W^-1 J^T (J W^-1 J^T + lambda I)^-1 [-s x; 0] over the
+        IK's columns (W the task joint costs, lambda ``rollout_damping``), clipped to the bounds."""
+        cfg, m = self.cfg, self.model
+        q = np.asarray(q_b, np.float64).copy()
+        _, R, J = m.pin.fk_jacobian(q, m.fid)
+        w_inv = 1.0 / np.asarray(cfg.joint_cost(stretch3.SPEC), np.float64)
+        Ja = J[:, m.active]
+        e = np.concatenate([-cfg.arm_check_standoff * R[:, 0], np.zeros(3)])
+        q[m.active] += w_inv * (Ja.T @ np.linalg.solve((Ja * w_inv) @ Ja.T + cfg.rollout_damping * np.eye(6), e))
+        return np.clip(q, m.lower, m.upper)
 
     def seeds(self, q_base, a, phi, p_target) -> list[np.ndarray]:
         """The analytic wrist solution (yaw = atan2(a_x, -a_y), pitch = asin(a_z), roll = phi)
