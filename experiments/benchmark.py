@@ -451,12 +451,13 @@ def bench_roofline(ctx: Context, end_to_end=None) -> dict:
     p2, p3 = ctx.phase2_problem, ctx.phase3_problem
     m2, m3, g = planner.phase2.model, planner.phase3.model, planner.config.grasp
     n_foot, n_arm2, n_arm3 = len(m2.footprint.radius), len(m2.arm.radius), len(m3.arm.radius)
-    lifts = len(g.arm_check_lifts) if m3.lift_idx is not None else 1
+    # filter 4's configurations: q* (and raised by each lift offset), plus the pre-grasp
+    arm_configs = (len(g.arm_check_lifts) if m3.lift_idx is not None else 1) + (g.arm_check_standoff > 0)
     gripper = _flops(lambda R, p, pts, ok: gripper_collision(m3.gripper, g.collision_margin, R, p, pts, ok),
                      jnp.eye(3, dtype=f), jnp.zeros(3, f), jnp.asarray(p3.points), jnp.asarray(p3.valid))  # fmt: skip
     counted = {
         "phase2": {"footprint and arm distances": (n_foot + n_arm2) * prim_flops(p2.obstacles)},
-        "phase3": {"gripper vs cloud": gripper, "arm distances": n_arm3 * lifts * prim_flops(p3.world),
+        "phase3": {"gripper vs cloud": gripper, "arm distances": n_arm3 * arm_configs * prim_flops(p3.world),
                    "base at q*": n_foot * prim_flops(p3.obstacles)},
     }  # fmt: skip
     out = {"pair_flops": pair}
