@@ -10,10 +10,14 @@ Names resolve against the built world (its seed-drawn poses and ground truth):
 * points: ``grasp`` = the grasp centre at the start of the segment (left to the motion:
   ``Rotate.point`` None); ``target_part`` = the target part's frame origin; ``<object>`` = the
   object's origin; ``<object>/<part>`` = the part's frame origin;
+* a rotation's ``through`` point on what is carried (`carries_point`: the target object's origin
+  or any of its parts, ``carried: object``; the target part only, ``carried: part``) is where the
+  segments before it have carried it, p' = M_before p (a pivot about a can's spout after a lift
+  turns about the lifted spout); a point of anything else stays where the world has it;
 * ``transport`` (point P, over O): the horizontal translation v = (p_O - p_P') with v_z = 0,
   where p_P' is P carried rigidly by the segments before it (the clearance lift leaves its
-  x, y unchanged). A transport after a rotation through the grasp centre depends on the grasp:
-  pass ``p_world_grasp``.
+  x, y unchanged). A transport, or a rotation through a carried point, after a rotation
+  through the grasp centre depends on the grasp: pass ``p_world_grasp``.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import numpy as np
 from joinjax.scene.errors import SceneError
 from joinjax.task_motion import Circle, Rotate, Segment, TaskMotion, Translate
 
-__all__ = ["resolve_task_motion", "resolve_point", "resolve_direction"]
+__all__ = ["resolve_task_motion", "resolve_point", "resolve_direction", "carries_point"]
 
 
 def resolve_direction(world, value, path: str = "task_motion") -> np.ndarray:
@@ -54,12 +58,31 @@ def resolve_point(world, value: str, path: str = "task_motion") -> np.ndarray | 
     return (state.T_world_part[part] if part else state.T_world_object)[:3, 3].copy()
 
 
+def carries_point(world, value: str) -> bool:
+    """Whether the task carries the point ``value`` names: ``target_part`` always; an object's
+    origin or ``<object>/<part>`` when the object is the target and ``task_motion.carried`` is
+    ``object``, or when it names the target part itself (``carried: part``). ``grasp`` is the
+    motion's own point, not this question's."""
+    truth = world.truth
+    if value == "target_part":
+        return True
+    obj, _, part = value.partition("/")
+    if obj != truth.target_object:
+        return False
+    return world.scene.task_motion.carried == "object" or part == truth.target_part
+
+
+def _grasp_dependent(path: str, what: str, world) -> SceneError:
+    return SceneError(f"{what} after a rotation through the grasp centre depends on the grasp; pass p_world_grasp",
+                      field=path, scene=world.name)  # fmt: skip
+
+
 def resolve_task_motion(world, p_world_grasp=None) -> TaskMotion:
     """The world-frame `TaskMotion` of ``world.scene.task_motion`` (see the module docstring).
 
     Raises:
-        SceneError: a transport follows a rotation through the grasp centre and
-            ``p_world_grasp`` is not given.
+        SceneError: a transport, or a rotation through a carried point, follows a rotation
+            through the grasp centre and ``p_world_grasp`` is not given.
     """
     cfg = world.scene.task_motion
     segs: list[Segment] = []
@@ -69,21 +92,17 @@ def resolve_task_motion(world, p_world_grasp=None) -> TaskMotion:
         if s.kind == "translate":
             seg = Translate(s.distance * resolve_direction(world, s.along, f"{path}.along"), main=s.main)
         elif s.kind == "rotate":
-            seg = Rotate(
-                resolve_direction(world, s.about, f"{path}.about"),
-                np.radians(s.angle_deg),
-                resolve_point(world, s.through, f"{path}.through"),
-                main=s.main,
-            )
+            p = resolve_point(world, s.through, f"{path}.through")
+            if p is not None and carries_point(world, s.through):  # carried there by the segments before
+                if not np.all(np.isfinite(M_before)):
+                    raise _grasp_dependent(path, "a rotation through a carried point", world)
+                p = M_before[:3, :3] @ p + M_before[:3, 3]
+            seg = Rotate(resolve_direction(world, s.about, f"{path}.about"), np.radians(s.angle_deg), p, main=s.main)
         elif s.kind == "circle":
             seg = Circle(resolve_direction(world, s.about, f"{path}.about"), s.radius, s.turns, main=s.main)
         else:  # transport
             if not np.all(np.isfinite(M_before)):
-                raise SceneError(
-                    "a transport after a rotation through the grasp centre depends on the grasp; pass p_world_grasp",
-                    field=path,
-                    scene=world.name,
-                )
+                raise _grasp_dependent(path, "a transport", world)
             p = resolve_point(world, s.point, f"{path}.point")
             p_now = M_before[:3, :3] @ p + M_before[:3, 3]
             v = resolve_point(world, s.over, f"{path}.over") - p_now

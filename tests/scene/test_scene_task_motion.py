@@ -215,3 +215,57 @@ def test_a_transport_after_a_pivot_about_the_grasp_needs_the_grasp():
     cap = c + tip.motion(1.0, c)[:3, :3] @ (cap - c)
     mug = world.objects["mug"].T_world_object[:3, 3]
     np.testing.assert_allclose(motion.segments[2].vector, [mug[0] - cap[0], mug[1] - cap[1], 0.0], atol=1e-12)
+
+
+def test_a_rotation_through_a_carried_point_pivots_where_the_segments_before_took_it():
+    """A pivot about a point of what is carried (the bottle's cap, after a 5 cm lift) turns about
+    the cap where the lift has taken it, so the cap stays put through the turn; a point of an
+    object left standing (the mug) stays where it stands. The cap's and the mug's positions are
+    MuJoCo's (geom and body positions), not the frames the resolver reads."""
+    data = scene_dict("pour")
+    data["task_motion"]["segments"] = [
+        {"kind": "translate", "along": "up", "distance": 0.05},
+        {"kind": "rotate", "about": "angular", "through": "bottle/cap", "angle_deg": 90, "main": True},
+        {"kind": "rotate", "about": "up", "through": "mug", "angle_deg": 30},
+    ]
+    world = build_world(data, seed=0)
+    _, tip, turn = resolve_task_motion(world).segments
+    cap = geom_centre(world, world.objects["bottle"].geom_ids["cap"]) + 0.05 * Z  # the cap's one cylinder, lifted
+    np.testing.assert_allclose(tip.point, cap, atol=1e-12)
+    M = tip.motion(1.0, None)
+    np.testing.assert_allclose(M[:3, :3] @ cap + M[:3, 3], cap, atol=1e-12)  # the pivot does not move
+    np.testing.assert_allclose(turn.point, world.data.xpos[world.objects["mug"].body_id], atol=1e-12)
+
+
+def test_a_carried_part_pivots_where_it_was_carried_and_the_rest_of_its_object_stays():
+    """``carried: part``: a lid raised 1 cm turns about its raised centre; the jar's body, not
+    carried, is a pivot where it stands."""
+    data = scene_dict("open_jar")
+    data["task_motion"]["regrasp"] = False
+    data["task_motion"]["segments"] = [
+        {"kind": "translate", "along": "up", "distance": 0.01},
+        {"kind": "rotate", "about": "angular", "through": "target_part", "angle_deg": 90, "main": True},
+        {"kind": "rotate", "about": "angular", "through": "jar/body", "angle_deg": 10},
+    ]
+    world = build_world(data, seed=1)
+    _, lid_turn, body_turn = resolve_task_motion(world).segments
+    lid = geom_centre(world, world.objects["jar"].geom_ids["lid"]) + 0.01 * Z
+    np.testing.assert_allclose(lid_turn.point, lid, atol=1e-12)
+    body = geom_centre(world, world.objects["jar"].geom_ids["body"][:1])  # the part frame: its first geom's centre
+    np.testing.assert_allclose(body_turn.point, body, atol=1e-12)
+
+
+def test_a_carried_pivot_after_a_pivot_about_the_grasp_needs_the_grasp():
+    data = scene_dict("pour")
+    data["task_motion"]["segments"].append({"kind": "rotate", "about": "up", "through": "bottle/cap", "angle_deg": 20})
+    world = build_world(data, seed=0)
+    with pytest.raises(SceneError, match="pass p_world_grasp") as info:
+        resolve_task_motion(world)
+    assert info.value.field == "task_motion.segments[2]"
+    p_grasp = world.truth.p_world_target
+    motion = resolve_task_motion(world, p_grasp)
+    # the cap: carried up 5 cm, then tipped about the (raised) grasp centre
+    cap = geom_centre(world, world.objects["bottle"].geom_ids["cap"]) + 0.05 * Z
+    c = p_grasp + 0.05 * Z
+    cap = c + motion.segments[1].motion(1.0, c)[:3, :3] @ (cap - c)
+    np.testing.assert_allclose(motion.segments[2].point, cap, atol=1e-12)
