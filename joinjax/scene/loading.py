@@ -60,7 +60,7 @@ def load_scene(scene: SceneConfig | Mapping | str | os.PathLike) -> SceneConfig:
             if not path.is_file():
                 raise SceneError(
                     f"unknown scene {_short(str(scene))}; scenes in {scenes_dir()}: {', '.join(scene_names())}",
-                    scene=_short(str(scene)),
+                    scene=_label(str(scene)),
                 )
         source = str(path)
         try:
@@ -91,7 +91,7 @@ def _scene_from_text(text: str, source: str) -> SceneConfig:
 def _validated(data, source: str | None) -> SceneConfig:
     if not isinstance(data, Mapping):
         raise SceneError(f"a scene must be a mapping of fields, got {type(data).__name__}", scene=source)
-    label = source or _short(str(data.get("name", "<dict>")))
+    label = source or _label(data.get("name", "<dict>"))
     try:
         config = SceneConfig.model_validate(dict(data))
     except ValidationError as err:
@@ -100,6 +100,12 @@ def _validated(data, source: str | None) -> SceneConfig:
         raise SceneError(f"a value cannot be read: {untrusted.cut(str(err), 200)}", scene=label) from None
     check_plausible(config, label)
     return config
+
+
+def _label(name: Any) -> str:
+    """A scene's name as `SceneError.scene` (which quotes it): a string as it is, cut to 80
+    characters; anything else bounded by `_short` (a name may be any YAML value)."""
+    return untrusted.cut(name, 80) if isinstance(name, str) else _short(name)
 
 
 #: largest scene file read (bytes); the shipped scenes are under 10 kB

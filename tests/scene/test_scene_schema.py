@@ -177,3 +177,15 @@ def test_yaml_file_errors_name_the_file(tmp_path, box_lift):
     path.write_text("name: [unclosed")
     with pytest.raises(SceneError, match="cannot read"):
         load_scene(path)
+
+
+def test_dict_and_name_errors_name_the_scene_once(box_lift):
+    """A scene given as a dict (the Hydra path of ``joinjax plan`` / ``eval``) or by an unknown
+    name is named plainly, as a file is: ``scene 'box_lift': ...``, never ``scene "'box_lift'"``."""
+    data = copy.deepcopy(box_lift)
+    data["table"]["height"] = "tall"
+    err = error_of(data)
+    assert err.scene == "box_lift" and str(err).startswith("scene 'box_lift': table.height: ")
+    with pytest.raises(SceneError) as info:
+        load_scene("no_such_scene")
+    assert info.value.scene == "no_such_scene" and str(info.value).startswith("scene 'no_such_scene': unknown scene")
