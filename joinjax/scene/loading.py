@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 import typing
 from collections.abc import Mapping
 from pathlib import Path
@@ -180,6 +181,15 @@ _TAGS = {"box", "cylinder", "capsule", "sphere", "tube"}
 _SEGMENT_TAGS = {"translate", "rotate", "circle", "transport"}
 
 
+#: pydantic's tag of one member of a plain union (``literal['table','objects']``,
+#: ``tuple[float, float, float]``): never a scene field (names have no brackets)
+_MEMBER_TAG = re.compile(r"^[a-z][a-z-]*\[.*\]$")
+
+
+def _is_member_tag(part) -> bool:
+    return isinstance(part, str) and bool(_MEMBER_TAG.match(part))
+
+
 def _format_loc(loc: tuple) -> str:
     out = ""
     for i, part in enumerate(loc):
@@ -187,6 +197,8 @@ def _format_loc(loc: tuple) -> str:
             out += f"[{part}]"
         elif part in _TAGS | _SEGMENT_TAGS and i > 0 and isinstance(loc[i - 1], int):
             continue  # the discriminated-union tag pydantic inserts
+        elif _is_member_tag(part):
+            continue  # a plain union's member tag: the error is the union field's
         else:
             out += ("." if out else "") + str(part)
     return out or "<scene>"
@@ -260,11 +272,35 @@ def _message(error: dict) -> tuple[str, str]:
     return field, f"{error['msg']} (got {_short(error.get('input'))})"
 
 
+def _union_alternatives(errors: list[dict]) -> tuple[str, str, list[dict]] | None:
+    """When the first error is one member of a plain union (``summon.look_at``): (the union's
+    field, what each member wanted joined by "or", the errors of other fields); else None."""
+    loc = tuple(errors[0].get("loc") or ())
+    at = next((i for i, part in enumerate(loc) if _is_member_tag(part)), None)
+    if at is None:
+        return None
+    prefix, forms, rest = loc[:at], [], []
+    for e in errors:
+        eloc = tuple(e.get("loc") or ())
+        if not (eloc[:at] == prefix and len(eloc) > at and _is_member_tag(eloc[at])):
+            rest.append(e)
+            continue
+        tag, inner = str(eloc[at]), _format_loc(eloc[at + 1 :])
+        why = e["msg"] if inner == "<scene>" else f"{inner}: {e['msg']}"
+        forms.append(why if tag.startswith("literal[") else f"a {tag} ({why})")  # a literal's message lists its values
+    message = ", or ".join(dict.fromkeys(forms)) + f" (got {_short(errors[0].get('input'))})"
+    return _format_loc(prefix), message, rest
+
+
 def _to_scene_error(err: ValidationError, scene: str) -> SceneError:
     errors = err.errors(include_url=False)
     # A misspelt field also reports the real field as missing: lead with the unknown field.
     errors.sort(key=lambda e: 0 if e["type"] == "extra_forbidden" else 1)
     field, message = _message(errors[0])
-    others = sorted({_message(e)[0] for e in errors[1:]} - {field})
+    rest = errors[1:]
+    union = _union_alternatives(errors)
+    if union is not None:  # a plain union (summon.look_at): what each form wanted, under the union's field
+        field, message, rest = union
+    others = sorted({_message(e)[0] for e in rest} - {field})
     extra = f" (also invalid: {', '.join(others)})" if others else ""
     return SceneError(f"{field}: {message}{extra}", field=field, scene=scene)

@@ -189,3 +189,15 @@ def test_dict_and_name_errors_name_the_scene_once(box_lift):
     with pytest.raises(SceneError) as info:
         load_scene("no_such_scene")
     assert info.value.scene == "no_such_scene" and str(info.value).startswith("scene 'no_such_scene': unknown scene")
+
+
+@pytest.mark.parametrize("value", ["objetcs", [1.0, 2.0], 5])
+def test_a_union_field_is_named_without_pydantic_member_tags(box_lift, value):
+    """``summon.look_at`` (table | objects | [x, y, z] | null) is a union: pydantic reports each
+    member under a tag (``literal['table','objects']``, ``tuple[float, float, float]``) that is no
+    field of the scene; the error names the field and both forms that were tried."""
+    data = copy.deepcopy(box_lift)
+    data["summon"]["look_at"] = value
+    err = error_of(data)
+    assert err.field == "summon.look_at", err.field
+    assert "literal[" not in str(err) and "'table' or 'objects'" in str(err) and "tuple" in str(err)
