@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -135,6 +136,19 @@ class _StderrWithoutHydraJobLine:
         return getattr(self._stream, name)
 
 
+def _own_scene_hint(err: BaseException) -> str:
+    """For an unknown ``scene=<name>``: how a scene file outside configs/scene is given (its
+    folder joins Hydra's search path; the file is then one more option of the ``scene`` group)."""
+    from hydra.errors import MissingConfigException
+
+    found = re.search(r"Could not find 'scene/([^']*)'", str(err)) if isinstance(err, MissingConfigException) else None
+    if found is None:
+        return ""
+    stem = Path(found.group(1)).stem or "NAME"
+    return (f"; a scene file of your own: save it as DIR/scene/{stem}.yaml and add --config-dir DIR "
+            f"(scene={stem}; Python: joinjax.scene.build_world('path/to/{stem}.yaml'))")
+
+
 def run_hydra(config_name: str, fn, overrides: list[str], *, command: str | None = None) -> int:
     """Run ``fn(cfg)`` under Hydra on ``configs/<config_name>.yaml``; configuration errors (a bad
     override, an unknown option, a JoinError from the task) become one line on stderr and
@@ -160,7 +174,7 @@ def run_hydra(config_name: str, fn, overrides: list[str], *, command: str | None
     except _config_errors() as err:
         if full_error:
             raise
-        message = one_line_error(err)
+        message = one_line_error(err) + _own_scene_hint(err)
         if "submitit" in message:  # hydra/launcher=slurm without the plugin
             message += "; the SLURM launcher is the `slurm` extra: pip install 'joinjax[slurm]'"
         print(f"joinjax {command}: {message}", file=sys.stderr)

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 from joinjax import cli, resources
 from joinjax._optional import require
@@ -401,3 +402,19 @@ def test_console_log_handler_writes_to_the_current_stderr_not_a_closed_one():
     for name in ("job_logging", "hydra_logging"):
         text = (REPO / "configs" / "hydra" / name / "joinjax.yaml").read_text()
         assert "joinjax._quiet.StderrHandler" in text and "ext://sys.stderr" not in text
+
+
+def test_an_unknown_scene_says_how_to_give_a_scene_file_of_ones_own_and_that_way_works(cli_run, tmp_path):
+    """A scene outside configs/scene: DIR/scene/<name>.yaml with ``--config-dir DIR`` (Hydra's
+    search path); the unknown-scene line says so, and the composed job holds that file's scene."""
+    for command in ("plan", "eval"):
+        rc, _, err = cli_run([command, "scene=nope", f"hydra.run.dir={tmp_path}"])
+        assert rc == 2 and "--config-dir DIR" in err and "DIR/scene/nope.yaml" in err, err
+    mine = tmp_path / "mine" / "scene"
+    mine.mkdir(parents=True)
+    data = yaml.safe_load((REPO / "configs" / "scene" / "box_lift.yaml").read_text())
+    (mine / "my_scene.yaml").write_text(yaml.safe_dump({**data, "name": "my_scene"}))
+    rc, out, err = cli_run(["plan", "--config-dir", str(tmp_path / "mine"), "--cfg", "job", "scene=my_scene",
+                            f"hydra.run.dir={tmp_path}"])  # fmt: skip
+    assert rc == 0, err
+    assert yaml.safe_load(out)["scene"]["name"] == "my_scene"

@@ -10,6 +10,7 @@ header: |
 
   Common overrides:
     scene=pour method=join seed=0 n_seeds=5     what one job runs (options below)
+    --config-dir DIR scene=NAME                 a scene file of your own: DIR/scene/NAME.yaml
     -m experiment=paper_table                   a predefined sweep (configs/experiment)
     -m method=join,anygrasp_standin scene=box_lift,pour seed='range(0,10)'
     weights=[0.5,0.25,0.25] | simplex_index=7   the Phase 2 weights

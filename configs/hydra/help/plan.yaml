@@ -11,6 +11,7 @@ header: |
 
   Common overrides:
     scene=stir_pot                             the task scene (options below)
+    --config-dir DIR scene=NAME                a scene file of your own: DIR/scene/NAME.yaml
     seed=2                                     the scene's variation seed
     robots.anchor=jaco2 robots.complement=tiago
                                                the pair of robots (kinova_gen3 | jaco2, stretch3 | tiago)
