@@ -727,8 +727,12 @@ class SceneConfig(_Model):
             if d is None:
                 continue
             path = f"ground_truth.{key}"
-            if d.vector is not None and d.frame not in DIRECTION_FRAMES:
-                obj(f"{path}.frame", d.frame)
+            if d.vector is not None and d.frame not in DIRECTION_FRAMES and d.frame not in objects:
+                raise _custom(
+                    f"{path}.frame",
+                    f"unknown frame {d.frame!r}{_did_you_mean(d.frame, [*DIRECTION_FRAMES, *names])}; give "
+                    f"{', '.join(DIRECTION_FRAMES)} or an object (its axes turn with its yaw); objects: {', '.join(names)}",
+                )
             for ref in ("toward", "tip_toward"):
                 other = getattr(d, ref)
                 if other is not None:

@@ -201,3 +201,13 @@ def test_a_union_field_is_named_without_pydantic_member_tags(box_lift, value):
     err = error_of(data)
     assert err.field == "summon.look_at", err.field
     assert "literal[" not in str(err) and "'table' or 'objects'" in str(err) and "tuple" in str(err)
+
+
+def test_an_unknown_direction_frame_lists_the_named_frames_too(box_lift):
+    """``frame: tabel`` is a misspelt named frame, not only an unknown object: the error suggests
+    'table' and lists world, table, wheelchair, anchor_base besides the objects."""
+    data = copy.deepcopy(box_lift)
+    data["ground_truth"]["linear"] = {"vector": [1, 0, 0], "frame": "tabel"}
+    err = error_of(data)
+    assert err.field == "ground_truth.linear.frame"
+    assert "did you mean 'table'" in str(err) and "world, table, wheelchair, anchor_base" in str(err) and "box" in str(err)
