@@ -178,3 +178,38 @@ def test_runway_in_unit_interval_and_monotone_toward_the_limit(seed):
                    jnp.asarray(lower), jnp.asarray(upper))  # fmt: skip
     assert float(w[4]) == pytest.approx(float(w[2]) * float(w[3]))
     assert float(w[2]) >= 0.0
+
+
+# ----------------------------------------------------------------------------- hand-made edge cases
+
+
+def _three_joint_arm():
+    """6 x 3: a lift along z, an arm along the base's -y turned 30 deg about z, a wrist yaw about z
+    0.3 m out along the arm (column [w x r; w])."""
+    c, s = math.cos(math.radians(30.0)), math.sin(math.radians(30.0))
+    J = np.zeros((6, 3))
+    J[2, 0] = 1.0
+    J[:3, 1] = [-s, -c, 0.0]
+    J[:, 2] = [0.3 * c, -0.3 * s, 0.0, 0.0, 0.0, 1.0]
+    return J
+
+
+@pytest.mark.x64(False)
+def test_runway_of_an_arm_with_fewer_than_six_joints_at_float32():
+    # the sweeps run at float32; a linear task (0.6, 0, 0.8) the 3-joint arm can follow only in part.
+    # Per-joint speeds: the damped least squares (J^T J + lambda^2 I)^-1 J^T xi from the normal
+    # equations in float64 (= J^T (J J^T + lambda^2 I)^-1 xi). The 6 x 6 form inverts a rank-3
+    # J J^T + 1e-6 I, which at float32 put the arm's and the wrist's speeds 4 % and 9 % off.
+    J = _three_joint_arm()
+    xi = np.array([0.6, 0.0, 0.8, 0.0, 0.0, 0.0])
+    qdot_ref = np.linalg.solve(J.T @ J + LAMBDA**2 * np.eye(3), J.T @ xi)
+    np.testing.assert_allclose(qdot_ref, [0.8, -0.3, 0.143], atol=1e-3)  # lift, arm (retracts), wrist
+    qdot = np.asarray(scores.task_joint_velocity(jnp.asarray(J, jnp.float32), jnp.asarray(xi, jnp.float32)))
+    assert qdot.dtype == np.float32
+    np.testing.assert_allclose(qdot, qdot_ref, rtol=1e-4, atol=1e-6)
+    # the arm binds first: (0 - 0.1) / -0.3 = 1/3 s (lift (1.1 - 0.5) / 0.8, wrist (1.1 - 1.0) / 0.143)
+    q, lo, hi = np.array([0.5, 0.1, 1.0]), np.array([0.0, 0.0, -1.75]), np.array([1.1, 0.52, 1.1])
+    t = np.where(qdot_ref > 0, (hi - q) / qdot_ref, (lo - q) / qdot_ref)
+    assert int(np.argmin(t)) == 1
+    sigma = scores.runway_penalty(*(jnp.asarray(a, jnp.float32) for a in (q, J, xi, lo, hi)))
+    assert float(sigma) == pytest.approx(math.tanh(float(np.min(t))), abs=2e-6)
