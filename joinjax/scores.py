@@ -96,9 +96,18 @@ def combined_manipulability(J: Float[Array, "6 n"], d_linear: Float[Array, "3"],
 
 
 def task_joint_velocity(J: Float[Array, "6 n"], twist: Float[Array, "6"], damping=1e-3) -> Float[Array, " n"]:
-    """qdot = J^T (J J^T + lambda^2 I)^-1 xi: the damped pseudo-inverse of J on the task twist."""
+    """qdot = J^T (J J^T + lambda^2 I_6)^-1 xi = (J^T J + lambda^2 I_n)^-1 J^T xi: the damped
+    pseudo-inverse of J on the task twist (the least-squares J^+ xi as lambda -> 0).
+
+    The two forms are equal; the smaller Gram matrix is solved. With n < 6 joints J J^T is
+    rank-deficient, and solving J J^T + lambda^2 I_6 at float32 loses the joint speeds (percent-level
+    errors on a 3-joint arm); n >= 6 solves the 6 x 6 form.
+    """
+    m, n = J.shape
+    if n < m:
+        return jnp.linalg.solve(J.T @ J + damping**2 * jnp.eye(n, dtype=J.dtype), J.T @ twist)
     JJt = J @ J.T
-    return J.T @ jnp.linalg.solve(JJt + damping**2 * jnp.eye(JJt.shape[0], dtype=J.dtype), twist)
+    return J.T @ jnp.linalg.solve(JJt + damping**2 * jnp.eye(m, dtype=J.dtype), twist)
 
 
 def time_to_limit(q: Float[Array, " n"], qdot: Float[Array, " n"], lower: Float[Array, " n"], upper: Float[Array, " n"]
