@@ -213,3 +213,25 @@ def test_runway_of_an_arm_with_fewer_than_six_joints_at_float32():
     assert int(np.argmin(t)) == 1
     sigma = scores.runway_penalty(*(jnp.asarray(a, jnp.float32) for a in (q, J, xi, lo, hi)))
     assert float(sigma) == pytest.approx(math.tanh(float(np.min(t))), abs=2e-6)
+
+
+def test_directional_manipulability_of_a_direction_given_at_another_length():
+    # eq. (5) is for the unit direction d^: (0, 2, 0) is the direction y, (3, 4, 0) is (0.6, 0.8, 0)
+    J = jnp.asarray(np.diag([1.0, 2.0, 3.0]))
+    w = lambda d: float(scores.directional_manipulability(J, jnp.asarray(d, float)))  # noqa: E731
+    assert w([0.0, 2.0, 0.0]) == pytest.approx(2.0)
+    assert w([3.0, 4.0, 0.0]) == pytest.approx(math.sqrt(0.36 * 1 + 0.64 * 4))
+    assert w([0.0, 0.0, 1e-3]) == pytest.approx(3.0)
+    assert w([0.0, 0.0, 0.0]) == pytest.approx(0.0, abs=1e-12)  # no direction: nothing along it
+    J6 = np.zeros((6, 2))
+    J6[0, 0], J6[5, 1] = 0.5, 3.0
+    w_cmb = float(scores.combined_manipulability(jnp.asarray(J6), jnp.asarray([4.0, 0, 0]), jnp.asarray([0, 0, 0.5]), 0.3, 0.7))
+    assert w_cmb == pytest.approx(0.3 * 0.5 + 0.7 * 3.0)
+    # rank_grasp's runway twist [beta_v d_v; beta_w d_w] uses the same unit directions
+    lo, hi = jnp.asarray([-1.0, -1.0]), jnp.asarray([1.0, 1.0])
+    args = lambda dv, dw: (jnp.asarray(J6), jnp.asarray([0.2, 0.0]), jnp.asarray(dv), jnp.asarray(dw), jnp.asarray([0.5, 0.5]), lo, hi)  # noqa: E731
+    unit = rank_grasp(*args([1.0, 0, 0], [0, 0, 1.0]))
+    scaled = rank_grasp(*args([4.0, 0, 0], [0, 0, 0.5]))
+    np.testing.assert_allclose([float(v) for v in scaled], [float(v) for v in unit], rtol=1e-12)
+    # sigma by hand: qdot ~ (0.5 * 1 / 0.5, 0.5 * 1 / 3) = (1, 1/6): joint 1 has (1 - 0.2) / 1 s left
+    assert float(unit[3]) == pytest.approx(math.tanh(0.8), rel=1e-5)
