@@ -691,24 +691,20 @@ def _ik_one(model: GraspModel, cfg: GraspConfig, q0, p_target, R_target):
 def rank_grasp(J, q_active, d_linear, d_angular, betas, runway_lower, runway_upper, t=scores.RUNWAY_T, damping=1e-3):
     """(w_dir_v, w_dir_w, w_cmb, sigma, w_task) of one grasp (paper eqs. (5)-(8)).
 
-    ``J[6, n]`` (linear rows first) and the directions in the same frame (the base frame);
+    ``J[6, n]`` (linear rows first) and the directions in the same frame (the base frame), of
+    any length: their unit directions d^ = `scores.unit_direction` (d) are used (0: none);
     ``q_active[n]`` and the runway limits belong to J's columns (inf: never binds).
 
-        w_dir_v = ||J_p^T d_v||, w_dir_w = ||J_r^T d_w||, w_cmb = beta_v w_dir_v + beta_w w_dir_w,
-        sigma = runway_penalty(q, J, [beta_v d_v; beta_w d_w]), w_task = w_cmb sigma
+        w_dir_v = ||J_p^T d^_v||, w_dir_w = ||J_r^T d^_w||, w_cmb = beta_v w_dir_v + beta_w w_dir_w,
+        sigma = runway_penalty(q, J, [beta_v d^_v; beta_w d^_w]), w_task = w_cmb sigma
     """
     bv, bw = betas[0], betas[1]
     w_v = scores.directional_manipulability(J[:3], d_linear)
     w_w = scores.directional_manipulability(J[3:], d_angular)
     w_cmb = scores.combined_manipulability(J, d_linear, d_angular, bv, bw)
-    twist = jnp.concatenate([bv * d_linear, bw * d_angular])
+    twist = jnp.concatenate([bv * scores.unit_direction(d_linear), bw * scores.unit_direction(d_angular)])
     sigma = scores.runway_penalty(q_active, J, twist, runway_lower, runway_upper, t=t, damping=damping)
     return w_v, w_w, w_cmb, sigma, scores.task_score(w_cmb, sigma)
-
-
-def _unit_or_zero(d):
-    n = jnp.linalg.norm(d)
-    return jnp.where(n > 1e-9, d / jnp.where(n > 1e-9, n, 1.0), 0.0)
 
 
 # ----------------------------------------------------------------------------- the kernel
@@ -742,8 +738,8 @@ def _evaluate_candidate(model: GraspModel, cfg: GraspConfig, problem: GraspProbl
     w_v, w_w, w_cmb, sigma, w_task = rank_grasp(
         Ja,
         q[model.active],
-        _unit_or_zero(problem.d_base_linear),
-        _unit_or_zero(problem.d_base_angular),
+        problem.d_base_linear,  # made unit in rank_grasp (once: normalising twice moves float32 ulps)
+        problem.d_base_angular,
         problem.betas.astype(dtype),
         runway_lower,
         runway_upper,

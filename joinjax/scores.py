@@ -81,11 +81,18 @@ def base_pose_score(s_d: Float[Array, "*batch"], s_oee: Float[Array, "*batch"], 
     return weights[0] * s_d + weights[1] * s_oee + weights[2] * s_obase
 
 
+def unit_direction(d: Float[Array, "3"]) -> Float[Array, "3"]:
+    """d^ = d / ||d||, or 0 where ||d|| <= 1e-9 (no direction): the unit task direction of eqs. (5)-(7)."""
+    n = jnp.linalg.norm(d)
+    return jnp.where(n > 1e-9, d / jnp.where(n > 1e-9, n, 1.0), 0.0)
+
+
 def directional_manipulability(J_part: Float[Array, "3 n"], d: Float[Array, "3"]) -> Float[Array, ""]:
-    """w_dir = sqrt(d^T J J^T d) = ||J^T d||: the manipulability ellipsoid's length along the
-    unit direction ``d`` (paper eq. 5). ``J_part`` is J_p (3 x n) for a linear direction and
-    J_r for an angular axis, in the same frame as ``d``."""
-    v = J_part.T @ d
+    """w_dir = sqrt(d^T J J^T d^) = ||J^T d^||, d^ = `unit_direction` (d): the manipulability
+    ellipsoid's length along the direction ``d`` (paper eq. 5; a ``d`` of any length is its unit
+    direction, a zero ``d`` gives 0). ``J_part`` is J_p (3 x n) for a linear direction and J_r for
+    an angular axis, in the same frame as ``d``."""
+    v = J_part.T @ unit_direction(d)
     return jnp.sqrt(jnp.dot(v, v) + 1e-30)
 
 
@@ -125,7 +132,7 @@ def runway_penalty(q: Float[Array, " n"], J: Float[Array, "6 n"], twist: Float[A
                    upper: Float[Array, " n"], t=RUNWAY_T, damping=1e-3) -> Float[Array, ""]:  # fmt: skip
     """sigma = tanh(Delta_limit / t), Delta_limit = `time_to_limit` of qdot = J^+ xi   (paper eq. 7).
 
-    ``twist`` = [beta_v d_v; beta_w d_w]; ``q``, ``lower``, ``upper`` are the joints of J's
+    ``twist`` = [beta_v d^_v; beta_w d^_w] (unit directions, `unit_direction`; `joinjax.grasp.rank_grasp`); ``q``, ``lower``, ``upper`` are the joints of J's
     columns. sigma -> 1 with ample travel, -> 0 at a limit the task motion drives into.
     """
     delta = time_to_limit(q, task_joint_velocity(J, twist, damping), lower, upper)
