@@ -235,3 +235,14 @@ def test_directional_manipulability_of_a_direction_given_at_another_length():
     np.testing.assert_allclose([float(v) for v in scaled], [float(v) for v in unit], rtol=1e-12)
     # sigma by hand: qdot ~ (0.5 * 1 / 0.5, 0.5 * 1 / 3) = (1, 1/6): joint 1 has (1 - 0.2) / 1 s left
     assert float(unit[3]) == pytest.approx(math.tanh(0.8), rel=1e-5)
+
+
+def test_combined_manipulability_with_one_direction_absent():
+    # the paper's d_w in S^2 u {0}: a linear task has no rotation axis (and a rotational one no line)
+    J = np.zeros((6, 2))
+    J[0, 0], J[1, 1], J[5, 1] = 0.5, 0.2, 3.0
+    x, z = jnp.asarray([1.0, 0.0, 0.0]), jnp.asarray([0.0, 0.0, 1.0])
+    assert float(scores.combined_manipulability(jnp.asarray(J), x, None, 1.0, 0.0)) == pytest.approx(0.5)
+    assert float(scores.combined_manipulability(jnp.asarray(J), None, z, 0.0, 1.0)) == pytest.approx(3.0)
+    with pytest.raises(ValueError, match="d_angular"):  # a weight on a direction that is not there
+        scores.combined_manipulability(jnp.asarray(J), x, None, 0.7, 0.3)
