@@ -8,6 +8,7 @@ vector where a direction is needed) give a cosine of 0, i.e. the neutral score 1
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -96,10 +97,30 @@ def directional_manipulability(J_part: Float[Array, "3 n"], d: Float[Array, "3"]
     return jnp.sqrt(jnp.dot(v, v) + 1e-30)
 
 
-def combined_manipulability(J: Float[Array, "6 n"], d_linear: Float[Array, "3"], d_angular: Float[Array, "3"], beta_v, beta_w
-                            ) -> Float[Array, ""]:  # fmt: skip
-    """w_cmb = beta_v w_dir(d_v; J_p) + beta_w w_dir(d_w; J_r)   (paper eq. 6), J = [J_p; J_r]."""
-    return beta_v * directional_manipulability(J[:3], d_linear) + beta_w * directional_manipulability(J[3:], d_angular)
+def combined_manipulability(J: Float[Array, "6 n"], d_linear: Float[Array, "3"] | None, d_angular: Float[Array, "3"] | None,
+                            beta_v, beta_w) -> Float[Array, ""]:  # fmt: skip
+    """w_cmb = beta_v w_dir(d_v; J_p) + beta_w w_dir(d_w; J_r)   (paper eq. 6), J = [J_p; J_r].
+
+    A direction that is absent (None: the paper's d_w = {0} of a linear task, or no d_v for a
+    rotational one) drops its term, so w_cmb = w_dir of the one given; its beta must then be 0
+    (a concrete beta > 0 raises ValueError; under jit ``GraspPlanner.make_problem`` checks it).
+    """
+    terms = []
+    for name, d, beta, rows in (("d_linear", d_linear, beta_v, J[:3]), ("d_angular", d_angular, beta_w, J[3:])):
+        if d is None:
+            _check_absent(name, beta)
+        else:
+            terms.append(beta * directional_manipulability(rows, d))
+    return sum(terms[1:], terms[0]) if terms else jnp.zeros((), J.dtype)
+
+
+def _check_absent(name, beta):
+    try:
+        b = float(beta)
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return  # traced: the caller's problem checks it
+    if b > 0:
+        raise ValueError(f"combined_manipulability: {name} is None but its beta is {b:g}; give the direction or a beta of 0")
 
 
 def task_joint_velocity(J: Float[Array, "6 n"], twist: Float[Array, "6"], damping=1e-3) -> Float[Array, " n"]:
