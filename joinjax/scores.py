@@ -140,8 +140,10 @@ def task_joint_velocity(J: Float[Array, "6 n"], twist: Float[Array, "6"], dampin
 
 def time_to_limit(q: Float[Array, " n"], qdot: Float[Array, " n"], lower: Float[Array, " n"], upper: Float[Array, " n"]
                   ) -> Float[Array, ""]:  # fmt: skip
-    """Delta_limit = min_i t_i, t_i = (upper_i - q_i)/qdot_i if qdot_i > 0, (lower_i - q_i)/qdot_i
-    if qdot_i < 0, +inf if qdot_i = 0 or the joint is unlimited in that direction."""
+    """Delta_limit = min_i max(t_i, 0), t_i = (upper_i - q_i)/qdot_i if qdot_i > 1e-12,
+    (lower_i - q_i)/qdot_i if qdot_i < -1e-12, +inf if |qdot_i| <= 1e-12 (the task does not move
+    the joint) or the joint is unlimited in that direction. A joint at (or past) the limit it moves
+    toward has t_i = 0; one moving away from a limit it sits at does not bind."""
     tiny = 1e-12
     t_up = jnp.where(qdot > tiny, (upper - q) / jnp.where(qdot > tiny, qdot, 1.0), jnp.inf)
     t_lo = jnp.where(qdot < -tiny, (lower - q) / jnp.where(qdot < -tiny, qdot, -1.0), jnp.inf)
