@@ -113,3 +113,43 @@ def test_all_phase2_scores_lie_in_unit_interval(p_target, p_a, p_ee, p_base, yaw
     ):
         v = float(value)
         assert 0.0 <= v <= 1.0 and np.isfinite(v)
+
+
+# ---------------------------------------------------------------- degenerate geometry
+@pytest.mark.parametrize(
+    "case",
+    ["complement_ee_at_target", "anchor_ee_above_target", "candidate_at_target", "target_above_anchor_base"],
+)
+def test_degenerate_opposition_geometry_is_neutral_with_finite_gradients(case):
+    # a zero XY vector has no direction: cos := 0, the score 1/2 (module docstring), never NaN
+    T = yaw_T(0.4, (0.2, -0.5, 0.7))
+    p_target, p_a, p_ee, p_base = np.array([1.0, 0.0, 0.8]), np.array([1.3, 0.0, 0.8]), np.array([0.6, 0.1, 0.5]), np.array([0.4, 0.3, 0.0])
+    if case == "complement_ee_at_target":
+        p_ee = p_target + [0.0, 0.0, 0.2]  # above p*: the same XY
+    elif case == "anchor_ee_above_target":
+        p_a = p_target + [0.0, 0.0, 0.3]
+    elif case == "candidate_at_target":
+        p_base = np.r_[p_target[:2], 0.0]
+    else:
+        p_target = np.r_[T[:2, 3], 0.9]  # v~ has no XY part
+    if case.startswith(("complement", "anchor")):  # S_o,ee, as a function of (p_A_ee, p_ee)
+        f = lambda x: scores.ee_opposition_score(jnp.asarray(p_target), x[0], x[1])  # noqa: E731
+        x = jnp.asarray(np.stack([p_a, p_ee]))
+    else:  # S_o,base, as a function of (p*, p_base)
+        f = lambda x: scores.base_opposition_score(x[0], x[1], jnp.asarray(T))  # noqa: E731
+        x = jnp.asarray(np.stack([p_target, p_base]))
+    assert float(f(x)) == 0.5
+    assert np.all(np.isfinite(np.asarray(jax.grad(f)(x))))
+    # S_d of a candidate on the target: delta = 0, exp(-0.6^2 / 0.2^2) = exp(-9), finite gradient
+    g = jax.grad(lambda b: scores.distance_score(b, jnp.asarray(p_target)))(jnp.asarray(np.r_[p_target[:2], 0.0]))
+    assert np.all(np.isfinite(np.asarray(g)))
+
+
+def test_base_opposition_with_the_anchor_turned_a_quarter_turn():
+    # anchor at (1, 2) facing +y; p* 0.5 ahead, 0.3 left: p*_A = (0.5, 0.3), mirrored (0.5, -0.3),
+    # world v~ = (0.3, 0.5). A base 0.5 m along -x of p* sees p* - p_base = (0.5, 0):
+    # cos = 0.3 / sqrt(0.34), S = 1/2 (1 + 0.3 / sqrt(0.34))
+    T = yaw_T(np.pi / 2, (1.0, 2.0, 0.7))
+    p_target = np.array([0.7, 2.5, 0.8])
+    s = float(scores.base_opposition_score(p_target, np.array([0.2, 2.5, 0.0]), T))
+    assert s == pytest.approx(0.5 * (1.0 + 0.3 / np.sqrt(0.34)), rel=1e-12)
