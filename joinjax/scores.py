@@ -8,6 +8,7 @@ vector where a direction is needed) give a cosine of 0, i.e. the neutral score 1
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -81,30 +82,68 @@ def base_pose_score(s_d: Float[Array, "*batch"], s_oee: Float[Array, "*batch"], 
     return weights[0] * s_d + weights[1] * s_oee + weights[2] * s_obase
 
 
+def unit_direction(d: Float[Array, "3"]) -> Float[Array, "3"]:
+    """d^ = d / ||d||, or 0 where ||d|| <= 1e-9 (no direction): the unit task direction of eqs. (5)-(7)."""
+    n = jnp.linalg.norm(d)
+    return jnp.where(n > 1e-9, d / jnp.where(n > 1e-9, n, 1.0), 0.0)
+
+
 def directional_manipulability(J_part: Float[Array, "3 n"], d: Float[Array, "3"]) -> Float[Array, ""]:
-    """w_dir = sqrt(d^T J J^T d) = ||J^T d||: the manipulability ellipsoid's length along the
-    unit direction ``d`` (paper eq. 5). ``J_part`` is J_p (3 x n) for a linear direction and
-    J_r for an angular axis, in the same frame as ``d``."""
-    v = J_part.T @ d
+    """w_dir = sqrt(d^T J J^T d^) = ||J^T d^||, d^ = `unit_direction` (d): the manipulability
+    ellipsoid's length along the direction ``d`` (paper eq. 5; a ``d`` of any length is its unit
+    direction, a zero ``d`` gives 0). ``J_part`` is J_p (3 x n) for a linear direction and J_r for
+    an angular axis, in the same frame as ``d``."""
+    v = J_part.T @ unit_direction(d)
     return jnp.sqrt(jnp.dot(v, v) + 1e-30)
 
 
-def combined_manipulability(J: Float[Array, "6 n"], d_linear: Float[Array, "3"], d_angular: Float[Array, "3"], beta_v, beta_w
-                            ) -> Float[Array, ""]:  # fmt: skip
-    """w_cmb = beta_v w_dir(d_v; J_p) + beta_w w_dir(d_w; J_r)   (paper eq. 6), J = [J_p; J_r]."""
-    return beta_v * directional_manipulability(J[:3], d_linear) + beta_w * directional_manipulability(J[3:], d_angular)
+def combined_manipulability(J: Float[Array, "6 n"], d_linear: Float[Array, "3"] | None, d_angular: Float[Array, "3"] | None,
+                            beta_v, beta_w) -> Float[Array, ""]:  # fmt: skip
+    """w_cmb = beta_v w_dir(d_v; J_p) + beta_w w_dir(d_w; J_r)   (paper eq. 6), J = [J_p; J_r].
+
+    A direction that is absent (None: the paper's d_w = {0} of a linear task, or no d_v for a
+    rotational one) drops its term, so w_cmb = w_dir of the one given; its beta must then be 0
+    (a concrete beta > 0 raises ValueError; under jit ``GraspPlanner.make_problem`` checks it).
+    """
+    terms = []
+    for name, d, beta, rows in (("d_linear", d_linear, beta_v, J[:3]), ("d_angular", d_angular, beta_w, J[3:])):
+        if d is None:
+            _check_absent(name, beta)
+        else:
+            terms.append(beta * directional_manipulability(rows, d))
+    return sum(terms[1:], terms[0]) if terms else jnp.zeros((), J.dtype)
+
+
+def _check_absent(name, beta):
+    try:
+        b = float(beta)
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return  # traced: the caller's problem checks it
+    if b > 0:
+        raise ValueError(f"combined_manipulability: {name} is None but its beta is {b:g}; give the direction or a beta of 0")
 
 
 def task_joint_velocity(J: Float[Array, "6 n"], twist: Float[Array, "6"], damping=1e-3) -> Float[Array, " n"]:
-    """qdot = J^T (J J^T + lambda^2 I)^-1 xi: the damped pseudo-inverse of J on the task twist."""
+    """qdot = J^T (J J^T + lambda^2 I_6)^-1 xi = (J^T J + lambda^2 I_n)^-1 J^T xi: the damped
+    pseudo-inverse of J on the task twist (the least-squares J^+ xi as lambda -> 0).
+
+    The two forms are equal; the smaller Gram matrix is solved. With n < 6 joints J J^T is
+    rank-deficient, and solving J J^T + lambda^2 I_6 at float32 loses the joint speeds (percent-level
+    errors on a 3-joint arm); n >= 6 solves the 6 x 6 form.
+    """
+    m, n = J.shape
+    if n < m:
+        return jnp.linalg.solve(J.T @ J + damping**2 * jnp.eye(n, dtype=J.dtype), J.T @ twist)
     JJt = J @ J.T
-    return J.T @ jnp.linalg.solve(JJt + damping**2 * jnp.eye(JJt.shape[0], dtype=J.dtype), twist)
+    return J.T @ jnp.linalg.solve(JJt + damping**2 * jnp.eye(m, dtype=J.dtype), twist)
 
 
 def time_to_limit(q: Float[Array, " n"], qdot: Float[Array, " n"], lower: Float[Array, " n"], upper: Float[Array, " n"]
                   ) -> Float[Array, ""]:  # fmt: skip
-    """Delta_limit = min_i t_i, t_i = (upper_i - q_i)/qdot_i if qdot_i > 0, (lower_i - q_i)/qdot_i
-    if qdot_i < 0, +inf if qdot_i = 0 or the joint is unlimited in that direction."""
+    """Delta_limit = min_i max(t_i, 0), t_i = (upper_i - q_i)/qdot_i if qdot_i > 1e-12,
+    (lower_i - q_i)/qdot_i if qdot_i < -1e-12, +inf if |qdot_i| <= 1e-12 (the task does not move
+    the joint) or the joint is unlimited in that direction. A joint at (or past) the limit it moves
+    toward has t_i = 0; one moving away from a limit it sits at does not bind."""
     tiny = 1e-12
     t_up = jnp.where(qdot > tiny, (upper - q) / jnp.where(qdot > tiny, qdot, 1.0), jnp.inf)
     t_lo = jnp.where(qdot < -tiny, (lower - q) / jnp.where(qdot < -tiny, qdot, -1.0), jnp.inf)
@@ -116,7 +155,7 @@ def runway_penalty(q: Float[Array, " n"], J: Float[Array, "6 n"], twist: Float[A
                    upper: Float[Array, " n"], t=RUNWAY_T, damping=1e-3) -> Float[Array, ""]:  # fmt: skip
     """sigma = tanh(Delta_limit / t), Delta_limit = `time_to_limit` of qdot = J^+ xi   (paper eq. 7).
 
-    ``twist`` = [beta_v d_v; beta_w d_w]; ``q``, ``lower``, ``upper`` are the joints of J's
+    ``twist`` = [beta_v d^_v; beta_w d^_w] (unit directions, `unit_direction`; `joinjax.grasp.rank_grasp`); ``q``, ``lower``, ``upper`` are the joints of J's
     columns. sigma -> 1 with ample travel, -> 0 at a limit the task motion drives into.
     """
     delta = time_to_limit(q, task_joint_velocity(J, twist, damping), lower, upper)

@@ -178,3 +178,71 @@ def test_runway_in_unit_interval_and_monotone_toward_the_limit(seed):
                    jnp.asarray(lower), jnp.asarray(upper))  # fmt: skip
     assert float(w[4]) == pytest.approx(float(w[2]) * float(w[3]))
     assert float(w[2]) >= 0.0
+
+
+# ----------------------------------------------------------------------------- hand-made edge cases
+
+
+def _three_joint_arm():
+    """6 x 3: a lift along z, an arm along the base's -y turned 30 deg about z, a wrist yaw about z
+    0.3 m out along the arm (column [w x r; w])."""
+    c, s = math.cos(math.radians(30.0)), math.sin(math.radians(30.0))
+    J = np.zeros((6, 3))
+    J[2, 0] = 1.0
+    J[:3, 1] = [-s, -c, 0.0]
+    J[:, 2] = [0.3 * c, -0.3 * s, 0.0, 0.0, 0.0, 1.0]
+    return J
+
+
+@pytest.mark.x64(False)
+def test_runway_of_an_arm_with_fewer_than_six_joints_at_float32():
+    # the sweeps run at float32; a linear task (0.6, 0, 0.8) the 3-joint arm can follow only in part.
+    # Per-joint speeds: the damped least squares (J^T J + lambda^2 I)^-1 J^T xi from the normal
+    # equations in float64 (= J^T (J J^T + lambda^2 I)^-1 xi). The 6 x 6 form inverts a rank-3
+    # J J^T + 1e-6 I, which at float32 put the arm's and the wrist's speeds 4 % and 9 % off.
+    J = _three_joint_arm()
+    xi = np.array([0.6, 0.0, 0.8, 0.0, 0.0, 0.0])
+    qdot_ref = np.linalg.solve(J.T @ J + LAMBDA**2 * np.eye(3), J.T @ xi)
+    np.testing.assert_allclose(qdot_ref, [0.8, -0.3, 0.143], atol=1e-3)  # lift, arm (retracts), wrist
+    qdot = np.asarray(scores.task_joint_velocity(jnp.asarray(J, jnp.float32), jnp.asarray(xi, jnp.float32)))
+    assert qdot.dtype == np.float32
+    np.testing.assert_allclose(qdot, qdot_ref, rtol=1e-4, atol=1e-6)
+    # the arm binds first: (0 - 0.1) / -0.3 = 1/3 s (lift (1.1 - 0.5) / 0.8, wrist (1.1 - 1.0) / 0.143)
+    q, lo, hi = np.array([0.5, 0.1, 1.0]), np.array([0.0, 0.0, -1.75]), np.array([1.1, 0.52, 1.1])
+    t = np.where(qdot_ref > 0, (hi - q) / qdot_ref, (lo - q) / qdot_ref)
+    assert int(np.argmin(t)) == 1
+    sigma = scores.runway_penalty(*(jnp.asarray(a, jnp.float32) for a in (q, J, xi, lo, hi)))
+    assert float(sigma) == pytest.approx(math.tanh(float(np.min(t))), abs=2e-6)
+
+
+def test_directional_manipulability_of_a_direction_given_at_another_length():
+    # eq. (5) is for the unit direction d^: (0, 2, 0) is the direction y, (3, 4, 0) is (0.6, 0.8, 0)
+    J = jnp.asarray(np.diag([1.0, 2.0, 3.0]))
+    w = lambda d: float(scores.directional_manipulability(J, jnp.asarray(d, float)))  # noqa: E731
+    assert w([0.0, 2.0, 0.0]) == pytest.approx(2.0)
+    assert w([3.0, 4.0, 0.0]) == pytest.approx(math.sqrt(0.36 * 1 + 0.64 * 4))
+    assert w([0.0, 0.0, 1e-3]) == pytest.approx(3.0)
+    assert w([0.0, 0.0, 0.0]) == pytest.approx(0.0, abs=1e-12)  # no direction: nothing along it
+    J6 = np.zeros((6, 2))
+    J6[0, 0], J6[5, 1] = 0.5, 3.0
+    w_cmb = float(scores.combined_manipulability(jnp.asarray(J6), jnp.asarray([4.0, 0, 0]), jnp.asarray([0, 0, 0.5]), 0.3, 0.7))
+    assert w_cmb == pytest.approx(0.3 * 0.5 + 0.7 * 3.0)
+    # rank_grasp's runway twist [beta_v d_v; beta_w d_w] uses the same unit directions
+    lo, hi = jnp.asarray([-1.0, -1.0]), jnp.asarray([1.0, 1.0])
+    args = lambda dv, dw: (jnp.asarray(J6), jnp.asarray([0.2, 0.0]), jnp.asarray(dv), jnp.asarray(dw), jnp.asarray([0.5, 0.5]), lo, hi)  # noqa: E731
+    unit = rank_grasp(*args([1.0, 0, 0], [0, 0, 1.0]))
+    scaled = rank_grasp(*args([4.0, 0, 0], [0, 0, 0.5]))
+    np.testing.assert_allclose([float(v) for v in scaled], [float(v) for v in unit], rtol=1e-12)
+    # sigma by hand: qdot ~ (0.5 * 1 / 0.5, 0.5 * 1 / 3) = (1, 1/6): joint 1 has (1 - 0.2) / 1 s left
+    assert float(unit[3]) == pytest.approx(math.tanh(0.8), rel=1e-5)
+
+
+def test_combined_manipulability_with_one_direction_absent():
+    # the paper's d_w in S^2 u {0}: a linear task has no rotation axis (and a rotational one no line)
+    J = np.zeros((6, 2))
+    J[0, 0], J[1, 1], J[5, 1] = 0.5, 0.2, 3.0
+    x, z = jnp.asarray([1.0, 0.0, 0.0]), jnp.asarray([0.0, 0.0, 1.0])
+    assert float(scores.combined_manipulability(jnp.asarray(J), x, None, 1.0, 0.0)) == pytest.approx(0.5)
+    assert float(scores.combined_manipulability(jnp.asarray(J), None, z, 0.0, 1.0)) == pytest.approx(3.0)
+    with pytest.raises(ValueError, match="d_angular"):  # a weight on a direction that is not there
+        scores.combined_manipulability(jnp.asarray(J), x, None, 0.7, 0.3)
