@@ -134,6 +134,14 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
+def _is_finite(x: int | float) -> bool:
+    """A finite float; a JSON integer too large for a float (``1e400`` as digits) is not."""
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
+
+
 def _read_point(raw: Any, sent_size: tuple[int, int], image_size: tuple[int, int], field: str) -> tuple[float, float]:
     """Gemini's ``[y, x]`` on 0..1000 -> pixel (u, v).
 
@@ -148,7 +156,7 @@ def _read_point(raw: Any, sent_size: tuple[int, int], image_size: tuple[int, int
             raw = [keys["y"], keys["x"]]
     if not (isinstance(raw, (list, tuple)) and len(raw) == 2 and all(_is_number(c) for c in raw)):
         raise AnnotationError(field, _POINT_EXPECTED, raw)
-    if not all(math.isfinite(c) and 0.0 <= c <= 1000.0 for c in raw):
+    if not all(_is_finite(c) and 0.0 <= c <= 1000.0 for c in raw):
         raise AnnotationError(field, _POINT_EXPECTED, raw, detail="value out of range")
     if all(0.0 <= c <= 1.0 for c in raw) and not all(float(c).is_integer() for c in raw):
         raise AnnotationError(field, _POINT_EXPECTED, raw,
@@ -161,7 +169,7 @@ def _read_vector(raw: Any, field: str, required: bool) -> tuple[float, float, fl
         return None
     if not (isinstance(raw, (list, tuple)) and len(raw) == 3 and all(_is_number(c) for c in raw)):
         raise AnnotationError(field, "reply key '%s' as [x, y, z] numbers or null" % field, raw)
-    if not all(math.isfinite(float(c)) for c in raw):
+    if not all(_is_finite(c) for c in raw):
         raise AnnotationError(field, "a finite camera-frame 3-vector (no NaN / inf)", raw)
     if not required and all(c == 0 for c in raw):
         log.info("%s is [0, 0, 0] for a motion type that does not use it: read as absent", field)

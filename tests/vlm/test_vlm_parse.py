@@ -180,3 +180,15 @@ def test_zero_vector_is_absent_only_where_the_motion_type_does_not_use_it():
     with pytest.raises(AnnotationError) as info:
         parse_reply(reply("balanced", [0, 0, 1], [0, 0, 0]), image_size=(100, 100))
     assert info.value.field == "d_cam_angular"
+
+
+@pytest.mark.parametrize("key,value,field", [("point", [10**400, 250], "target_pixel"),
+                                             ("point", [500, -(10**400)], "target_pixel"),
+                                             ("d_cam_linear", [10**400, 0, 1], "d_cam_linear")])  # fmt: skip
+def test_integers_too_large_for_a_float_are_annotation_errors_not_overflow(key, value, field):
+    # JSON integers have no size limit: 1e400 as digits must not escape as an OverflowError
+    reply = {"mode": "same_object", "point": [500, 250], "label": "the rim", "motion_type": "linear",
+             "d_cam_linear": [0.0, 0.0, 1.0], key: value}  # fmt: skip
+    with pytest.raises(AnnotationError, match=field) as info:
+        parse_reply(json.dumps(reply), image_size=(640, 360))
+    assert info.value.field == field
