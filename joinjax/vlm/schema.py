@@ -27,6 +27,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
+from joinjax.camera import MAX_IMAGE_SIDE
 from joinjax.scores import MOTION_BETAS
 from joinjax.vlm.errors import AnnotationError
 
@@ -178,8 +179,8 @@ class Annotation(BaseModel):
     @field_validator("image_size")
     @classmethod
     def _check_image_size(cls, value: tuple[int, int]) -> tuple[int, int]:
-        if value[0] <= 0 or value[1] <= 0:
-            raise _custom("image_size", "(width, height) with both > 0", value)
+        if not all(0 < side <= MAX_IMAGE_SIDE for side in value):
+            raise _custom("image_size", f"(width, height) with both > 0 and at most {MAX_IMAGE_SIDE} pixels", value)
         return value
 
     @field_validator("target_description")

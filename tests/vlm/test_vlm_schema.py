@@ -155,3 +155,12 @@ def test_replay_and_gemini_annotators_satisfy_the_protocol():
 
     assert isinstance(ReplayAnnotator([]), Annotator)
     assert isinstance(GeminiAnnotator(transport=lambda *a: None), Annotator)
+
+
+@pytest.mark.parametrize("size", [(10**400, 480), (640, 10**400), (16385, 480)])
+def test_an_image_size_beyond_any_camera_is_an_annotation_error_naming_image_size(size):
+    # a replay file carries image_size: 1e400 digits used to escape as an OverflowError
+    with pytest.raises(AnnotationError, match="image_size") as info:
+        make(image_size=size)
+    assert info.value.field == "image_size"
+    assert make(image_size=(16384, 480)).image_size == (16384, 480)  # the largest side accepted
