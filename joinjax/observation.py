@@ -22,7 +22,7 @@ import numpy as np
 
 from joinjax.camera import Intrinsics, check_depth_image, check_rigid
 from joinjax.errors import ShapeError
-from joinjax.untrusted import InputError
+from joinjax.untrusted import InputError, short_repr
 
 __all__ = ["Observation"]
 
@@ -42,7 +42,11 @@ class Observation:
 
     def __post_init__(self) -> None:
         def as_float(name: str, shape: tuple[int, ...] | int) -> None:
-            a = np.asarray(getattr(self, name), dtype=np.float64)
+            try:
+                a = np.asarray(getattr(self, name), dtype=np.float64)
+            except (TypeError, ValueError, OverflowError):
+                raise InputError(f"Observation.{name} must be an array of numbers (float64), got "
+                                 f"{short_repr(getattr(self, name), 80)}", field=name) from None  # fmt: skip
             if isinstance(shape, int):  # a joint vector of at least this many values (its robot's nq)
                 if a.ndim != 1 or a.shape[0] < shape:
                     raise ShapeError(f"Observation.{name} must be a joint vector of at least {shape} values, got shape {a.shape}")
@@ -59,7 +63,8 @@ class Observation:
         for name in ("T_world_anchor_base", "T_world_cam"):  # scaled / reflected / sheared poses distort p*
             check_rigid(getattr(self, name), f"Observation.{name}")
         if not isinstance(self.intrinsics, Intrinsics):
-            raise TypeError(f"Observation.intrinsics must be an Intrinsics, got {type(self.intrinsics).__name__}")
+            raise InputError(f"Observation.intrinsics must be a joinjax.camera.Intrinsics (e.g. Intrinsics.from_matrix(K, "
+                             f"width, height)), got {type(self.intrinsics).__name__}", field="intrinsics")  # fmt: skip
         H, W = self.intrinsics.height, self.intrinsics.width
         rgb = np.asarray(self.rgb)
         if rgb.shape != (H, W, 3) or rgb.dtype != np.uint8:

@@ -588,6 +588,16 @@ def _observation(**changes):
     return Observation(**{**fields, **changes})
 
 
+@pytest.mark.parametrize("field,value", [("q_anchor", ["a"] * 7), ("q_complement", [[0.0, 0.0], [0.0]]),
+                                         ("T_world_anchor_base", "eye"), ("T_world_cam", {"R": 1}),
+                                         ("q_anchor", [10**400] * 7), ("intrinsics", {"fx": 100.0})])  # fmt: skip
+def test_observation_fields_that_are_not_numbers_are_input_errors_naming_the_field(field, value):
+    # used to escape as numpy's bare ValueError / OverflowError, or a TypeError, naming no field
+    with pytest.raises(JoinError, match=f"Observation.{field}") as info:
+        _observation(**{field: value})
+    assert getattr(info.value, "field", field) == field
+
+
 @pytest.mark.parametrize("depth", [np.full((36, 64), 1500, np.uint16), np.full((36, 64), 1500.0, np.float32),
                                    np.full((36, 64), 2, np.int32)], ids=["uint16 mm", "float mm", "int32"])  # fmt: skip
 def test_depth_in_millimetres_is_refused_not_read_as_metres(depth):
