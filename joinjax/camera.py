@@ -140,7 +140,17 @@ class Intrinsics:
     height: int
 
     def __post_init__(self) -> None:
-        # Checked only for concrete numbers: jax rebuilds the pytree with tracers.
+        # Checked only for concrete numbers: jax rebuilds the pytree with tracers (and sentinels),
+        # never with text or None, so those are refused here rather than failing far away.
+        for name in ("fx", "fy", "cx", "cy"):
+            value = getattr(self, name)
+            if value is None or isinstance(value, (str, bytes, complex)):
+                raise CameraError(f"Intrinsics.{name} must be a number of pixels, got {value!r:.40}")
+        for name in ("width", "height"):  # static: always the caller's values
+            value = getattr(self, name)
+            if not (_is_concrete_number(value) or hasattr(value, "__index__")):
+                raise CameraError(f"Intrinsics.{name} must be a whole number of pixels in [1, {MAX_IMAGE_SIDE}], "
+                                  f"got {value!r:.40}")  # fmt: skip
         if _is_concrete_number(self.width) and _is_concrete_number(self.height):
             if self.width <= 0 or self.height <= 0:
                 raise CameraError(

@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from joinjax.camera import (
+    CameraError,
     DepthError,
     Intrinsics,
     deproject,
@@ -271,3 +272,12 @@ def test_direction_from_depth_back_to_the_world_within_1_degree(seed):
     # A camera-frame direction (what the VLM gives) goes to the world and back exactly.
     d_cam = transform_directions(T_cam_world, d_world)
     np.testing.assert_allclose(transform_directions(T_world_cam, d_cam), d_world, atol=1e-12)
+
+
+@pytest.mark.parametrize("field,value", [("fx", "600"), ("cy", b"17.5"), ("width", "64"), ("height", None),
+                                         ("width", 64.0 + 0j), ("cx", None)])  # fmt: skip
+def test_intrinsics_given_text_or_none_are_refused_naming_the_field(field, value):
+    # these skipped every check (only numbers and tracers are checked) and failed later, far away
+    fields = dict(fx=100.0, fy=100.0, cx=31.5, cy=17.5, width=64, height=36)
+    with pytest.raises(CameraError, match=f"Intrinsics.{field}"):
+        Intrinsics(**{**fields, field: value})
