@@ -25,6 +25,11 @@ class ShapeError(JoinError, ValueError):
     """An array whose shape does not match what the function needs."""
 
 
+class RobotSpecError(JoinError, ValueError):
+    """A `RobotSpec` that contradicts itself or its MJCF model (joint limits with lower > upper,
+    an ``edit`` after which the model does not compile); the message names the robot and the field."""
+
+
 class UnsupportedModelError(JoinError, ValueError):
     """An MJCF model using a feature the kinematics backends do not implement."""
 

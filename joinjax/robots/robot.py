@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 from jaxtyping import Array, Bool, Float
 
-from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
+from joinjax.errors import RobotSpecError, ShapeError, UnknownFrameError, UnknownRobotError
 from joinjax.robots import chain as _chain
 from joinjax.robots import jaco2, kinova_gen3, stretch3, tiago
 from joinjax.robots.chain import BodyTree, Chain
@@ -170,6 +170,16 @@ class Robot:
             unknown = [n for n in names if n not in joint_names]
             if unknown:
                 raise KeyError(f"robot spec {spec.name!r}: {field} {unknown} are not joints of the model; joints: {', '.join(joint_names)}")
+        inverted = [j for j in range(mj_model.njnt) if mj_model.jnt_range[j, 0] > mj_model.jnt_range[j, 1]]
+        if inverted:  # MuJoCo's autolimits compiles such a range as an unlimited joint
+            lo, hi = mj_model.jnt_range[inverted[0]]
+            raise RobotSpecError(f"robot spec {spec.name!r}: joint {joint_names[inverted[0]]!r} has range lower {lo:g} > upper "
+                                 f"{hi:g}; give range=[lower, upper] with lower <= upper (MJCF or RobotSpec.edit)")  # fmt: skip
+        bad = [(j, lo, hi) for j, (lo, hi) in zip(spec.virtual_joints, spec.virtual_limits) if not lo <= hi]
+        if bad:
+            j, lo, hi = bad[0]
+            raise RobotSpecError(f"robot spec {spec.name!r}: virtual_limits of {j!r} have lower {lo:g} > upper {hi:g}; "
+                                 "give one (lower, upper) pair per virtual joint with lower <= upper")  # fmt: skip
         if len(spec.virtual_limits) != len(spec.virtual_joints) or any(j not in spec.base_joints for j in spec.virtual_joints):
             raise ValueError(f"robot spec {spec.name!r}: virtual_joints {spec.virtual_joints} must be base joints "
                              f"{spec.base_joints}, one virtual_limits pair each (got {spec.virtual_limits})")  # fmt: skip

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import joinjax
-from joinjax.errors import ShapeError
+from joinjax.errors import RobotSpecError, ShapeError
 from joinjax.robots import REGISTRY, Robot
 from joinjax.robots.ik import IKConfig, ik_one, solve_ik
 
@@ -88,6 +88,40 @@ def test_a_spec_naming_a_missing_joint_says_which():
     with pytest.raises(KeyError, match="joint_elbow"):
         Robot.from_model(bad, model)
 
+
+
+def _fresh_stretch_model() -> mujoco.MjModel:
+    """A compiled Stretch model of its own (the loaded robot's is shared and cached)."""
+    from joinjax.robots import assets_dir
+
+    return mujoco.MjSpec.from_file(str(assets_dir() / "robots" / REGISTRY["stretch3"].asset)).compile()
+
+
+def test_a_limited_joint_with_lower_above_upper_is_a_robot_spec_error_naming_it():
+    # a model edited after compiling: jnp.clip(q, 1.0, 0.1) would silently pin the lift at 0.1
+    model = _fresh_stretch_model()
+    j = model.joint("joint_lift").id
+    assert model.jnt_limited[j]
+    model.jnt_range[j] = [1.0, 0.1]
+    with pytest.raises(RobotSpecError, match=r"joint_lift.*lower 1 > upper 0\.1"):
+        Robot.from_model(REGISTRY["stretch3"], model)
+
+
+def test_virtual_limits_with_lower_above_upper_are_a_robot_spec_error_naming_them():
+    bad = dataclasses.replace(REGISTRY["stretch3"], virtual_limits=((0.3, -0.3),))
+    with pytest.raises(RobotSpecError, match=r"virtual_limits.*base_x.*lower 0\.3 > upper -0\.3"):
+        Robot.from_model(bad, _fresh_stretch_model())
+
+
+def test_a_spec_edit_that_inverts_a_joint_range_is_a_robot_spec_error_not_an_unlimited_joint(monkeypatch):
+    # MuJoCo's autolimits compiles range [1.0, 0.1] as an UNLIMITED joint (jnt_limited 0), silently
+    def inverted_lift(spec, **options):
+        spec.joint("joint_lift").range = [1.0, 0.1]
+
+    broken = dataclasses.replace(REGISTRY["stretch3"], name="stretch3_inverted", edit=inverted_lift)
+    monkeypatch.setitem(REGISTRY, "stretch3_inverted", broken)  # a new name: the loader's cache is untouched
+    with pytest.raises(RobotSpecError, match=r"stretch3_inverted.*joint_lift.*lower 1 > upper 0\.1"):
+        joinjax.load_robot("stretch3_inverted")
 
 # ----------------------------------------------------------------------------- public IK
 
