@@ -173,7 +173,12 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
         q[list(robot.base_idx)] = base
         for name, value in s.joint_values().items():
             if name in robot.joint_names:
-                q[robot.joint_index(name)] = value
+                i = robot.joint_index(name)
+                if name in s.joints and not robot.lower[i] <= value <= robot.upper[i]:  # clipped, it is another pose
+                    raise SceneError(f"summon.joints.{name}: {value:g} is outside the {robot.name} joint limits "
+                                     f"[{robot.lower[i]:g}, {robot.upper[i]:g}]; give a value within them",
+                                     field=f"summon.joints.{name}")  # fmt: skip
+                q[i] = value
         q = np.clip(q, self.complement.lower, self.complement.upper)
         if s.look_at is None:
             return q

@@ -256,3 +256,13 @@ def test_model_layout(get_world):
     assert m.site("anchor/tcp") is not None and m.body("object/box") is not None
     labels = set(w.geom_labels)
     assert {"floor", "table", "wheelchair", "user", "anchor", "complement", "box/left_side"} <= labels
+
+
+@pytest.mark.parametrize("joint,value", [("joint_lift", 5.0), ("joint_arm", -0.2), ("joint_wrist_pitch", 2.0)])
+def test_summon_joints_beyond_the_complements_limits_are_a_scene_error_not_clipped(joint, value):
+    # they were clipped to the nearest limit without a word: the scene ran another summon pose
+    data = yaml.safe_load((scenes_dir() / "box_lift.yaml").read_text())
+    data["summon"]["joints"] = {joint: value}
+    with pytest.raises(SceneError, match=rf"summon\.joints\.{joint}: {value:g} is outside .*limits") as info:
+        build_world(data, seed=None)
+    assert info.value.field == f"summon.joints.{joint}"
