@@ -148,11 +148,6 @@ __all__ = [
     "SceneConfig",
 ]
 
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
-RGBA = tuple[float, float, float, float]
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
 #: names of objects, parts and obstacles: letters, digits, '_' and '-' (no '/': labels use it)
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$")]
 #: labels the world uses for things other than objects
@@ -170,6 +165,24 @@ class _Model(BaseModel):
 def _custom(field: str, message: str) -> PydanticCustomError:
     # The context carries the field path: errors raised in model validators have no loc.
     return PydanticCustomError("scene", "{field}: {message}", {"field": field, "message": message})
+
+
+def _not_bool(value: Any) -> Any:
+    """Refuse true / false where a number goes (pydantic would read them as 1 / 0: YAML's
+    ``height: yes`` is a 1 m table)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise _custom("", f"expected a number, got {str(value).lower()} (true / false are not numbers)")
+    return value
+
+
+#: a float / int field that refuses booleans
+Real = Annotated[float, BeforeValidator(_not_bool)]
+Count = Annotated[int, BeforeValidator(_not_bool)]
+Vec2 = tuple[Real, Real]
+Vec3 = tuple[Real, Real, Real]
+RGBA = tuple[Real, Real, Real, Real]
+Positive = Annotated[Real, Field(gt=0)]
+NonNegative = Annotated[Real, Field(ge=0)]
 
 
 def _check_unique(names, path: str, what: str) -> None:
@@ -233,7 +246,7 @@ class Tube(_Placed):
     radius: Positive
     thickness: Positive
     height: Positive
-    segments: Annotated[int, Field(ge=6, le=64)] = 16
+    segments: Annotated[Count, Field(ge=6, le=64)] = 16
 
     @model_validator(mode="after")
     def _check_thickness(self) -> Tube:
@@ -256,7 +269,7 @@ class Pose2D(_Model):
     """A planar pose: position ``xy`` and heading ``yaw_deg`` about world z."""
 
     xy: Vec2
-    yaw_deg: float = 0.0
+    yaw_deg: Real = 0.0
 
 
 # ---------------------------------------------------------------------------- layout
@@ -301,7 +314,7 @@ class Legs(_Model):
 
 class Table(_Model):
     center: Vec2 = (0.0, 0.0)
-    yaw_deg: float = 0.0
+    yaw_deg: Real = 0.0
     top_size: tuple[Positive, Positive]
     height: Positive = 0.75
     thickness: Positive = 0.03
@@ -387,7 +400,7 @@ class SceneObject(_Model):
     name: Name
     description: str = ""
     xy: Vec2
-    yaw_deg: float = 0.0
+    yaw_deg: Real = 0.0
     rgba: RGBA = (0.7, 0.7, 0.7, 1.0)
     parts: Annotated[tuple[Part, ...], Field(min_length=1)]
     variation: ObjectVariation | None = None
@@ -420,7 +433,7 @@ class AnchorGrasp(_Model):
     approach: Vec3 = (0.0, 0.0, -1.0)
     closing: Vec3 | None = None
     axes: Literal["part", "world"] = "part"
-    q_init: tuple[float, float, float, float, float, float, float] | None = None
+    q_init: tuple[Real, Real, Real, Real, Real, Real, Real] | None = None
 
     @model_validator(mode="after")
     def _check_axes(self) -> AnchorGrasp:
@@ -449,7 +462,7 @@ DEFAULT_SUMMON_JOINTS = {
 
 class Summon(_Model):
     base: Pose2D
-    joints: dict[str, float] = {}
+    joints: dict[str, Real] = {}
     look_at: Literal["table", "objects"] | Vec3 | None = "table"
 
     @field_validator("joints")
@@ -540,8 +553,8 @@ class ObjectsVariation(_Model):
 
 class GraspVariation(_Model):
     point: NonNegative = 0.0
-    tilt_deg: Annotated[float, Field(ge=0, le=45)] = 0.0
-    roll_deg: Annotated[float, Field(ge=0, le=180)] = 0.0
+    tilt_deg: Annotated[Real, Field(ge=0, le=45)] = 0.0
+    roll_deg: Annotated[Real, Field(ge=0, le=180)] = 0.0
 
 
 class SummonVariation(_Model):
@@ -563,7 +576,7 @@ class Variation(_Model):
     table: PlacementVariation = PlacementVariation()
     wheelchair: PlacementVariation = PlacementVariation()
     furniture: PlacementVariation = PlacementVariation()
-    max_tries: Annotated[int, Field(ge=1)] = 50
+    max_tries: Annotated[Count, Field(ge=1)] = 50
 
 
 # ---------------------------------------------------------------------------- task motion
@@ -611,7 +624,7 @@ class RotateSegment(_TaskSegment):
     kind: Literal["rotate"]
     about: TaskDirection
     through: str = "grasp"
-    angle_deg: float
+    angle_deg: Real
 
     @model_validator(mode="after")
     def _check(self) -> RotateSegment:
@@ -650,7 +663,7 @@ class TaskMotionConfig(_Model):
     carried: Literal["object", "part"] = "object"
     anchor_follows: bool = False
     regrasp: bool = False
-    success_fraction: Annotated[float, Field(gt=0, le=1)] = 1.0
+    success_fraction: Annotated[Real, Field(gt=0, le=1)] = 1.0
 
     @model_validator(mode="after")
     def _check(self) -> TaskMotionConfig:
@@ -687,6 +700,14 @@ class SceneConfig(_Model):
     ground_truth: GroundTruth
     task_motion: TaskMotionConfig
     variation: Variation = Variation()
+
+    @field_validator("name", "task")
+    @classmethod
+    def _not_empty(cls, value: str, info: Any) -> str:
+        if not value.strip():
+            what = "the scene's name" if info.field_name == "name" else "the task text tau given to Phase 1"
+            raise _custom(info.field_name, f"must not be empty (it is {what})")
+        return value
 
     @model_validator(mode="after")
     def _references(self) -> SceneConfig:

@@ -211,3 +211,31 @@ def test_an_unknown_direction_frame_lists_the_named_frames_too(box_lift):
     err = error_of(data)
     assert err.field == "ground_truth.linear.frame"
     assert "did you mean 'table'" in str(err) and "world, table, wheelchair, anchor_base" in str(err) and "box" in str(err)
+
+
+BOOLS_AS_NUMBERS = [
+    (("table", "height"), True, "table.height"),  # YAML's `height: yes` read as 1.0 m
+    (("table", "top_size"), [True, 0.8], "table.top_size[0]"),
+    (("wheelchair", "pose", "yaw_deg"), False, "wheelchair.pose.yaw_deg"),
+    (("variation", "max_tries"), True, "variation.max_tries"),
+    (("summon", "joints"), {"joint_lift": True}, "summon.joints.joint_lift"),
+    (("task_motion", "segments", 0, "distance"), True, "task_motion.segments[0].distance"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("path,value,field", BOOLS_AS_NUMBERS, ids=[b[2] for b in BOOLS_AS_NUMBERS])
+def test_true_and_false_are_not_numbers(box_lift, path, value, field):
+    data = copy.deepcopy(box_lift)
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    err = error_of(data)
+    assert err.field == field and "true / false" in str(err), str(err)
+
+
+@pytest.mark.parametrize("key", ["name", "task"])
+def test_an_empty_name_or_task_is_refused(box_lift, key):
+    # an empty task reached Phase 1 and failed there as Observation.task, far from the scene file
+    err = error_of({**box_lift, key: "  "})
+    assert err.field == key and "must not be empty" in str(err), str(err)
