@@ -161,6 +161,7 @@ def run_hydra(config_name: str, fn, overrides: list[str], *, command: str | None
 
     @hydra.main(config_path=str(configs_dir()), config_name=config_name, version_base=None)
     def _main(cfg):
+        status["started"] = True
         status["rc"] = fn(cfg)
 
     full_error = bool(os.environ.get("HYDRA_FULL_ERROR"))
@@ -178,6 +179,13 @@ def run_hydra(config_name: str, fn, overrides: list[str], *, command: str | None
         if "submitit" in message:  # hydra/launcher=slurm without the plugin
             message += "; the SLURM launcher is the `slurm` extra: pip install 'joinjax[slurm]'"
         print(f"joinjax {command}: {message}", file=sys.stderr)
+        return 2
+    except (FileExistsError, NotADirectoryError) as err:
+        if full_error or status.get("started"):
+            raise
+        # Hydra's own mkdir of the run (sweep) folder, before the task: a file stands on the path
+        print(f"joinjax {command}: cannot create the run folder {err.filename}: {err.strerror} (a file stands on "
+              "that path); give another hydra.run.dir (hydra.sweep.dir with -m) or move the file", file=sys.stderr)  # fmt: skip
         return 2
     except SystemExit as done:  # Hydra's --help, --cfg, --info end with sys.exit
         return done.code if isinstance(done.code, int) else (0 if done.code is None else 1)

@@ -183,6 +183,21 @@ def test_bad_overrides_are_one_line_on_stderr_with_status_2(cli_run, tmp_path, a
     assert out == ""
 
 
+@pytest.mark.parametrize("command", ["plan", "eval"])
+@pytest.mark.parametrize("blocker", ["file", "file_parent"])
+def test_a_run_folder_that_is_a_file_is_one_line_naming_it(cli_run, tmp_path, command, blocker):
+    # Hydra's own mkdir of hydra.run.dir used to end in a FileExistsError traceback (status 1)
+    (tmp_path / "x").write_text("I am a file")
+    run_dir = tmp_path / "x" if blocker == "file" else tmp_path / "x" / "deeper"
+    rc, out, err = cli_run([command, f"hydra.run.dir={run_dir}", f"results_root={tmp_path / 'res'}"]
+                           if command == "eval" else [command, f"hydra.run.dir={run_dir}"])  # fmt: skip
+    lines = err.strip().splitlines()
+    assert rc == 2 and len(lines) == 1, err
+    assert lines[0].startswith(f"joinjax {command}: ") and str(tmp_path / "x") in lines[0], lines[0]
+    assert "hydra.run.dir" in lines[0] and "Traceback" not in err and out == ""
+    assert (tmp_path / "x").read_text() == "I am a file"
+
+
 def test_unknown_scene_error_lists_the_scenes_of_the_config_folder(cli_run, tmp_path):
     _, _, err = cli_run(["plan", "scene=nope", f"hydra.run.dir={tmp_path}"])
     names = sorted(p.stem for p in (REPO / "configs" / "scene").glob("*.yaml"))
