@@ -97,6 +97,9 @@ _GRASP_RULES = {
     "max_colliding_points": ("int", 0), "ik_iterations": ("int", 0), "ik_damping": ("real", 0.0, False),
     "rot_weight": ("real", 0.0, False), "pos_tol": ("real", 0.0, True), "rot_tol": ("real", 0.0, True),
     "runway_t": ("real", 0.0, True), "runway_damping": ("real", 0.0, False),
+    "base_margin": ("real", 0.0, False), "base_runway_step": ("real", 0.0, True), "arm_margin": ("real", 0.0, False),
+    "rollout_damping": ("real", 0.0, False), "rollout_pos_tol": ("real", 0.0, False),
+    "rollout_rot_tol": ("real", 0.0, False), "rollout_regrasp_span": ("real", 0.0, True),
 }  # fmt: skip
 _TOP_RULES = {
     "n_boxes": ("int", 0), "n_capsules": ("int", 0), "n_body_boxes": ("int", 0), "n_body_capsules": ("int", 0),
@@ -175,9 +178,14 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
     if g.n_directions * g.n_rolls > MAX_GRASP_CANDIDATES:
         raise ConfigError(f"n_directions x n_rolls = {g.n_directions * g.n_rolls} is more than the budget of "
                           f"{MAX_GRASP_CANDIDATES:,} Phase-3 candidates", field=f"{where}.grasp.n_directions")  # fmt: skip
-    for i, limits in enumerate(g.virtual_limits or ()):
-        for j, v in enumerate(limits):
-            _real(f"{where}.grasp.virtual_limits[{i}][{j}]", v)
+    for name in ("virtual_limits", "rollout_virtual_limits"):
+        for i, limits in enumerate(getattr(g, name) or ()):
+            for j, v in enumerate(limits):
+                _real(f"{where}.grasp.{name}[{i}][{j}]", v)
+    for i, v in enumerate(g.arm_check_lifts):
+        _real(f"{where}.grasp.arm_check_lifts[{i}]", v, lo=0.0)
+    for i, v in enumerate(g.rollout_joint_cost or ()):
+        _real(f"{where}.grasp.rollout_joint_cost[{i}]", v, lo=0.0, lo_open=True)
     return _weights(f"{where}.base_pose.weights", b.weights)
 
 

@@ -807,6 +807,19 @@ BAD_RANGES = [
     ({"depth_window": 4}, "planner.depth_window"),
     ({"base_pose": {"refine_steps": -1}}, "planner.base_pose.refine_steps"),
     ({"base_pose": {"margin": -0.1}}, "planner.base_pose.margin"),
+    # NaN slipped past the phase configs' own `x < 0` checks (NaN compares false), and these
+    # fields had no range rule: the runway step divides, the tolerances gate the rollout
+    ({"grasp": {"base_margin": float("nan")}}, "planner.grasp.base_margin"),
+    ({"grasp": {"base_runway_step": float("nan")}}, "planner.grasp.base_runway_step"),
+    ({"grasp": {"base_runway_step": -1.0}}, "planner.grasp.base_runway_step"),
+    ({"grasp": {"arm_margin": float("nan")}}, "planner.grasp.arm_margin"),
+    ({"grasp": {"rollout_damping": float("nan")}}, "planner.grasp.rollout_damping"),
+    ({"grasp": {"rollout_pos_tol": float("nan")}}, "planner.grasp.rollout_pos_tol"),
+    ({"grasp": {"rollout_rot_tol": float("inf")}}, "planner.grasp.rollout_rot_tol"),
+    ({"grasp": {"rollout_regrasp_span": -1.0}}, "planner.grasp.rollout_regrasp_span"),
+    ({"grasp": {"arm_check_lifts": [0.0, float("nan")]}}, "planner.grasp.arm_check_lifts[1]"),
+    ({"grasp": {"rollout_joint_cost": [1.0, float("nan")]}}, "planner.grasp.rollout_joint_cost[1]"),
+    ({"grasp": {"rollout_virtual_limits": [[float("nan"), 0.3]]}}, "planner.grasp.rollout_virtual_limits[0][0]"),
 ]  # fmt: skip
 
 
