@@ -101,6 +101,10 @@ _GRASP_RULES = {
     "rollout_damping": ("real", 0.0, False), "rollout_pos_tol": ("real", 0.0, False),
     "rollout_rot_tol": ("real", 0.0, False), "rollout_regrasp_span": ("real", 0.0, True),
 }  # fmt: skip
+_FREE_SPACE_RULES = {
+    "size": ("int", 8), "resolution": ("real", 0.0, True), "margin": ("real", 0.0, False),
+    "padding": ("real", 0.0, False), "max_range": ("real", 0.0, True),
+}  # fmt: skip
 _TOP_RULES = {
     "n_boxes": ("int", 0), "n_capsules": ("int", 0), "n_body_boxes": ("int", 0), "n_body_capsules": ("int", 0),
     "depth_window": ("int", 1), "tool_offset": ("real", 0.0, False),
@@ -155,6 +159,7 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
         raise ConfigError(f"must be odd (a window centred on the pixel), got {config.depth_window}",
                           field=f"{where}.depth_window")  # fmt: skip
     b, g = config.base_pose, config.grasp
+    _apply(config.free_space, _FREE_SPACE_RULES, f"{where}.free_space")
     _apply(b, _BASE_RULES, f"{where}.base_pose")
     if b.min_depth >= b.max_depth:
         raise ConfigError(f"min_depth ({b.min_depth}) must be below max_depth ({b.max_depth})",

@@ -820,6 +820,13 @@ BAD_RANGES = [
     ({"grasp": {"arm_check_lifts": [0.0, float("nan")]}}, "planner.grasp.arm_check_lifts[1]"),
     ({"grasp": {"rollout_joint_cost": [1.0, float("nan")]}}, "planner.grasp.rollout_joint_cost[1]"),
     ({"grasp": {"rollout_virtual_limits": [[float("nan"), 0.3]]}}, "planner.grasp.rollout_virtual_limits[0][0]"),
+    # the drive filter's floor map had no rule at all: a NaN cell size, a map that reaches nowhere
+    ({"free_space": {"resolution": float("nan")}}, "planner.free_space.resolution"),
+    ({"free_space": {"margin": float("nan")}}, "planner.free_space.margin"),
+    ({"free_space": {"padding": float("inf")}}, "planner.free_space.padding"),
+    ({"free_space": {"max_range": 0.0}}, "planner.free_space.max_range"),
+    ({"free_space": {"max_range": float("nan")}}, "planner.free_space.max_range"),
+    ({"free_space": {"size": 64.0}}, "planner.free_space.size"),
 ]  # fmt: skip
 
 
