@@ -45,6 +45,10 @@ def resolve_direction(world, value, path: str = "task_motion") -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+#: m: the shortest main transport (a shorter one is complete before it starts)
+MIN_MAIN_TRANSPORT = 1e-3
+
+
 def resolve_point(world, value: str, path: str = "task_motion") -> np.ndarray | None:
     """The world point a segment names (``grasp``: None, the grasp centre is the motion's to know)."""
     if value == "grasp":
@@ -107,6 +111,10 @@ def resolve_task_motion(world, p_world_grasp=None) -> TaskMotion:
             p_now = M_before[:3, :3] @ p + M_before[:3, 3]
             v = resolve_point(world, s.over, f"{path}.over") - p_now
             v[2] = 0.0
+            if s.main and np.linalg.norm(v) < MIN_MAIN_TRANSPORT:  # its completion would count without motion
+                raise SceneError(f"the main transport moves {np.linalg.norm(v) * 1e3:.1f} mm: {s.point!r} is already over "
+                                 f"{s.over!r}; name another 'over' or make another segment main",
+                                 field=f"{path}.over", scene=world.name)  # fmt: skip
             seg = Translate(v, main=s.main)
         if isinstance(seg, Rotate) and seg.point is None:
             if p_world_grasp is None:

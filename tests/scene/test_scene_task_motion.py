@@ -269,3 +269,13 @@ def test_a_carried_pivot_after_a_pivot_about_the_grasp_needs_the_grasp():
     c = p_grasp + 0.05 * Z
     cap = c + motion.segments[1].motion(1.0, c)[:3, :3] @ (cap - c)
     np.testing.assert_allclose(motion.segments[2].point, cap, atol=1e-12)
+
+
+def test_a_main_transport_that_moves_nothing_is_a_scene_error():
+    # the target part is already over itself: a 0 m main segment that every grasp "completes"
+    data = with_segments(scene_dict("box_lift"), {"kind": "transport", "point": "target_part", "over": "box/left_side",
+                                                 "main": True})  # fmt: skip
+    world = build_world(data, seed=None)
+    with pytest.raises(SceneError, match=r"moves 0\.0 mm.*already over 'box/left_side'") as info:
+        resolve_task_motion(world)
+    assert info.value.field == "task_motion.segments[0].over"
