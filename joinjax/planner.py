@@ -40,7 +40,7 @@ from joinjax import camera, geometry
 from joinjax import free_space as fs
 from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
-from joinjax.config_checks import check_planner_config, checked_settings
+from joinjax.config_checks import ConfigError, check_planner_config, checked_settings
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
 from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, REGISTRY, Robot, check_role, load_robot
@@ -309,6 +309,9 @@ class JoinPlanner:
         poses (`DriveResult.ranked`) before raising `NoFeasibleGrasp` (0: the paper's JOIN)."""
         from joinjax.grasp import NoFeasibleGrasp
 
+        if not isinstance(base_fallbacks, (int, np.integer)) or isinstance(base_fallbacks, bool) or base_fallbacks < 0:
+            raise ConfigError(f"expected an integer >= 0 (next-best Phase-2 poses to try; 0: the paper's JOIN), got "
+                              f"{base_fallbacks!r:.40}", field="base_fallbacks")  # fmt: skip
         first = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights, free_space=free_space)
         last = None
         for rank in range(base_fallbacks + 1):

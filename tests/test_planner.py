@@ -125,3 +125,18 @@ def test_a_direction_the_motion_type_needs_must_be_there():
         grasp.make_problem([0.0, -0.6, 0.8], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], np.zeros((0, 3)), motion_type="balanced")
     with pytest.raises(joinjax.AnnotationError, match="d_linear"):
         grasp.make_problem([0.0, -0.6, 0.8], [np.nan, 0.0, 1.0], None, np.zeros((0, 3)), motion_type="linear")
+
+
+@pytest.mark.parametrize("base_fallbacks", [-1, 2.5, True, "3"])
+def test_plan_refuses_a_base_fallbacks_that_is_not_a_count(base_fallbacks):
+    # -1 ran Phase 2, tried no pose and ended in `raise None` (TypeError); 2.5 failed in range()
+    from types import SimpleNamespace
+
+    from joinjax.config_checks import ConfigError
+    from joinjax.planner import JoinPlanner
+
+    drives = []
+    host = SimpleNamespace(drive=lambda *a, **k: drives.append(1) or SimpleNamespace(ranked=lambda rank: None))
+    with pytest.raises(ConfigError, match="base_fallbacks") as info:
+        JoinPlanner.plan(host, None, obstacles=None, close_view=None, annotator=None, base_fallbacks=base_fallbacks)
+    assert info.value.field == "base_fallbacks" and not drives  # refused before Phase 2 runs
