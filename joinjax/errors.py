@@ -26,8 +26,13 @@ class ShapeError(JoinError, ValueError):
 
 
 class RobotSpecError(JoinError, ValueError):
-    """A `RobotSpec` that contradicts itself or its MJCF model (joint limits with lower > upper,
-    an ``edit`` after which the model does not compile); the message names the robot and the field."""
+    """A robot that cannot be loaded as asked: a `RobotSpec` that contradicts itself or its MJCF
+    model (joint limits with lower > upper), or a load option or backend out of range; the
+    message names the robot and the field."""
+
+
+class UnknownRobotOptionError(RobotSpecError, TypeError):
+    """A load option the robot does not take (a TypeError too, as for an unknown keyword)."""
 
 
 class UnsupportedModelError(JoinError, ValueError):

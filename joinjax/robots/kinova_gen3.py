@@ -28,7 +28,8 @@ VELOCITY_LIMIT = np.array([1.39, 1.39, 1.39, 1.39, 1.22, 1.22, 1.22])
 
 def _edit(spec, *, tool_offset: float = TOOL_OFFSET) -> None:
     """Place the ``tcp`` site ``tool_offset`` beyond ``pinch_site`` (MjSpec edit before compile)."""
-    if not np.isfinite(tool_offset) or not 0.0 <= tool_offset <= 0.5:
+    is_number = isinstance(tool_offset, (int, float, np.integer, np.floating)) and not isinstance(tool_offset, bool)
+    if not is_number or not np.isfinite(tool_offset) or not 0.0 <= tool_offset <= 0.5:
         raise ValueError(f"tool_offset must be a distance in [0, 0.5] m, got {tool_offset!r}")
     spec.site("tcp").pos = [0.0, 0.0, -(PINCH_OFFSET + float(tool_offset))]
 

@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 from jaxtyping import Array, Bool, Float
 
-from joinjax.errors import RobotSpecError, ShapeError, UnknownFrameError, UnknownRobotError
+from joinjax.errors import JoinError, RobotSpecError, ShapeError, UnknownFrameError, UnknownRobotError, UnknownRobotOptionError
 from joinjax.robots import chain as _chain
 from joinjax.robots import jaco2, kinova_gen3, stretch3, tiago
 from joinjax.robots.chain import BodyTree, Chain
@@ -415,8 +415,18 @@ def load_robot(name: str, *, backend: str = "chain", **options) -> Robot:
     robot's spec edit (``kinova_gen3``: ``tool_offset`` in metres). Loaded robots are cached
     (a bounded cache of the loader, not of the robot's methods).
     """
-    if name not in REGISTRY:
-        raise UnknownRobotError(f"unknown robot {name!r}; registered robots: {', '.join(sorted(REGISTRY))}")
+    if not isinstance(name, str) or name not in REGISTRY:
+        raise UnknownRobotError(f"unknown robot {name!r:.60}; registered robots: {', '.join(sorted(REGISTRY))}")
     if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
-    return _load(name, backend, tuple(sorted(options.items())))
+        raise RobotSpecError(f"robot {name!r}: unknown backend {backend!r:.40}; choose one of {BACKENDS}")
+    spec = REGISTRY[name]
+    unknown = sorted(set(options) - set(spec.options))
+    if unknown:
+        raise UnknownRobotOptionError(f"robot {name!r} takes no load options {unknown}; its options: "
+                                      f"{', '.join(spec.options) or 'none'}")  # fmt: skip
+    try:
+        return _load(name, backend, tuple(sorted(options.items())))
+    except JoinError:
+        raise
+    except (TypeError, ValueError) as err:  # the spec's edit refusing an option's value
+        raise RobotSpecError(f"robot {name!r}: load options {options!r:.80}: {err}") from None

@@ -191,3 +191,26 @@ def test_ik_config_rejects_bad_settings_by_name():
         IKConfig(iterations=2.5)
     with pytest.raises(TypeError):
         solve_ik(joinjax.load_robot("kinova_gen3"), "tcp", np.zeros(3), q_init=np.zeros(7), not_a_setting=1)
+
+
+@pytest.mark.parametrize("name,options,needle", [
+    ("kinova_gen3", {"backend": "pinocchio"}, "backend"),
+    ("kinova_gen3", {"tool_offset": "abc"}, "tool_offset"),
+    ("kinova_gen3", {"tool_offset": float("nan")}, "tool_offset"),
+    ("kinova_gen3", {"tool_offset": -5.0}, "tool_offset"),
+    ("kinova_gen3", {"bogus": 1}, "bogus"),
+    ("stretch3", {"tool_offset": 0.1}, "tool_offset"),
+    ("stretch3", {"joint_limits": "nope"}, "joint_limits"),
+])  # fmt: skip
+def test_load_options_a_robot_does_not_take_are_robot_spec_errors_naming_them(name, options, needle):
+    # they escaped as bare ValueError / TypeError (numpy's "ufunc 'isfinite' not supported" for text)
+    with pytest.raises(RobotSpecError, match=needle) as info:
+        joinjax.load_robot(name, **options)
+    assert name in str(info.value)
+
+
+def test_a_robot_name_that_is_not_text_is_an_unknown_robot_error():
+    from joinjax.errors import UnknownRobotError
+
+    with pytest.raises(UnknownRobotError, match="registered robots"):
+        joinjax.load_robot(["stretch3"])  # unhashable: a TypeError from the registry lookup
