@@ -150,7 +150,10 @@ class JoinPlanner:
 
     def __init__(self, config: PlannerConfig | None = None, *, anchor: str = DEFAULT_ANCHOR,
                  complement: str = DEFAULT_COMPLEMENT):  # fmt: skip
-        self.config = config or PlannerConfig()
+        if config is not None and not isinstance(config, PlannerConfig):
+            raise ConfigError(f"expected a PlannerConfig, got {type(config).__name__}; build one from settings with "
+                              "PlannerConfig.from_dict(settings) (None: the defaults)", field="planner")  # fmt: skip
+        self.config = config if config is not None else PlannerConfig()
         self.complement = load_robot(check_role(complement, "complement"))
         anchor_options = {"tool_offset": self.config.tool_offset} if "tool_offset" in REGISTRY[check_role(anchor, "anchor")].options else {}
         self.anchor = load_robot(anchor, **anchor_options)

@@ -140,3 +140,14 @@ def test_plan_refuses_a_base_fallbacks_that_is_not_a_count(base_fallbacks):
     with pytest.raises(ConfigError, match="base_fallbacks") as info:
         JoinPlanner.plan(host, None, obstacles=None, close_view=None, annotator=None, base_fallbacks=base_fallbacks)
     assert info.value.field == "base_fallbacks" and not drives  # refused before Phase 2 runs
+
+
+@pytest.mark.parametrize("config", [{}, {"grasp": {"n_seeds": 8}}, "default"])
+def test_a_planner_config_that_is_not_a_planner_config_is_refused_with_the_fix(config):
+    # {} was read as "no config" (the defaults, silently); a mapping failed as an AttributeError
+    from joinjax.config_checks import ConfigError
+    from joinjax.planner import JoinPlanner
+
+    with pytest.raises(ConfigError, match=r"PlannerConfig\.from_dict") as info:
+        JoinPlanner(config)
+    assert info.value.field == "planner"
