@@ -191,10 +191,14 @@ class JoinPlanner:
 
         Raises `AnnotationError` when the annotation was made for an image of another size
         (its pixels would point elsewhere)."""
-        size = getattr(annotation, "image_size", None)
-        if size is not None and tuple(size) != tuple(obs.image_size):
-            from joinjax.vlm.errors import AnnotationError
+        from joinjax.vlm.errors import AnnotationError
+        from joinjax.vlm.schema import Annotation
 
+        if not isinstance(annotation, Annotation):
+            raise AnnotationError("annotation", "a joinjax.vlm.Annotation from the annotator's annotate(rgb, task)",
+                                  type(annotation).__name__)  # fmt: skip
+        size = annotation.image_size
+        if tuple(size) != tuple(obs.image_size):
             raise AnnotationError("image_size", f"the observation's image size {tuple(obs.image_size)} (width, height)",
                                   tuple(size), detail="the annotation was made for another image")  # fmt: skip
         p_cam = camera.deproject_pixel(obs.depth, annotation.uv, obs.intrinsics, window=self.config.depth_window)
@@ -224,7 +228,12 @@ class JoinPlanner:
     def check_observation(self, obs) -> None:
         """`ShapeError` unless ``obs`` holds a configuration of each of this planner's robots."""
         from joinjax.errors import ShapeError
+        from joinjax.observation import Observation
+        from joinjax.untrusted import InputError
 
+        if not isinstance(obs, Observation):
+            raise InputError(f"obs must be a joinjax.Observation (joint states, RGB-D, intrinsics, camera pose, task), got "
+                             f"{type(obs).__name__}", field="obs")  # fmt: skip
         for role, robot, q in (("anchor", self.anchor, obs.q_anchor), ("complement", self.complement, obs.q_complement)):
             if np.shape(q) != (robot.nq,):
                 raise ShapeError(f"Observation.q_{role} has shape {np.shape(q)}; the planner's {role} {robot.name} takes "

@@ -661,6 +661,28 @@ def test_an_annotation_made_for_another_image_size_is_refused(size):
             JoinPlanner.locate(host, obs, ann)
 
 
+@pytest.mark.parametrize("annotation", [None, dict(GOOD_REPLY), SimpleNamespace(uv=(10.0, 10.0))])
+def test_an_annotator_that_returns_no_annotation_is_an_annotation_error(annotation):
+    # None / a dict skipped the image-size check (getattr default) and failed as an AttributeError
+    from joinjax.planner import JoinPlanner
+
+    host = SimpleNamespace(config=PlannerConfig())
+    with pytest.raises(AnnotationError, match="annotation: expected a joinjax.vlm.Annotation") as info:
+        JoinPlanner.locate(host, _observation(), annotation)
+    assert info.value.field == "annotation"
+
+
+@pytest.mark.parametrize("obs", [None, {"q_anchor": np.zeros(7)}, "obs"])
+def test_a_planner_given_something_other_than_an_observation_says_so(obs):
+    from joinjax.planner import JoinPlanner
+    from joinjax.untrusted import InputError
+
+    host = SimpleNamespace(anchor=SimpleNamespace(nq=7), complement=SimpleNamespace(nq=10))
+    with pytest.raises(InputError, match="joinjax.Observation") as info:
+        JoinPlanner.check_observation(host, obs)
+    assert info.value.field == "obs"
+
+
 # ================================================================ 8. paths stay inside their folders
 @pytest.mark.parametrize("out", ["../x/plan.json", "../../plan.json", "a/../../plan.json", "/tmp/elsewhere/plan.json"])
 def test_plan_paths_cannot_leave_the_run_folder(tmp_path, out):
