@@ -22,11 +22,13 @@ plain dataclasses.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from joinjax import untrusted
 from joinjax._hydra import compile_planner, enable_compilation_cache, one_line_error, run_hydra
 from joinjax.errors import JoinError
 from joinjax.resources import configs_dir
@@ -121,6 +123,15 @@ def run_plan(cfg, *, header: bool = False) -> int:
     if not isinstance(cfg.seed, int) or isinstance(cfg.seed, bool):
         print(f"joinjax plan: seed must be an integer; got {cfg.seed!r}", file=sys.stderr)
         return 2
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    try:  # before the scene and the planner: a bad out is found in a second, not after planning
+        out = untrusted.resolve_inside(run_dir, str(cfg.out), what="out")
+        if out == Path(os.path.realpath(run_dir)):
+            raise untrusted.InputError(f"out {str(cfg.out)!r} is the run folder itself; name a file in it (out=plan.json)",
+                                       field="out")  # fmt: skip
+    except untrusted.InputError as err:
+        print(f"joinjax plan: {err} (out is written into hydra.run.dir)", file=sys.stderr)
+        return 2
     cache = enable_compilation_cache()
     if cfg.x64:
         jax.config.update("jax_enable_x64", True)
@@ -144,13 +155,12 @@ def run_plan(cfg, *, header: bool = False) -> int:
     print(f"scene {world.name!r} seed {cfg.seed}")
     print(_timing_lines(plan.summary(), compile_s, planner.compile_count != compiles))
     log.info("plan: %s", plan.summary().replace("\n", " | "))
-    out = Path(HydraConfig.get().runtime.output_dir) / cfg.out
-    plan.save(out)
+    out = plan.save(str(cfg.out), inside=run_dir)
     print(f"wrote {out}")
     if viz != "none":  # rerun: plan.rrd in the run directory, or a live viewer
         from joinjax.viz import log_plan
 
-        rrd = Path(HydraConfig.get().runtime.output_dir) / "plan.rrd" if viz == "rrd" else None
+        rrd = run_dir / "plan.rrd" if viz == "rrd" else None
         try:
             log_plan(plan, world, path=rrd, spawn=viz == "spawn")
         except JoinError as err:

@@ -198,6 +198,19 @@ def test_a_run_folder_that_is_a_file_is_one_line_naming_it(cli_run, tmp_path, co
     assert (tmp_path / "x").read_text() == "I am a file"
 
 
+@pytest.mark.parametrize("out", ["{elsewhere}/plan.json", "../plan.json", "."])
+def test_a_plan_out_outside_the_run_folder_is_refused_before_planning(cli_run, tmp_path, out):
+    # an absolute out was written wherever it pointed (the run folder joined to it is dropped),
+    # and any bad out was found only after compiling and planning
+    elsewhere, run = tmp_path / "elsewhere", tmp_path / "run"
+    rc, stdout, err = cli_run(["plan", f"out={out.format(elsewhere=elsewhere)}", f"hydra.run.dir={run}"])
+    lines = err.strip().splitlines()
+    assert rc == 2 and len(lines) == 1, err
+    assert lines[0].startswith("joinjax plan: ") and "out" in lines[0] and "Traceback" not in err, lines[0]
+    assert "building scene" not in err and stdout == ""  # refused before the scene and the planner
+    assert not elsewhere.exists() and not (tmp_path / "plan.json").exists()
+
+
 def test_unknown_scene_error_lists_the_scenes_of_the_config_folder(cli_run, tmp_path):
     _, _, err = cli_run(["plan", "scene=nope", f"hydra.run.dir={tmp_path}"])
     names = sorted(p.stem for p in (REPO / "configs" / "scene").glob("*.yaml"))
