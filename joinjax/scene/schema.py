@@ -409,6 +409,9 @@ class SceneObject(_Model):
     def _check_parts(self) -> SceneObject:
         if self.name in RESERVED_NAMES:
             raise _custom("name", f"{self.name!r} is reserved; choose another object name (reserved: {', '.join(RESERVED_NAMES)})")
+        if self.name in DIRECTION_FRAMES + TASK_POINTS:  # `frame: world`, `through: grasp` name the frame / point
+            raise _custom("name", f"{self.name!r} is reserved: it names a direction frame or a task-motion point "
+                                  f"({', '.join(DIRECTION_FRAMES + TASK_POINTS)}); choose another object name")  # fmt: skip
         _check_unique([p.name for p in self.parts], "parts", "part")
         if not any(p.geoms for p in self.parts):
             raise _custom("parts", f"object {self.name!r} has no geoms in any part")

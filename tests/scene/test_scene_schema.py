@@ -239,3 +239,13 @@ def test_an_empty_name_or_task_is_refused(box_lift, key):
     # an empty task reached Phase 1 and failed there as Observation.task, far from the scene file
     err = error_of({**box_lift, key: "  "})
     assert err.field == key and "must not be empty" in str(err), str(err)
+
+
+@pytest.mark.parametrize("name", ["world", "anchor_base", "grasp", "target_part"])
+def test_an_object_named_like_a_frame_or_a_task_point_is_refused(box_lift, name):
+    # `frame: world` / `through: grasp` always meant the frame / point, so such an object could
+    # never be named there: a direction or a pivot meant for it silently used something else
+    data = copy.deepcopy(box_lift)
+    data["objects"][1]["name"] = name
+    err = error_of(data)
+    assert err.field == "objects[1].name" and "reserved" in str(err) and name in str(err), str(err)
