@@ -50,6 +50,8 @@ def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0,
         SceneError: the scene does not validate, objects cannot be placed, the anchor IK
             fails (residuals given), the solved arm collides, or the summon pose collides.
     """
+    if seed is not None and (not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0):
+        raise SceneError(f"seed must be a non-negative integer or None (the nominal scene), got {seed!r:.40}", field="seed")
     cfg = load_scene(scene)
     rng = None if seed is None else np.random.default_rng(seed)
     try:

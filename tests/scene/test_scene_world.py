@@ -266,3 +266,11 @@ def test_summon_joints_beyond_the_complements_limits_are_a_scene_error_not_clipp
     with pytest.raises(SceneError, match=rf"summon\.joints\.{joint}: {value:g} is outside .*limits") as info:
         build_world(data, seed=None)
     assert info.value.field == f"summon.joints.{joint}"
+
+
+@pytest.mark.parametrize("seed", [-1, 2.5, "3", True, float("nan")])
+def test_a_seed_that_is_not_a_non_negative_integer_is_a_scene_error(seed):
+    # -1 / 2.5 / "3" escaped as numpy's ValueError / TypeError; True was read as seed 1
+    with pytest.raises(SceneError, match="seed") as info:
+        build_world("box_lift", seed=seed)
+    assert info.value.field == "seed"
