@@ -28,7 +28,7 @@ from typing import Any
 from joinjax.errors import JoinError
 
 __all__ = ["ConfigError", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict",
-           "checked_settings"]
+           "check_weights", "checked_settings"]
 
 log = logging.getLogger(__name__)
 
@@ -136,6 +136,22 @@ def _weights(where: str, weights: Any) -> tuple[float, float, float]:
         log.info("%s = %s sum to %g, not 1: normalised to %s", where, w, total, tuple(round(v, 6) for v in normalised))
         return normalised
     return w
+
+
+def check_weights(weights: Any, where: str = "weights") -> None:
+    """Phase-2 weights given per call (``JoinPlanner.plan(weights=...)``, a list or an array)
+    checked as the config's are: three finite numbers >= 0, not all zero. Not normalised (the
+    caller's scale of S is kept).
+
+    Raises:
+        ConfigError: naming ``where`` (``weights[i]`` for one value).
+    """
+    values = weights.tolist() if hasattr(weights, "tolist") else weights
+    if not isinstance(values, (tuple, list)) or len(values) != 3:
+        raise ConfigError(f"expected three weights (w_d, w_oee, w_obase), got {weights!r:.80}", field=where)
+    if sum(_real(f"{where}[{i}]", v, lo=0.0) for i, v in enumerate(values)) <= 0.0:
+        raise ConfigError("all three weights are zero: S would be 0 for every candidate; give at least one > 0",
+                          field=where)  # fmt: skip
 
 
 def check_planner_dict(top: dict, base: dict, grasp: dict, where: str = "planner") -> None:

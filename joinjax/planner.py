@@ -40,7 +40,7 @@ from joinjax import camera, geometry
 from joinjax import free_space as fs
 from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
-from joinjax.config_checks import ConfigError, check_planner_config, checked_settings
+from joinjax.config_checks import ConfigError, check_planner_config, check_weights, checked_settings
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
 from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, REGISTRY, Robot, check_role, load_robot
@@ -244,6 +244,8 @@ class JoinPlanner:
               free_space: fs.FreeSpace | None = None) -> DriveResult:  # fmt: skip
         """Phases 1 and 2 on the wide view ``obs``. The ``drive`` filter's map is built from
         ``obstacles`` and the complement's base position in ``obs`` unless ``free_space`` is given."""
+        if weights is not None:
+            check_weights(weights)
         self.check_observation(obs)
         t0 = time.perf_counter()
         annotation = annotator.annotate(obs.rgb, obs.task)

@@ -151,3 +151,20 @@ def test_a_planner_config_that_is_not_a_planner_config_is_refused_with_the_fix(c
     with pytest.raises(ConfigError, match=r"PlannerConfig\.from_dict") as info:
         JoinPlanner(config)
     assert info.value.field == "planner"
+
+
+@pytest.mark.parametrize("weights,why", [([float("nan"), 0.5, 0.5], "finite"), ([-0.2, 0.6, 0.6], ">= 0"),
+                                         ([0.0, 0.0, 0.0], "all three"), ([0.5, 0.5], "three"), ("abc", "three")])  # fmt: skip
+def test_weights_given_to_a_plan_are_checked_like_the_configs(weights, why):
+    # they bypassed PlannerConfig's checks: NaN made every S NaN (argmax: candidate 0, silently)
+    from types import SimpleNamespace
+
+    from joinjax.config_checks import ConfigError
+    from joinjax.planner import JoinPlanner
+
+    calls = []
+    host = SimpleNamespace(check_observation=lambda obs: calls.append("obs"))
+    annotator = SimpleNamespace(annotate=lambda *a, **k: calls.append("annotate"))
+    with pytest.raises(ConfigError, match=why) as info:
+        JoinPlanner.drive(host, None, obstacles=None, annotator=annotator, weights=weights)
+    assert info.value.field.startswith("weights") and "annotate" not in calls
