@@ -338,7 +338,11 @@ class Robot:
 
     def check_q(self, q) -> jax.Array:
         """``q`` as a floating JAX array of shape (..., nq), or a `ShapeError` naming the joints."""
-        q = jnp.asarray(q)
+        try:
+            q = jnp.asarray(q)
+        except (TypeError, ValueError, OverflowError):  # text, ragged lists, a mapping
+            raise ShapeError(f"robot {self.name!r} takes q[..., {self.nq}] of numbers ordered as "
+                             f"({', '.join(self.joint_names)}); got {type(q).__name__}") from None  # fmt: skip
         if not jnp.issubdtype(q.dtype, jnp.floating):
             q = q.astype(jnp.result_type(float))
         if q.ndim == 0 or q.shape[-1] != self.nq:

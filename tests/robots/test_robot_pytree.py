@@ -214,3 +214,10 @@ def test_a_robot_name_that_is_not_text_is_an_unknown_robot_error():
 
     with pytest.raises(UnknownRobotError, match="registered robots"):
         joinjax.load_robot(["stretch3"])  # unhashable: a TypeError from the registry lookup
+
+
+@pytest.mark.parametrize("q", [["a"] * 7, [[0.0] * 7, [0.0] * 6], {"joint_1": 0.0}])
+def test_a_configuration_that_is_not_numbers_is_a_shape_error_naming_the_joints(q):
+    # text reached JAX ("Value 'a' with dtype <U1 is not a valid JAX array type"), a TypeError
+    with pytest.raises(ShapeError, match="joint_1, joint_2"):
+        joinjax.load_robot("kinova_gen3").fk(q, "tcp")
