@@ -28,7 +28,7 @@ from typing import Any
 from joinjax.errors import JoinError
 
 __all__ = ["ConfigError", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict",
-           "checked_settings"]
+           "check_weights", "checked_settings"]
 
 log = logging.getLogger(__name__)
 
@@ -97,6 +97,13 @@ _GRASP_RULES = {
     "max_colliding_points": ("int", 0), "ik_iterations": ("int", 0), "ik_damping": ("real", 0.0, False),
     "rot_weight": ("real", 0.0, False), "pos_tol": ("real", 0.0, True), "rot_tol": ("real", 0.0, True),
     "runway_t": ("real", 0.0, True), "runway_damping": ("real", 0.0, False),
+    "base_margin": ("real", 0.0, False), "base_runway_step": ("real", 0.0, True), "arm_margin": ("real", 0.0, False),
+    "rollout_damping": ("real", 0.0, False), "rollout_pos_tol": ("real", 0.0, False),
+    "rollout_rot_tol": ("real", 0.0, False), "rollout_regrasp_span": ("real", 0.0, True),
+}  # fmt: skip
+_FREE_SPACE_RULES = {
+    "size": ("int", 8), "resolution": ("real", 0.0, True), "margin": ("real", 0.0, False),
+    "padding": ("real", 0.0, False), "max_range": ("real", 0.0, True),
 }  # fmt: skip
 _TOP_RULES = {
     "n_boxes": ("int", 0), "n_capsules": ("int", 0), "n_body_boxes": ("int", 0), "n_body_capsules": ("int", 0),
@@ -131,6 +138,22 @@ def _weights(where: str, weights: Any) -> tuple[float, float, float]:
     return w
 
 
+def check_weights(weights: Any, where: str = "weights") -> None:
+    """Phase-2 weights given per call (``JoinPlanner.plan(weights=...)``, a list or an array)
+    checked as the config's are: three finite numbers >= 0, not all zero. Not normalised (the
+    caller's scale of S is kept).
+
+    Raises:
+        ConfigError: naming ``where`` (``weights[i]`` for one value).
+    """
+    values = weights.tolist() if hasattr(weights, "tolist") else weights
+    if not isinstance(values, (tuple, list)) or len(values) != 3:
+        raise ConfigError(f"expected three weights (w_d, w_oee, w_obase), got {weights!r:.80}", field=where)
+    if sum(_real(f"{where}[{i}]", v, lo=0.0) for i, v in enumerate(values)) <= 0.0:
+        raise ConfigError("all three weights are zero: S would be 0 for every candidate; give at least one > 0",
+                          field=where)  # fmt: skip
+
+
 def check_planner_dict(top: dict, base: dict, grasp: dict, where: str = "planner") -> None:
     """The per-field rules on plain dictionaries (before the config classes are built, whose
     own checks raise plain ``ValueError`` / ``TypeError``)."""
@@ -152,6 +175,7 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
         raise ConfigError(f"must be odd (a window centred on the pixel), got {config.depth_window}",
                           field=f"{where}.depth_window")  # fmt: skip
     b, g = config.base_pose, config.grasp
+    _apply(config.free_space, _FREE_SPACE_RULES, f"{where}.free_space")
     _apply(b, _BASE_RULES, f"{where}.base_pose")
     if b.min_depth >= b.max_depth:
         raise ConfigError(f"min_depth ({b.min_depth}) must be below max_depth ({b.max_depth})",
@@ -175,9 +199,14 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
     if g.n_directions * g.n_rolls > MAX_GRASP_CANDIDATES:
         raise ConfigError(f"n_directions x n_rolls = {g.n_directions * g.n_rolls} is more than the budget of "
                           f"{MAX_GRASP_CANDIDATES:,} Phase-3 candidates", field=f"{where}.grasp.n_directions")  # fmt: skip
-    for i, limits in enumerate(g.virtual_limits or ()):
-        for j, v in enumerate(limits):
-            _real(f"{where}.grasp.virtual_limits[{i}][{j}]", v)
+    for name in ("virtual_limits", "rollout_virtual_limits"):
+        for i, limits in enumerate(getattr(g, name) or ()):
+            for j, v in enumerate(limits):
+                _real(f"{where}.grasp.{name}[{i}][{j}]", v)
+    for i, v in enumerate(g.arm_check_lifts):
+        _real(f"{where}.grasp.arm_check_lifts[{i}]", v, lo=0.0)
+    for i, v in enumerate(g.rollout_joint_cost or ()):
+        _real(f"{where}.grasp.rollout_joint_cost[{i}]", v, lo=0.0, lo_open=True)
     return _weights(f"{where}.base_pose.weights", b.weights)
 
 

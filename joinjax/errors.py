@@ -25,6 +25,16 @@ class ShapeError(JoinError, ValueError):
     """An array whose shape does not match what the function needs."""
 
 
+class RobotSpecError(JoinError, ValueError):
+    """A robot that cannot be loaded as asked: a `RobotSpec` that contradicts itself or its MJCF
+    model (joint limits with lower > upper), or a load option or backend out of range; the
+    message names the robot and the field."""
+
+
+class UnknownRobotOptionError(RobotSpecError, TypeError):
+    """A load option the robot does not take (a TypeError too, as for an unknown keyword)."""
+
+
 class UnsupportedModelError(JoinError, ValueError):
     """An MJCF model using a feature the kinematics backends do not implement."""
 

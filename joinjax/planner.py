@@ -40,7 +40,7 @@ from joinjax import camera, geometry
 from joinjax import free_space as fs
 from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
-from joinjax.config_checks import check_planner_config, checked_settings
+from joinjax.config_checks import ConfigError, check_planner_config, check_weights, checked_settings
 from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
 from joinjax.plan import Plan
 from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, REGISTRY, Robot, check_role, load_robot
@@ -150,7 +150,10 @@ class JoinPlanner:
 
     def __init__(self, config: PlannerConfig | None = None, *, anchor: str = DEFAULT_ANCHOR,
                  complement: str = DEFAULT_COMPLEMENT):  # fmt: skip
-        self.config = config or PlannerConfig()
+        if config is not None and not isinstance(config, PlannerConfig):
+            raise ConfigError(f"expected a PlannerConfig, got {type(config).__name__}; build one from settings with "
+                              "PlannerConfig.from_dict(settings) (None: the defaults)", field="planner")  # fmt: skip
+        self.config = config if config is not None else PlannerConfig()
         self.complement = load_robot(check_role(complement, "complement"))
         anchor_options = {"tool_offset": self.config.tool_offset} if "tool_offset" in REGISTRY[check_role(anchor, "anchor")].options else {}
         self.anchor = load_robot(anchor, **anchor_options)
@@ -188,10 +191,14 @@ class JoinPlanner:
 
         Raises `AnnotationError` when the annotation was made for an image of another size
         (its pixels would point elsewhere)."""
-        size = getattr(annotation, "image_size", None)
-        if size is not None and tuple(size) != tuple(obs.image_size):
-            from joinjax.vlm.errors import AnnotationError
+        from joinjax.vlm.errors import AnnotationError
+        from joinjax.vlm.schema import Annotation
 
+        if not isinstance(annotation, Annotation):
+            raise AnnotationError("annotation", "a joinjax.vlm.Annotation from the annotator's annotate(rgb, task)",
+                                  type(annotation).__name__)  # fmt: skip
+        size = annotation.image_size
+        if tuple(size) != tuple(obs.image_size):
             raise AnnotationError("image_size", f"the observation's image size {tuple(obs.image_size)} (width, height)",
                                   tuple(size), detail="the annotation was made for another image")  # fmt: skip
         p_cam = camera.deproject_pixel(obs.depth, annotation.uv, obs.intrinsics, window=self.config.depth_window)
@@ -221,7 +228,12 @@ class JoinPlanner:
     def check_observation(self, obs) -> None:
         """`ShapeError` unless ``obs`` holds a configuration of each of this planner's robots."""
         from joinjax.errors import ShapeError
+        from joinjax.observation import Observation
+        from joinjax.untrusted import InputError
 
+        if not isinstance(obs, Observation):
+            raise InputError(f"obs must be a joinjax.Observation (joint states, RGB-D, intrinsics, camera pose, task), got "
+                             f"{type(obs).__name__}", field="obs")  # fmt: skip
         for role, robot, q in (("anchor", self.anchor, obs.q_anchor), ("complement", self.complement, obs.q_complement)):
             if np.shape(q) != (robot.nq,):
                 raise ShapeError(f"Observation.q_{role} has shape {np.shape(q)}; the planner's {role} {robot.name} takes "
@@ -232,6 +244,8 @@ class JoinPlanner:
               free_space: fs.FreeSpace | None = None) -> DriveResult:  # fmt: skip
         """Phases 1 and 2 on the wide view ``obs``. The ``drive`` filter's map is built from
         ``obstacles`` and the complement's base position in ``obs`` unless ``free_space`` is given."""
+        if weights is not None:
+            check_weights(weights)
         self.check_observation(obs)
         t0 = time.perf_counter()
         annotation = annotator.annotate(obs.rgb, obs.task)
@@ -309,6 +323,9 @@ class JoinPlanner:
         poses (`DriveResult.ranked`) before raising `NoFeasibleGrasp` (0: the paper's JOIN)."""
         from joinjax.grasp import NoFeasibleGrasp
 
+        if not isinstance(base_fallbacks, (int, np.integer)) or isinstance(base_fallbacks, bool) or base_fallbacks < 0:
+            raise ConfigError(f"expected an integer >= 0 (next-best Phase-2 poses to try; 0: the paper's JOIN), got "
+                              f"{base_fallbacks!r:.40}", field="base_fallbacks")  # fmt: skip
         first = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights, free_space=free_space)
         last = None
         for rank in range(base_fallbacks + 1):

@@ -588,6 +588,16 @@ def _observation(**changes):
     return Observation(**{**fields, **changes})
 
 
+@pytest.mark.parametrize("field,value", [("q_anchor", ["a"] * 7), ("q_complement", [[0.0, 0.0], [0.0]]),
+                                         ("T_world_anchor_base", "eye"), ("T_world_cam", {"R": 1}),
+                                         ("q_anchor", [10**400] * 7), ("intrinsics", {"fx": 100.0})])  # fmt: skip
+def test_observation_fields_that_are_not_numbers_are_input_errors_naming_the_field(field, value):
+    # used to escape as numpy's bare ValueError / OverflowError, or a TypeError, naming no field
+    with pytest.raises(JoinError, match=f"Observation.{field}") as info:
+        _observation(**{field: value})
+    assert getattr(info.value, "field", field) == field
+
+
 @pytest.mark.parametrize("depth", [np.full((36, 64), 1500, np.uint16), np.full((36, 64), 1500.0, np.float32),
                                    np.full((36, 64), 2, np.int32)], ids=["uint16 mm", "float mm", "int32"])  # fmt: skip
 def test_depth_in_millimetres_is_refused_not_read_as_metres(depth):
@@ -649,6 +659,28 @@ def test_an_annotation_made_for_another_image_size_is_refused(size):
     else:
         with pytest.raises(AnnotationError, match="image_size"):
             JoinPlanner.locate(host, obs, ann)
+
+
+@pytest.mark.parametrize("annotation", [None, dict(GOOD_REPLY), SimpleNamespace(uv=(10.0, 10.0))])
+def test_an_annotator_that_returns_no_annotation_is_an_annotation_error(annotation):
+    # None / a dict skipped the image-size check (getattr default) and failed as an AttributeError
+    from joinjax.planner import JoinPlanner
+
+    host = SimpleNamespace(config=PlannerConfig())
+    with pytest.raises(AnnotationError, match="annotation: expected a joinjax.vlm.Annotation") as info:
+        JoinPlanner.locate(host, _observation(), annotation)
+    assert info.value.field == "annotation"
+
+
+@pytest.mark.parametrize("obs", [None, {"q_anchor": np.zeros(7)}, "obs"])
+def test_a_planner_given_something_other_than_an_observation_says_so(obs):
+    from joinjax.planner import JoinPlanner
+    from joinjax.untrusted import InputError
+
+    host = SimpleNamespace(anchor=SimpleNamespace(nq=7), complement=SimpleNamespace(nq=10))
+    with pytest.raises(InputError, match="joinjax.Observation") as info:
+        JoinPlanner.check_observation(host, obs)
+    assert info.value.field == "obs"
 
 
 # ================================================================ 8. paths stay inside their folders
@@ -797,6 +829,26 @@ BAD_RANGES = [
     ({"depth_window": 4}, "planner.depth_window"),
     ({"base_pose": {"refine_steps": -1}}, "planner.base_pose.refine_steps"),
     ({"base_pose": {"margin": -0.1}}, "planner.base_pose.margin"),
+    # NaN slipped past the phase configs' own `x < 0` checks (NaN compares false), and these
+    # fields had no range rule: the runway step divides, the tolerances gate the rollout
+    ({"grasp": {"base_margin": float("nan")}}, "planner.grasp.base_margin"),
+    ({"grasp": {"base_runway_step": float("nan")}}, "planner.grasp.base_runway_step"),
+    ({"grasp": {"base_runway_step": -1.0}}, "planner.grasp.base_runway_step"),
+    ({"grasp": {"arm_margin": float("nan")}}, "planner.grasp.arm_margin"),
+    ({"grasp": {"rollout_damping": float("nan")}}, "planner.grasp.rollout_damping"),
+    ({"grasp": {"rollout_pos_tol": float("nan")}}, "planner.grasp.rollout_pos_tol"),
+    ({"grasp": {"rollout_rot_tol": float("inf")}}, "planner.grasp.rollout_rot_tol"),
+    ({"grasp": {"rollout_regrasp_span": -1.0}}, "planner.grasp.rollout_regrasp_span"),
+    ({"grasp": {"arm_check_lifts": [0.0, float("nan")]}}, "planner.grasp.arm_check_lifts[1]"),
+    ({"grasp": {"rollout_joint_cost": [1.0, float("nan")]}}, "planner.grasp.rollout_joint_cost[1]"),
+    ({"grasp": {"rollout_virtual_limits": [[float("nan"), 0.3]]}}, "planner.grasp.rollout_virtual_limits[0][0]"),
+    # the drive filter's floor map had no rule at all: a NaN cell size, a map that reaches nowhere
+    ({"free_space": {"resolution": float("nan")}}, "planner.free_space.resolution"),
+    ({"free_space": {"margin": float("nan")}}, "planner.free_space.margin"),
+    ({"free_space": {"padding": float("inf")}}, "planner.free_space.padding"),
+    ({"free_space": {"max_range": 0.0}}, "planner.free_space.max_range"),
+    ({"free_space": {"max_range": float("nan")}}, "planner.free_space.max_range"),
+    ({"free_space": {"size": 64.0}}, "planner.free_space.size"),
 ]  # fmt: skip
 
 

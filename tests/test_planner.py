@@ -125,3 +125,46 @@ def test_a_direction_the_motion_type_needs_must_be_there():
         grasp.make_problem([0.0, -0.6, 0.8], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], np.zeros((0, 3)), motion_type="balanced")
     with pytest.raises(joinjax.AnnotationError, match="d_linear"):
         grasp.make_problem([0.0, -0.6, 0.8], [np.nan, 0.0, 1.0], None, np.zeros((0, 3)), motion_type="linear")
+
+
+@pytest.mark.parametrize("base_fallbacks", [-1, 2.5, True, "3"])
+def test_plan_refuses_a_base_fallbacks_that_is_not_a_count(base_fallbacks):
+    # -1 ran Phase 2, tried no pose and ended in `raise None` (TypeError); 2.5 failed in range()
+    from types import SimpleNamespace
+
+    from joinjax.config_checks import ConfigError
+    from joinjax.planner import JoinPlanner
+
+    drives = []
+    host = SimpleNamespace(drive=lambda *a, **k: drives.append(1) or SimpleNamespace(ranked=lambda rank: None))
+    with pytest.raises(ConfigError, match="base_fallbacks") as info:
+        JoinPlanner.plan(host, None, obstacles=None, close_view=None, annotator=None, base_fallbacks=base_fallbacks)
+    assert info.value.field == "base_fallbacks" and not drives  # refused before Phase 2 runs
+
+
+@pytest.mark.parametrize("config", [{}, {"grasp": {"n_seeds": 8}}, "default"])
+def test_a_planner_config_that_is_not_a_planner_config_is_refused_with_the_fix(config):
+    # {} was read as "no config" (the defaults, silently); a mapping failed as an AttributeError
+    from joinjax.config_checks import ConfigError
+    from joinjax.planner import JoinPlanner
+
+    with pytest.raises(ConfigError, match=r"PlannerConfig\.from_dict") as info:
+        JoinPlanner(config)
+    assert info.value.field == "planner"
+
+
+@pytest.mark.parametrize("weights,why", [([float("nan"), 0.5, 0.5], "finite"), ([-0.2, 0.6, 0.6], ">= 0"),
+                                         ([0.0, 0.0, 0.0], "all three"), ([0.5, 0.5], "three"), ("abc", "three")])  # fmt: skip
+def test_weights_given_to_a_plan_are_checked_like_the_configs(weights, why):
+    # they bypassed PlannerConfig's checks: NaN made every S NaN (argmax: candidate 0, silently)
+    from types import SimpleNamespace
+
+    from joinjax.config_checks import ConfigError
+    from joinjax.planner import JoinPlanner
+
+    calls = []
+    host = SimpleNamespace(check_observation=lambda obs: calls.append("obs"))
+    annotator = SimpleNamespace(annotate=lambda *a, **k: calls.append("annotate"))
+    with pytest.raises(ConfigError, match=why) as info:
+        JoinPlanner.drive(host, None, obstacles=None, annotator=annotator, weights=weights)
+    assert info.value.field.startswith("weights") and "annotate" not in calls

@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 from jaxtyping import Array, Bool, Float
 
-from joinjax.errors import ShapeError, UnknownFrameError, UnknownRobotError
+from joinjax.errors import JoinError, RobotSpecError, ShapeError, UnknownFrameError, UnknownRobotError, UnknownRobotOptionError
 from joinjax.robots import chain as _chain
 from joinjax.robots import jaco2, kinova_gen3, stretch3, tiago
 from joinjax.robots.chain import BodyTree, Chain
@@ -170,6 +170,16 @@ class Robot:
             unknown = [n for n in names if n not in joint_names]
             if unknown:
                 raise KeyError(f"robot spec {spec.name!r}: {field} {unknown} are not joints of the model; joints: {', '.join(joint_names)}")
+        inverted = [j for j in range(mj_model.njnt) if mj_model.jnt_range[j, 0] > mj_model.jnt_range[j, 1]]
+        if inverted:  # MuJoCo's autolimits compiles such a range as an unlimited joint
+            lo, hi = mj_model.jnt_range[inverted[0]]
+            raise RobotSpecError(f"robot spec {spec.name!r}: joint {joint_names[inverted[0]]!r} has range lower {lo:g} > upper "
+                                 f"{hi:g}; give range=[lower, upper] with lower <= upper (MJCF or RobotSpec.edit)")  # fmt: skip
+        bad = [(j, lo, hi) for j, (lo, hi) in zip(spec.virtual_joints, spec.virtual_limits) if not lo <= hi]
+        if bad:
+            j, lo, hi = bad[0]
+            raise RobotSpecError(f"robot spec {spec.name!r}: virtual_limits of {j!r} have lower {lo:g} > upper {hi:g}; "
+                                 "give one (lower, upper) pair per virtual joint with lower <= upper")  # fmt: skip
         if len(spec.virtual_limits) != len(spec.virtual_joints) or any(j not in spec.base_joints for j in spec.virtual_joints):
             raise ValueError(f"robot spec {spec.name!r}: virtual_joints {spec.virtual_joints} must be base joints "
                              f"{spec.base_joints}, one virtual_limits pair each (got {spec.virtual_limits})")  # fmt: skip
@@ -328,7 +338,11 @@ class Robot:
 
     def check_q(self, q) -> jax.Array:
         """``q`` as a floating JAX array of shape (..., nq), or a `ShapeError` naming the joints."""
-        q = jnp.asarray(q)
+        try:
+            q = jnp.asarray(q)
+        except (TypeError, ValueError, OverflowError):  # text, ragged lists, a mapping
+            raise ShapeError(f"robot {self.name!r} takes q[..., {self.nq}] of numbers ordered as "
+                             f"({', '.join(self.joint_names)}); got {type(q).__name__}") from None  # fmt: skip
         if not jnp.issubdtype(q.dtype, jnp.floating):
             q = q.astype(jnp.result_type(float))
         if q.ndim == 0 or q.shape[-1] != self.nq:
@@ -405,8 +419,18 @@ def load_robot(name: str, *, backend: str = "chain", **options) -> Robot:
     robot's spec edit (``kinova_gen3``: ``tool_offset`` in metres). Loaded robots are cached
     (a bounded cache of the loader, not of the robot's methods).
     """
-    if name not in REGISTRY:
-        raise UnknownRobotError(f"unknown robot {name!r}; registered robots: {', '.join(sorted(REGISTRY))}")
+    if not isinstance(name, str) or name not in REGISTRY:
+        raise UnknownRobotError(f"unknown robot {name!r:.60}; registered robots: {', '.join(sorted(REGISTRY))}")
     if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
-    return _load(name, backend, tuple(sorted(options.items())))
+        raise RobotSpecError(f"robot {name!r}: unknown backend {backend!r:.40}; choose one of {BACKENDS}")
+    spec = REGISTRY[name]
+    unknown = sorted(set(options) - set(spec.options))
+    if unknown:
+        raise UnknownRobotOptionError(f"robot {name!r} takes no load options {unknown}; its options: "
+                                      f"{', '.join(spec.options) or 'none'}")  # fmt: skip
+    try:
+        return _load(name, backend, tuple(sorted(options.items())))
+    except JoinError:
+        raise
+    except (TypeError, ValueError) as err:  # the spec's edit refusing an option's value
+        raise RobotSpecError(f"robot {name!r}: load options {options!r:.80}: {err}") from None

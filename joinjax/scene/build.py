@@ -50,6 +50,8 @@ def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0,
         SceneError: the scene does not validate, objects cannot be placed, the anchor IK
             fails (residuals given), the solved arm collides, or the summon pose collides.
     """
+    if seed is not None and (not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0):
+        raise SceneError(f"seed must be a non-negative integer or None (the nominal scene), got {seed!r:.40}", field="seed")
     cfg = load_scene(scene)
     rng = None if seed is None else np.random.default_rng(seed)
     try:
@@ -173,7 +175,12 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
         q[list(robot.base_idx)] = base
         for name, value in s.joint_values().items():
             if name in robot.joint_names:
-                q[robot.joint_index(name)] = value
+                i = robot.joint_index(name)
+                if name in s.joints and not robot.lower[i] <= value <= robot.upper[i]:  # clipped, it is another pose
+                    raise SceneError(f"summon.joints.{name}: {value:g} is outside the {robot.name} joint limits "
+                                     f"[{robot.lower[i]:g}, {robot.upper[i]:g}]; give a value within them",
+                                     field=f"summon.joints.{name}")  # fmt: skip
+                q[i] = value
         q = np.clip(q, self.complement.lower, self.complement.upper)
         if s.look_at is None:
             return q

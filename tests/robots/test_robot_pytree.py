@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import joinjax
-from joinjax.errors import ShapeError
+from joinjax.errors import RobotSpecError, ShapeError
 from joinjax.robots import REGISTRY, Robot
 from joinjax.robots.ik import IKConfig, ik_one, solve_ik
 
@@ -89,6 +89,40 @@ def test_a_spec_naming_a_missing_joint_says_which():
         Robot.from_model(bad, model)
 
 
+
+def _fresh_stretch_model() -> mujoco.MjModel:
+    """A compiled Stretch model of its own (the loaded robot's is shared and cached)."""
+    from joinjax.robots import assets_dir
+
+    return mujoco.MjSpec.from_file(str(assets_dir() / "robots" / REGISTRY["stretch3"].asset)).compile()
+
+
+def test_a_limited_joint_with_lower_above_upper_is_a_robot_spec_error_naming_it():
+    # a model edited after compiling: jnp.clip(q, 1.0, 0.1) would silently pin the lift at 0.1
+    model = _fresh_stretch_model()
+    j = model.joint("joint_lift").id
+    assert model.jnt_limited[j]
+    model.jnt_range[j] = [1.0, 0.1]
+    with pytest.raises(RobotSpecError, match=r"joint_lift.*lower 1 > upper 0\.1"):
+        Robot.from_model(REGISTRY["stretch3"], model)
+
+
+def test_virtual_limits_with_lower_above_upper_are_a_robot_spec_error_naming_them():
+    bad = dataclasses.replace(REGISTRY["stretch3"], virtual_limits=((0.3, -0.3),))
+    with pytest.raises(RobotSpecError, match=r"virtual_limits.*base_x.*lower 0\.3 > upper -0\.3"):
+        Robot.from_model(bad, _fresh_stretch_model())
+
+
+def test_a_spec_edit_that_inverts_a_joint_range_is_a_robot_spec_error_not_an_unlimited_joint(monkeypatch):
+    # MuJoCo's autolimits compiles range [1.0, 0.1] as an UNLIMITED joint (jnt_limited 0), silently
+    def inverted_lift(spec, **options):
+        spec.joint("joint_lift").range = [1.0, 0.1]
+
+    broken = dataclasses.replace(REGISTRY["stretch3"], name="stretch3_inverted", edit=inverted_lift)
+    monkeypatch.setitem(REGISTRY, "stretch3_inverted", broken)  # a new name: the loader's cache is untouched
+    with pytest.raises(RobotSpecError, match=r"stretch3_inverted.*joint_lift.*lower 1 > upper 0\.1"):
+        joinjax.load_robot("stretch3_inverted")
+
 # ----------------------------------------------------------------------------- public IK
 
 
@@ -157,3 +191,33 @@ def test_ik_config_rejects_bad_settings_by_name():
         IKConfig(iterations=2.5)
     with pytest.raises(TypeError):
         solve_ik(joinjax.load_robot("kinova_gen3"), "tcp", np.zeros(3), q_init=np.zeros(7), not_a_setting=1)
+
+
+@pytest.mark.parametrize("name,options,needle", [
+    ("kinova_gen3", {"backend": "pinocchio"}, "backend"),
+    ("kinova_gen3", {"tool_offset": "abc"}, "tool_offset"),
+    ("kinova_gen3", {"tool_offset": float("nan")}, "tool_offset"),
+    ("kinova_gen3", {"tool_offset": -5.0}, "tool_offset"),
+    ("kinova_gen3", {"bogus": 1}, "bogus"),
+    ("stretch3", {"tool_offset": 0.1}, "tool_offset"),
+    ("stretch3", {"joint_limits": "nope"}, "joint_limits"),
+])  # fmt: skip
+def test_load_options_a_robot_does_not_take_are_robot_spec_errors_naming_them(name, options, needle):
+    # they escaped as bare ValueError / TypeError (numpy's "ufunc 'isfinite' not supported" for text)
+    with pytest.raises(RobotSpecError, match=needle) as info:
+        joinjax.load_robot(name, **options)
+    assert name in str(info.value)
+
+
+def test_a_robot_name_that_is_not_text_is_an_unknown_robot_error():
+    from joinjax.errors import UnknownRobotError
+
+    with pytest.raises(UnknownRobotError, match="registered robots"):
+        joinjax.load_robot(["stretch3"])  # unhashable: a TypeError from the registry lookup
+
+
+@pytest.mark.parametrize("q", [["a"] * 7, [[0.0] * 7, [0.0] * 6], {"joint_1": 0.0}])
+def test_a_configuration_that_is_not_numbers_is_a_shape_error_naming_the_joints(q):
+    # text reached JAX ("Value 'a' with dtype <U1 is not a valid JAX array type"), a TypeError
+    with pytest.raises(ShapeError, match="joint_1, joint_2"):
+        joinjax.load_robot("kinova_gen3").fk(q, "tcp")
