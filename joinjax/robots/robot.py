@@ -338,9 +338,11 @@ class Robot:
 
     def check_q(self, q) -> jax.Array:
         """``q`` as a floating JAX array of shape (..., nq), or a `ShapeError` naming the joints."""
-        try:
+        try:  # numbers only (text, ragged lists, a mapping: numpy tells, before JAX warns about them)
+            if not isinstance(q, jax.Array) and np.asarray(q).dtype.kind not in "biuf":
+                raise TypeError(q)
             q = jnp.asarray(q)
-        except (TypeError, ValueError, OverflowError):  # text, ragged lists, a mapping
+        except (TypeError, ValueError, OverflowError):
             raise ShapeError(f"robot {self.name!r} takes q[..., {self.nq}] of numbers ordered as "
                              f"({', '.join(self.joint_names)}); got {type(q).__name__}") from None  # fmt: skip
         if not jnp.issubdtype(q.dtype, jnp.floating):
