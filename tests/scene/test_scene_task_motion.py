@@ -199,22 +199,44 @@ def test_a_new_mixed_program_needs_no_code():
     np.testing.assert_allclose(tr.vector, [board[0] - side[0], board[1] - side[1], 0.0], atol=1e-12)
 
 
-def test_a_transport_after_a_pivot_about_the_grasp_needs_the_grasp():
+@pytest.mark.parametrize("kind", ["transport", "rotate"])
+def test_a_carried_point_after_a_pivot_about_the_grasp_needs_the_grasp(kind):
+    """A transport of the cap, or a pivot about the cap, after pour's tip about the grasp centre:
+    where the tip takes the cap depends on the grasp, so p_world_grasp must be given; with it
+    the cap is lifted 5 cm and tipped about the raised grasp centre (the cap's position is
+    MuJoCo's geom centre, not the frame the resolver reads)."""
     data = scene_dict("pour")
-    data["task_motion"]["segments"].append({"kind": "transport", "point": "bottle/cap", "over": "mug"})
+    seg = ({"kind": "transport", "point": "bottle/cap", "over": "mug"} if kind == "transport"
+           else {"kind": "rotate", "about": "up", "through": "bottle/cap", "angle_deg": 20})  # fmt: skip
+    data["task_motion"]["segments"].append(seg)
     world = build_world(data, seed=0)
     with pytest.raises(SceneError, match="pass p_world_grasp") as info:
         resolve_task_motion(world)
     assert info.value.field == "task_motion.segments[2]"
     p_grasp = world.truth.p_world_target
     motion = resolve_task_motion(world, p_grasp)
-    # the cap is carried up 5 cm, then tipped about the (raised) grasp centre
-    cap = world.objects["bottle"].T_world_part["cap"][:3, 3] + [0.0, 0.0, 0.05]
-    c = p_grasp + [0.0, 0.0, 0.05]
-    tip = motion.segments[1]
-    cap = c + tip.motion(1.0, c)[:3, :3] @ (cap - c)
-    mug = world.objects["mug"].T_world_object[:3, 3]
-    np.testing.assert_allclose(motion.segments[2].vector, [mug[0] - cap[0], mug[1] - cap[1], 0.0], atol=1e-12)
+    cap = geom_centre(world, world.objects["bottle"].geom_ids["cap"]) + 0.05 * Z
+    c = p_grasp + 0.05 * Z
+    cap = c + motion.segments[1].motion(1.0, c)[:3, :3] @ (cap - c)
+    if kind == "transport":
+        mug = world.data.xpos[world.objects["mug"].body_id]
+        np.testing.assert_allclose(motion.segments[2].vector, [mug[0] - cap[0], mug[1] - cap[1], 0.0], atol=1e-12)
+    else:
+        np.testing.assert_allclose(motion.segments[2].point, cap, atol=1e-12)
+
+
+def _lift_then_two_pivots(scene, seed, lift, carried_point, other):
+    """The scene's world with its task motion replaced by a lift, a main 90-degree turn about the
+    task axis through ``carried_point`` and a turn about ``other`` = (axis, point); its segments."""
+    data = scene_dict(scene)
+    data["task_motion"]["regrasp"] = False
+    data["task_motion"]["segments"] = [
+        {"kind": "translate", "along": "up", "distance": lift},
+        {"kind": "rotate", "about": "angular", "through": carried_point, "angle_deg": 90, "main": True},
+        {"kind": "rotate", "about": other[0], "through": other[1], "angle_deg": 20},
+    ]
+    world = build_world(data, seed=seed)
+    return world, resolve_task_motion(world).segments
 
 
 def test_a_rotation_through_a_carried_point_pivots_where_the_segments_before_took_it():
@@ -222,14 +244,7 @@ def test_a_rotation_through_a_carried_point_pivots_where_the_segments_before_too
     the cap where the lift has taken it, so the cap stays put through the turn; a point of an
     object left standing (the mug) stays where it stands. The cap's and the mug's positions are
     MuJoCo's (geom and body positions), not the frames the resolver reads."""
-    data = scene_dict("pour")
-    data["task_motion"]["segments"] = [
-        {"kind": "translate", "along": "up", "distance": 0.05},
-        {"kind": "rotate", "about": "angular", "through": "bottle/cap", "angle_deg": 90, "main": True},
-        {"kind": "rotate", "about": "up", "through": "mug", "angle_deg": 30},
-    ]
-    world = build_world(data, seed=0)
-    _, tip, turn = resolve_task_motion(world).segments
+    world, (_, tip, turn) = _lift_then_two_pivots("pour", 0, 0.05, "bottle/cap", ("up", "mug"))
     cap = geom_centre(world, world.objects["bottle"].geom_ids["cap"]) + 0.05 * Z  # the cap's one cylinder, lifted
     np.testing.assert_allclose(tip.point, cap, atol=1e-12)
     M = tip.motion(1.0, None)
@@ -240,35 +255,11 @@ def test_a_rotation_through_a_carried_point_pivots_where_the_segments_before_too
 def test_a_carried_part_pivots_where_it_was_carried_and_the_rest_of_its_object_stays():
     """``carried: part``: a lid raised 1 cm turns about its raised centre; the jar's body, not
     carried, is a pivot where it stands."""
-    data = scene_dict("open_jar")
-    data["task_motion"]["regrasp"] = False
-    data["task_motion"]["segments"] = [
-        {"kind": "translate", "along": "up", "distance": 0.01},
-        {"kind": "rotate", "about": "angular", "through": "target_part", "angle_deg": 90, "main": True},
-        {"kind": "rotate", "about": "angular", "through": "jar/body", "angle_deg": 10},
-    ]
-    world = build_world(data, seed=1)
-    _, lid_turn, body_turn = resolve_task_motion(world).segments
+    world, (_, lid_turn, body_turn) = _lift_then_two_pivots("open_jar", 1, 0.01, "target_part", ("angular", "jar/body"))
     lid = geom_centre(world, world.objects["jar"].geom_ids["lid"]) + 0.01 * Z
     np.testing.assert_allclose(lid_turn.point, lid, atol=1e-12)
     body = geom_centre(world, world.objects["jar"].geom_ids["body"][:1])  # the part frame: its first geom's centre
     np.testing.assert_allclose(body_turn.point, body, atol=1e-12)
-
-
-def test_a_carried_pivot_after_a_pivot_about_the_grasp_needs_the_grasp():
-    data = scene_dict("pour")
-    data["task_motion"]["segments"].append({"kind": "rotate", "about": "up", "through": "bottle/cap", "angle_deg": 20})
-    world = build_world(data, seed=0)
-    with pytest.raises(SceneError, match="pass p_world_grasp") as info:
-        resolve_task_motion(world)
-    assert info.value.field == "task_motion.segments[2]"
-    p_grasp = world.truth.p_world_target
-    motion = resolve_task_motion(world, p_grasp)
-    # the cap: carried up 5 cm, then tipped about the (raised) grasp centre
-    cap = geom_centre(world, world.objects["bottle"].geom_ids["cap"]) + 0.05 * Z
-    c = p_grasp + 0.05 * Z
-    cap = c + motion.segments[1].motion(1.0, c)[:3, :3] @ (cap - c)
-    np.testing.assert_allclose(motion.segments[2].point, cap, atol=1e-12)
 
 
 def test_a_main_transport_that_moves_nothing_is_a_scene_error():
