@@ -42,6 +42,7 @@ import pytest
 
 import joinjax
 from joinjax.base_pose import FILTERS, BasePoseConfig, BasePosePlanner, make_problem
+from joinjax.grasp import GraspConfig
 from joinjax.reference import ReferenceBasePose, ReferenceGrasp, ReferenceGraspModel, ReferenceStretch
 
 pytestmark = pytest.mark.x64  # the float64 numpy + Pinocchio reference, scores to 1e-5
@@ -54,6 +55,9 @@ FLIP_FRACTION = 0.10  # at most this fraction of candidates may be cover flips
 NOISE = 1e-13  # Jacobian noise of the conditioning probe
 COARSE = BasePoseConfig(extent=1.0, spacing=0.25, n_headings=8)  # 9 x 9 x 8 = 648 candidates
 TABLETOP = BasePoseConfig(extent=1.0, spacing=0.125, n_headings=8)  # tests/test_base_pose.py's CFG
+#: Phase 3 of the module's planner (the simulated scenes and the hand-built cloud): the default,
+#: 64 directions x 4 rolls = 256 candidates
+GRASP = GraspConfig()
 
 
 def _tabletop():
@@ -85,13 +89,23 @@ def tabletop_ref(ref_robot, tabletop_problem):
 
 
 @pytest.fixture(scope="module")
-def scenes():
-    """Simulated scenes planned end to end by one `JoinPlanner` (coarse Phase-2 grid, default
-    Phase 3), with the exact `BasePoseProblem` / `GraspProblem` it built captured on the way."""
-    from joinjax.planner import JoinPlanner, PlannerConfig, plan_scene
+def planner():
+    """The module's one `JoinPlanner` (float64): the simulated scenes are planned with it and the
+    hand-built Phase-3 problem is solved by its `GraspPlanner` (padded to its buckets), so both
+    run one compiled Phase 3."""
+    from joinjax.planner import JoinPlanner, PlannerConfig
+
+    return JoinPlanner(PlannerConfig(base_pose=COARSE, grasp=GRASP))
+
+
+@pytest.fixture(scope="module")
+def scenes(planner):
+    """Simulated scenes planned end to end by the module's `JoinPlanner` (coarse Phase-2 grid,
+    Phase 3 at `GRASP`), with the exact `BasePoseProblem` / `GraspProblem` it built captured on
+    the way."""
+    from joinjax.planner import plan_scene
     from joinjax.scene import build_world
 
-    planner = JoinPlanner(PlannerConfig(base_pose=COARSE))
     captured = {}
     for phase, key in ((planner.phase2, "phase2"), (planner.phase3, "phase3")):
         def spy(problem, _plan=phase.plan, _key=key):  # instance attribute: shadows the method
@@ -99,9 +113,12 @@ def scenes():
             return _plan(problem)
         phase.plan = spy
     out = {}
-    for name in SCENES:
-        plan = plan_scene(build_world(name, seed=0), planner)
-        out[name] = (plan, captured["phase2"], captured["phase3"])
+    try:
+        for name in SCENES:
+            plan = plan_scene(build_world(name, seed=0), planner)
+            out[name] = (plan, captured["phase2"], captured["phase3"])
+    finally:
+        del planner.phase2.plan, planner.phase3.plan  # the methods again
     return planner, out
 
 
@@ -329,13 +346,14 @@ def test_phase3_simulated_scene_agrees_with_the_reference(scene, scenes):
 
 
 @pytest.fixture(scope="module")
-def hand_built(stretch):
+def hand_built(planner):
     """A free-standing target with a wall behind it and a table leg 25 cm ahead of the base (the
-    virtual base's runway ends there): (cfg, planner, problem, reference model, result)."""
+    virtual base's runway ends there): (cfg, planner, problem, reference model, result). The
+    module planner's Phase 3 (`GRASP`), the leg padded to its buckets: the scenes' program."""
     from joinjax.collision import CollisionWorld
-    from joinjax.grasp import GraspConfig, GraspPlanner
 
-    planner = GraspPlanner(stretch, GraspConfig(n_directions=32, n_rolls=4, point_bucket=512))
+    stretch, pc = planner.complement, planner.config
+    planner = planner.phase3
     cfg = planner.cfg  # resolved for the Stretch (`GraspConfig.for_robot`: its virtual joints)
     target = np.array([0.05, -0.62, 0.85])
     rng = np.random.default_rng(1)
@@ -345,7 +363,9 @@ def hand_built(stretch):
     R_leg = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     leg = CollisionWorld.build(boxes=[((x + 0.25 * c, y + 0.25 * s, 0.35), R_leg, (0.03, 0.03, 0.35), "environment")])
     problem = planner.make_problem(target, [0.0, 0.0, 1.0], [0.0, 1.0, 0.0], wall, motion_type="mixed_linear",
-                                   base_pose=(x, y, theta), q_nominal=stretch.home, obstacles=leg.padded(1, 1))  # fmt: skip
+                                   base_pose=(x, y, theta), q_nominal=stretch.home,
+                                   obstacles=leg.padded(pc.n_body_boxes, pc.n_body_capsules),
+                                   world=leg.padded(pc.n_boxes, pc.n_capsules))  # fmt: skip
     model = ReferenceGraspModel(cfg)
     return cfg, planner, problem, model, ReferenceGrasp(cfg, model)(problem)
 
