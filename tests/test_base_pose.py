@@ -104,12 +104,13 @@ _KERNELS = {}
 
 
 def _single(stretch, world, T_a, p_target, p_anchor_ee, pose):
-    """removed_by code of one candidate pose (the vmapped kernel, unbatched). Every world is padded
-    to one bucket (9 boxes, 8 capsules: the tabletop and one wall), so the kernel compiles once."""
+    """removed_by code of one candidate pose (the vmapped kernel, unbatched). Every world and its
+    obstacles are padded to one bucket (9 boxes, 8 capsules: the tabletop and one wall), so the
+    kernel compiles once."""
     if stretch not in _KERNELS:
         model = base_pose.stretch_model(stretch)
         _KERNELS[stretch] = jax.jit(lambda pr, pz: base_pose._evaluate_candidate(model, CFG, pr, pz))
-    problem = make_problem(p_target, p_anchor_ee, T_a, world.padded(9, 8), stretch.home)
+    problem = make_problem(p_target, p_anchor_ee, T_a, world, stretch.home, buckets=((9, 8), (9, 8)))
     return int(_KERNELS[stretch](problem, jnp.asarray(pose, float))[4])
 
 

@@ -7,9 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import joinjax
 from joinjax import free_space as fs
-from joinjax.base_pose import BasePoseConfig, BasePosePlanner, NoFeasibleBasePose, footprint_sweep, make_problem
+from joinjax.base_pose import NoFeasibleBasePose, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
 
 I3 = np.eye(3)
@@ -119,26 +118,29 @@ def test_a_start_inside_an_obstacle_drives_nowhere_and_bad_input_is_refused():
         fs.FreeSpaceConfig(size=2)
 
 
-def test_phase2_drive_filter_removes_exactly_the_poses_off_the_start_component():
-    stretch = joinjax.load_robot("stretch3")
-    cfg = BasePoseConfig(extent=0.8, spacing=0.2, n_headings=4)
+def test_phase2_drive_filter_removes_exactly_the_poses_off_the_start_component(join_planner):
+    """On the session planner's Phase 2 (its coarse grid, its compiled program: the world padded
+    to its buckets)."""
+    stretch, c = join_planner.complement, join_planner.config
+    buckets = ((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules))
     # a table at the origin inside a room whose +x half is walled off from the start (x < 0)
     room = room_with_wall(0.0)
     boxes = [box([0.9, 0, 0.725], [0.3, 0.3, 0.025]), box([0.9, 0, 0.35], [0.05, 0.05, 0.35])]
     world = CollisionWorld.build(boxes).concat(room).padded(16, 4)
     sweep = footprint_sweep(stretch)
-    free = fs.build_free_space(world, sweep, [-1.5, 0.0], fs.FreeSpaceConfig(resolution=0.05))
+    free = fs.build_free_space(world, sweep, [-1.5, 0.0], fs.FreeSpaceConfig(resolution=0.05, size=c.free_space.size))
     p_target, p_anchor = np.array([0.9, 0.0, 0.85]), np.array([1.3, 0.3, 0.85])
     T_a = np.eye(4)
     T_a[:3, 3] = [1.5, 0.5, 0.7]
-    planner = BasePosePlanner(stretch, cfg)
-    off = planner.solve(make_problem(p_target, p_anchor, T_a, world, stretch.home))
-    on = planner.solve(make_problem(p_target, p_anchor, T_a, world, stretch.home, free_space=free))
+    planner = join_planner.phase2
+    problem = lambda **kw: make_problem(p_target, p_anchor, T_a, world, stretch.home, buckets=buckets, **kw)  # noqa: E731
+    off = planner.solve(problem())
+    on = planner.solve(problem(free_space=free))
     r_off, r_on = np.asarray(off.removed_by), np.asarray(on.removed_by)
     assert r_off.tolist() == np.where(r_on == 5, 0, r_on).tolist()  # only "drive" verdicts change
     assert np.sum(r_off == 0) > 0 and on.counts()["drive"] == np.sum(r_off == 0)  # all behind the wall
     with pytest.raises(NoFeasibleBasePose, match="drive"):
-        planner.plan(make_problem(p_target, p_anchor, T_a, world, stretch.home, free_space=free))
+        planner.plan(problem(free_space=free))
 
 
 def test_the_memoized_shortest_path_tree_gives_the_fresh_paths_and_follows_the_map():
