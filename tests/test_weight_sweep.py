@@ -134,9 +134,12 @@ def test_refinement_and_bad_shapes_are_errors(join_planner, scene_problem, sweep
 
 
 def test_density_masks_are_the_coarser_grids_and_sweep_them(join_planner, scene_problem, sweeper):
+    import jax
+
     from joinjax.base_pose import candidate_grid
     from joinjax.weight_sweep import density_masks, sweep_result
 
+    candidate_grid = jax.jit(candidate_grid, static_argnums=2)  # as the planner runs it: one program per grid
     _, _, problem = scene_problem
     cfg = join_planner.phase2.cfg  # 11 x 11 points, 6 headings
     strides = ((1, 1), (2, 1), (1, 2), (1, 3), (5, 2), (10, 3))

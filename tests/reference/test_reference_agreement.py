@@ -322,12 +322,14 @@ def _planner_runway(planner_model, cfg, problem):
     n = len(cfg.virtual_joints)
     if not cfg.base_runway or not n:
         return np.full(n, -np.inf), np.full(n, np.inf)
+    import jax
     import jax.numpy as jnp
 
     from joinjax.grasp import base_travel_limits
 
     q_base = jnp.asarray(problem.q_nominal).at[jnp.asarray(planner_model.base_idx)].set(0.0)
-    lo, hi = base_travel_limits(planner_model, cfg, problem, q_base)
+    # jitted, as inside the planner (eagerly, each of its ops compiled on its own)
+    lo, hi = jax.jit(lambda pr, q: base_travel_limits(planner_model, cfg, pr, q))(problem, q_base)
     return np.asarray(lo, np.float64), np.asarray(hi, np.float64)
 
 
