@@ -61,7 +61,7 @@ def result(planner, stretch):
 
 def test_grid_shape_and_centre(stretch):
     world, T_a, p_target, _ = tabletop()
-    grid = np.asarray(base_pose.candidate_grid(jnp.asarray(p_target), jnp.asarray(T_a), CFG))
+    grid = np.asarray(jax.jit(base_pose.candidate_grid, static_argnums=2)(p_target, T_a, CFG))  # one program, not ~20 eager ops
     assert grid.shape == (CFG.n_xy**2 * CFG.n_headings, 3) == (17 * 17 * 8, 3)
     np.testing.assert_allclose(grid[:, :2].mean(axis=0), p_target[:2], atol=1e-9)
     assert np.ptp(grid[:, 0]) == pytest.approx(2 * CFG.extent)
@@ -77,8 +77,8 @@ def test_best_is_the_argmax_of_feasible_and_its_scores_follow_the_formulas(resul
     # recompute the three terms from the reach configuration by hand
     x, y, _ = np.asarray(result.best_pose)
     q = np.asarray(result.best_q)
-    p_grasp, _ = stretch.fk(q, "link_grasp_center")
-    p_wrist, _ = stretch.fk(q, "link_wrist_yaw")
+    # the two frames in one program (eagerly, each op of the kinematics compiles on its own)
+    (p_grasp, _), (p_wrist, _) = jax.jit(lambda q: (stretch.fk(q, "link_grasp_center"), stretch.fk(q, "link_wrist_yaw")))(q)
     np.testing.assert_allclose(p_grasp, p_target, atol=CFG.reach_tol)
     delta = np.hypot(p_target[0] - x, p_target[1] - y)
     s_d = np.exp(-((delta - 0.6) ** 2) / 0.2**2)
