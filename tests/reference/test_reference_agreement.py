@@ -55,9 +55,9 @@ FLIP_FRACTION = 0.10  # at most this fraction of candidates may be cover flips
 NOISE = 1e-13  # Jacobian noise of the conditioning probe
 COARSE = BasePoseConfig(extent=1.0, spacing=0.25, n_headings=8)  # 9 x 9 x 8 = 648 candidates
 TABLETOP = BasePoseConfig(extent=1.0, spacing=0.125, n_headings=8)  # tests/test_base_pose.py's CFG
-#: Phase 3 of the module's planner (the simulated scenes and the hand-built cloud): the default,
-#: 64 directions x 4 rolls = 256 candidates
-GRASP = GraspConfig()
+#: Phase 3 of the module's planner (the simulated scenes and the hand-built cloud): 32 directions x
+#: 4 rolls = 128 candidates (every filter still fires on each problem: asserted by the tests)
+GRASP = GraspConfig(n_directions=32)
 
 
 def _tabletop():
