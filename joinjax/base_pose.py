@@ -1,8 +1,10 @@
 """Phase 2 (drive): choose the complement's base pose q = (x, y, theta) on an SE(2) grid.
 
 Paper Section 4.2. Candidates lie on a grid around the target p* (``extent`` and ``spacing`` in
-x / y, ``n_headings`` headings), oriented by the anchor's forward axis. One kernel, written for ONE candidate and vmapped over the
-grid, checks in order
+x / y, ``n_headings`` headings), oriented by the anchor's forward axis. Two kernels, each written
+for ONE candidate and vmapped, check in order (`_reach_stage` on every candidate: filters 1, 2, 5
+and the scores; `_view_stage`, filters 3 and 4, only on the candidates that pass 1 and 2, in
+steps of ``view_chunk``: on the default grid about 3 % of them, see `view_stage_survivors`)
 
 Every robot fact (joints, frames, collision geoms) comes from the complement's `RobotSpec`.
 
@@ -98,6 +100,9 @@ class BasePoseConfig:
     camera: tuple[float, float, float, float, int, int] = (462.0, 462.0, 319.5, 179.5, 640, 360)
     min_depth: float = 0.25  #: m: the nearest range at which the head camera sees p* usefully ...
     max_depth: float = 3.0  #: m: ... and the farthest
+    #: candidates per step of the arm / visibility stage, which runs only on the candidates that pass
+    #: the footprint and reach filters (`view_stage_survivors`); any value gives the same result
+    view_chunk: int = 256
     refine: bool = False  #: continuous optax refinement of the ``refine_top_k`` best candidates (`refine`)
     refine_top_k: int = 8  #: candidates the refinement starts from
     refine_steps: int = 25  #: Adam steps of the refinement ...
@@ -106,6 +111,8 @@ class BasePoseConfig:
     def __post_init__(self):
         if min(self.fallback_seeds, self.fallback_ik_iterations, self.fallback_head_iterations) < 1:
             raise ValueError("BasePoseConfig: fallback_seeds, fallback_ik_iterations and fallback_head_iterations must be >= 1")
+        if self.view_chunk < 1:
+            raise ValueError(f"BasePoseConfig.view_chunk must be >= 1 (candidates per step of the arm / visibility stage), got {self.view_chunk}")
         if self.spacing <= 0 or self.extent <= 0 or self.n_headings < 1:
             raise ValueError("BasePoseConfig: extent and spacing must be > 0 and n_headings >= 1")
         if len(self.weights) != 3 or min(self.weights) < 0:
@@ -147,10 +154,10 @@ class BasePoseResult:
     s_oee: jax.Array  # [n]
     s_obase: jax.Array  # [n]
     removed_by: jax.Array  # [n] int index into FILTERS (0 = feasible)
-    q_reach: jax.Array  # [n, nq] reach configuration (head aimed at p*)
+    q_reach: jax.Array  # [n, nq] reach configuration, head aimed at p* (not aimed where filter 1 or 2 removed it)
     reach_err: jax.Array  # [n] m
     d_footprint: jax.Array  # [n] m, signed clearance of the footprint spheres at the seed (filter 1)
-    d_arm: jax.Array  # [n] m, signed clearance of the arm spheres at the reach configuration (filter 3)
+    d_arm: jax.Array  # [n] m, signed clearance of the arm spheres at the reach configuration (filter 3); NaN where filter 1 or 2 removed it
     best: jax.Array  # [] index of the best candidate
     feasible_count: jax.Array  # []
 
@@ -266,7 +273,9 @@ def _look_at(robot, q, p_world_target, active, iterations, camera_frame):
     return jax.lax.fori_loop(0, iterations, step, q)
 
 
-def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
+def _reach_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose) -> ReachStage:
+    """Filters 1 (footprint), 2 (reach) and 5 (drive) and the three scores of ONE candidate: the
+    work every candidate needs (`_view_stage` runs only where filters 1 and 2 pass)."""
     robot = model.robot
     dtype = problem.p_world_target.dtype
     p_target = problem.p_world_target
@@ -295,17 +304,34 @@ def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: Ba
         k = jnp.argmin(iks.pos_err + jnp.where(iks.converged, 0.0, 1e3))
         q_reach, reach_ok, reach_err = iks.q[k], iks.converged[k], iks.pos_err[k]
 
-    # 4. visibility: aim the head (computed here: the fallback's footprint is checked with it)
-    q_view = _look_at(robot, q_reach, p_target, model.head_active,
-                      cfg.head_iterations if closed_form else cfg.fallback_head_iterations, model.camera_frame)
-
     # 1. footprint against the body obstacles: at the seed (the closed form's footprint does not
     # move with the arm), else at the reach configuration with the head aimed (a torso lift may carry it)
+    q_view = q_reach
+    if not closed_form:
+        q_view = _look_at(robot, q_reach, p_target, model.head_active, cfg.fallback_head_iterations, model.camera_frame)
     p_bodies, R_bodies = robot.tree.poses(q0 if closed_form else q_view)
     d_foot, _ = robot_world_distance(
         model.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(model.footprint.radius, dtype), problem.obstacles
     )
-    foot_ok = d_foot > cfg.margin
+
+    # scores (computed for every candidate; masked by feasibility in `solve_base_pose`)
+    p_wrist, _ = robot.chain(model.wrist_frame).fk(q_reach)
+    s_d = scores.distance_score(p_base, p_target, cfg.delta_star, cfg.sigma_d)
+    s_oee = scores.ee_opposition_score(p_target, problem.p_world_anchor_ee, p_wrist)
+    s_obase = scores.base_opposition_score(p_target, p_base, problem.T_world_anchor)
+    s = scores.base_pose_score(s_d, s_oee, s_obase, problem.weights)
+    drive_ok = drivable_at(problem.free_space, pose[:2])
+    return ReachStage(s, s_d, s_oee, s_obase, d_foot > cfg.margin, reach_ok, drive_ok, q_reach, q_view, reach_err, d_foot)
+
+
+def _view_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, q_reach, q_view):
+    """Filters 3 (arm) and 4 (visibility) of ONE candidate at its reach configuration:
+    (arm_ok, visible, q_view with the head aimed at p*, d_arm)."""
+    robot = model.robot
+    dtype = problem.p_world_target.dtype
+    p_target = problem.p_world_target
+    if cfg.analytic_seed and model.seed is not None:  # 4. aim the head (the fallback aimed it in `_reach_stage`)
+        q_view = _look_at(robot, q_reach, p_target, model.head_active, cfg.head_iterations, model.camera_frame)
 
     # 3. arm at the reach configuration, objects left out
     p_bodies, R_bodies = robot.tree.poses(q_reach)
@@ -314,7 +340,6 @@ def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: Ba
         jnp.asarray(model.arm.radius, dtype),
         problem.obstacles,
     )
-    arm_ok = d_arm > cfg.margin
 
     # 4. (cont.) project, line of sight
     p_cam, R_cam = robot.chain(model.camera_frame).fk(q_view)
@@ -327,20 +352,39 @@ def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: Ba
     in_view = (z > cfg.min_depth) & (z < cfg.max_depth) & (u > m) & (u < width - m) & (v > m) & (v < height - m)
     sight_end = p_target - 0.03 * (p_target - p_cam) / (jnp.linalg.norm(p_target - p_cam) + 1e-9)
     clear = ~segment_world_hit(p_cam, sight_end, problem.world.without_groups("target"))
-    visible = in_view & clear
+    return d_arm > cfg.margin, in_view & clear, q_view, d_arm
 
-    # scores (computed for every candidate; masked by feasibility below)
-    p_wrist, _ = robot.chain(model.wrist_frame).fk(q_reach)
-    s_d = scores.distance_score(p_base, p_target, cfg.delta_star, cfg.sigma_d)
-    s_oee = scores.ee_opposition_score(p_target, problem.p_world_anchor_ee, p_wrist)
-    s_obase = scores.base_opposition_score(p_target, p_base, problem.T_world_anchor)
-    s = scores.base_pose_score(s_d, s_oee, s_obase, problem.weights)
 
-    drive_ok = drivable_at(problem.free_space, pose[:2])
+def _removed_by(foot_ok, reach_ok, arm_ok, visible, drive_ok):
+    """The first filter (1-5, `FILTERS`) that removes a candidate, 0 when none does."""
+    return jnp.where(~foot_ok, 1, jnp.where(~reach_ok, 2, jnp.where(~arm_ok, 3, jnp.where(~visible, 4,
+                     jnp.where(~drive_ok, 5, 0)))))  # fmt: skip
 
-    removed_by = jnp.where(~foot_ok, 1, jnp.where(~reach_ok, 2, jnp.where(~arm_ok, 3, jnp.where(~visible, 4,
-                           jnp.where(~drive_ok, 5, 0)))))  # fmt: skip
-    return CandidateEval(s, s_d, s_oee, s_obase, removed_by, q_view, reach_err, d_foot, d_arm)
+
+def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
+    """Every filter and score of ONE candidate, both stages whatever the first one says (the kernel
+    of `refine` and of the benchmark's chunked grids; `solve_base_pose` runs `_view_stage` only
+    where filters 1 and 2 pass, with the same numbers there)."""
+    a = _reach_stage(model, cfg, problem, pose)
+    arm_ok, visible, q_view, d_arm = _view_stage(model, cfg, problem, a.q_reach, a.q_view)
+    removed_by = _removed_by(a.foot_ok, a.reach_ok, arm_ok, visible, a.drive_ok)
+    return CandidateEval(a.score, a.s_d, a.s_oee, a.s_obase, removed_by, q_view, a.reach_err, a.d_footprint, d_arm)
+
+
+class ReachStage(NamedTuple):
+    """What `_reach_stage` knows about one candidate."""
+
+    score: jax.Array
+    s_d: jax.Array
+    s_oee: jax.Array
+    s_obase: jax.Array
+    foot_ok: jax.Array
+    reach_ok: jax.Array
+    drive_ok: jax.Array
+    q_reach: jax.Array  # the reach configuration
+    q_view: jax.Array  # the fallback's, head aimed; the closed form's: q_reach (aimed in `_view_stage`)
+    reach_err: jax.Array
+    d_footprint: jax.Array
 
 
 class CandidateEval(NamedTuple):
@@ -357,15 +401,52 @@ class CandidateEval(NamedTuple):
     d_arm: jax.Array  # signed clearance of the arm at the reach configuration (m)
 
 
+def view_stage_survivors(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, candidates, a: ReachStage):
+    """`_view_stage` over the candidates that pass filters 1 and 2 only, ``cfg.view_chunk`` at a
+    time (a `lax.while_loop` of ceil(survivors / view_chunk) steps, survivors in index order):
+    (arm_ok, visible, q_view, d_arm) of every candidate, with (True, True, the stage's q_view, NaN)
+    where the stage did not run (those candidates are removed by filter 1 or 2 whatever it says).
+    On the default grid ~3 % of the candidates survive the footprint and the reach, so this skips
+    most of the arm distances, the head aiming and the line of sight; the result is the one of
+    evaluating every candidate (`_evaluate_candidate`), exactly, at those that survive."""
+    n = candidates.shape[0]
+    chunk = max(1, min(cfg.view_chunk, n))
+    n_steps = -(-n // chunk)
+    survive = a.foot_ok & a.reach_ok
+    # survivors first, in index order, then the rest; padded to whole chunks with n (dropped)
+    order = jnp.argsort(~survive, stable=True).astype(jnp.int32)
+    order = jnp.concatenate([order, jnp.full((n_steps * chunk - n,), n, jnp.int32)])
+    count = jnp.sum(survive)
+    dtype = a.q_reach.dtype
+    init = (jnp.zeros((), jnp.int32), jnp.ones(n, bool), jnp.ones(n, bool), a.q_view, jnp.full(n, jnp.nan, dtype))
+
+    def step(carry):
+        i, arm_ok, visible, q_view, d_arm = carry
+        idx = jax.lax.dynamic_slice(order, (i * chunk,), (chunk,))
+        live = i * chunk + jnp.arange(chunk) < count
+        idx = jnp.where(live, idx, n)  # only survivors are written
+        take = jnp.minimum(idx, n - 1)
+        ok, vis, qv, d = jax.vmap(lambda qr, qw: _view_stage(model, cfg, problem, qr, qw))(a.q_reach[take], a.q_view[take])
+        put = lambda full, part: full.at[idx].set(part, mode="drop")  # noqa: E731
+        return i + 1, put(arm_ok, ok), put(visible, vis), put(q_view, qv), put(d_arm, d)
+
+    _, arm_ok, visible, q_view, d_arm = jax.lax.while_loop(lambda c: c[0] * chunk < count, step, init)
+    return arm_ok, visible, q_view, d_arm
+
+
 def solve_base_pose(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem) -> BasePoseResult:
-    """Filter and score the whole grid (pure JAX; jit this, with ``cfg`` static; ``model`` is a pytree)."""
+    """Filter and score the whole grid (pure JAX; jit this, with ``cfg`` static; ``model`` is a pytree):
+    `_reach_stage` vmapped over every candidate, then `_view_stage` over those that pass filters 1
+    and 2 (`view_stage_survivors`); ``d_arm`` is NaN where filter 1 or 2 removed the candidate."""
     candidates = candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg)
-    ev = jax.vmap(lambda pose: _evaluate_candidate(model, cfg, problem, pose))(candidates)
-    feasible = ev.removed_by == 0
-    score = jnp.where(feasible, ev.score, -jnp.inf)
+    a = jax.vmap(lambda pose: _reach_stage(model, cfg, problem, pose))(candidates)
+    arm_ok, visible, q_view, d_arm = view_stage_survivors(model, cfg, problem, candidates, a)
+    removed_by = _removed_by(a.foot_ok, a.reach_ok, arm_ok, visible, a.drive_ok)
+    feasible = removed_by == 0
+    score = jnp.where(feasible, a.score, -jnp.inf)
     result = BasePoseResult(
-        candidates=candidates, score=score, s_d=ev.s_d, s_oee=ev.s_oee, s_obase=ev.s_obase, removed_by=ev.removed_by,
-        q_reach=ev.q_view, reach_err=ev.reach_err, d_footprint=ev.d_footprint, d_arm=ev.d_arm,
+        candidates=candidates, score=score, s_d=a.s_d, s_oee=a.s_oee, s_obase=a.s_obase, removed_by=removed_by,
+        q_reach=q_view, reach_err=a.reach_err, d_footprint=a.d_footprint, d_arm=d_arm,
         best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
     )  # fmt: skip
     if cfg.refine:

@@ -154,14 +154,25 @@ def compare_phase2(jax_result, ref, problem, cfg, ref_robot):
     raw_jax = w[0] * j["s_d"] + w[1] * j["s_oee"] + w[2] * j["s_obase"]
     np.testing.assert_allclose(raw_jax, ref.raw_score, atol=1e-12 + np.abs(w[1]) * np.abs(j["s_oee"] - ref.s_oee).max())
 
+    # the planner runs its view stage (head aiming, arm, line of sight) only where filters 1 and 2
+    # pass: elsewhere d_arm is NaN and q_reach's head joints are the closed-form seed's, not aimed
+    viewed = ~np.isin(j["removed_by"], (1, 2))
+    assert np.array_equal(np.isnan(j["d_arm"]), ~viewed)
+    head = np.zeros(j["q_reach"].shape[1], bool)
+    head[np.asarray(ref_robot.head_active)] = True
+    aimed = viewed[:, None] | ~head[None, :]  # the entries of q_reach both sides computed the same way
+
+    def q_dev(q_jax, q_ref, rows=slice(None)):
+        return np.where(aimed[rows], np.abs(q_jax - q_ref), 0.0).max(axis=1)
+
     # scores that depend on the reach IK: 1e-5, or within the reference's own spread
     dev = np.maximum.reduce([np.abs(j["s_oee"] - ref.s_oee), np.abs(raw_jax - ref.raw_score),
-                             np.abs(j["q_reach"] - ref.q_reach).max(axis=1), np.abs(j["reach_err"] - ref.reach_err)])  # fmt: skip
+                             q_dev(j["q_reach"], ref.q_reach), np.abs(j["reach_err"] - ref.reach_err)])  # fmt: skip
     off = np.flatnonzero(dev > TOL)
     if len(off):
         noisy = ReferenceBasePose(cfg, ref_robot, jacobian_noise=NOISE)(problem, ref.candidates[off])
         spread = np.maximum.reduce([np.abs(noisy.s_oee - ref.s_oee[off]), np.abs(noisy.raw_score - ref.raw_score[off]),
-                                    np.abs(noisy.q_reach - ref.q_reach[off]).max(axis=1)])  # fmt: skip
+                                    q_dev(noisy.q_reach, ref.q_reach[off], off)])  # fmt: skip
         assert np.all(spread > 1e-7), (off[spread <= 1e-7], dev[off][spread <= 1e-7])  # well-conditioned ones agree
         assert np.all(dev[off] <= 10 * spread + TOL), (off, dev[off], spread)
         assert len(off) <= 0.1 * len(dev), f"{len(off)} of {len(dev)} candidates are ill-conditioned"
@@ -170,7 +181,7 @@ def compare_phase2(jax_result, ref, problem, cfg, ref_robot):
 
     # clearances: the spheres cover the exact boxes (footprint at the seed; arm at q_reach, well-conditioned)
     check_cover(j["d_footprint"], ref.d_footprint, np.ones(len(dev), bool), "footprint")
-    check_cover(j["d_arm"], ref.d_arm, well, "arm")
+    check_cover(j["d_arm"], ref.d_arm, well & viewed, "arm")
     # verdicts: equal, except knife edges and cover flips
     rj, rr, m = j["removed_by"], ref.removed_by, cfg.margin
     flips = cover_flips(rj, rr, 1, j["d_footprint"], ref.d_footprint, m) | cover_flips(rj, rr, 3, j["d_arm"], ref.d_arm, m)

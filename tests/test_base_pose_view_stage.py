@@ -1,0 +1,111 @@
+"""Phase 2's two stages: `solve_base_pose` runs the arm / visibility stage only on the candidates
+that pass the footprint and reach filters (`base_pose.view_stage_survivors`). Checked against
+the one-candidate kernel that runs both stages on every candidate (`base_pose._evaluate_candidate`,
+vmapped): same verdicts, scores and clearances wherever the stage ran, whatever ``view_chunk``
+(several steps of 7 candidates, a partial last one included), and on grids where nothing, or
+every reachable candidate, survives."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import jax
+import numpy as np
+import pytest
+
+import joinjax
+from joinjax import base_pose
+from joinjax.base_pose import BasePoseConfig, BasePosePlanner, make_problem
+from joinjax.collision import CollisionWorld
+
+CFG = BasePoseConfig(extent=0.9, spacing=0.15, n_headings=6)  # 13 x 13 x 6 = 1014 candidates
+
+pytestmark = pytest.mark.x64  # two float64 evaluations of the same formulas, compared at 1e-9
+
+
+def _problem(stretch, *, clutter=True):
+    """A table (top at 0.75 m, one leg) with the target above it, a user and an anchor arm beside
+    it; ``clutter=False``: only a post 8 m away (every reachable candidate survives filter 1)."""
+    boxes = [(np.array([0.0, 0.0, 0.725]), np.eye(3), np.array([0.6, 0.4, 0.025]), "environment"),
+             (np.array([0.0, 0.0, 0.35]), np.eye(3), np.array([0.05, 0.05, 0.35]), "environment")] if clutter else [
+        (np.array([8.0, 0.0, 0.5]), np.eye(3), np.array([0.05, 0.05, 0.5]), "environment")]  # fmt: skip
+    caps = [(np.array([-0.2, -0.85, 0.5]), np.array([-0.2, -0.85, 1.3]), 0.25, "user"),
+            (np.array([0.1, -0.55, 0.75]), np.array([0.15, -0.3, 0.85]), 0.05, "anchor")] if clutter else []  # fmt: skip
+    world = CollisionWorld.build(boxes, caps).padded(4, 4)
+    T_world_anchor = np.eye(4)
+    T_world_anchor[:3, 3] = [0.1, -0.6, 0.7]
+    return make_problem([0.1, -0.1, 0.85], [0.15, -0.3, 0.85], T_world_anchor, world, stretch.home)
+
+
+@pytest.fixture(scope="module")
+def stretch():
+    return joinjax.load_robot("stretch3")
+
+
+@pytest.fixture(scope="module")
+def planner(stretch):
+    """Phase 2 with the survivor stage in steps of 7 candidates (one compiled program for the module)."""
+    return BasePosePlanner(stretch, replace(CFG, view_chunk=7))
+
+
+@pytest.fixture(scope="module")
+def every_candidate(stretch):
+    """Both stages on every candidate (the one-candidate kernel vmapped over the grid), jitted."""
+    model = base_pose.complement_model(stretch)
+
+    @jax.jit
+    def run(problem):
+        grid = base_pose.candidate_grid(problem.p_world_target, problem.T_world_anchor, CFG)
+        return jax.vmap(lambda pose: base_pose._evaluate_candidate(model, CFG, problem, pose))(grid)
+
+    return run
+
+
+def _check_same(result, full):
+    removed = np.asarray(result.removed_by)
+    np.testing.assert_array_equal(removed, np.asarray(full.removed_by))
+    viewed = (removed != 1) & (removed != 2)
+    for name, ours, theirs in (("s_d", result.s_d, full.s_d), ("s_oee", result.s_oee, full.s_oee),
+                               ("s_obase", result.s_obase, full.s_obase), ("reach_err", result.reach_err, full.reach_err),
+                               ("d_footprint", result.d_footprint, full.d_footprint)):  # fmt: skip
+        np.testing.assert_allclose(np.asarray(ours), np.asarray(theirs), atol=1e-9, err_msg=name)
+    d_arm = np.asarray(result.d_arm)
+    assert np.array_equal(np.isnan(d_arm), ~viewed)  # NaN exactly where the stage did not run
+    np.testing.assert_allclose(d_arm[viewed], np.asarray(full.d_arm)[viewed], atol=1e-9)
+    np.testing.assert_allclose(np.asarray(result.q_reach)[viewed], np.asarray(full.q_view)[viewed], atol=1e-9)
+    feasible = removed == 0
+    np.testing.assert_allclose(np.asarray(result.score)[feasible], np.asarray(full.score)[feasible], atol=1e-9)
+    assert np.all(np.isneginf(np.asarray(result.score)[~feasible]))
+    return viewed
+
+
+def test_the_survivor_stage_equals_both_stages_on_every_candidate(stretch, planner, every_candidate):
+    problem = _problem(stretch)
+    result = planner.solve(problem)
+    viewed = _check_same(result, every_candidate(problem))
+    counts = result.counts()
+    # the case is not vacuous: the footprint and reach remove some, the arm or view stage runs on
+    # several steps of 7 candidates, a partial last one included, and some candidates survive all
+    assert counts["collision"] > 0 and counts["reach"] > 0 and counts["feasible"] > 0
+    assert viewed.sum() > 7 and viewed.sum() % 7 != 0
+    assert int(result.best) == int(np.argmax(np.asarray(result.score)))
+
+
+def test_no_survivor_and_an_obstacle_free_floor(stretch, planner, every_candidate):
+    # out of reach from everywhere: no candidate reaches the stage, which then never runs
+    far = _problem(stretch)
+    far = replace(far, p_world_target=np.array([0.1, -0.1, 3.0]))
+    result = planner.solve(far)
+    assert result.counts()["feasible"] == 0 and np.all(np.isnan(np.asarray(result.d_arm)))
+    _check_same(result, every_candidate(far))
+    # nothing near the floor: every reachable candidate reaches the stage (many steps of 7)
+    free = _problem(stretch, clutter=False)
+    result = planner.solve(free)
+    viewed = _check_same(result, every_candidate(free))
+    assert result.counts()["collision"] == 0 and viewed.sum() > 7 * 10
+
+
+@pytest.mark.x64(False)
+def test_view_chunk_must_be_positive():
+    with pytest.raises(ValueError, match="view_chunk must be >= 1"):
+        BasePoseConfig(view_chunk=0)
