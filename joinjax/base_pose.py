@@ -47,6 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from joinjax import scores
+from joinjax.batching import map_where
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance, segment_world_hit
 from joinjax.errors import JoinError
 from joinjax.free_space import FreeSpace, drivable_at, unrestricted
@@ -401,37 +402,17 @@ class CandidateEval(NamedTuple):
     d_arm: jax.Array  # signed clearance of the arm at the reach configuration (m)
 
 
-def view_stage_survivors(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, candidates, a: ReachStage):
-    """`_view_stage` over the candidates that pass filters 1 and 2 only, ``cfg.view_chunk`` at a
-    time (a `lax.while_loop` of ceil(survivors / view_chunk) steps, survivors in index order):
-    (arm_ok, visible, q_view, d_arm) of every candidate, with (True, True, the stage's q_view, NaN)
-    where the stage did not run (those candidates are removed by filter 1 or 2 whatever it says).
-    On the default grid ~3 % of the candidates survive the footprint and the reach, so this skips
-    most of the arm distances, the head aiming and the line of sight; the result is the one of
-    evaluating every candidate (`_evaluate_candidate`), exactly, at those that survive."""
-    n = candidates.shape[0]
-    chunk = max(1, min(cfg.view_chunk, n))
-    n_steps = -(-n // chunk)
-    survive = a.foot_ok & a.reach_ok
-    # survivors first, in index order, then the rest; padded to whole chunks with n (dropped)
-    order = jnp.argsort(~survive, stable=True).astype(jnp.int32)
-    order = jnp.concatenate([order, jnp.full((n_steps * chunk - n,), n, jnp.int32)])
-    count = jnp.sum(survive)
-    dtype = a.q_reach.dtype
-    init = (jnp.zeros((), jnp.int32), jnp.ones(n, bool), jnp.ones(n, bool), a.q_view, jnp.full(n, jnp.nan, dtype))
-
-    def step(carry):
-        i, arm_ok, visible, q_view, d_arm = carry
-        idx = jax.lax.dynamic_slice(order, (i * chunk,), (chunk,))
-        live = i * chunk + jnp.arange(chunk) < count
-        idx = jnp.where(live, idx, n)  # only survivors are written
-        take = jnp.minimum(idx, n - 1)
-        ok, vis, qv, d = jax.vmap(lambda qr, qw: _view_stage(model, cfg, problem, qr, qw))(a.q_reach[take], a.q_view[take])
-        put = lambda full, part: full.at[idx].set(part, mode="drop")  # noqa: E731
-        return i + 1, put(arm_ok, ok), put(visible, vis), put(q_view, qv), put(d_arm, d)
-
-    _, arm_ok, visible, q_view, d_arm = jax.lax.while_loop(lambda c: c[0] * chunk < count, step, init)
-    return arm_ok, visible, q_view, d_arm
+def view_stage_survivors(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, a: ReachStage):
+    """`_view_stage` on the candidates that pass filters 1 and 2 only, ``cfg.view_chunk`` at a time
+    (`joinjax.batching.map_where`): (arm_ok, visible, q_view, d_arm) of every candidate, with
+    (True, True, the first stage's q_view, NaN) where the stage did not run (filter 1 or 2 removes
+    those whatever it would say). On the default grid ~3 % of the candidates survive the footprint
+    and the reach, so this skips most of the arm distances, the head aiming and the line of sight;
+    where it runs, the numbers are those of `_evaluate_candidate`."""
+    n = a.q_reach.shape[0]
+    fill = (jnp.ones(n, bool), jnp.ones(n, bool), a.q_view, jnp.full(n, jnp.nan, a.q_reach.dtype))
+    return map_where(lambda row: _view_stage(model, cfg, problem, *row), a.foot_ok & a.reach_ok, (a.q_reach, a.q_view),
+                     fill, cfg.view_chunk)  # fmt: skip
 
 
 def solve_base_pose(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem) -> BasePoseResult:
@@ -440,7 +421,7 @@ def solve_base_pose(model: ComplementModel, cfg: BasePoseConfig, problem: BasePo
     and 2 (`view_stage_survivors`); ``d_arm`` is NaN where filter 1 or 2 removed the candidate."""
     candidates = candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg)
     a = jax.vmap(lambda pose: _reach_stage(model, cfg, problem, pose))(candidates)
-    arm_ok, visible, q_view, d_arm = view_stage_survivors(model, cfg, problem, candidates, a)
+    arm_ok, visible, q_view, d_arm = view_stage_survivors(model, cfg, problem, a)
     removed_by = _removed_by(a.foot_ok, a.reach_ok, arm_ok, visible, a.drive_ok)
     feasible = removed_by == 0
     score = jnp.where(feasible, a.score, -jnp.inf)

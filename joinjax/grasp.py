@@ -52,7 +52,9 @@ Filters, in order (``removed_by`` codes, see ``FILTERS``)
        configuration against the body obstacles only (it reaches among the objects), and the
        paper's Phase 3 checks the gripper only; without this, a grasp whose wrist or telescoping
        arm rests on a neighbouring object (a detergent bottle beside a basket's handle) passes
-       every filter and fails on the way in;
+       every filter and fails on the way in. It runs only on the candidates that pass filters
+       1-3 (`joinjax.batching.map_where`, ``ARM_CHUNK`` at a time; ~2-4 % of the default 256):
+       elsewhere ``arm_clearance`` is NaN;
     5. rollout (``rollout`` on; off in the paper's JOIN, on in ``join_plus``): the task motion
        (``GraspProblem.task_motion``: K world motions M_k of the grasp frame, T_ref,k = M_k T*,
        from `joinjax.task_motion.TaskMotion.world_motions`, here in the base frame) is rolled
@@ -107,6 +109,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from joinjax import geometry, scores
+from joinjax.batching import map_where
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
 from joinjax.errors import JoinError, ShapeError
 from joinjax.robots.chain import quat_to_mat
@@ -484,7 +487,8 @@ ROLLOUT_COMPLETE = 1.0 - 1e-6
 #: page-faults that much fresh memory on every call)
 COLLIDE_CHUNK = 8
 #: candidates per step of the arm-clearance loop of `solve_grasp` (the same reason: spheres x
-#: the world's primitives x the checked lifts, per candidate)
+#: the world's primitives x the checked lifts, per candidate), which runs on the candidates that
+#: pass filters 1-3 only
 ARM_CHUNK = 16
 
 
@@ -555,7 +559,7 @@ class GraspResult:
     score: jax.Array  # [K] w_task, -inf where infeasible
     removed_by: jax.Array  # [K] int32 index into FILTERS
     base_clearance: jax.Array  # [K] m, base footprint at q* to the body obstacles
-    arm_clearance: jax.Array  # [K] m, lift / arm / wrist at q* (and raised) to the world (+inf when off)
+    arm_clearance: jax.Array  # [K] m, lift / arm / wrist at q* (and raised) to the world (+inf when off; NaN where filter 1, 2 or 3 removed the candidate)
     rollout_completion: jax.Array  # [K] fraction of the main waypoints reached (1 when the rollout is off)
     rollout_base_travel: jax.Array  # [K] m of virtual base motion during the rollout
     best: jax.Array  # [] index of the selected grasp
@@ -930,8 +934,10 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
     out = jax.vmap(lambda R_k, a_k, phi_k, n_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru, n_k,
                                                                     defer_arm=True))(R, a, phi, n_col)  # fmt: skip
     n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by, d_base, d_arm, done, travel = out
-    if cfg.arm_collision:  # filter 4 at every q*, a chunk of candidates at a time (its working set is the phase's largest)
-        d_arm = chunked_vmap(lambda q: arm_clearance(model, cfg, problem, q), q_b, ARM_CHUNK)
+    if cfg.arm_collision:  # filter 4 where 1-3 pass, a chunk of candidates at a time (its working set is the phase's largest)
+        survive = ~collision & converged & (d_base > cfg.base_margin)
+        d_arm = map_where(lambda q: arm_clearance(model, cfg, problem, q), survive, q_b,
+                          jnp.full(q_b.shape[:1], jnp.nan, dtype), ARM_CHUNK)  # fmt: skip
         removed_by = removed_by_code(cfg, collision, converged, d_base, d_arm, done)
     q_world = q_b.at[:, bi].set(geometry.compose_planar(problem.base_pose.astype(dtype), q_b[:, bi]))
     feasible = removed_by == 0

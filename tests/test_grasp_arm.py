@@ -70,7 +70,10 @@ def exact_arm_distance(robot, q, p, lifts, also=()) -> float:
 def test_nothing_near_the_arm_removes_nothing(planner):
     res = solve(planner, FAR)
     assert res.counts()["arm_collision"] == 0
-    assert np.all(np.asarray(res.arm_clearance) > 1.0)
+    # checked where filters 1-3 pass (NaN where one of them removed the candidate)
+    checked = ~np.isin(np.asarray(res.removed_by), (1, 2, 3))
+    assert checked.sum() > 5 and np.array_equal(np.isnan(np.asarray(res.arm_clearance)), ~checked)
+    assert np.all(np.asarray(res.arm_clearance)[checked] > 1.0)
 
 
 def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(planner, robot):

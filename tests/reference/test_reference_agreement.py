@@ -294,7 +294,10 @@ def compare_phase3(jax_result, ref, problem, cfg, model, planner_model):
 
     check_cover(j["base_clearance"], ref.base_clearance, well, "base footprint at q*")
     if cfg.arm_collision:
-        check_cover(j["arm_clearance"], ref.arm_clearance, well, "arm at q* and raised")
+        # the planner checks the arm only where filters 1-3 pass (NaN elsewhere)
+        checked = ~np.isin(j["removed_by"], (1, 2, 3))
+        assert np.array_equal(np.isnan(j["arm_clearance"]), ~checked)
+        check_cover(j["arm_clearance"], ref.arm_clearance, well & checked, "arm at q* and raised")
     rj, rr = j["removed_by"], ref.removed_by
     flips = cover_flips(rj, rr, 3, j["base_clearance"], ref.base_clearance, cfg.base_margin)
     if cfg.arm_collision:

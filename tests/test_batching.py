@@ -1,26 +1,48 @@
-"""Phase 2's two stages: `solve_base_pose` runs the arm / visibility stage only on the candidates
-that pass the footprint and reach filters (`base_pose.view_stage_survivors`). Checked against
-the one-candidate kernel that runs both stages on every candidate (`base_pose._evaluate_candidate`,
-vmapped): same verdicts, scores and clearances wherever the stage ran, whatever ``view_chunk``
-(several steps of 7 candidates, a partial last one included), and on grids where nothing, or
-every reachable candidate, survives."""
+"""`joinjax.batching.map_where` and the two phases' costly filters on the survivors of the cheap ones.
+
+`map_where` against `jax.vmap` (every chunk size, nothing kept, everything kept). Phase 2:
+`solve_base_pose` runs the arm / visibility stage only on the candidates that pass the footprint
+and reach filters (`base_pose.view_stage_survivors`), checked against the one-candidate kernel that
+runs both stages on every candidate (`base_pose._evaluate_candidate`, vmapped): same verdicts,
+scores and clearances wherever the stage ran (several steps of 7 candidates, a partial last one
+included), and on grids where nothing, or every reachable candidate, survives. Phase 3: the arm
+clearance where filters 1-3 pass is `grasp.arm_clearance` of that candidate, NaN elsewhere."""
 
 from __future__ import annotations
 
 from dataclasses import replace
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import joinjax
 from joinjax import base_pose
 from joinjax.base_pose import BasePoseConfig, BasePosePlanner, make_problem
+from joinjax.batching import map_where
 from joinjax.collision import CollisionWorld
 
 CFG = BasePoseConfig(extent=0.9, spacing=0.15, n_headings=6)  # 13 x 13 x 6 = 1014 candidates
 
 pytestmark = pytest.mark.x64  # two float64 evaluations of the same formulas, compared at 1e-9
+
+
+@pytest.mark.parametrize("chunk", [1, 3, 10, 64])
+@pytest.mark.parametrize("kept", ["some", "none", "all"])
+def test_map_where_is_vmap_where_kept_and_fill_elsewhere(chunk, kept):
+    rng = np.random.default_rng(chunk)
+    x = rng.normal(size=(10, 3))
+    mask = {"some": rng.random(10) < 0.5, "none": np.zeros(10, bool), "all": np.ones(10, bool)}[kept]
+    if kept == "some":
+        mask[[0, 9]] = [False, True]  # a kept last row, a skipped first one
+    fn = lambda row: (jnp.sum(row[0] ** 2), row[1] * 2.0)  # noqa: E731
+    fill = (np.full(10, -1.0), np.zeros((10, 3)))
+    got = jax.jit(lambda m, a, b: map_where(fn, m, (a, b), fill, chunk))(mask, x, x + 1.0)
+    want = jax.vmap(fn)((x, x + 1.0))
+    for g, w, f in zip(got, want, fill):
+        np.testing.assert_allclose(np.asarray(g)[mask], np.asarray(w)[mask], rtol=1e-12)
+        np.testing.assert_array_equal(np.asarray(g)[~mask], f[~mask])
 
 
 def _problem(stretch, *, clutter=True):
@@ -103,6 +125,31 @@ def test_no_survivor_and_an_obstacle_free_floor(stretch, planner, every_candidat
     result = planner.solve(free)
     viewed = _check_same(result, every_candidate(free))
     assert result.counts()["collision"] == 0 and viewed.sum() > 7 * 10
+
+
+@pytest.mark.x64(False)
+def test_phase3_checks_the_arm_where_filters_1_to_3_pass(join_planner, get_world, monkeypatch):
+    from joinjax.grasp import arm_clearance
+    from joinjax.planner import plan_scene
+
+    phase3, captured = join_planner.phase3, {}
+    plan = phase3.plan
+
+    def spy(problem):  # the Phase-3 problem the plan builds
+        captured["problem"] = problem
+        return plan(problem)
+
+    monkeypatch.setattr(phase3, "plan", spy)
+    plan_scene(get_world("pour", 0), join_planner)
+    problem = captured["problem"]
+    res = phase3.solve(problem)
+    removed = np.asarray(res.removed_by)
+    checked = ~np.isin(removed, (1, 2, 3))
+    assert 0 < checked.sum() < len(removed)  # both kinds present
+    d = np.asarray(res.arm_clearance)
+    assert np.array_equal(np.isnan(d), ~checked)
+    every = jax.jit(jax.vmap(lambda q, pr: arm_clearance(phase3.model, phase3.cfg, pr, q), in_axes=(0, None)))
+    np.testing.assert_allclose(d[checked], np.asarray(every(res.q_star_base, problem))[checked], atol=1e-6)
 
 
 @pytest.mark.x64(False)
