@@ -426,7 +426,9 @@ def bench_roofline(ctx: Context, end_to_end=None) -> dict:
     """The work of the two kernels per candidate at the default densities, counted from the model:
     the signed distances (spheres x the bucket's primitives, every one evaluated: the padding
     too) at XLA's FLOP count of one sphere-box / sphere-capsule pair, and Phase 3's point test at
-    XLA's count of one candidate's `gripper_collision`; with XLA's cost model of each whole
+    XLA's count of one candidate's `gripper_collision` (the arm distances of both phases scaled by
+    the fraction of the candidates that reach them: they run on the survivors of the earlier
+    filters only, `joinjax.batching.map_where`); with XLA's cost model of each whole
     compiled kernel (it counts a loop body once: the IK iterations and chunk loops are not
     multiplied, so it is a lower bound) and the achieved rate of the counted work at the
     end-to-end section's kernel times."""
@@ -455,12 +457,20 @@ def bench_roofline(ctx: Context, end_to_end=None) -> dict:
     arm_configs = (len(g.arm_check_lifts) if m3.lift_idx is not None else 1) + (g.arm_check_standoff > 0)
     gripper = _flops(lambda R, p, pts, ok: gripper_collision(m3.gripper, g.collision_margin, R, p, pts, ok),
                      jnp.eye(3, dtype=f), jnp.zeros(3, f), jnp.asarray(p3.points), jnp.asarray(p3.valid))  # fmt: skip
+    # the arm stages run on the survivors of the earlier filters only (`joinjax.batching.map_where`):
+    # their work per candidate of the grid is scaled by the fraction that reaches them
+    removed2 = np.asarray(planner.phase2.solve(p2).removed_by)
+    removed3 = np.asarray(planner.phase3.solve(p3).removed_by)
+    viewed2 = float(np.mean(~np.isin(removed2, (1, 2))))
+    armed3 = float(np.mean(~np.isin(removed3, (1, 2, 3))))
     counted = {
-        "phase2": {"footprint and arm distances": (n_foot + n_arm2) * prim_flops(p2.obstacles)},
-        "phase3": {"gripper vs cloud": gripper, "arm distances": n_arm3 * arm_configs * prim_flops(p3.world),
+        "phase2": {"footprint distances": n_foot * prim_flops(p2.obstacles),
+                   f"arm distances ({viewed2:.1%} reach them)": viewed2 * n_arm2 * prim_flops(p2.obstacles)},
+        "phase3": {"gripper vs cloud": gripper,
+                   f"arm distances ({armed3:.1%} reach them)": armed3 * n_arm3 * arm_configs * prim_flops(p3.world),
                    "base at q*": n_foot * prim_flops(p3.obstacles)},
     }  # fmt: skip
-    out = {"pair_flops": pair}
+    out = {"pair_flops": pair, "survivor_fraction": {"phase2": viewed2, "phase3": armed3}}
     for name, phase, problem, n in (("phase2", planner.phase2, p2, planner.config.base_pose.n_candidates),
                                     ("phase3", planner.phase3, p3, g.n_candidates)):  # fmt: skip
         cost = phase._solve.lower(phase.model, phase.cfg, problem).compile().cost_analysis()
