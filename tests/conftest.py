@@ -11,8 +11,11 @@
   keep one across sessions.
 * XLA's backend at -O0 for the session (``--xla_backend_optimization_level=0``, see below).
 * One planner for the session at test densities (`join_planner`, the `smoke` experiment's coarse
-  grid) for every test that needs "a planner", and every (scene, seed) world built once
-  (`get_world`). Tests that mutate a world (execution moves ``world.data``) build their own.
+  grid) for every test that needs "a planner", one per other pair of robots at the same densities
+  (`get_planner`), and every (scene, seed) world built once (`get_world`). Tests that mutate a
+  world (execution moves ``world.data``) build their own.
+* `cli_run`: ``joinjax <argv>`` run in a child forked from one freshly imported interpreter of
+  the session (the CLI tests' one-line errors without an interpreter start per command).
 """
 
 from __future__ import annotations
@@ -86,21 +89,40 @@ def pytest_runtest_teardown(item, nextitem):
         return (yield)
     finally:
         jax.config.update("jax_enable_x64", False)
-# what `joinjax.cli.enable_compilation_cache` sets, for every compilation of the session
-jax.config.update("jax_compilation_cache_dir", os.environ["JOINJAX_JAX_CACHE"])
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
 @pytest.fixture(scope="session")
-def join_planner():
-    """The session's `JoinPlanner` at `TEST_PLANNER` densities, float32, compiled once."""
-    if jax.config.jax_enable_x64:
-        raise RuntimeError("join_planner is float32: a test marked x64 must build its own planner")
+def get_planner():
+    """``get_planner(anchor, complement)``: a `JoinPlanner` of that pair of robots at `TEST_PLANNER`
+    densities, float32, warmed up once per pair for the session (`join_planner` is the default
+    pair's). Phases 2 and 3 are the complement's alone (the anchor is only its TCP's FK): a pair
+    whose complement another planner of the session compiled loads them from the compilation
+    cache instead of compiling them."""
     from joinjax.cli import enable_compilation_cache
     from joinjax.planner import JoinPlanner, PlannerConfig
+    from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT
 
-    enable_compilation_cache()
-    return JoinPlanner(PlannerConfig.from_dict(TEST_PLANNER)).warmup()
+    cache = {}
+
+    def get(anchor: str = DEFAULT_ANCHOR, complement: str = DEFAULT_COMPLEMENT):
+        if jax.config.jax_enable_x64:
+            raise RuntimeError("the session's planners are float32: a test marked x64 must build its own planner")
+        if (anchor, complement) not in cache:
+            enable_compilation_cache()
+            planner = JoinPlanner(PlannerConfig.from_dict(TEST_PLANNER), anchor=anchor, complement=complement)
+            cache[anchor, complement] = planner.warmup()
+        return cache[anchor, complement]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def join_planner(get_planner):
+    """The session's `JoinPlanner` (the default anchor and complement) at `TEST_PLANNER` densities,
+    float32, compiled once."""
+    if jax.config.jax_enable_x64:
+        raise RuntimeError("join_planner is float32: a test marked x64 must build its own planner")
+    return get_planner()
 
 
 @pytest.fixture(scope="session")
@@ -137,3 +159,66 @@ def load_script():
         return cache[path]
 
     return load
+
+
+#: a fresh interpreter that imports joinjax.cli once, then forks one child per command read from
+#: stdin (a JSON line: argv, stdout file, stderr file); the child runs ``joinjax <argv>`` with its
+#: file descriptors 1 and 2 on those files and exits with the command's status, which the zygote
+#: writes back. Every command starts from the same freshly imported state, as ``python -m
+#: joinjax.cli`` does, without paying the ~4 s CPU import of jax and mujoco.mjx per command; the
+#: modules every command imports next (Hydra, its plugins, `joinjax eval`'s) are imported once too.
+_ZYGOTE = r"""
+import json, os, sys
+import joinjax.cli
+import hydra.main, joinjax.evaluation.cli
+from hydra.core.plugins import Plugins
+Plugins.instance()  # Hydra's plugin discovery (imports the launchers and sweepers)
+for line in sys.stdin:
+    argv, out_path, err_path = json.loads(line)
+    pid = os.fork()
+    if pid == 0:
+        os.dup2(os.open(out_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), 1)
+        os.dup2(os.open(err_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), 2)
+        try:
+            rc = joinjax.cli.main(argv)
+        except SystemExit as err:
+            rc = err.code if isinstance(err.code, int) else 1
+        except BaseException:
+            import traceback
+            traceback.print_exc()
+            rc = 1
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc or 0)
+    _, status = os.waitpid(pid, 0)
+    print(os.waitstatus_to_exitcode(status), flush=True)
+"""
+
+
+@pytest.fixture(scope="session")
+def cli_run(tmp_path_factory):
+    """``cli_run(argv)`` -> (exit status, stdout, stderr) of ``joinjax <argv>`` in a process of
+    its own (forked from `_ZYGOTE`, one for the session): a failing command's Hydra job configures
+    logging and swaps sys.stderr, which must not reach the test process (in the whole suite that
+    once cost pytest its stderr), nor the next command."""
+    import json
+    import subprocess
+    import sys
+
+    zygote = subprocess.Popen([sys.executable, "-c", _ZYGOTE], cwd=Path(__file__).parents[1], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True, env={**os.environ, "JOINJAX_PROGRESS": "0"})  # fmt: skip
+    folder = tmp_path_factory.mktemp("cli_run")
+    count = iter(range(10**6))
+
+    def run(argv):
+        i = next(count)
+        out_path, err_path = folder / f"{i}.out", folder / f"{i}.err"
+        zygote.stdin.write(json.dumps([list(argv), str(out_path), str(err_path)]) + "\n")
+        zygote.stdin.flush()
+        reply = zygote.stdout.readline()
+        assert reply, f"the CLI zygote died (status {zygote.poll()})"
+        return int(reply), out_path.read_text(), err_path.read_text()
+
+    yield run
+    zygote.stdin.close()
+    zygote.wait(timeout=60)

@@ -82,25 +82,15 @@ def test_stow_reads_the_spec():
 #: (anchor, complement, scene): the pairs beyond the paper's, each on a scene (seed 0), with a
 #: coarse planner (the verdict, not the paper's numbers)
 PAIRS = [("jaco2", "stretch3", "stir_pot"), ("kinova_gen3", "tiago", "stir_pot"), ("jaco2", "tiago", "stir_pot")]
-#: the coarse planner's settings
-PAIR_PLANNER = {"base_pose": {"spacing": 0.2}, "grasp": {"n_directions": 32, "point_bucket": 1024}}
 
 
 @pytest.fixture(scope="module")
-def pair_planner():
-    """``pair_planner(anchor, complement)``: one warmed-up coarse `JoinPlanner` per pair for this
-    module (the plan test and the recompile test of a pair share it)."""
-    from joinjax.planner import JoinPlanner, PlannerConfig
-
-    cache = {}
-
-    def get(anchor, complement):
-        if (anchor, complement) not in cache:
-            cfg = PlannerConfig.from_dict(PAIR_PLANNER)
-            cache[anchor, complement] = JoinPlanner(cfg, anchor=anchor, complement=complement).warmup()
-        return cache[anchor, complement]
-
-    return get
+def pair_planner(get_planner):
+    """``pair_planner(anchor, complement)``: the session's warmed-up coarse `JoinPlanner` of the
+    pair (tests/conftest.py: the test densities; the plan test and the recompile test of a pair
+    share it, and the JACO2 + Stretch pair's phases are the session planner's Stretch programs,
+    loaded from the compilation cache)."""
+    return get_planner
 
 
 @pytest.mark.parametrize("anchor,complement,scene", PAIRS, ids=["-".join(p) for p in PAIRS])
@@ -158,25 +148,27 @@ def test_a_pair_never_recompiles_across_scenes(anchor, complement, pair_planner)
     ("robots.anchor=jaco", "robots.anchor: unknown robot 'jaco'; valid anchor robots: jaco2, kinova_gen3"),
     ("robots.complement=kinova_gen3", "valid complement robots: stretch3, tiago"),
 ])  # fmt: skip
-def test_joinjax_plan_refuses_an_unknown_robot_in_one_line(tmp_path, override, needle):
-    import os
-    import subprocess
-    import sys
-
-    root = Path(joinjax.__file__).parent.parent
-    proc = subprocess.run([sys.executable, "-m", "joinjax.cli", "plan", override, f"hydra.run.dir={tmp_path}"], cwd=root,
-                          capture_output=True, text=True, env={**os.environ, "JOINJAX_PROGRESS": "0"}, timeout=300)  # fmt: skip
-    lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+def test_joinjax_plan_refuses_an_unknown_robot_in_one_line(cli_run, tmp_path, override, needle):
+    # `joinjax plan` in a process of its own (tests/conftest.py's `cli_run`: forked from a freshly
+    # imported interpreter, its stderr and exit status as ``python -m joinjax.cli`` gives them)
+    rc, _, err = cli_run(["plan", override, f"hydra.run.dir={tmp_path}"])
+    lines = err.strip().splitlines()
+    assert rc == 2 and len(lines) == 1, err
     assert lines[0].startswith("joinjax plan: UnknownRobotError: ") and needle in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")
-def tiago_grasp():
-    """One coarse Phase-3 planner of TIAGo (16 directions x 4 rolls, 1024 points) for this module."""
-    from joinjax.grasp import GraspPlanner
+def tiago_grasp(pair_planner):
+    """(TIAGo's coarse Phase-3 planner, no obstacles): the Gen3 + TIAGo pair planner's Phase 3
+    (compiled by its warm-up) and ``obstacles`` / ``world`` with nothing to collide with, padded
+    to that planner's buckets (the shapes it was compiled for)."""
+    from joinjax.collision import CollisionWorld
 
-    return GraspPlanner(joinjax.load_robot("tiago"), GraspConfig(n_directions=16, point_bucket=1024))
+    planner = pair_planner("kinova_gen3", "tiago")
+    c = planner.config
+    empty = {"obstacles": CollisionWorld.empty().padded(c.n_body_boxes, c.n_body_capsules),
+             "world": CollisionWorld.empty().padded(c.n_boxes, c.n_capsules)}  # fmt: skip
+    return planner.phase3, empty
 
 
 def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base(tiago_grasp):
@@ -184,7 +176,7 @@ def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base(tiago_grasp):
     generic seeds around the Phase-2 reach configuration; q* puts hand_grasping_frame on each
     feasible candidate's pose (FK, independent of the IK's own error) and leaves the base where
     Phase 2 put it."""
-    planner = tiago_grasp
+    planner, empty = tiago_grasp
     robot = planner.robot
     assert planner.cfg.virtual_joints == () and planner.model.seed is None
     assert sorted(planner.model.active) == sorted(robot.arm_idx)
@@ -193,7 +185,7 @@ def test_tiago_phase3_ik_moves_its_own_joints_and_not_its_base(tiago_grasp):
     p_target = np.asarray(robot.fk(q_reach, robot.tool_frame)[0])  # reachable by construction (base at 0)
     base_pose = np.array([0.4, -0.3, 0.7])
     problem = planner.make_problem(p_target, [0.0, 0.0, 1.0], None, np.zeros((0, 3)), motion_type="linear",
-                                   base_pose=base_pose, q_nominal=q_reach)  # fmt: skip
+                                   base_pose=base_pose, q_nominal=q_reach, **empty)  # fmt: skip
     res = planner.solve(problem)
     ok = np.asarray(res.removed_by) == 0
     assert ok.sum() >= 4, res.counts()
@@ -321,14 +313,14 @@ def test_tiago_phase3_grasps_a_box_on_a_table(tiago_grasp):
     hand, so palm-down grasps are among the candidates)."""
     from joinjax.grasp import GraspPlanner, GripperModel, gripper_collision
 
-    planner = tiago_grasp
+    planner, empty = tiago_grasp
     robot = planner.robot
     assert planner.model.gripper.one_sided and not GraspPlanner(joinjax.load_robot("stretch3")).model.gripper.one_sided
     q_reach = robot.home.copy()
     q_reach[list(robot.joint_indices(tiago.ARM_JOINTS))] = [1.2, 0.3, -1.0, 1.4, 0.5, -0.6, 0.2]
     p_target = np.asarray(robot.fk(q_reach, robot.tool_frame)[0])
     points = _box_on_table(p_target)
-    problem = planner.make_problem(p_target, [0.0, 0.0, 1.0], None, points, motion_type="linear", q_nominal=q_reach)
+    problem = planner.make_problem(p_target, [0.0, 0.0, 1.0], None, points, motion_type="linear", q_nominal=q_reach, **empty)
     res = planner.solve(problem)
     ok = np.asarray(res.removed_by) == 0
     assert ok.sum() >= 1, res.counts()

@@ -231,13 +231,12 @@ def test_the_stand_in_refuses_a_complement_without_an_arm_axis(tmp_path, monkeyp
 
 
 @pytest.fixture(scope="module")
-def jaco2_planner(join_planner):
-    """A JACO2 + Stretch planner at the session planner's densities (its Phase 2 / 3 kernels are
-    the complement's: the session's compilation cache serves them)."""
+def jaco2_planner(get_planner):
+    """The session's JACO2 + Stretch planner at the session planner's densities (its Phase 2 / 3
+    kernels are the complement's: the session's compilation cache serves them)."""
     from joinjax.evaluation.kinematics import RobotKinematics
-    from joinjax.planner import JoinPlanner
 
-    planner = JoinPlanner(join_planner.config, anchor="jaco2", complement="stretch3").warmup()
+    planner = get_planner("jaco2", "stretch3")
     return planner, RobotKinematics(planner.complement)
 
 
