@@ -85,61 +85,8 @@ def test_scene_folder_follows_the_configs_override(monkeypatch, tmp_path):
 
 
 # ---------------------------------------------------------------------- errors and commands
-#: a fresh interpreter that imports joinjax.cli once, then forks one child per command read from
-#: stdin (a JSON line: argv, stdout file, stderr file); the child runs ``joinjax <argv>`` with its
-#: file descriptors 1 and 2 on those files and exits with the command's status, which the zygote
-#: writes back. Every command starts from the same freshly imported state, as ``python -m
-#: joinjax.cli`` does, without paying the ~4 s CPU import of jax and mujoco.mjx per command.
-_ZYGOTE = r"""
-import json, os, sys
-import joinjax.cli
-for line in sys.stdin:
-    argv, out_path, err_path = json.loads(line)
-    pid = os.fork()
-    if pid == 0:
-        os.dup2(os.open(out_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), 1)
-        os.dup2(os.open(err_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), 2)
-        try:
-            rc = joinjax.cli.main(argv)
-        except SystemExit as err:
-            rc = err.code if isinstance(err.code, int) else 1
-        except BaseException:
-            import traceback
-            traceback.print_exc()
-            rc = 1
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(rc or 0)
-    _, status = os.waitpid(pid, 0)
-    print(os.waitstatus_to_exitcode(status), flush=True)
-"""
-
-
-@pytest.fixture(scope="module")
-def cli_run(tmp_path_factory):
-    """``cli_run(argv)`` -> (exit status, stdout, stderr) of ``joinjax <argv>`` in a process of
-    its own (forked from `_ZYGOTE`): a failing command's Hydra job configures logging and swaps
-    sys.stderr, which must not reach the test process (in the whole suite that once cost pytest
-    its stderr), nor the next command."""
-    import subprocess
-
-    zygote = subprocess.Popen([sys.executable, "-c", _ZYGOTE], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                              text=True, env={**os.environ, "JOINJAX_PROGRESS": "0"})  # fmt: skip
-    folder = tmp_path_factory.mktemp("cli_run")
-    count = iter(range(10**6))
-
-    def run(argv):
-        i = next(count)
-        out_path, err_path = folder / f"{i}.out", folder / f"{i}.err"
-        zygote.stdin.write(json.dumps([list(argv), str(out_path), str(err_path)]) + "\n")
-        zygote.stdin.flush()
-        reply = zygote.stdout.readline()
-        assert reply, f"the CLI zygote died (status {zygote.poll()})"
-        return int(reply), out_path.read_text(), err_path.read_text()
-
-    yield run
-    zygote.stdin.close()
-    zygote.wait(timeout=60)
+# `cli_run(argv)` -> (exit status, stdout, stderr) of ``joinjax <argv>`` in a process of its own,
+# forked from a freshly imported interpreter (tests/conftest.py: one for the session)
 
 
 def test_version_prints_the_package_version():
@@ -255,18 +202,40 @@ def test_timing_lines_label_warm_and_compile_times_apart():
     assert "includes compiling" in cli._timing_lines(summary, 1.0, compiled_during_plan=True)
 
 
-def test_importing_joinjax_prints_nothing_on_stdout():
+#: run by one fresh interpreter for the two import tests: the package's modules in steps, what
+#: each step left imported written to the file argv[1] (stdout must stay empty)
+_IMPORTS = """
+import json, sys
+steps = {}
+import joinjax, joinjax.cli, joinjax.scene, joinjax.evaluation.cli
+steps['mjx_after_joinjax'] = 'mujoco.mjx' in sys.modules
+import joinjax.evaluation.trial, joinjax.viz, joinjax.planner, joinjax.experiments
+steps['extras'] = sorted({m.split('.')[0] for m in sys.modules} & {'pinocchio', 'matplotlib', 'stretch_urdf', 'submitit'})
+import joinjax.robots.mjx_backend
+steps['mjx_after_backend'] = 'mujoco.mjx' in sys.modules
+with open(sys.argv[1], 'w') as f:
+    json.dump(steps, f)
+"""
+
+
+@pytest.fixture(scope="module")
+def fresh_imports(tmp_path_factory):
+    """(the process, its steps): `_IMPORTS` in a fresh interpreter (this one has every module loaded)."""
+    import subprocess
+
+    path = tmp_path_factory.mktemp("imports") / "steps.json"
+    out = subprocess.run([sys.executable, "-c", _IMPORTS, str(path)], capture_output=True, text=True, timeout=300)
+    return out, json.loads(path.read_text()) if out.returncode == 0 else None
+
+
+def test_importing_joinjax_prints_nothing_on_stdout(fresh_imports):
     """mujoco.mjx.warp prints 'Failed to import warp' twice without NVIDIA Warp; not any more.
     Importing joinjax does not import mujoco.mjx at all (lazy: only the "mjx" kinematics backend
     needs it); importing that backend then imports it, still silently."""
-    import subprocess
-
-    code = ("import sys, joinjax, joinjax.cli, joinjax.scene, joinjax.evaluation.cli\n"
-            "assert 'mujoco.mjx' not in sys.modules, 'mujoco.mjx imported by importing joinjax'\n"
-            "import joinjax.robots.mjx_backend\n"
-            "assert 'mujoco.mjx' in sys.modules\n")  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    out, steps = fresh_imports
     assert out.returncode == 0, out.stderr
+    assert not steps["mjx_after_joinjax"], "mujoco.mjx imported by importing joinjax"
+    assert steps["mjx_after_backend"]
     assert out.stdout == ""
 
 
@@ -372,17 +341,13 @@ def test_the_extras_in_pyproject_match_the_modules_that_need_them():
     assert "joinjax[reference,report,viz,slurm,robots]" in extras["test"]  # make test installs what the tests check against
 
 
-def test_the_core_commands_import_no_extra():
-    """`plan`, `demo` and `eval` must run on the core install: importing their modules pulls in
-    none of the extras' modules (pinocchio, matplotlib, stretch_urdf, submitit)."""
-    import subprocess
-
-    code = ("import sys, joinjax, joinjax.cli, joinjax.evaluation.cli, joinjax.evaluation.trial, joinjax.viz, "
-            "joinjax.scene, joinjax.planner, joinjax.experiments; "
-            "print(sorted({m.split('.')[0] for m in sys.modules} & {'pinocchio', 'matplotlib', 'stretch_urdf', 'submitit'}))")  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+def test_the_core_commands_import_no_extra(fresh_imports):
+    """`plan`, `demo` and `eval` must run on the core install: importing their modules (joinjax,
+    its cli, evaluation.cli, evaluation.trial, viz, scene, planner, experiments; in a fresh
+    interpreter) pulls in none of the extras' modules (pinocchio, matplotlib, stretch_urdf, submitit)."""
+    out, steps = fresh_imports
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[]"
+    assert steps["extras"] == []
 
 
 def test_script_entry_points_call_main_with_argv(monkeypatch, tmp_path, capsys):

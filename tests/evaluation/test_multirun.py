@@ -20,7 +20,7 @@ from joinjax.evaluation.results import REQUIRED_COLUMNS
 REPO = Path(__file__).resolve().parents[2]
 
 
-def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
+def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner, cli_run):
     cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=smoke", f"results_root={tmp_path}",
            f"hydra.sweep.dir={tmp_path / 'hydra'}", "adjustment=false"]  # fmt: skip
     out = subprocess.run([*cmd, "hydra.launcher.n_jobs=2"], cwd=REPO, capture_output=True, text=True, timeout=600)
@@ -37,9 +37,10 @@ def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner):
     # is the package module's, pickled by reference, not a fresh copy of __main__'s globals per job)
     assert (out.stdout + out.stderr).count("compiling the planner") == 2, out.stderr[-3000:]
     # run again (the same jobs, in-process: resuming is the job's code, not the launcher's): every
-    # trial is found finished and skipped
-    again = subprocess.run([*cmd, "hydra/launcher=basic"], cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert again.returncode == 0 and again.stdout.count("finished before: skipped") == 4
+    # trial is found finished and skipped; `joinjax eval -m` in a process of its own (tests/conftest.py's
+    # `cli_run`: no job is pickled here, so the entry point's __main__ block plays no part)
+    rc, stdout, stderr = cli_run(["eval", *cmd[3:], "hydra/launcher=basic"])
+    assert rc == 0 and stdout.count("finished before: skipped") == 4, stdout[-3000:] + stderr[-3000:]
 
 
 def test_the_same_sweep_runs_through_submitit_local(tmp_path, planner):
@@ -82,14 +83,14 @@ def test_paper_table_sweeps_every_method_with_its_seed_count():
         assert c.method.name == m and c.seed == 0 and int(c.n_seeds) >= PAPER_MINIMUM[m], m
 
 
-def test_paper_table_jobs_cover_every_scene_file(tmp_path):
-    """The multirun's job list (n_seeds=0: no trials, Hydra's in-process basic launcher)."""
+def test_paper_table_jobs_cover_every_scene_file(tmp_path, cli_run):
+    """The multirun's job list (n_seeds=0: no trials, Hydra's in-process basic launcher), of
+    `joinjax eval -m` in a process of its own (tests/conftest.py's `cli_run`)."""
     import yaml
 
-    cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=paper_table", "method=join,teleop_oracle",
-           "n_seeds=0", "hydra/launcher=basic", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}"]  # fmt: skip
-    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    rc, stdout, stderr = cli_run(["eval", "-m", "experiment=paper_table", "method=join,teleop_oracle", "n_seeds=0",
+                                  "hydra/launcher=basic", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}"])  # fmt: skip
+    assert rc == 0, stdout[-3000:] + stderr[-3000:]
     jobs = set()
     for f in (tmp_path / "hydra").glob("*/.hydra/overrides.yaml"):
         o = dict(x.split("=", 1) for x in yaml.safe_load(f.read_text()))
