@@ -11,7 +11,10 @@ from joinjax.planner import PlannerConfig, plan_scene
 from joinjax.scene import build_world, scene_names
 
 SEEDS = (0, 1, 2)
-FALLBACKS = 10  # next-best Phase-2 poses tried when Phase 3 finds no grasp (`JoinPlanner.plan`)
+#: next-best Phase-2 poses tried when Phase 3 finds no grasp (`JoinPlanner.plan`): at the test
+#: densities tray_lift's seeds 0 and 1 find theirs at the fifth pose (rank 4), its seed 2 at none
+#: of the first eleven, the other scenes at the first
+FALLBACKS = 5
 
 
 @pytest.fixture(scope="module")
