@@ -43,6 +43,9 @@ else:
     os.environ["JOINJAX_JAX_CACHE"] = os.environ["_JOINJAX_TEST_SESSION_CACHE"] = _cache
     atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 
+#: the environment the session started with (the cache folder and XLA flags above included)
+_SESSION_ENV = dict(os.environ)
+
 from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
@@ -205,8 +208,9 @@ def cli_run(tmp_path_factory):
     import subprocess
     import sys
 
+    # the environment of the session's start (a test's monkeypatched variables never reach it)
     zygote = subprocess.Popen([sys.executable, "-c", _ZYGOTE], cwd=Path(__file__).parents[1], stdin=subprocess.PIPE,
-                              stdout=subprocess.PIPE, text=True, env={**os.environ, "JOINJAX_PROGRESS": "0"})  # fmt: skip
+                              stdout=subprocess.PIPE, text=True, env={**_SESSION_ENV, "JOINJAX_PROGRESS": "0"})  # fmt: skip
     folder = tmp_path_factory.mktemp("cli_run")
     count = iter(range(10**6))
 
