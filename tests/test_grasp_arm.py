@@ -5,6 +5,8 @@ exact distance from the probe to the MJCF's lift, arm and wrist geoms
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import jax
 import mujoco
 import numpy as np
@@ -12,7 +14,7 @@ import pytest
 
 import joinjax
 from joinjax.collision import CollisionWorld
-from joinjax.grasp import FILTERS, GraspConfig, GraspPlanner
+from joinjax.grasp import FILTERS, GraspConfig, GraspPlanner, arm_clearance, pregrasp_q
 from joinjax.robots import stretch3
 from joinjax.scene.oracle import point_geom_distance
 
@@ -25,6 +27,8 @@ SPHERE_SLACK = 0.02
 #: the geoms filter 4 reads off the Stretch's spec (tests/reference checks them against the MJCF's tree)
 ARM_GEOMS = stretch3.SPEC.geoms("grasp_arm")
 FAR = CollisionWorld.build([(np.array([5.0, 5.0, 0.3]), np.eye(3), np.full(3, 0.1), "environment")])
+#: m: the pre-grasp standoff of `test_a_neighbour_the_pregrasp_meets_removes_the_grasp` (beyond the default's)
+STANDOFF_ON = 0.06
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +39,15 @@ def robot():
 @pytest.fixture(scope="module")
 def planner(robot):
     return GraspPlanner(robot, GraspConfig(point_bucket=64, n_directions=16))
+
+
+@pytest.fixture(scope="module")
+def pregrasps(planner):
+    """``q_star_base[K, nq] -> (pre-grasps at the planner's standoff, at STANDOFF_ON)``:
+    `joinjax.grasp.pregrasp_q` of every candidate, both standoffs in one compiled kernel."""
+    cfgs = (planner.cfg, replace(planner.cfg, arm_check_standoff=STANDOFF_ON))
+    kernel = jax.jit(lambda q_b: tuple(jax.vmap(lambda q, cfg=cfg: pregrasp_q(planner.model, cfg, q))(q_b) for cfg in cfgs))
+    return lambda q_b: tuple(map(np.asarray, kernel(jax.numpy.asarray(q_b))))
 
 
 def _probe(p) -> CollisionWorld:
@@ -76,7 +89,7 @@ def test_nothing_near_the_arm_removes_nothing(planner):
     assert np.all(np.asarray(res.arm_clearance)[checked] > 1.0)
 
 
-def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(planner, robot):
+def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(planner, robot, pregrasps):
     free = solve(planner, FAR)
     ok = np.flatnonzero(np.asarray(free.removed_by) == 0)
     assert len(ok) > 5
@@ -93,7 +106,7 @@ def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(plann
     # arm's geoms decides, up to the spheres' slack
     earlier = np.asarray(res.collision) | ~np.asarray(res.ik_converged) | (removed == FILTERS.index("base_collision"))
     lifts = planner.cfg.arm_check_lifts
-    q_pre = pregrasp_world(planner, res)  # checked against MuJoCo's FK below
+    q_pre = pregrasp_world(pregrasps, res)  # checked against MuJoCo's FK below
     exact = np.array([exact_arm_distance(robot, res.q_star[i], p, lifts, [q_pre[i]]) - PROBE for i in range(len(removed))])
     hit = removed == FILTERS.index("arm_collision")
     assert np.all(hit[~earlier & (exact < -1e-3)])  # the probe inside a geom: always removed
@@ -107,12 +120,10 @@ def test_a_probe_at_the_wrist_removes_that_grasp_and_agrees_with_the_geoms(plann
     assert np.all(c[out] <= e[out] + 1e-6) and np.all(c[out] >= e[out] - SPHERE_SLACK - PROBE)
 
 
-def pregrasp_world(planner, res) -> np.ndarray:
+def pregrasp_world(pregrasps, res) -> np.ndarray:
     """[K, nq] the planner's pre-grasp (`joinjax.grasp.pregrasp_q`) of every candidate, in the
     world (the base pose of these problems is the origin, so base frame = world)."""
-    from joinjax.grasp import pregrasp_q
-
-    return np.asarray(jax.vmap(lambda q: pregrasp_q(planner.model, planner.cfg, q))(jax.numpy.asarray(res.q_star_base)))
+    return pregrasps(res.q_star_base)[0]
 
 
 def _grasp_frame(robot, q):
@@ -124,14 +135,14 @@ def _grasp_frame(robot, q):
     return d.site_xpos[site].copy(), d.site_xmat[site].reshape(3, 3).copy()
 
 
-def test_the_pregrasp_is_the_grasp_frame_moved_back_along_its_approach(planner, robot):
+def test_the_pregrasp_is_the_grasp_frame_moved_back_along_its_approach(planner, robot, pregrasps):
     """MuJoCo's FK at the planner's pre-grasp: the grasp frame ``arm_check_standoff`` back along
     its own x axis (the approach), the orientation unchanged."""
     free = solve(planner, FAR)
     ok = np.flatnonzero(np.asarray(free.removed_by) == 0)
     s = planner.cfg.arm_check_standoff
     assert s == 0.02 and len(ok) > 5
-    q_pre = pregrasp_world(planner, free)
+    q_pre = pregrasp_world(pregrasps, free)
     for k in ok:
         p0, R0 = _grasp_frame(robot, free.q_star[k])
         p1, R1 = _grasp_frame(robot, q_pre[k])
@@ -139,21 +150,17 @@ def test_the_pregrasp_is_the_grasp_frame_moved_back_along_its_approach(planner, 
         np.testing.assert_allclose(R1, R0, atol=1e-3)
 
 
-def test_a_neighbour_the_pregrasp_meets_removes_the_grasp(planner, robot):
+def test_a_neighbour_the_pregrasp_meets_removes_the_grasp(planner, robot, pregrasps):
     """A probe behind the wrist along the approach, outside every arm geom at q* and on the
     lift's way down by more than the spheres' slack, inside one at the pre-grasp: kept with
     ``arm_check_standoff`` = 0, removed with it on (6 cm here: the default 2 cm is within the
     fitted spheres' slack of q*, so no probe tells the two apart there)."""
-    from dataclasses import replace
-
-    from joinjax.grasp import arm_clearance, pregrasp_q
-
-    on, off = (replace(planner.cfg, arm_check_standoff=s) for s in (0.06, 0.0))
-    clearance = {cfg.arm_check_standoff: jax.jit(lambda problem, q, cfg=cfg: arm_clearance(planner.model, cfg, problem, q))
-                 for cfg in (on, off)}  # fmt: skip
+    on, off = (replace(planner.cfg, arm_check_standoff=s) for s in (STANDOFF_ON, 0.0))
+    # filter 4 with the standoff off and on, in one compiled kernel
+    both = jax.jit(lambda problem, q: {cfg.arm_check_standoff: arm_clearance(planner.model, cfg, problem, q) for cfg in (on, off)})
     free = solve(planner, FAR)
     lifts = planner.cfg.arm_check_lifts
-    q_pre = np.asarray(jax.vmap(lambda q: pregrasp_q(planner.model, on, q))(jax.numpy.asarray(free.q_star_base)))
+    q_pre = pregrasps(free.q_star_base)[1]  # at STANDOFF_ON
     m = robot.mj_model
     data = mujoco.MjData(m)
     tried = 0
@@ -171,8 +178,9 @@ def test_a_neighbour_the_pregrasp_meets_removes_the_grasp(planner, robot):
                     problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
                                                    obstacles=FAR, world=_probe(p))  # fmt: skip
                     q = jax.numpy.asarray(free.q_star_base[k])
-                    if float(clearance[0.0](problem, q)) > planner.cfg.arm_margin:  # the spheres at q* clear it too
-                        assert float(clearance[0.06](problem, q)) <= planner.cfg.arm_margin
+                    clearance = both(problem, q)
+                    if float(clearance[0.0]) > planner.cfg.arm_margin:  # the spheres at q* clear it too
+                        assert float(clearance[STANDOFF_ON]) <= planner.cfg.arm_margin
                         return
                     break
     pytest.fail(f"no point behind the wrist that only the pre-grasp meets ({tried} tried)")
@@ -205,18 +213,16 @@ def test_the_arm_coming_down_from_above_is_checked(planner, robot):
 def test_a_robot_without_a_lift_joint_is_checked_at_q_star_alone(planner, robot):
     """`RobotSpec.lift_joint` None (TIAGo's): filter 4 checks q* only, so the probe above the arm
     that the lift's way down meets is clear; with the Stretch's lift it is not."""
-    from dataclasses import replace
-
-    from joinjax.grasp import arm_clearance
-
     assert robot.spec.lift_joint == stretch3.LIFT_JOINT and planner.model.lift_idx == robot.joint_index("joint_lift")
     free, k, p = _probe_above_the_arm(planner, robot)
     problem = planner.make_problem(TARGET, (0.0, 0.0, 1.0), None, np.zeros((0, 3)), motion_type="linear",
                                    obstacles=FAR, world=_probe(p))  # fmt: skip
     q = jax.numpy.asarray(free.q_star_base[k])
-    no_lift = float(arm_clearance(replace(planner.model, lift_idx=None), planner.cfg, problem, q))
-    at_q = float(arm_clearance(planner.model, replace(planner.cfg, arm_check_lifts=(0.0,)), problem, q))
-    raised = float(arm_clearance(planner.model, planner.cfg, problem, q))
+    # the three filters in one compiled kernel (not op by op): no lift joint, q* alone, the lift raised
+    cases = ((replace(planner.model, lift_idx=None), planner.cfg), (planner.model, replace(planner.cfg, arm_check_lifts=(0.0,))),
+             (planner.model, planner.cfg))  # fmt: skip
+    kernel = jax.jit(lambda problem, q: [arm_clearance(model, cfg, problem, q) for model, cfg in cases])
+    no_lift, at_q, raised = map(float, kernel(problem, q))
     assert no_lift == at_q > 0.05 > 0.0 > raised
 
 
