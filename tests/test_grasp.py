@@ -37,7 +37,7 @@ pytestmark = pytest.mark.x64  # Pinocchio on the official URDF and closed forms 
 URDF = os.path.join(os.path.dirname(stretch_urdf.__file__), "SE3", "stretch_description_SE3_eoa_wrist_dw3_tool_sg3.urdf")
 ARM_L = ("joint_arm_l3", "joint_arm_l2", "joint_arm_l1", "joint_arm_l0")
 TARGET = np.array([0.0, -0.6, 0.9])  # in front of the arm (which extends along the base's -y)
-BUCKET = 1024
+BUCKET = GraspConfig().point_bucket  # the default planner's: every test here shares its one compiled solve
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,8 @@ def robot():
 
 @pytest.fixture(scope="module")
 def planner(robot):
-    return GraspPlanner(robot, GraspConfig(point_bucket=BUCKET))
+    """The default `GraspPlanner` (64 x 4 candidates, 4 seeds, a 4096-point bucket)."""
+    return GraspPlanner(robot)
 
 
 @pytest.fixture(scope="module")
@@ -514,6 +515,8 @@ def test_base_pose_moves_only_the_world_configuration(planner, robot):
 
 
 def test_default_config_compiles_once_and_is_deterministic(robot):
+    # a planner of its own (its own jit cache: the count below is this planner's); the module's
+    # planner has the same config, so the program it traces is a persistent-cache hit
     planner = GraspPlanner(robot)  # 64 x 4 candidates, 4 seeds, 4096 points
     rng = np.random.default_rng(0)
     results = []
