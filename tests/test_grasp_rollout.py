@@ -28,10 +28,10 @@ def planner(robot):
     return GraspPlanner(robot, GraspConfig(point_bucket=64, n_directions=16, rollout=True, rollout_steps=K))
 
 
-def translations(v) -> np.ndarray:
-    """K waypoints of a straight translation by ``v`` [3] (base frame), M_k = (I, k/K v)."""
-    M = np.broadcast_to(np.eye(4), (K, 4, 4)).copy()
-    M[:, :3, 3] = np.outer(np.arange(1, K + 1) / K, v)
+def translations(v, k=K) -> np.ndarray:
+    """``k`` waypoints of a straight translation by ``v`` [3] (base frame), M_i = (I, i/k v)."""
+    M = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
+    M[:, :3, 3] = np.outer(np.arange(1, k + 1) / k, v)
     return M
 
 
@@ -139,9 +139,17 @@ def test_the_base_at_q_star_is_checked_against_the_obstacles(planner, robot):
     assert x[hit].max() < x[~earlier & ~hit].min() + 1e-9
 
 
+@pytest.mark.x64
 def test_rollout_off_completes_everything(robot):
-    planner = GraspPlanner(robot, GraspConfig(point_bucket=64, n_directions=16, rollout=False, rollout_steps=K))
-    res = solve(planner, task_motion=translations([0.5, 0.0, 0.0]))
+    # tests/test_grasp_arm.py's planner (rollout off by default, its 32 waypoints) and problem
+    # shapes (one box, far away, for the base and the arm), at its float64: the session compiles
+    # that program once (the persistent cache), not a float32 one of its own for this test
+    planner = GraspPlanner(robot, GraspConfig(point_bucket=64, n_directions=16))
+    assert not planner.cfg.rollout
+    far = CollisionWorld.build([(np.array([5.0, 5.0, 0.3]), np.eye(3), np.full(3, 0.1), "environment")])
+    problem = planner.make_problem(TARGET, (1.0, 0.0, 0.0), None, np.zeros((0, 3)), motion_type="linear", obstacles=far,
+                                   task_motion=translations([0.5, 0.0, 0.0], planner.cfg.rollout_steps))  # fmt: skip
+    res = jax.device_get(planner.solve(problem))
     np.testing.assert_allclose(np.asarray(res.rollout_completion), 1.0)
     assert res.counts()["rollout"] == 0
 
