@@ -159,13 +159,13 @@ def test_jacobian_matches_central_differences_and_jacfwd(name):
     robot = joinjax.load_robot(name)
     frame = robot.tool_frame
     h = 1e-6
-    # each function compiled once for all configurations (not dispatched op by op per call)
-    fk = jax.jit(lambda x: robot.fk(x, frame))
-    jacobian = jax.jit(lambda x: robot.jacobian(x, frame))
-    jacfwd_p = jax.jit(jax.jacfwd(lambda x: robot.fk(x, frame)[0]))
-    jacfwd_R = jax.jit(jax.jacfwd(lambda x: robot.fk(x, frame)[1]))  # [3, 3, nv]
+    # FK, the Jacobian and jacfwd of FK's p and R ([3, 3, nv]) in ONE kernel, compiled once for
+    # all configurations (not dispatched op by op per call, not one compilation per function)
+    kernel = jax.jit(lambda x: (robot.fk(x, frame), robot.jacobian(x, frame), jax.jacfwd(lambda y: robot.fk(y, frame)[0])(x),
+                                jax.jacfwd(lambda y: robot.fk(y, frame)[1])(x)))  # fmt: skip
+    fk = lambda x: kernel(jnp.asarray(x))[0]  # noqa: E731
     for q in random_q(robot, 10, seed=5):
-        J = np.asarray(jacobian(q))
+        (_, R), J, dp, dR = jax.tree.map(np.asarray, kernel(jnp.asarray(q)))
         J_fd = np.zeros_like(J)
         for k in range(robot.nv):
             dq = np.zeros(robot.nq)
@@ -176,9 +176,6 @@ def test_jacobian_matches_central_differences_and_jacfwd(name):
             J_fd[3:, k] = _so3_log(R_plus @ R_minus.T) / (2 * h)  # world-frame angular velocity
         np.testing.assert_allclose(J, J_fd, atol=1e-7)
 
-        dp = np.asarray(jacfwd_p(jnp.asarray(q)))
-        dR = np.asarray(jacfwd_R(jnp.asarray(q)))
-        R = np.asarray(fk(q)[1])
         omega_hat = np.einsum("ijk,lj->ilk", dR, R)  # dR R^T = [w]x per dof
         w = np.stack([omega_hat[2, 1], omega_hat[0, 2], omega_hat[1, 0]])
         np.testing.assert_allclose(J[:3], dp, atol=1e-12)
