@@ -57,6 +57,13 @@ def gripper(planner):
 
 
 @pytest.fixture(scope="module")
+def collide(gripper):
+    """`gripper_collision` of the module's gripper, ``collide(margin, R_B_grasp, p_B_grasp, points,
+    valid)``: one compiled kernel per shape (not op by op per call)."""
+    return jax.jit(lambda margin, R, p, points, valid: gripper_collision(gripper, margin, R, p, points, valid))
+
+
+@pytest.fixture(scope="module")
 def pin_fixed():
     model = pin.buildModelFromUrdf(URDF)
     return model, model.createData()
@@ -244,7 +251,7 @@ def _random_pose(seed):
 
 
 @pytest.mark.parametrize("seed", [None, 1, 2])
-def test_gripper_collision_constructed_points(gripper, seed):
+def test_gripper_collision_constructed_points(gripper, collide, seed):
     cases = {  # grasp-frame point -> colliding?
         "inside left finger": (gripper.center[1], True),
         "inside right finger": (gripper.center[2], True),
@@ -265,19 +272,18 @@ def test_gripper_collision_constructed_points(gripper, seed):
     R_B_g, p_B_g = (np.eye(3), np.zeros(3)) if seed is None else _random_pose(seed)
     for name, (p_g, expected) in cases.items():
         p_B = R_B_g @ np.asarray(p_g, float) + p_B_g
-        n = gripper_collision(gripper, 0.005, jnp.asarray(R_B_g), jnp.asarray(p_B_g), jnp.asarray(p_B[None]), jnp.asarray([True]))
+        n = collide(0.005, jnp.asarray(R_B_g), jnp.asarray(p_B_g), jnp.asarray(p_B[None]), jnp.asarray([True]))
         assert bool(n > 0) == expected, name
     # the margin decides the near-miss; the valid mask removes points
     p_B = R_B_g @ cases["just outside the left finger's outer face"][0] + p_B_g
     args = (jnp.asarray(R_B_g), jnp.asarray(p_B_g), jnp.asarray(p_B[None]))
-    assert int(gripper_collision(gripper, 0.0, *args, jnp.asarray([True]))) == 0
+    assert int(collide(0.0, *args, jnp.asarray([True]))) == 0
     inside = np.stack([R_B_g @ gripper.center[f] + p_B_g for f in range(3)])
-    assert int(gripper_collision(gripper, 0.005, jnp.asarray(R_B_g), jnp.asarray(p_B_g), jnp.asarray(inside),
-                                 jnp.asarray([True, False, True]))) == 2  # fmt: skip
+    assert int(collide(0.005, jnp.asarray(R_B_g), jnp.asarray(p_B_g), jnp.asarray(inside), jnp.asarray([True, False, True]))) == 2
 
 
 @pytest.mark.parametrize("k, chunk", [(13, 8), (16, 8), (5, 1), (3, 8)])
-def test_chunked_collision_counts_are_the_one_candidate_kernel(gripper, k, chunk):
+def test_chunked_collision_counts_are_the_one_candidate_kernel(gripper, collide, k, chunk):
     """`gripper_collision_counts` (chunks of candidates, padding dropped) gives each candidate the
     count of `gripper_collision` on its own: points scattered over and around the fingers and
     palm of random poses, some invalid, so the counts vary and a wrong row order or a padding
@@ -290,7 +296,7 @@ def test_chunked_collision_counts_are_the_one_candidate_kernel(gripper, k, chunk
     points = near + np.repeat(p, 120, axis=0)
     valid = rng.random(len(points)) > 0.2
     args = (jnp.asarray(points), jnp.asarray(valid))
-    one = [int(gripper_collision(gripper, 0.005, jnp.asarray(R[i]), jnp.asarray(p[i]), *args)) for i in range(k)]
+    one = [int(collide(0.005, jnp.asarray(R[i]), jnp.asarray(p[i]), *args)) for i in range(k)]
     counts = np.asarray(gripper_collision_counts(gripper, 0.005, jnp.asarray(R), jnp.asarray(p), *args, chunk=chunk))
     assert counts.shape == (k,) and counts.dtype == np.int32
     np.testing.assert_array_equal(counts, one)
