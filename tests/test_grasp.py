@@ -175,11 +175,12 @@ def test_grasp_frame_axes_and_roll_convention(robot):
     rng = np.random.default_rng(3)
     lo, hi = robot.lower.copy(), robot.upper.copy()
     lo[:3], hi[:3] = -1.0, 1.0
+    frames = ("link_grasp_center", "link_wrist_roll", "link_gripper_fingertip_left", "link_gripper_fingertip_right")
+    fk = jax.jit(lambda q: {f: robot.fk(q, f) for f in frames})  # the four frames in one compiled kernel
     q = rng.uniform(lo, hi, size=(16, robot.nq))
-    p, R = map(np.asarray, robot.fk(q, "link_grasp_center"))
-    p_roll, R_roll = map(np.asarray, robot.fk(q, "link_wrist_roll"))
-    p_l, _ = robot.fk(q, "link_gripper_fingertip_left")
-    p_r, _ = robot.fk(q, "link_gripper_fingertip_right")
+    poses = jax.tree.map(np.asarray, fk(q))
+    (p, R), (p_roll, R_roll) = poses["link_grasp_center"], poses["link_wrist_roll"]
+    p_l, p_r = poses["link_gripper_fingertip_left"][0], poses["link_gripper_fingertip_right"][0]
     np.testing.assert_allclose(R[..., 0], R_roll[..., 2], atol=1e-5)  # roll joint axis: z of link_wrist_roll
     to_gc = (p - p_roll) / np.linalg.norm(p - p_roll, axis=-1, keepdims=True)
     np.testing.assert_allclose(to_gc, R[..., 0], atol=1e-5)
@@ -190,7 +191,8 @@ def test_grasp_frame_axes_and_roll_convention(robot):
     q = np.tile(np.asarray(robot.home), (len(a), 1))
     q[:, :3] = 0
     q[:, 5], q[:, 6], q[:, 7] = np.arctan2(a[:, 0], -a[:, 1]), np.arcsin(a[:, 2]), phi
-    _, R = robot.fk(q, "link_grasp_center")
+    assert q.shape == (16, robot.nq)  # the kernel's batch: no second compilation
+    _, R = fk(q)["link_grasp_center"]
     R_expected = np.asarray(geometry.rotation_from_approach_roll(a, phi))
     assert max(np.linalg.norm(pin.log3(Re.T @ Ri)) for Re, Ri in zip(R_expected, np.asarray(R))) < 1e-4
 

@@ -58,7 +58,7 @@ def test_gen3_pinch_site_matches_pykinovagen3():
 
     robot = joinjax.load_robot("kinova_gen3")
     qs = random_q(robot, 200, seed=1)
-    p, R, J = map(np.asarray, robot.fk_jacobian(qs, "pinch_site"))
+    p, R, J = map(np.asarray, jax.jit(lambda x: robot.fk_jacobian(x, "pinch_site"))(qs))
     for i, q in enumerate(qs):
         p_ref, R_ref = forward_kinematics(q)
         assert np.linalg.norm(p[i] - np.asarray(p_ref).ravel()) <= 5e-5
@@ -235,8 +235,8 @@ def test_jit_vmap_and_grad_compose(name):
     qs = jnp.asarray(random_q(robot, 8, seed=7))
     f = jax.jit(jax.vmap(jax.grad(lambda x: jnp.sum(robot.fk(x, robot.tool_frame)[0] ** 2))))
     g = np.asarray(f(qs))
-    # d|p|^2/dq = 2 J_p^T p
-    p, _, J = robot.fk_jacobian(qs, robot.tool_frame)
+    # d|p|^2/dq = 2 J_p^T p (the reference compiled as one kernel, not op by op)
+    p, _, J = jax.jit(lambda x: robot.fk_jacobian(x, robot.tool_frame))(qs)
     np.testing.assert_allclose(g, 2 * np.einsum("bij,bi->bj", np.asarray(J[:, :3]), np.asarray(p)), atol=1e-10)
 
 
