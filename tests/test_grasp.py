@@ -57,6 +57,14 @@ def gripper(planner):
 
 
 @pytest.fixture(scope="module")
+def fk(robot):
+    """``fk(q[..., nq], frame) -> (p, R)`` as numpy: `Robot.fk` compiled once per frame and batch
+    shape (not dispatched op by op per call)."""
+    kernel = jax.jit(robot.fk, static_argnums=1)
+    return lambda q, frame: tuple(map(np.asarray, kernel(jnp.asarray(q), frame)))
+
+
+@pytest.fixture(scope="module")
 def collide(gripper):
     """`gripper_collision` of the module's gripper, ``collide(margin, R_B_grasp, p_B_grasp, points,
     valid)``: one compiled kernel per shape (not op by op per call)."""
@@ -334,14 +342,14 @@ def test_collision_filter_on_a_table(planner, gripper):
 # ----------------------------------------------------------------------------- IK
 
 
-def test_ik_survivors_reproduce_the_pose_within_limits(planner, robot):
+def test_ik_survivors_reproduce_the_pose_within_limits(planner, robot, fk):
     base_pose = np.array([1.2, -0.4, 0.7])
     _, res = solve(planner, base_pose=base_pose)
     conv = np.asarray(res.ik_converged)
     assert 60 < conv.sum() < 256  # some reachable, some not (pitch / arm / base limits)
-    q_b, q_w = np.asarray(res.q_star_base)[conv], np.asarray(res.q_star)[conv]
+    q_b = np.asarray(res.q_star_base)[conv]
     T = np.asarray(res.T_base_grasp)[conv]
-    p, R = map(np.asarray, robot.fk(q_b, "link_grasp_center"))
+    p, R = (a[conv] for a in fk(res.q_star_base, "link_grasp_center"))  # FK of every candidate, the converged kept
     assert np.max(np.linalg.norm(p - T[:, :3, 3], axis=1)) <= 5e-3
     rot = [np.linalg.norm(pin.log3(Ri.T @ Ti[:3, :3])) for Ri, Ti in zip(R, T)]
     assert max(rot) <= 0.05
@@ -353,7 +361,7 @@ def test_ik_survivors_reproduce_the_pose_within_limits(planner, robot):
     assert np.all(np.abs(q_b[:, 0]) <= 0.3 + 1e-12) and np.all(q_b[:, 1:3] == 0.0)
     # the world configuration puts the grasp frame at T_world_base times its base-frame pose
     T_wb = np.asarray(geometry.T_world_base_from_pose(base_pose))
-    p_w, R_w = map(np.asarray, robot.fk(q_w, "link_grasp_center"))
+    p_w, R_w = (a[conv] for a in fk(res.q_star, "link_grasp_center"))
     np.testing.assert_allclose(p_w, p @ T_wb[:3, :3].T + T_wb[:3, 3], atol=1e-9)
     np.testing.assert_allclose(R_w, T_wb[:3, :3] @ R, atol=1e-9)
     # the failures are real: their residual errors exceed the tolerances
@@ -398,7 +406,7 @@ def _pin_jacobian(model, data, q_b):
                      col("joint_wrist_roll")], axis=1), qp  # fmt: skip
 
 
-def test_scores_match_pinocchio_jacobian_of_the_urdf(planner, pin_px, robot):
+def test_scores_match_pinocchio_jacobian_of_the_urdf(planner, pin_px, robot, fk):
     model, data = pin_px
     d_v = np.array([0.3, -0.8, 0.52])
     d_w = np.array([-0.6, 0.2, 0.77])
@@ -412,7 +420,7 @@ def test_scores_match_pinocchio_jacobian_of_the_urdf(planner, pin_px, robot):
     (v_lo, v_hi), = planner.cfg.virtual_limits
     lower = np.r_[v_lo, [robot.lower[robot.joint_index(j)] for j in ARM_JOINTS]]
     upper = np.r_[v_hi, [robot.upper[robot.joint_index(j)] for j in ARM_JOINTS]]
-    p_ours, R_ours = map(np.asarray, robot.fk(np.asarray(res.q_star_base), "link_grasp_center"))
+    p_ours, R_ours = fk(res.q_star_base, "link_grasp_center")
     for k in idx:
         q_b = np.asarray(res.q_star_base[k])
         J, qp = _pin_jacobian(model, data, q_b)
@@ -444,13 +452,13 @@ def test_scores_match_pinocchio_jacobian_of_the_urdf(planner, pin_px, robot):
     assert roll[b] == roll[ties].min()
 
 
-def _roll_axes(robot, q):
+def _roll_axes(fk, q):
     """z axes of link_wrist_roll (the wrist-roll joint axis) for q[..., nq]."""
-    _, R = robot.fk(np.asarray(q), "link_wrist_roll")
-    return np.asarray(R)[..., :, 2]
+    _, R = fk(q, "link_wrist_roll")
+    return R[..., :, 2]
 
 
-def test_rotational_task_aligns_the_wrist_roll_axis_with_d_w(planner, robot):
+def test_rotational_task_aligns_the_wrist_roll_axis_with_d_w(planner, fk):
     """Rotation about the vertical: the yaw axis is vertical too, so w_dir_w = sqrt(1 + cos^2
     angle(roll axis, z)) grows as the roll axis turns vertical: the chosen grasp comes from
     above. About the base x axis (horizontal) the chosen roll axis points along x."""
@@ -458,14 +466,14 @@ def test_rotational_task_aligns_the_wrist_roll_axis_with_d_w(planner, robot):
         d_w = np.asarray(d_w)
         _, res = solve(planner, None, d_w, motion_type="rotational")
         f = feasible(res)
-        align = np.abs(_roll_axes(robot, res.q_star_base) @ d_w)
+        align = np.abs(_roll_axes(fk, res.q_star_base) @ d_w)
         b = int(res.best)
         assert align[b] >= min_align
         assert align[b] >= np.quantile(align[f], 0.9)  # among the top tenth of the feasible grasps
         assert float(res.w_dir_w[b]) >= 0.97 * np.max(np.asarray(res.w_dir_w)[f])
     # an unrelated linear task on the same scene does not pick the top-down grasp
     _, res = solve(planner, [0.0, -1.0, 0.0], None, motion_type="linear")
-    assert abs(_roll_axes(robot, res.q_star_base[int(res.best)])[2]) < 0.5
+    assert abs(_roll_axes(fk, res.q_star_base)[int(res.best)][2]) < 0.5  # the chosen grasp's roll axis
 
 
 def test_vertical_lift_task_keeps_lift_travel_in_the_task_direction(planner, robot):
