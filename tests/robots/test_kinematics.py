@@ -142,7 +142,8 @@ def test_chain_matches_mjx_kinematics(name, mjx_outputs):
     qs_c, qs, by_frame = mjx_outputs(name)
     frame = robot.tool_frame
     mjx_out = [a[len(qs_c) :] for a in by_frame[frame]]
-    for a, b in zip(robot.fk_jacobian(qs, frame, backend="chain"), mjx_out, strict=True):
+    chain_out = jax.jit(lambda x: robot.fk_jacobian(x, frame, backend="chain"))(qs)  # one kernel, not op by op
+    for a, b in zip(chain_out, mjx_out, strict=True):
         assert b.shape[0] == len(qs)
         np.testing.assert_allclose(a, b, atol=1e-10)
 
