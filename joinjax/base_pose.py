@@ -47,6 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from joinjax import scores
+from joinjax.base_pose_refine import refine
 from joinjax.batching import map_where
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance, segment_world_hit
 from joinjax.errors import JoinError
@@ -101,10 +102,8 @@ class BasePoseConfig:
     camera: tuple[float, float, float, float, int, int] = (462.0, 462.0, 319.5, 179.5, 640, 360)
     min_depth: float = 0.25  #: m: the nearest range at which the head camera sees p* usefully ...
     max_depth: float = 3.0  #: m: ... and the farthest
-    #: candidates per step of the arm / visibility stage, which runs only on the candidates that pass
-    #: the footprint and reach filters (`view_stage_survivors`); any value gives the same result
-    view_chunk: int = 256
-    refine: bool = False  #: continuous optax refinement of the ``refine_top_k`` best candidates (`refine`)
+    view_chunk: int = 256  #: candidates per step of the arm / visibility stage (`view_stage_survivors`; any value: the same result)
+    refine: bool = False  #: continuous optax refinement of the ``refine_top_k`` best candidates (`joinjax.base_pose_refine.refine`)
     refine_top_k: int = 8  #: candidates the refinement starts from
     refine_steps: int = 25  #: Adam steps of the refinement ...
     refine_lr: float = 0.01  #: ... at this learning rate
@@ -275,8 +274,7 @@ def _look_at(robot, q, p_world_target, active, iterations, camera_frame):
 
 
 def _reach_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose) -> ReachStage:
-    """Filters 1 (footprint), 2 (reach) and 5 (drive) and the three scores of ONE candidate: the
-    work every candidate needs (`_view_stage` runs only where filters 1 and 2 pass)."""
+    """Filters 1 (footprint), 2 (reach), 5 (drive) and the scores of ONE candidate (all candidates)."""
     robot = model.robot
     dtype = problem.p_world_target.dtype
     p_target = problem.p_world_target
@@ -363,9 +361,8 @@ def _removed_by(foot_ok, reach_ok, arm_ok, visible, drive_ok):
 
 
 def _evaluate_candidate(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose):
-    """Every filter and score of ONE candidate, both stages whatever the first one says (the kernel
-    of `refine` and of the benchmark's chunked grids; `solve_base_pose` runs `_view_stage` only
-    where filters 1 and 2 pass, with the same numbers there)."""
+    """Every filter and score of ONE candidate, both stages (the kernel of the refinement and of the
+    benchmark's chunked grids; `solve_base_pose` runs `_view_stage` where filters 1, 2 pass)."""
     a = _reach_stage(model, cfg, problem, pose)
     arm_ok, visible, q_view, d_arm = _view_stage(model, cfg, problem, a.q_reach, a.q_view)
     removed_by = _removed_by(a.foot_ok, a.reach_ok, arm_ok, visible, a.drive_ok)
@@ -403,12 +400,9 @@ class CandidateEval(NamedTuple):
 
 
 def view_stage_survivors(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, a: ReachStage):
-    """`_view_stage` on the candidates that pass filters 1 and 2 only, ``cfg.view_chunk`` at a time
-    (`joinjax.batching.map_where`): (arm_ok, visible, q_view, d_arm) of every candidate, with
-    (True, True, the first stage's q_view, NaN) where the stage did not run (filter 1 or 2 removes
-    those whatever it would say). On the default grid ~3 % of the candidates survive the footprint
-    and the reach, so this skips most of the arm distances, the head aiming and the line of sight;
-    where it runs, the numbers are those of `_evaluate_candidate`."""
+    """`_view_stage` where filters 1 and 2 pass (~3 % of the default grid), ``cfg.view_chunk`` at a
+    time (`joinjax.batching.map_where`): (arm_ok, visible, q_view, d_arm), with (True, True, the
+    first stage's q_view, NaN) where it did not run (filter 1 or 2 removed those anyway)."""
     n = a.q_reach.shape[0]
     fill = (jnp.ones(n, bool), jnp.ones(n, bool), a.q_view, jnp.full(n, jnp.nan, a.q_reach.dtype))
     return map_where(lambda row: _view_stage(model, cfg, problem, *row), a.foot_ok & a.reach_ok, (a.q_reach, a.q_view),
@@ -430,58 +424,9 @@ def solve_base_pose(model: ComplementModel, cfg: BasePoseConfig, problem: BasePo
         q_reach=q_view, reach_err=a.reach_err, d_footprint=a.d_footprint, d_arm=d_arm,
         best=jnp.argmax(score), feasible_count=jnp.sum(feasible),
     )  # fmt: skip
-    if cfg.refine:
-        result = refine(model, cfg, problem, result)
+    if cfg.refine:  # `joinjax.base_pose_refine` (optax)
+        result = refine(lambda pose: _evaluate_candidate(model, cfg, problem, pose), cfg, result)
     return result
-
-
-def refine(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, result: BasePoseResult) -> BasePoseResult:
-    """Continuous refinement of the ``cfg.refine_top_k`` best candidates with optax (Adam).
-
-    Gradient ascent on  S(q) - k [ relu(m - d_foot)^2 + relu(m - d_arm)^2 + relu(e_reach - tol)^2 ]
-    through the differentiable kinematics and the unrolled reach IK, starting from each grid
-    candidate. Each refined pose is then re-checked by the exact filters; it replaces the
-    grid's best only if it is feasible and scores higher, so refinement never returns a worse
-    or infeasible pose. The refined pose is appended as an extra candidate row.
-    """
-    import optax
-
-    k = cfg.refine_top_k
-    order = jnp.argsort(-result.score)[:k]
-    starts = result.candidates[order]
-    opt = optax.adam(cfg.refine_lr)
-
-    def objective(pose):
-        ev = _evaluate_candidate(model, cfg, problem, pose)
-        penalty = (jax.nn.relu(cfg.margin - ev.d_footprint) ** 2 + jax.nn.relu(cfg.margin - ev.d_arm) ** 2
-                   + jax.nn.relu(ev.reach_err - 0.5 * cfg.reach_tol) ** 2)  # fmt: skip
-        return -(ev.score - 100.0 * penalty)
-
-    def run(pose0):
-        def step(carry, _):
-            pose, state = carry
-            g = jax.grad(objective)(pose)
-            updates, state = opt.update(g, state, pose)
-            return (optax.apply_updates(pose, updates), state), None
-
-        (pose, _), _ = jax.lax.scan(step, (pose0, opt.init(pose0)), None, length=cfg.refine_steps)
-        return pose
-
-    refined = jax.vmap(run)(starts)
-    ev = jax.vmap(lambda pose: _evaluate_candidate(model, cfg, problem, pose))(refined)
-    ok = (ev.removed_by == 0) & jnp.isfinite(result.score[order])
-    gain = jnp.where(ok, ev.score, -jnp.inf)
-    j = jnp.argmax(gain)
-    better = gain[j] > result.score[result.best]
-    pose = refined[j]
-    cat = lambda a, b: jnp.concatenate([a, b[None]])  # noqa: E731
-    return BasePoseResult(
-        candidates=cat(result.candidates, pose), score=cat(result.score, jnp.where(ok[j], ev.score[j], -jnp.inf)),
-        s_d=cat(result.s_d, ev.s_d[j]), s_oee=cat(result.s_oee, ev.s_oee[j]), s_obase=cat(result.s_obase, ev.s_obase[j]),
-        removed_by=cat(result.removed_by, ev.removed_by[j]), q_reach=cat(result.q_reach, ev.q_view[j]),
-        reach_err=cat(result.reach_err, ev.reach_err[j]), d_footprint=cat(result.d_footprint, ev.d_footprint[j]),
-        d_arm=cat(result.d_arm, ev.d_arm[j]), best=jnp.where(better, result.candidates.shape[0], result.best), feasible_count=result.feasible_count + ok[j],
-    )  # fmt: skip
 
 
 class BasePosePlanner:
