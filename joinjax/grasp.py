@@ -970,11 +970,14 @@ def pad_points(points, bucket: int, center=None, radius: float | None = None):
     (all, when either is None), non-finite rows dropped, then a deterministic even-stride
     subsample if more than ``bucket`` remain, zero-padded with valid = False."""
     pts = np.asarray(points, np.float64).reshape(-1, 3)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
     if center is not None and radius is not None:
-        pts = pts[np.linalg.norm(pts - np.asarray(center, np.float64), axis=1) <= radius]
-    if len(pts) > bucket:
-        pts = pts[np.linspace(0, len(pts) - 1, bucket).round().astype(int)]
+        with np.errstate(invalid="ignore"):  # a non-finite row's distance is NaN or inf: not kept
+            keep = np.flatnonzero(np.linalg.norm(pts - np.asarray(center, np.float64), axis=1) <= radius)
+    else:
+        keep = np.flatnonzero(np.all(np.isfinite(pts), axis=1))
+    if len(keep) > bucket:
+        keep = keep[np.linspace(0, len(keep) - 1, bucket).round().astype(int)]
+    pts = pts[keep]  # one gather
     out = np.zeros((bucket, 3))
     valid = np.zeros(bucket, bool)
     out[: len(pts)], valid[: len(pts)] = pts, True

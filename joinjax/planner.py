@@ -396,9 +396,9 @@ MAX_CLOUD_DEPTH = 10.0
 
 
 def _near_window(obs, p_world, radius: float, slack: float = 1e-6):
-    """(rows, cols, z*) of `cloud_world`'s ``near`` test: the slices of the image whose ray slopes
-    can reach the ball (the whole frame when the ball does not lie in front of the camera) and p*'s
-    depth in the camera frame (``slack``: m / ray slope of room for the rounding of p*'s camera
+    """(rows, cols, p*_cam) of `cloud_world`'s ``near`` test: the slices of the image whose ray slopes
+    can reach the ball (the whole frame when the ball does not lie in front of the camera) and p*
+    in the camera frame (``slack``: m / ray slope of room for the rounding of p*'s camera
     coordinates)."""
     T = np.asarray(obs.T_world_cam, np.float64)
     x_s, y_s, z_s = (np.asarray(p_world, np.float64) - T[:3, 3]) @ T[:3, :3]  # p* in the camera frame
@@ -412,29 +412,49 @@ def _near_window(obs, p_world, radius: float, slack: float = 1e-6):
             pix = (np.arange((H, W)[axis], dtype=np.float64) - c) / f
             inside = np.flatnonzero((pix >= min(slopes) - slack) & (pix <= max(slopes) + slack))  # one interval
             window[axis] = slice(int(inside[0]), int(inside[-1]) + 1) if len(inside) else slice(0, 0)
-    return window[0], window[1], z_s
+    return window[0], window[1], np.array([x_s, y_s, z_s])
+
+
+def _in_ball(depth, rows: slice, cols: slice, intrinsics, p_cam, radius: float) -> np.ndarray:
+    """[h, w] mask of the window's pixels whose deprojected point lies within ``radius`` of
+    ``p_cam`` (camera frame): |p_cam(u, v) - p*|^2 <= r^2 with p_cam(u, v) = z ((u - cx) / fx,
+    (v - cy) / fy, 1), evaluated per row and column before any point is made (NaN depths: False)."""
+    K = intrinsics
+    x_s, y_s, z_s = (float(c) for c in p_cam)
+    a = (np.arange(cols.start, cols.stop, dtype=np.float64) - K.cx) / K.fx  # x / z of each column
+    b = (np.arange(rows.start, rows.stop, dtype=np.float64) - K.cy) / K.fy  # y / z of each row
+    dz = depth - z_s
+    d2 = dz * dz
+    dy = depth * b[:, None] - y_s
+    d2 += dy * dy
+    dx = depth * a[None, :] - x_s
+    d2 += dx * dx
+    with np.errstate(invalid="ignore"):
+        return d2 <= radius * radius
 
 
 def cloud_world(obs, near: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """World-frame points [P, 3] of every valid depth pixel of ``obs`` (finite, in (0, MAX_CLOUD_DEPTH] m),
     in pixel order.
 
-    ``near = (p_world, radius)`` keeps only pixels that can hold a point within ``radius`` of
-    p_world (camera coordinates p* = (x*, y*, z*), r = radius): depth |z - z*| <= r (a coordinate
-    difference is never more than the distance) and, when z* > r, the pixel's ray slope
-    (u - cx) / fx within the extremes of x / z over x in [x* - r, x* + r], z in [z* - r, z* + r]
-    (likewise v): a window of rows and columns, cut out before any per-pixel work. A superset of
-    the ball, for a caller that crops to it exactly (Phase 3 keeps the points within the
-    gripper's reach of p3*; the rest of a 640 x 360 frame was most of its host time).
+    ``near = (p_world, radius)`` keeps only pixels whose point lies within ``radius`` of
+    p_world (camera coordinates p* = (x*, y*, z*), r = radius). When z* > r, a window of rows and
+    columns is cut out first: the pixel's ray slope (u - cx) / fx within the extremes of x / z over
+    x in [x* - r, x* + r], z in [z* - r, z* + r] (likewise v). In that window the distance is
+    tested per pixel from its depth and its row's and column's slopes (`_in_ball`), before any
+    point is made, so only the ball's points are deprojected and transformed. Both tests keep
+    1e-6 m of slack: a superset of the ball, for a caller that crops to it exactly in its own frame
+    (Phase 3 keeps the points within the gripper's reach of p3*; the rest of a 640 x 360 frame
+    was most of its host time).
     """
     rows, cols = slice(0, obs.depth.shape[0]), slice(0, obs.depth.shape[1])
     if near is not None:
         slack = 1e-6
-        rows, cols, z_s = _near_window(obs, near[0], float(near[1]), slack)
+        rows, cols, p_s = _near_window(obs, near[0], float(near[1]), slack)
     depth = obs.depth[rows, cols].astype(np.float64)
     ok = np.isfinite(depth) & (depth > 0) & (depth <= MAX_CLOUD_DEPTH)
     if near is not None:
-        ok &= np.abs(depth - z_s) <= float(near[1]) + slack
+        ok &= _in_ball(depth, rows, cols, obs.intrinsics, p_s, float(near[1]) + slack)
     v, u = np.nonzero(ok)  # row-major: pixel order
     uv = np.stack([u + cols.start, v + rows.start], axis=-1).astype(np.float64)
     p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)

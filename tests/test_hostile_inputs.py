@@ -881,8 +881,8 @@ def test_direct_construction_is_checked_too():
 
 @pytest.mark.parametrize("seed", range(6))
 def test_the_near_crop_keeps_every_point_of_the_ball_and_changes_nothing_after_the_exact_crop(seed):
-    """`cloud_world(obs, near=(p, r))` is a superset of the full cloud's points within r of p
-    (in pixel order), so Phase 3's exact crop (`pad_points`) is the same with and without it;
+    """`cloud_world(obs, near=(p, r))` is the full cloud's points within r of p (in pixel order;
+    a superset by 1e-6 m of slack, no farther point), so Phase 3's exact crop (`pad_points`) is the same with and without it;
     centres in front of, around and behind the camera, on random depths with holes and outliers."""
     from joinjax.grasp import pad_points
     from joinjax.planner import cloud_world
@@ -900,6 +900,8 @@ def test_the_near_crop_keeps_every_point_of_the_ball_and_changes_nothing_after_t
             near = cloud_world(obs, near=(centre, radius))
             ball = full[np.linalg.norm(full - centre, axis=1) <= radius]
             assert len(near) <= len(full)
+            # only the ball's points (and those within the 1e-6 m slack of its surface) are made
+            assert np.all(np.linalg.norm(near - centre, axis=1) <= radius + 1e-5), (z_cam, radius)
             kept = {tuple(p) for p in near}
             assert all(tuple(p) in kept for p in ball), (z_cam, radius)
             for bucket in (16, 4096):
@@ -908,3 +910,35 @@ def test_the_near_crop_keeps_every_point_of_the_ball_and_changes_nothing_after_t
     # and the crop is a real one: a small ball in front of the camera keeps a small part of the frame
     centre = T[:3, 3] + 1.5 * T[:3, 2]
     assert len(cloud_world(obs, near=(centre, 0.1))) < 0.2 * len(full)
+
+
+def test_pad_points_drops_non_finite_rows_crops_subsamples_evenly_and_pads():
+    """`grasp.pad_points` against a loop written from its docstring: non-finite rows never kept, the
+    crop is |p - c| <= r, more than ``bucket`` survivors are subsampled at even strides (first and
+    last kept), fewer are zero-padded with valid = False."""
+    from joinjax.grasp import pad_points
+
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-1.0, 1.0, (500, 3))
+    pts[::17, 1] = np.nan
+    pts[5::23, 2] = np.inf
+    pts[9::31, 0] = -np.inf
+    centre, radius = np.array([0.1, -0.2, 0.05]), 0.8
+
+    def by_hand(points, bucket, c, r):
+        kept = [p for p in points if all(np.isfinite(p)) and (c is None or np.sqrt(sum((p - c) ** 2)) <= r)]
+        if len(kept) > bucket:
+            kept = [kept[int(round(i * (len(kept) - 1) / (bucket - 1)))] for i in range(bucket)]
+        out, ok = np.zeros((bucket, 3)), np.zeros(bucket, bool)
+        for i, p in enumerate(kept):
+            out[i], ok[i] = p, True
+        return out, ok
+
+    for c, r in ((centre, radius), (None, None), (centre, 0.0)):
+        n_kept = int(by_hand(pts, 10_000, c, r)[1].sum())
+        for bucket in (16, 97, n_kept, n_kept + 50):
+            bucket = max(bucket, 2)
+            got, want = pad_points(pts, bucket, c, r), by_hand(pts, bucket, c, r)
+            np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-12, err_msg=f"bucket {bucket}")
+            assert np.array_equal(got[1], want[1]) and got[0].shape == (bucket, 3)
+            assert np.all(np.isfinite(got[0])) and not np.any(got[0][~got[1]])
