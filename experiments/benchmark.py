@@ -463,8 +463,24 @@ def bench_roofline(ctx: Context, end_to_end=None) -> dict:
     removed3 = np.asarray(planner.phase3.solve(p3).removed_by)
     viewed2 = float(np.mean(~np.isin(removed2, (1, 2))))
     armed3 = float(np.mean(~np.isin(removed3, (1, 2, 3))))
+    # Phase 2's footprint is culled (`collision.robot_world_distance_culled`): the clusters' bounds
+    # against every primitive, the spheres against the k nearest boxes and capsules, and the whole
+    # world on the candidates whose result the bound does not certify (`footprint_uncertified`)
+    from joinjax import base_pose
+
+    cfg2, k = planner.phase2.cfg, planner.phase2.cfg.footprint_cull
+    if k:
+        reach = jax.jit(lambda pr: jax.vmap(lambda pose: base_pose._reach_stage(m2, cfg2, pr, pose, cull=True))(
+            base_pose.candidate_grid(pr.p_world_target, pr.T_world_anchor, cfg2)))(p2)  # fmt: skip
+        unsure2 = float(np.mean(~np.asarray(reach.foot_sure)))
+        nb, nc = min(k, p2.obstacles.n_boxes), min(k, p2.obstacles.n_capsules)
+        footprint = {f"footprint bounds ({len(m2.footprint_clusters)} clusters)": len(m2.footprint_clusters) * prim_flops(p2.obstacles),
+                     f"footprint vs the {k} nearest boxes and capsules": n_foot * (nb * pair["box"] + nc * pair["capsule"]),
+                     f"footprint vs the whole world ({unsure2:.1%} not certified)": unsure2 * n_foot * prim_flops(p2.obstacles)}  # fmt: skip
+    else:
+        footprint = {"footprint distances": n_foot * prim_flops(p2.obstacles)}
     counted = {
-        "phase2": {"footprint distances": n_foot * prim_flops(p2.obstacles),
+        "phase2": {**footprint,
                    f"arm distances ({viewed2:.1%} reach them)": viewed2 * n_arm2 * prim_flops(p2.obstacles)},
         "phase3": {"gripper vs cloud": gripper,
                    f"arm distances ({armed3:.1%} reach them)": armed3 * n_arm3 * arm_configs * prim_flops(p3.world),

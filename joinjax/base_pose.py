@@ -11,7 +11,10 @@ Every robot fact (joints, frames, collision geoms) comes from the complement's `
 1. footprint collision: the complement's footprint spheres (the Stretch's base, mast and head)
    against the body obstacles (``BODY_GROUPS``: room and table, wheelchair, user, anchor arm;
    objects on the table cannot meet the base, mast or head without the mast meeting the table
-   first);
+   first). Exact, but culled: each candidate's footprint is measured against the
+   ``footprint_cull`` boxes and capsules nearest by a bound over clusters of its spheres
+   (`collision.robot_world_distance_culled`), and against the whole world only where that bound
+   cannot certify the result (`footprint_uncertified`; ~1 % of the default grid);
 2. reach: position IK of the tool frame onto p* over the spec's ``reach_joints`` (the Stretch:
    lift, arm and wrist yaw, wrist pitch / roll at 0; base fixed), within joint limits. With the
    robot's optional closed-form seed (`RobotSpec.reach_seed`; the Stretch's
@@ -47,13 +50,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from joinjax import scores
+from joinjax.base_pose_model import ComplementModel, complement_model, footprint_sweep, stretch_model  # noqa: F401 (re-exported)
 from joinjax.base_pose_refine import refine
 from joinjax.batching import map_where
-from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance, segment_world_hit
+from joinjax.collision import CollisionWorld, robot_world_distance, robot_world_distance_culled, segment_world_hit
 from joinjax.errors import JoinError
 from joinjax.free_space import FreeSpace, drivable_at, unrestricted
 from joinjax.robots.ik import IKConfig, ik_one, spread_seeds
-from joinjax.robots.robot import Robot, robot_leaves
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility", "drive")
@@ -103,6 +106,12 @@ class BasePoseConfig:
     min_depth: float = 0.25  #: m: the nearest range at which the head camera sees p* usefully ...
     max_depth: float = 3.0  #: m: ... and the farthest
     view_chunk: int = 256  #: candidates per step of the arm / visibility stage (`view_stage_survivors`; any value: the same result)
+    #: boxes and capsules (each) whose footprint distance is computed exactly per candidate, the
+    #: nearest by a cluster bound (`collision.robot_world_distance_culled`); the whole world only
+    #: where the bound cannot certify it, ``footprint_chunk`` candidates per step (any values: the
+    #: same result; 0: the whole world for every candidate)
+    footprint_cull: int = 3
+    footprint_chunk: int = 64
     refine: bool = False  #: continuous optax refinement of the ``refine_top_k`` best candidates (`joinjax.base_pose_refine.refine`)
     refine_top_k: int = 8  #: candidates the refinement starts from
     refine_steps: int = 25  #: Adam steps of the refinement ...
@@ -113,6 +122,9 @@ class BasePoseConfig:
             raise ValueError("BasePoseConfig: fallback_seeds, fallback_ik_iterations and fallback_head_iterations must be >= 1")
         if self.view_chunk < 1:
             raise ValueError(f"BasePoseConfig.view_chunk must be >= 1 (candidates per step of the arm / visibility stage), got {self.view_chunk}")
+        if self.footprint_cull < 0 or self.footprint_chunk < 1:
+            raise ValueError(f"BasePoseConfig: footprint_cull must be >= 0 (0: no cull) and footprint_chunk >= 1, got "
+                             f"{self.footprint_cull} and {self.footprint_chunk}")  # fmt: skip
         if self.spacing <= 0 or self.extent <= 0 or self.n_headings < 1:
             raise ValueError("BasePoseConfig: extent and spacing must be > 0 and n_headings >= 1")
         if len(self.weights) != 3 or min(self.weights) < 0:
@@ -175,63 +187,6 @@ class BasePoseResult:
         return {name: int(np.sum(removed == i)) for i, name in enumerate(FILTERS)}
 
 
-@robot_leaves
-@dataclass(frozen=True, eq=False)
-class ComplementModel:
-    """The complement's data of the kernel: a pytree whose child is the robot (traced when
-    passed into jit); the precomputed tables, all read off the robot's spec, are static by
-    identity (`joinjax.robots.robot.robot_leaves`). ``seed``: the spec's closed-form
-    `RobotSpec.reach_seed` object, or None (the generic fallback)."""
-
-    robot: Robot
-    footprint: RobotSpheres
-    arm: RobotSpheres
-    reach_active: np.ndarray
-    head_active: np.ndarray
-    seed: object | None
-    base_idx: tuple
-    grasp_frame: str
-    wrist_frame: str
-    camera_frame: str
-
-
-def complement_model(robot) -> ComplementModel:
-    """Phase 2's static model of the mobile complement ``robot`` (everything from its spec)."""
-    spec = robot.spec
-    if len(robot.base_joints) != 3 or not spec.reach_joints or len(robot.head_joints) != 2 or robot.camera_frame is None:
-        raise ValueError(f"robot {robot.name!r} cannot be Phase 2's complement: its spec needs three planar base_joints, "
-                         f"reach_joints, two head_joints (pan, tilt) and a camera_frame")  # fmt: skip
-    m = robot.mj_model
-    return ComplementModel(
-        robot=robot,
-        footprint=RobotSpheres.from_model(m, spec.geoms("footprint")),
-        arm=RobotSpheres.from_model(m, spec.geoms("arm")),
-        reach_active=np.array([robot.joint_index(j) for j in spec.reach_joints]),
-        head_active=np.array(robot.head_idx),
-        seed=None if spec.reach_seed is None else spec.reach_seed(robot),
-        base_idx=robot.base_idx,
-        grasp_frame=robot.tool_frame,
-        wrist_frame=spec.wrist_frame or robot.tool_frame,
-        camera_frame=robot.camera_frame,
-    )
-
-
-#: the names before the spec carried the robot's facts (kept for callers of the Stretch era)
-stretch_model = complement_model
-
-
-def footprint_sweep(robot, q=None) -> np.ndarray:
-    """Per footprint sphere (rho, z_lo, z_hi) of `joinjax.free_space.sweep_radii` at ``q``
-    (default the robot's home; the base joints are ignored): what the base sweeps turning in place."""
-    from joinjax.free_space import sweep_radii
-
-    foot = RobotSpheres.from_model(robot.mj_model, robot.spec.geoms("footprint"))
-    q = np.array(robot.home if q is None else q, np.float64)
-    q[list(robot.base_idx)] = 0.0
-    p_bodies, R_bodies = robot.tree.poses(jnp.asarray(q, jnp.result_type(float)))
-    return sweep_radii(np.asarray(foot.world_spheres(p_bodies, R_bodies)), np.asarray(foot.radius))
-
-
 def grid_heading(T_world_anchor):
     """Yaw of the anchor's forward (x) axis in the world XY plane: the grid's orientation."""
     return jnp.arctan2(T_world_anchor[1, 0], T_world_anchor[0, 0])
@@ -273,8 +228,10 @@ def _look_at(robot, q, p_world_target, active, iterations, camera_frame):
     return jax.lax.fori_loop(0, iterations, step, q)
 
 
-def _reach_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose) -> ReachStage:
-    """Filters 1 (footprint), 2 (reach), 5 (drive) and the scores of ONE candidate (all candidates)."""
+def _reach_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, pose, cull: bool = False) -> ReachStage:
+    """Filters 1 (footprint), 2 (reach), 5 (drive) and the scores of ONE candidate (all candidates);
+    ``cull``: the footprint against the ``cfg.footprint_cull`` nearest primitives of each kind,
+    ``foot_sure`` False where that is not certified the whole world's (`footprint_uncertified`)."""
     robot = model.robot
     dtype = problem.p_world_target.dtype
     p_target = problem.p_world_target
@@ -308,10 +265,14 @@ def _reach_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseP
     q_view = q_reach
     if not closed_form:
         q_view = _look_at(robot, q_reach, p_target, model.head_active, cfg.fallback_head_iterations, model.camera_frame)
-    p_bodies, R_bodies = robot.tree.poses(q0 if closed_form else q_view)
-    d_foot, _ = robot_world_distance(
-        model.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(model.footprint.radius, dtype), problem.obstacles
-    )
+    q_foot = q0 if closed_form else q_view
+    p_bodies, R_bodies = robot.tree.poses(q_foot)
+    spheres, radii = model.footprint.world_spheres(p_bodies, R_bodies), jnp.asarray(model.footprint.radius, dtype)
+    if cull and cfg.footprint_cull:
+        d_foot, _, foot_sure = robot_world_distance_culled(spheres, radii, problem.obstacles, model.footprint_clusters,
+                                                           cfg.footprint_cull, cfg.footprint_cull)  # fmt: skip
+    else:
+        (d_foot, _), foot_sure = robot_world_distance(spheres, radii, problem.obstacles), jnp.array(True)
 
     # scores (computed for every candidate; masked by feasibility in `solve_base_pose`)
     p_wrist, _ = robot.chain(model.wrist_frame).fk(q_reach)
@@ -320,7 +281,8 @@ def _reach_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseP
     s_obase = scores.base_opposition_score(p_target, p_base, problem.T_world_anchor)
     s = scores.base_pose_score(s_d, s_oee, s_obase, problem.weights)
     drive_ok = drivable_at(problem.free_space, pose[:2])
-    return ReachStage(s, s_d, s_oee, s_obase, d_foot > cfg.margin, reach_ok, drive_ok, q_reach, q_view, reach_err, d_foot)
+    return ReachStage(s, s_d, s_oee, s_obase, d_foot > cfg.margin, reach_ok, drive_ok, q_reach, q_view, reach_err, d_foot,
+                      foot_sure, q_foot)  # fmt: skip
 
 
 def _view_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, q_reach, q_view):
@@ -383,6 +345,8 @@ class ReachStage(NamedTuple):
     q_view: jax.Array  # the fallback's, head aimed; the closed form's: q_reach (aimed in `_view_stage`)
     reach_err: jax.Array
     d_footprint: jax.Array
+    foot_sure: jax.Array  # d_footprint is the whole world's (False: the cull's, to be recomputed)
+    q_foot: jax.Array  # the configuration the footprint was checked at
 
 
 class CandidateEval(NamedTuple):
@@ -409,12 +373,27 @@ def view_stage_survivors(model: ComplementModel, cfg: BasePoseConfig, problem: B
                      fill, cfg.view_chunk)  # fmt: skip
 
 
+def footprint_uncertified(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, a: ReachStage) -> ReachStage:
+    """``a`` with the footprint's whole-world distance (and filter 1) where the cull could not
+    certify it (~1 % of the default grid), ``cfg.footprint_chunk`` at a time (`map_where`)."""
+
+    def whole_world(q):
+        p_bodies, R_bodies = model.robot.tree.poses(q)
+        spheres = model.footprint.world_spheres(p_bodies, R_bodies)
+        return robot_world_distance(spheres, jnp.asarray(model.footprint.radius, q.dtype), problem.obstacles)[0]
+
+    d = map_where(whole_world, ~a.foot_sure, a.q_foot, a.d_footprint, cfg.footprint_chunk)
+    return a._replace(d_footprint=d, foot_ok=d > cfg.margin, foot_sure=jnp.ones_like(a.foot_sure))
+
+
 def solve_base_pose(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem) -> BasePoseResult:
     """Filter and score the whole grid (pure JAX; jit this, with ``cfg`` static; ``model`` is a pytree):
     `_reach_stage` vmapped over every candidate, then `_view_stage` over those that pass filters 1
     and 2 (`view_stage_survivors`); ``d_arm`` is NaN where filter 1 or 2 removed the candidate."""
     candidates = candidate_grid(problem.p_world_target, problem.T_world_anchor, cfg)
-    a = jax.vmap(lambda pose: _reach_stage(model, cfg, problem, pose))(candidates)
+    a = jax.vmap(lambda pose: _reach_stage(model, cfg, problem, pose, cull=True))(candidates)
+    if cfg.footprint_cull:
+        a = footprint_uncertified(model, cfg, problem, a)
     arm_ok, visible, q_view, d_arm = view_stage_survivors(model, cfg, problem, a)
     removed_by = _removed_by(a.foot_ok, a.reach_ok, arm_ok, visible, a.drive_ok)
     feasible = removed_by == 0

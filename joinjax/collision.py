@@ -300,9 +300,10 @@ class RobotSpheres:
         return p_world_body[self.body] + jnp.einsum("kij,kj->ki", R_world_body[self.body], self.centre_body)
 
 
-def robot_world_distance(centres: Float[Array, "ns 3"], radii: Float[Array, " ns"], world: CollisionWorld
-                         ) -> tuple[Float[Array, ""], Int[Array, ""]]:  # fmt: skip
-    """(min signed distance, group of the nearest primitive) over a robot's spheres.
+def distance_matrix(centres: Float[Array, "ns 3"], radii: Float[Array, " ns"], world: CollisionWorld
+                    ) -> Float[Array, "ns np"]:  # fmt: skip
+    """Signed distances [ns, n_boxes + n_capsules] of every sphere to every primitive (boxes first;
+    1e3 for padding entries).
 
     The formulas of `sphere_box_distance` / `sphere_capsule_distance` for all spheres x
     primitives at once, with every 3-vector written out by component: on XLA:CPU this runs
@@ -320,7 +321,65 @@ def robot_world_distance(centres: Float[Array, "ns 3"], radii: Float[Array, " ns
     rc = [c[i] - world.cap_a[None, :, i] for i in range(3)]
     t = jnp.clip(sum(rc[i] * ab[i] for i in range(3)) / jnp.maximum(sum(x * x for x in ab), 1e-12), 0.0, 1.0)
     d_cap = jnp.sqrt(sum((rc[i] - t * ab[i] + 1e-12) ** 2 for i in range(3))) - radii[:, None] - world.cap_radius[None]
-    d = jnp.concatenate([jnp.where(world.box_valid[None], d_box, _FAR), jnp.where(world.cap_valid[None], d_cap, _FAR)], axis=1)
+    return jnp.concatenate([jnp.where(world.box_valid[None], d_box, _FAR), jnp.where(world.cap_valid[None], d_cap, _FAR)], axis=1)
+
+
+def robot_world_distance(centres: Float[Array, "ns 3"], radii: Float[Array, " ns"], world: CollisionWorld
+                         ) -> tuple[Float[Array, ""], Int[Array, ""]]:  # fmt: skip
+    """(min signed distance, group of the nearest primitive) over a robot's spheres (`distance_matrix`)."""
+    d = distance_matrix(centres, radii, world)
     groups = jnp.concatenate([world.box_group, world.cap_group])
     k = jnp.argmin(d.reshape(-1))
     return d.reshape(-1)[k], groups[k % d.shape[1]]
+
+
+def sphere_clusters(centres: np.ndarray, radii: np.ndarray, geom: np.ndarray, excess: float = 0.2) -> tuple[np.ndarray, ...]:
+    """A static partition of a robot's spheres (indices, host numpy) for the bounds of
+    `robot_world_distance_culled`: the spheres of one geom together, halved at the median of
+    their longest extent until each cluster's bounding sphere (centroid C, R = max_s |c_s - C| +
+    r_s, at the given centres) is at most ``excess`` m larger than its largest sphere."""
+
+    def split(idx):
+        c = centres[idx]
+        bound = np.max(np.linalg.norm(c - c.mean(0), axis=1) + radii[idx])
+        if len(idx) == 1 or bound - radii[idx].max() <= excess:
+            return [idx]
+        order = np.argsort(c[:, np.argmax(np.ptp(c, axis=0))], kind="stable")
+        return split(idx[order[: len(idx) // 2]]) + split(idx[order[len(idx) // 2 :]])
+
+    return tuple(part for g in np.unique(geom) for part in split(np.flatnonzero(geom == g)))
+
+
+def robot_world_distance_culled(centres: Float[Array, "ns 3"], radii: Float[Array, " ns"], world: CollisionWorld,
+                                clusters: tuple[np.ndarray, ...], k_boxes: int, k_capsules: int, slack: float = 1e-4
+                                ) -> tuple[Float[Array, ""], Int[Array, ""], Bool[Array, ""]]:  # fmt: skip
+    """(d, group, certified): `robot_world_distance` over the ``k_boxes`` boxes and ``k_capsules``
+    capsules nearest by a lower bound, and whether that is the distance to the whole world.
+
+    The signed distance to a convex primitive p is 1-Lipschitz, so for each sphere s of a
+    cluster j (``clusters``, `sphere_clusters`) enclosed by the sphere (C_j, R_j), C_j the mean
+    of its centres and R_j = max_s |c_s - C_j| + r_s (both from ``centres``),
+
+        sdf_p(c_s) - r_s >= sdf_p(C_j) - R_j,      lb_p = min_j (sdf_p(C_j) - R_j).
+
+    The exact distances (`distance_matrix`) to the selected primitives give d; every other
+    primitive is at least lb_rest = min of its lb away, so ``certified = d < lb_rest - slack``
+    (``slack`` m covers rounding) means d and its group are the whole world's. Where it is False
+    the caller computes `robot_world_distance` (Phase 2 does, on those candidates only).
+    """
+    kb, kc = min(int(k_boxes), world.n_boxes), min(int(k_capsules), world.n_capsules)
+    if (kb, kc) == (world.n_boxes, world.n_capsules) or kb + kc == 0:  # nothing to leave out, or nothing kept
+        return (*robot_world_distance(centres, radii, world), jnp.array(True))
+    world = jax.tree.map(jnp.asarray, world)  # host arrays too: the selection below is traced
+    C = jnp.stack([centres[ix].mean(axis=0) for ix in clusters])
+    R = jnp.stack([jnp.max(jnp.linalg.norm(centres[ix] - C[j], axis=-1) + radii[ix]) for j, ix in enumerate(clusters)])
+    lb = jnp.min(distance_matrix(C, R, world), axis=0)  # [n_boxes + n_capsules]
+    lb_box, lb_cap = lb[: world.n_boxes], lb[world.n_boxes :]
+    nearest = lambda x, k: jax.lax.top_k(-x, k)[1] if k else jnp.zeros((0,), jnp.int32)  # noqa: E731
+    ib, ic = nearest(lb_box, kb), nearest(lb_cap, kc)
+    near = CollisionWorld(world.box_center[ib], world.box_rot[ib], world.box_half[ib], world.box_group[ib], world.box_valid[ib],
+                          world.cap_a[ic], world.cap_b[ic], world.cap_radius[ic], world.cap_group[ic], world.cap_valid[ic])  # fmt: skip
+    d, group = robot_world_distance(centres, radii, near)
+    rest = jnp.minimum(jnp.min(jnp.where(world.box_valid, lb_box, jnp.inf).at[ib].set(jnp.inf), initial=jnp.inf),
+                       jnp.min(jnp.where(world.cap_valid, lb_cap, jnp.inf).at[ic].set(jnp.inf), initial=jnp.inf))  # fmt: skip
+    return d, group, d < rest - slack

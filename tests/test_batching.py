@@ -5,7 +5,9 @@
 and reach filters (`base_pose.view_stage_survivors`), checked against the one-candidate kernel that
 runs both stages on every candidate (`base_pose._evaluate_candidate`, vmapped): same verdicts,
 scores and clearances wherever the stage ran (several steps of 7 candidates, a partial last one
-included), and on grids where nothing, or every reachable candidate, survives. Phase 3: the arm
+included), and on grids where nothing, or every reachable candidate, survives; its footprint
+culled to one box and one capsule per candidate, so that the whole-world fallback
+(`base_pose.footprint_uncertified`) runs on many of them. Phase 3: the arm
 clearance where filters 1-3 pass is `grasp.arm_clearance` of that candidate, NaN elsewhere."""
 
 from __future__ import annotations
@@ -64,10 +66,15 @@ def stretch():
     return joinjax.load_robot("stretch3")
 
 
+#: the survivor stage in steps of 7 candidates; the footprint culled to the nearest box and capsule,
+#: so that its whole-world fallback runs often, in steps of 5 (`base_pose.footprint_uncertified`)
+PLANNER_CFG = replace(CFG, view_chunk=7, footprint_cull=1, footprint_chunk=5)
+
+
 @pytest.fixture(scope="module")
 def planner(stretch):
-    """Phase 2 with the survivor stage in steps of 7 candidates (one compiled program for the module)."""
-    return BasePosePlanner(stretch, replace(CFG, view_chunk=7))
+    """Phase 2 at `PLANNER_CFG` (one compiled program for the module)."""
+    return BasePosePlanner(stretch, PLANNER_CFG)
 
 
 @pytest.fixture(scope="module")
@@ -111,6 +118,14 @@ def test_the_survivor_stage_equals_both_stages_on_every_candidate(stretch, plann
     assert counts["collision"] > 0 and counts["reach"] > 0 and counts["feasible"] > 0
     assert viewed.sum() > 7 and viewed.sum() % 7 != 0
     assert int(result.best) == int(np.argmax(np.asarray(result.score)))
+    # and the footprint's cull is not vacuous either: its fallback ran on several steps of 5 and
+    # the bound certified the others (the whole-world distances above are therefore both kinds)
+    model = base_pose.complement_model(stretch)
+    reach = jax.jit(lambda pr: jax.vmap(lambda pose: base_pose._reach_stage(model, PLANNER_CFG, pr, pose, cull=True))(
+        base_pose.candidate_grid(pr.p_world_target, pr.T_world_anchor, PLANNER_CFG)))(problem)  # fmt: skip
+    unsure = int(np.sum(~np.asarray(reach.foot_sure)))
+    assert 5 < unsure < 0.9 * CFG.n_candidates and unsure % 5 != 0, unsure  # a partial last step included
+    assert np.all(np.asarray(reach.d_footprint) >= np.asarray(result.d_footprint) - 1e-12)  # the cull's: never nearer
 
 
 def test_no_survivor_and_an_obstacle_free_floor(stretch, planner, every_candidate):
@@ -153,6 +168,9 @@ def test_phase3_checks_the_arm_where_filters_1_to_3_pass(join_planner, get_world
 
 
 @pytest.mark.x64(False)
-def test_view_chunk_must_be_positive():
+def test_view_chunk_and_the_footprint_cull_must_be_in_range():
     with pytest.raises(ValueError, match="view_chunk must be >= 1"):
         BasePoseConfig(view_chunk=0)
+    for bad in ({"footprint_cull": -1}, {"footprint_chunk": 0}):
+        with pytest.raises(ValueError, match="footprint_cull must be >= 0 .* footprint_chunk >= 1"):
+            BasePoseConfig(**bad)
