@@ -368,7 +368,7 @@ def robot_world_distance_culled(centres: Float[Array, "ns 3"], radii: Float[Arra
     the caller computes `robot_world_distance` (Phase 2 does, on those candidates only).
     """
     kb, kc = min(int(k_boxes), world.n_boxes), min(int(k_capsules), world.n_capsules)
-    if (kb, kc) == (world.n_boxes, world.n_capsules) or kb + kc == 0:  # nothing to leave out, or nothing kept
+    if (kb, kc) == (world.n_boxes, world.n_capsules) or kb + kc == 0 or not clusters:  # nothing to leave out, or to bound
         return (*robot_world_distance(centres, radii, world), jnp.array(True))
     world = jax.tree.map(jnp.asarray, world)  # host arrays too: the selection below is traced
     C = jnp.stack([centres[ix].mean(axis=0) for ix in clusters])
