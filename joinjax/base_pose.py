@@ -282,7 +282,7 @@ def _reach_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseP
     s = scores.base_pose_score(s_d, s_oee, s_obase, problem.weights)
     drive_ok = drivable_at(problem.free_space, pose[:2])
     return ReachStage(s, s_d, s_oee, s_obase, d_foot > cfg.margin, reach_ok, drive_ok, q_reach, q_view, reach_err, d_foot,
-                      foot_sure, q_foot)  # fmt: skip
+                      foot_sure, spheres)  # fmt: skip
 
 
 def _view_stage(model: ComplementModel, cfg: BasePoseConfig, problem: BasePoseProblem, q_reach, q_view):
@@ -346,7 +346,7 @@ class ReachStage(NamedTuple):
     reach_err: jax.Array
     d_footprint: jax.Array
     foot_sure: jax.Array  # d_footprint is the whole world's (False: the cull's, to be recomputed)
-    q_foot: jax.Array  # the configuration the footprint was checked at
+    foot_spheres: jax.Array  # [ns, 3] the footprint's sphere centres (world), where it was checked
 
 
 class CandidateEval(NamedTuple):
@@ -377,12 +377,9 @@ def footprint_uncertified(model: ComplementModel, cfg: BasePoseConfig, problem: 
     """``a`` with the footprint's whole-world distance (and filter 1) where the cull could not
     certify it (~1 % of the default grid), ``cfg.footprint_chunk`` at a time (`map_where`)."""
 
-    def whole_world(q):
-        p_bodies, R_bodies = model.robot.tree.poses(q)
-        spheres = model.footprint.world_spheres(p_bodies, R_bodies)
-        return robot_world_distance(spheres, jnp.asarray(model.footprint.radius, q.dtype), problem.obstacles)[0]
-
-    d = map_where(whole_world, ~a.foot_sure, a.q_foot, a.d_footprint, cfg.footprint_chunk)
+    radii = jnp.asarray(model.footprint.radius, a.foot_spheres.dtype)
+    whole_world = lambda spheres: robot_world_distance(spheres, radii, problem.obstacles)[0]  # noqa: E731
+    d = map_where(whole_world, ~a.foot_sure, a.foot_spheres, a.d_footprint, cfg.footprint_chunk)
     return a._replace(d_footprint=d, foot_ok=d > cfg.margin, foot_sure=jnp.ones_like(a.foot_sure))
 
 
