@@ -62,7 +62,7 @@ TARGETS = {
         "phase2_speedup": (">=", 50.0, "JAX Phase 2 vs reference (min over grids >= 1e4)"),
         "phase3_speedup": (">=", 20.0, "JAX Phase 3 vs reference (256 candidates)"),
         "end_to_end_ms": ("<=", 50.0, "end-to-end plan, warm, default densities (ms)"),
-        "host_share": ("<=", 0.10, "host work outside the two jitted kernels, share of the warm plan"),
+        "host_share": ("<=", 0.10, "host work outside the two compiled phase calls, share of the warm plan"),
         "cold_start_s": ("<=", 10.0, "cold start: import + first plan (s)"),
         "cold_start_cached_s": ("<=", 3.0, "cold start with the persistent compilation cache (s)"),
         "cold_start_cache_ratio": ("<=", 1 / 3, "cold start with the cache / without it"),
@@ -215,11 +215,16 @@ class Context:
 
 
 def _spy(planner, captured: dict) -> None:
-    """Record the problem each phase is asked to plan (instance attributes shadow the methods)."""
+    """Record the problem each phase is asked to plan and how long its compiled call took inside
+    the plan, result read included (``captured["in_plan_s"][phase]``, the last call's; instance
+    attributes shadow the methods)."""
     for phase, key in ((planner.phase2, "phase2"), (planner.phase3, "phase3")):
         def plan(problem, _plan=phase.plan, _key=key):
             captured[_key] = problem
-            return _plan(problem)
+            t0 = time.perf_counter()
+            out = _plan(problem)  # it reads the result (best index, counts): the kernel has finished
+            captured.setdefault("in_plan_s", {})[_key] = time.perf_counter() - t0
+            return out
 
         phase.plan = plan
 
@@ -374,12 +379,15 @@ def bench_phase3(ctx: Context, args, use_ref: bool) -> list[dict]:
 # ============================================================================ end to end
 def bench_end_to_end(ctx: Context, args, phase2_rows, phase3_rows) -> dict:
     ctx.plan_again()  # warm
-    totals, parts = [], []
+    totals, parts, hosts, in_plan = [], [], [], []
     for _ in range(max(args.repeats, 10)):
         t0 = time.perf_counter()
         plan = ctx.plan_again()
         totals.append(time.perf_counter() - t0)
         parts.append(plan.timings)
+        calls = dict(ctx.captured["in_plan_s"])
+        in_plan.append(calls)
+        hosts.append(totals[-1] - sum(calls.values()))  # this plan's time outside the two compiled calls
     keys = parts[0].keys()
     # the two jitted kernels alone on this plan's own problems: what is left of the plan is host work
     import jax
@@ -395,9 +403,14 @@ def bench_end_to_end(ctx: Context, args, phase2_rows, phase3_rows) -> dict:
         "times_ms": [t * 1e3 for t in totals],
         "timings_ms": {k: statistics.median(p[k] for p in parts) * 1e3 for k in keys},
         "first_plan_s": ctx.first_plan_s, "kernels_ms": kernels,
+        "in_plan_kernels_ms": {k: statistics.median(c[k] for c in in_plan) * 1e3 for k in in_plan[0]},
     }  # fmt: skip
-    row["host_ms"] = row["ms"] - sum(kernels.values())
-    row["host_share"] = row["host_ms"] / row["ms"]
+    # host work: each plan's wall time minus the two phases' compiled calls timed inside that plan
+    # (dispatch and result reads count as the call's), the median over the plans; the kernels
+    # alone (``kernels_ms``, run back to back) are faster than inside a plan, so subtracting them
+    # from the median plan overstates the host work or, on a noisy machine, gives a negative one
+    row["host_ms"] = statistics.median(hosts) * 1e3
+    row["host_share"] = statistics.median(h / t for h, t in zip(hosts, totals, strict=True))
     # the reference's end to end: its per-candidate costs at the default densities (Phase 1,
     # deprojection and the cloud transform are the planner's own numpy, shared)
     n2 = row["n_phase2"]
@@ -409,7 +422,9 @@ def bench_end_to_end(ctx: Context, args, phase2_rows, phase3_rows) -> dict:
         row["speedup_estimated"] = row["ref_ms_estimated"] / row["ms"]
     print(f"end to end ({ctx.scene}): {row['ms']:.1f} ms warm median; "
           + ", ".join(f"{k} {v:.1f}" for k, v in row["timings_ms"].items())
-          + f"; kernels alone {' + '.join(f'{v:.1f}' for v in kernels.values())} ms, host {row['host_share']:.0%}", flush=True)
+          + f"; kernels alone {' + '.join(f'{v:.1f}' for v in kernels.values())} ms, inside the plan "
+          + f"{' + '.join(f'{v:.1f}' for v in row['in_plan_kernels_ms'].values())} ms, host {row['host_ms']:.1f} ms "
+          + f"({row['host_share']:.0%})", flush=True)
     return row
 
 
@@ -910,8 +925,13 @@ def tables(result: dict) -> str:
         parts = ", ".join(f"{k} {v:.1f}" for k, v in e["timings_ms"].items())
         est = f"; reference (estimated from its per-candidate costs) {e['ref_ms_estimated'] / 1e3:.1f} s, x{e['speedup_estimated']:.0f}" \
             if "ref_ms_estimated" in e else ""  # fmt: skip
-        host = (f"; the two kernels alone {' + '.join(f'{v:.1f}' for v in e['kernels_ms'].values())} ms, so host work "
-                f"is {e['host_ms']:.1f} ms ({e['host_share']:.0%})") if "kernels_ms" in e else ""  # fmt: skip
+        if "in_plan_kernels_ms" in e:
+            host = (f"; the two phases' compiled calls take {' + '.join(f'{v:.1f}' for v in e['in_plan_kernels_ms'].values())} ms "
+                    f"inside the plan (alone, back to back: {' + '.join(f'{v:.1f}' for v in e['kernels_ms'].values())} ms), "
+                    f"so host work is {e['host_ms']:.1f} ms ({e['host_share']:.0%}, the median over the plans)")  # fmt: skip
+        else:  # runs before the in-plan timing: the kernels alone subtracted from the median plan
+            host = (f"; the two kernels alone {' + '.join(f'{v:.1f}' for v in e['kernels_ms'].values())} ms, so host work "
+                    f"is {e['host_ms']:.1f} ms ({e['host_share']:.0%})") if "kernels_ms" in e else ""  # fmt: skip
         lines += [f"End to end (`JoinPlanner.plan`, {e['n_phase2']} + {e['n_phase3']} candidates, warm, annotations "
                   f"and close view replayed): **{e['ms']:.1f} ms** median ({parts} ms){est}{host}.", ""]  # fmt: skip
     c = result.get("cold_start")
