@@ -108,10 +108,9 @@ class BasePoseConfig:
     view_chunk: int = 256  #: candidates per step of the arm / visibility stage (`view_stage_survivors`; any value: the same result)
     #: boxes and capsules (each) whose footprint distance is computed exactly per candidate, the
     #: nearest by a cluster bound (`collision.robot_world_distance_culled`); the whole world only
-    #: where the bound cannot certify it, ``footprint_chunk`` candidates per step (any values: the
-    #: same result; 0: the whole world for every candidate)
+    #: where the bound cannot certify it (any value: the same result; 0: the whole world for every candidate)
     footprint_cull: int = 3
-    footprint_chunk: int = 64
+    footprint_chunk: int = 64  #: candidates per step of that whole-world fallback (`footprint_uncertified`; any value: the same result)
     refine: bool = False  #: continuous optax refinement of the ``refine_top_k`` best candidates (`joinjax.base_pose_refine.refine`)
     refine_top_k: int = 8  #: candidates the refinement starts from
     refine_steps: int = 25  #: Adam steps of the refinement ...
