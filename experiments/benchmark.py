@@ -478,6 +478,7 @@ def bench_roofline(ctx: Context, end_to_end=None) -> dict:
     removed3 = np.asarray(planner.phase3.solve(p3).removed_by)
     viewed2 = float(np.mean(~np.isin(removed2, (1, 2))))
     armed3 = float(np.mean(~np.isin(removed3, (1, 2, 3))))
+    staged3 = float(np.mean(removed3 != 1))  # filters 2-5 (`grasp.grasp_stage`) where filter 1 passes
     # Phase 2's footprint is culled (`collision.robot_world_distance_culled`): the clusters' bounds
     # against every primitive, the spheres against the k nearest boxes and capsules, and the whole
     # world on the candidates whose result the bound does not certify (`footprint_uncertified`)
@@ -499,9 +500,9 @@ def bench_roofline(ctx: Context, end_to_end=None) -> dict:
                    f"arm distances ({viewed2:.1%} reach them)": viewed2 * n_arm2 * prim_flops(p2.obstacles)},
         "phase3": {"gripper vs cloud": gripper,
                    f"arm distances ({armed3:.1%} reach them)": armed3 * n_arm3 * arm_configs * prim_flops(p3.world),
-                   "base at q*": n_foot * prim_flops(p3.obstacles)},
+                   f"base at q* ({staged3:.1%} reach it)": staged3 * n_foot * prim_flops(p3.obstacles)},
     }  # fmt: skip
-    out = {"pair_flops": pair, "survivor_fraction": {"phase2": viewed2, "phase3": armed3}}
+    out = {"pair_flops": pair, "survivor_fraction": {"phase2": viewed2, "phase3": armed3, "phase3_ik": staged3}}
     for name, phase, problem, n in (("phase2", planner.phase2, p2, planner.config.base_pose.n_candidates),
                                     ("phase3", planner.phase3, p3, g.n_candidates)):  # fmt: skip
         cost = phase._solve.lower(phase.model, phase.cfg, problem).compile().cost_analysis()

@@ -56,7 +56,7 @@ from joinjax.batching import map_where
 from joinjax.collision import CollisionWorld, robot_world_distance, robot_world_distance_culled, segment_world_hit
 from joinjax.errors import JoinError
 from joinjax.free_space import FreeSpace, drivable_at, unrestricted
-from joinjax.robots.ik import IKConfig, ik_one, spread_seeds
+from joinjax.robots.ik import IKConfig, ik_one, spd_solve, spread_seeds
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
 FILTERS = ("feasible", "collision", "reach", "arm_collision", "visibility", "drive")
@@ -221,7 +221,7 @@ def _look_at(robot, q, p_world_target, active, iterations, camera_frame):
         e = jnp.cross(R[:, 2], u)  # rotation that turns z_cam toward u (small-angle)
         e = e + jnp.where(jnp.dot(R[:, 2], u) < 0.0, R[:, 0], 0.0)  # kick when looking away
         Ja = J[3:, active]
-        dq = Ja.T @ jnp.linalg.solve(Ja @ Ja.T + 1e-4 * jnp.eye(3, dtype=q.dtype), e)
+        dq = Ja.T @ spd_solve(Ja @ Ja.T + 1e-4 * jnp.eye(3, dtype=q.dtype), e)
         return jnp.clip(q.at[active].add(dq), lower, upper)
 
     return jax.lax.fori_loop(0, iterations, step, q)

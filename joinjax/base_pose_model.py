@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -64,12 +65,19 @@ def complement_model(robot) -> ComplementModel:
 stretch_model = complement_model
 
 
+@jax.jit
+def _sphere_centres(robot: Robot, body, centre_body, q):
+    """`RobotSpheres.world_spheres` at the robot's body poses at ``q``, one compiled call (run
+    eagerly, its few dozen operations would each compile on a fresh start)."""
+    return RobotSpheres(body, centre_body, None, None).world_spheres(*robot.tree.poses(q))
+
+
 def _home_spheres(robot, spheres: RobotSpheres, q=None) -> np.ndarray:
     """Centres [ns, 3] of ``spheres`` at ``q`` (default the robot's home) with the base at the origin."""
     q = np.array(robot.home if q is None else q, np.float64)
     q[list(robot.base_idx)] = 0.0
-    p_bodies, R_bodies = robot.tree.poses(jnp.asarray(q, jnp.result_type(float)))
-    return np.asarray(spheres.world_spheres(p_bodies, R_bodies), np.float64)
+    f = jnp.result_type(float)
+    return np.asarray(_sphere_centres(robot, jnp.asarray(spheres.body), jnp.asarray(spheres.centre_body, f), jnp.asarray(q, f)), np.float64)
 
 
 def footprint_sweep(robot, q=None) -> np.ndarray:

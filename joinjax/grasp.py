@@ -90,7 +90,13 @@ Ranking (paper eqs. (5)-(8), `joinjax.scores`), at each candidate's q*:
     w_task = w_cmb * sigma; best = argmax over feasible candidates (infeasible: score -inf), ties
         within ``TIE_TOL`` broken toward the wrist roll nearest mid-range.
 
-Every candidate is evaluated (masked, never dropped); the betas, directions, target, point cloud
+Every candidate keeps its place (masked, never dropped), and each filter runs on the candidates
+the ones before it kept: filter 1 on all of them; filters 2, 3 and 5 and the ranking (`grasp_stage`)
+on those filter 1 keeps (~10-35 % of the default 256: most approach directions put a finger or
+the palm into the object or its support), ``ik_chunk`` at a time (`joinjax.batching.map_where`),
+NaN (``ik_converged`` False) elsewhere; filter 4 on those 1-3 keep. Every verdict, count and the
+choice are those of evaluating every filter on every candidate (``ik_chunk`` = 0 does that, and
+fills in the values the earlier filters made moot). The betas, directions, target, point cloud
 and base pose are traced, so new tasks and scenes of the same bucket sizes never recompile.
 `GraspPlanner` is the host entry point (one jit, typed error); `solve_grasp` is the pure core
 for callers that jit a larger pipeline (the end-to-end planner).
@@ -101,6 +107,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -114,7 +121,7 @@ from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
 from joinjax.errors import JoinError, ShapeError
 from joinjax.robots.chain import quat_to_mat
 from joinjax.robots.description import GripperGeometry
-from joinjax.robots.ik import IKConfig, ik_one, so3_log, spread_seeds
+from joinjax.robots.ik import IKConfig, ik_one, so3_log, spd_solve, spread_seeds
 from joinjax.robots.robot import Robot, robot_leaves
 
 #: codes of ``removed_by`` (0 = feasible), in the order the filters run
@@ -178,6 +185,10 @@ class GraspConfig:
     fallback_ik_iterations: int = 40
     #: DLS damping of the grasp IK
     ik_damping: float = 1e-2
+    #: candidates per step of filters 2-5 (IK, ranking, base, rollout), which run only on the
+    #: candidates filter 1 keeps (`joinjax.batching.map_where`; any value: the same result there);
+    #: 0: on every candidate, one vmap (the values filter 1 makes moot are then filled in too)
+    ik_chunk: int = 32
     #: m/rad: weight of the orientation error in the grasp IK
     rot_weight: float = 0.3
     #: m: position convergence of the grasp IK
@@ -263,6 +274,9 @@ class GraspConfig:
                              f">= 0; got {self.arm_check_lifts}, {self.arm_margin}")  # fmt: skip
         if not 0.0 <= self.arm_check_standoff <= 0.2:
             raise ValueError(f"GraspConfig.arm_check_standoff must be in [0, 0.2] m (0: off); got {self.arm_check_standoff}")
+        if int(self.ik_chunk) != self.ik_chunk or self.ik_chunk < 0:
+            raise ValueError(f"GraspConfig.ik_chunk must be an integer >= 0 (candidates per step of filters 2-5; 0: every "
+                             f"candidate in one vmap), got {self.ik_chunk!r}")  # fmt: skip
         if min(self.base_margin, self.rollout_damping, self.rollout_pos_tol, self.rollout_rot_tol) < 0:
             raise ValueError("GraspConfig: base_margin, rollout_damping and the rollout tolerances must be >= 0")
 
@@ -555,7 +569,7 @@ class GraspResult:
     w_dir_w: jax.Array  # [K]
     w_cmb: jax.Array  # [K]
     sigma: jax.Array  # [K]
-    w_task: jax.Array  # [K] w_cmb * sigma (for every candidate, feasible or not)
+    w_task: jax.Array  # [K] w_cmb * sigma (NaN where filter 1 removed the candidate, as every field of filters 2-5 and the ranking: `GraspStage`)
     score: jax.Array  # [K] w_task, -inf where infeasible
     removed_by: jax.Array  # [K] int32 index into FILTERS
     base_clearance: jax.Array  # [K] m, base footprint at q* to the body obstacles
@@ -714,21 +728,34 @@ def rank_grasp(J, q_active, d_linear, d_angular, betas, runway_lower, runway_upp
 # ----------------------------------------------------------------------------- the kernel
 
 
-def _evaluate_candidate(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi,
-                        runway_lower=None, runway_upper=None, n_col=None, defer_arm: bool = False):  # fmt: skip
-    """Everything Phase 3 knows about one candidate (the tuple `solve_grasp` unpacks). ``n_col``:
-    its gripper-vs-cloud count when counted beforehand; ``defer_arm``: leave filter 4 to the
-    caller (d_arm = inf here; `solve_grasp` runs `arm_clearance` in chunks and re-applies
-    `removed_by_code`)."""
+class GraspStage(NamedTuple):
+    """Filters 2-5 and the ranking of ONE candidate (`grasp_stage`); over the candidates of
+    `solve_grasp`, NaN (floats) and False where filter 1 removed the candidate (``ik_chunk`` > 0)."""
+
+    converged: jax.Array  # [] bool, filter 2
+    pos_err: jax.Array  # [] m
+    rot_err: jax.Array  # [] rad
+    q: jax.Array  # [nq] q* in the base frame
+    w_v: jax.Array
+    w_w: jax.Array
+    w_cmb: jax.Array
+    sigma: jax.Array
+    w_task: jax.Array
+    d_base: jax.Array  # filter 3
+    d_arm: jax.Array  # filter 4 (+inf when off or deferred)
+    completion: jax.Array  # filter 5 (1 when off)
+    travel: jax.Array
+
+
+def grasp_stage(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_base, R_target, a, phi,
+                runway_lower=None, runway_upper=None, defer_arm: bool = False) -> GraspStage:  # fmt: skip
+    """Filters 2-5 and the ranking of ONE candidate (filter 1, the gripper against the cloud, is
+    `gripper_collision`): IK, w_dir / sigma / w_task at q*, the base at q*, the arm (``defer_arm``:
+    left to the caller, d_arm = inf: `solve_grasp` runs `arm_clearance` in chunks), the rollout."""
     p_target = problem.p_base_target
     dtype = p_target.dtype
     runway_lower = jnp.asarray(model.runway_lower, dtype) if runway_lower is None else runway_lower
     runway_upper = jnp.asarray(model.runway_upper, dtype) if runway_upper is None else runway_upper
-
-    # 1. gripper against the point cloud (``n_col``: counted beforehand, `gripper_collision_counts`)
-    if n_col is None:
-        n_col = gripper_collision(model.gripper, cfg.collision_margin, R_target, p_target, problem.points, problem.valid)
-    collision = n_col > cfg.max_colliding_points
 
     # 2. IK from every seed, keep the best (converged first, then smallest error)
     seeds = _seeds(model, cfg, q_base, a, phi, p_target)
@@ -765,10 +792,12 @@ def _evaluate_candidate(model: GraspModel, cfg: GraspConfig, problem: GraspProbl
         completion, travel = rollout(model, cfg, problem, q)
     else:
         completion, travel = jnp.ones((), dtype), jnp.zeros((), dtype)
+    return GraspStage(converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task, d_base, d_arm, completion, travel)
 
-    removed_by = removed_by_code(cfg, collision, converged, d_base, d_arm, completion)
-    return (n_col, collision, converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task,
-            removed_by, d_base, d_arm, completion, travel)  # fmt: skip
+
+def _moot(stage: GraspStage) -> GraspStage:
+    """What `solve_grasp` reports where filter 1 removed a candidate: NaN, and False for the IK."""
+    return jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype) if x.dtype == jnp.bool_ else jnp.full(x.shape, jnp.nan, x.dtype), stage)
 
 
 def removed_by_code(cfg: GraspConfig, collision, converged, d_base, d_arm, completion):
@@ -828,7 +857,7 @@ def pregrasp_q(model: GraspModel, cfg: GraspConfig, q_b):
     w_inv = 1.0 / jnp.asarray(model.joint_cost, dtype)
     e = jnp.concatenate([-cfg.arm_check_standoff * R[:, 0], jnp.zeros(3, dtype)])
     Ja = J[:, active]
-    dq = w_inv * (Ja.T @ jnp.linalg.solve((Ja * w_inv) @ Ja.T + cfg.rollout_damping * jnp.eye(6, dtype=dtype), e))
+    dq = w_inv * (Ja.T @ spd_solve((Ja * w_inv) @ Ja.T + cfg.rollout_damping * jnp.eye(6, dtype=dtype), e))
     return jnp.clip(q_b.at[active].add(dq), jnp.asarray(model.lower, dtype), jnp.asarray(model.upper, dtype))
 
 
@@ -898,7 +927,7 @@ def rollout(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_star):
         def iterate(_, q):
             e, J = error(q, T_ref)
             Ja = J[:, active]
-            dq = w_inv * (Ja.T @ jnp.linalg.solve((Ja * w_inv) @ Ja.T + cfg.rollout_damping * eye6, e))
+            dq = w_inv * (Ja.T @ spd_solve((Ja * w_inv) @ Ja.T + cfg.rollout_damping * eye6, e))
             return jnp.clip(q.at[active].add(dq), lower, upper)
 
         q_new = jax.lax.fori_loop(0, cfg.rollout_iterations, iterate, q)
@@ -929,16 +958,23 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
     if cfg.base_runway and n_virtual:
         lo, hi = base_travel_limits(model, cfg, problem, q_base)
         rl, ru = rl.at[:n_virtual].set(lo), ru.at[:n_virtual].set(hi)
-    # the gripper-vs-cloud counts in chunks of candidates (the largest working set of the phase)
+    # 1. the gripper-vs-cloud counts in chunks of candidates (the largest working set of the phase)
     n_col = gripper_collision_counts(model.gripper, cfg.collision_margin, R, problem.p_base_target, problem.points, problem.valid)
-    out = jax.vmap(lambda R_k, a_k, phi_k, n_k: _evaluate_candidate(model, cfg, problem, q_base, R_k, a_k, phi_k, rl, ru, n_k,
-                                                                    defer_arm=True))(R, a, phi, n_col)  # fmt: skip
-    n_col, collision, converged, pos_err, rot_err, q_b, w_v, w_w, w_cmb, sigma, w_task, removed_by, d_base, d_arm, done, travel = out
+    collision = n_col > cfg.max_colliding_points
+    # 2-5 where filter 1 passes (~10-35 % of the default 256), ``ik_chunk`` at a time
+    stage = lambda row: grasp_stage(model, cfg, problem, q_base, *row, rl, ru, defer_arm=True)  # noqa: E731
+    if cfg.ik_chunk:
+        fill = _moot(jax.eval_shape(jax.vmap(stage), (R, a, phi)))
+        st = map_where(stage, ~collision, (R, a, phi), fill, cfg.ik_chunk)
+    else:
+        st = jax.vmap(stage)((R, a, phi))
+    converged, pos_err, rot_err, q_b, d_base, d_arm, done = st.converged, st.pos_err, st.rot_err, st.q, st.d_base, st.d_arm, st.completion
     if cfg.arm_collision:  # filter 4 where 1-3 pass, a chunk of candidates at a time (its working set is the phase's largest)
         survive = ~collision & converged & (d_base > cfg.base_margin)
         d_arm = map_where(lambda q: arm_clearance(model, cfg, problem, q), survive, q_b,
                           jnp.full(q_b.shape[:1], jnp.nan, dtype), ARM_CHUNK)  # fmt: skip
-        removed_by = removed_by_code(cfg, collision, converged, d_base, d_arm, done)
+    removed_by = removed_by_code(cfg, collision, converged, d_base, d_arm, done)
+    w_v, w_w, w_cmb, sigma, w_task, travel = st.w_v, st.w_w, st.w_cmb, st.sigma, st.w_task, st.travel
     q_world = q_b.at[:, bi].set(geometry.compose_planar(problem.base_pose.astype(dtype), q_b[:, bi]))
     feasible = removed_by == 0
     score = jnp.where(feasible, w_task, -jnp.inf)

@@ -8,7 +8,9 @@ scores and clearances wherever the stage ran (several steps of 7 candidates, a p
 included), and on grids where nothing, or every reachable candidate, survives; its footprint
 culled to one box and one capsule per candidate, so that the whole-world fallback
 (`base_pose.footprint_uncertified`) runs on many of them. Phase 3: the arm
-clearance where filters 1-3 pass is `grasp.arm_clearance` of that candidate, NaN elsewhere."""
+clearance where filters 1-3 pass is `grasp.arm_clearance` of that candidate, NaN elsewhere; filters
+2-5 and the ranking where filter 1 passes (`grasp.grasp_stage`, in steps of the default
+``ik_chunk``) are those of every candidate evaluated in one vmap (``ik_chunk`` = 0), NaN elsewhere."""
 
 from __future__ import annotations
 
@@ -168,9 +170,48 @@ def test_phase3_checks_the_arm_where_filters_1_to_3_pass(join_planner, get_world
 
 
 @pytest.mark.x64(False)
-def test_view_chunk_and_the_footprint_cull_must_be_in_range():
+def test_phase3_runs_filters_2_to_5_where_the_gripper_clears_the_cloud(join_planner, get_world, monkeypatch):
+    from joinjax.grasp import FILTERS, GraspPlanner
+    from joinjax.planner import plan_scene
+
+    phase3, captured = join_planner.phase3, {}
+    plan = phase3.plan
+
+    def spy(problem):  # the Phase-3 problem the plan builds
+        captured["problem"] = problem
+        return plan(problem)
+
+    monkeypatch.setattr(phase3, "plan", spy)
+    plan_scene(get_world("pour", 0), join_planner)
+    problem = captured["problem"]
+    every = GraspPlanner(join_planner.complement, replace(phase3.cfg, ik_chunk=0)).solve(problem)
+    kept = ~np.asarray(every.collision)
+    assert 0 < kept.sum() < len(kept)  # both kinds
+    assert np.all(np.isfinite(np.asarray(every.pos_err)))  # ik_chunk = 0: every candidate's values
+    res = phase3.solve(problem)
+    for name in ("removed_by", "n_colliding", "collision", "best", "feasible_count"):
+        np.testing.assert_array_equal(np.asarray(getattr(res, name)), np.asarray(getattr(every, name)), err_msg=name)
+    conv = np.asarray(res.ik_converged)
+    np.testing.assert_array_equal(conv[kept], np.asarray(every.ik_converged)[kept])
+    assert not conv[~kept].any()
+    for name in ("pos_err", "rot_err", "q_star", "q_star_base", "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task",
+                 "base_clearance", "rollout_completion", "rollout_base_travel"):  # fmt: skip
+        got, want = np.asarray(getattr(res, name)), np.asarray(getattr(every, name))
+        np.testing.assert_allclose(got[kept], want[kept], rtol=1e-5, atol=1e-6, err_msg=name)
+        assert np.isnan(got[~kept]).all(), name
+    np.testing.assert_array_equal(np.asarray(res.score), np.asarray(every.score))
+    assert (np.asarray(every.removed_by)[~kept] == FILTERS.index("gripper_collision")).all()
+
+
+@pytest.mark.x64(False)
+def test_the_chunks_and_the_footprint_cull_must_be_in_range():
     with pytest.raises(ValueError, match="view_chunk must be >= 1"):
         BasePoseConfig(view_chunk=0)
     for bad in ({"footprint_cull": -1}, {"footprint_chunk": 0}):
         with pytest.raises(ValueError, match="footprint_cull must be >= 0 .* footprint_chunk >= 1"):
             BasePoseConfig(**bad)
+    from joinjax.grasp import GraspConfig
+
+    for bad in (-1, 2.5):
+        with pytest.raises(ValueError, match="ik_chunk must be an integer >= 0"):
+            GraspConfig(ik_chunk=bad)

@@ -4,7 +4,7 @@ For one target, iterate a fixed number of times (static, so it vmaps and jits):
 
     e   = [ p* - p(q) ;  w_rot * log(R* R(q)^T) ]          (world-aligned position / rotation error)
     J_a = W J(q)[:, active]                                 (only the active joints move)
-    dq  = J_a^T (J_a J_a^T + lambda I)^-1 e,   lambda = damping * ||e||^2 + damping_floor
+    dq  = J_a^T (J_a J_a^T + lambda I)^-1 e,   lambda = damping * ||e||^2 + damping_floor  (`spd_solve`)
     q   = clip(q + step * dq, lower, upper)                 (projected onto the joint limits)
 
 The error-scaled damping is the usual LM choice (large steps far from the target, Gauss-Newton
@@ -13,7 +13,7 @@ when the position error is within ``pos_tol`` and (if a rotation was asked) the 
 within ``rot_tol``; the result is always within limits. Several seeds per target: give ``q_init``
 an extra seed axis and use `best_of_seeds`.
 
-Public surface: `IKConfig` (the solver's settings), `ik_one` (the kernel: one target, one seed;
+Public surface: `IKConfig` (the solver's settings), `spd_solve` (its linear solve), `ik_one` (the kernel: one target, one seed;
 vmap it inside your jitted function) and `solve_ik` (the wrapper: shape checks, broadcasting,
 vmap).
 """
@@ -84,6 +84,34 @@ def so3_log(R):
     return jaxlie.SO3.from_matrix(R).log()
 
 
+def spd_solve(A: Float[Array, "n n"], b: Float[Array, " n"]) -> Float[Array, " n"]:
+    """x = A^-1 b for a small symmetric positive-definite A (n static: the DLS systems here,
+    J W J^T + lambda I with n = 3 or 6), by Cholesky A = L L^T, then L y = b, L^T x = y:
+
+        L_jj = sqrt(A_jj - sum_{k<j} L_jk^2),   L_ij = (A_ij - sum_{k<j} L_ik L_jk) / L_jj   (i > j)
+
+    unrolled entry by entry, so that under vmap every step is one vector operation over the whole
+    batch (XLA:CPU runs `jnp.linalg.solve` as a pivoted LU per matrix; for the 3 x 3 and 6 x 6
+    systems of the phases' IK that is most of an iteration). Only the lower triangle of A is read.
+    A pivot that rounding makes smaller than eps * max_j A_jj (A only semi-definite, lambda below
+    float resolution) is raised to it, so the result stays finite, as a pivoted LU's would."""
+    n = A.shape[-1]
+    floor = jnp.finfo(A.dtype).eps * jnp.max(jnp.diagonal(A))
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        d = jnp.sqrt(jnp.maximum(A[j, j] - sum(L[j][k] * L[j][k] for k in range(j)), floor))
+        L[j][j] = d
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum(L[i][k] * L[j][k] for k in range(j))) / d
+    y = [None] * n
+    for i in range(n):
+        y[i] = (b[i] - sum(L[i][k] * y[k] for k in range(i))) / L[i][i]
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum(L[k][i] * x[k] for k in range(i + 1, n))) / L[i][i]
+    return jnp.stack(x)
+
+
 def pose_error(p, R, p_target, R_target):
     """(position error[3], rotation error[3]) in world axes: p* - p and log(R* R^T)."""
     return p_target - p, so3_log(R_target @ R.T)
@@ -127,7 +155,7 @@ def ik_one(
         e = e * w
         Ja = J[:, active] * w[:, None]
         lam = config.damping * jnp.dot(e, e) + config.damping_floor
-        dq_a = Ja.T @ jnp.linalg.solve(Ja @ Ja.T + lam * jnp.eye(Ja.shape[0], dtype=q.dtype), e)
+        dq_a = Ja.T @ spd_solve(Ja @ Ja.T + lam * jnp.eye(Ja.shape[0], dtype=q.dtype), e)
         return jnp.clip(q.at[active].add(config.step * dq_a), lower, upper)
 
     q = jax.lax.fori_loop(0, config.iterations, body, jnp.clip(q0, lower, upper))

@@ -297,7 +297,15 @@ def compare_phase3(jax_result, ref, problem, cfg, model, planner_model):
         ref = ReferenceGrasp(cfg, model)(problem, runway=(lo, hi))
 
     keys = ("pos_err", "rot_err", "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task")
+    # filters 2-5 and the ranking run where the planner's filter 1 passes (NaN elsewhere); there
+    # they are compared with the reference's, which evaluates every filter on every candidate
+    staged = ~np.asarray(jax_result.collision)
+    for k in (*keys, "base_clearance", "q_star", "q_star_base"):
+        moot = np.isnan(j[k]).reshape(len(staged), -1).all(axis=1)
+        assert np.array_equal(moot, ~staged), f"{k}: NaN exactly where the gripper collides"
+    assert not np.asarray(jax_result.ik_converged)[~staged].any()
     dev = np.maximum.reduce([np.abs(j[k] - getattr(ref, k)) for k in keys] + [np.abs(j["q_star"] - ref.q_star).max(axis=1)])
+    dev = np.where(staged, dev, 0.0)
     off = np.flatnonzero(dev > TOL)
     if len(off):
         noisy = ReferenceGrasp(cfg, model, jacobian_noise=NOISE)(problem, off, runway=ref.runway)
@@ -305,8 +313,8 @@ def compare_phase3(jax_result, ref, problem, cfg, model, planner_model):
                                    + [np.abs(noisy.q_star - ref.q_star[off]).max(axis=1)])  # fmt: skip
         assert np.all(spread > 1e-7), (off[spread <= 1e-7], dev[off][spread <= 1e-7])
         assert np.all(dev[off] <= 10 * spread + TOL), (off, dev[off], spread)
-        assert len(off) <= 0.1 * len(dev), f"{len(off)} of {len(dev)} grasp candidates are ill-conditioned"
-    well = np.ones(len(dev), bool)
+        assert len(off) <= 0.1 * staged.sum(), f"{len(off)} of {staged.sum()} grasp candidates are ill-conditioned"
+    well = staged.copy()
     well[off] = False
 
     check_cover(j["base_clearance"], ref.base_clearance, well, "base footprint at q*")

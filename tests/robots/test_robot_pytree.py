@@ -19,7 +19,7 @@ import pytest
 import joinjax
 from joinjax.errors import RobotSpecError, ShapeError
 from joinjax.robots import REGISTRY, Robot
-from joinjax.robots.ik import IKConfig, ik_one, solve_ik
+from joinjax.robots.ik import IKConfig, ik_one, solve_ik, spd_solve
 
 pytestmark = pytest.mark.x64
 
@@ -150,6 +150,24 @@ def test_ik_one_under_jit_with_the_robot_as_argument_reaches_an_fk_target():
     # the wrapper is the same kernel, vmapped
     w = solve_ik(robot, "tcp", p, R, q_init=q0, config=cfg)
     np.testing.assert_allclose(w.q, r.q, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 6])
+def test_spd_solve_is_the_solution_of_the_system(n):
+    """Against numpy's LU on random damped J J^T systems (float64, batched under vmap), reading
+    only the lower triangle; a semi-definite system (lambda = 0, rank n - 1) stays finite."""
+    rng = np.random.default_rng(n)
+    J = rng.normal(size=(64, n, n + 1))
+    A = J @ np.swapaxes(J, 1, 2) + 1e-3 * np.eye(n)
+    b = rng.normal(size=(64, n))
+    want = np.linalg.solve(A, b[..., None])[..., 0]
+    got = np.asarray(jax.jit(jax.vmap(spd_solve))(A, b))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    upper_garbage = A + np.triu(rng.normal(size=(n, n)), 1)  # only the lower triangle is read
+    np.testing.assert_allclose(np.asarray(jax.vmap(spd_solve)(upper_garbage, b)), want, rtol=1e-9, atol=1e-12)
+    if n > 1:
+        v = rng.normal(size=(n, n - 1))
+        assert np.all(np.isfinite(np.asarray(spd_solve(v @ v.T, b[0]))))
 
 
 def test_ik_moves_only_the_active_joints_and_keeps_the_bounds():
