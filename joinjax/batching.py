@@ -2,9 +2,10 @@
 
 Both phases filter in order and attribute each removed candidate to the first filter that removes
 it, so a later, costly filter (Phase 2's arm clearance, head aiming and line of sight; Phase 3's
-arm clearance) changes no verdict where an earlier one already removed the candidate. On the
-default grids only a few percent of the candidates survive the cheap early filters (Phase 2's
-footprint and reach: ~3 % of 5292; Phase 3's gripper and IK: ~2-4 % of 256), so `map_where`
+IK, ranking, base check and rollout, and its arm clearance) changes no verdict where an earlier one
+already removed the candidate. On the default grids only a small part of the candidates survive
+the cheap early filters (Phase 2's footprint and reach: ~3 % of 5292; Phase 3's gripper: ~10-35 %
+of 256, and its gripper, IK and base: ~2-4 %), so `map_where`
 evaluates the costly kernel on the survivors only, a fixed number at a time (static shapes, one
 compiled step), in a `lax.while_loop` whose trip count is ceil(survivors / chunk).
 """

@@ -185,9 +185,10 @@ class GraspConfig:
     fallback_ik_iterations: int = 40
     #: DLS damping of the grasp IK
     ik_damping: float = 1e-2
-    #: candidates per step of filters 2-5 (IK, ranking, base, rollout), which run only on the
-    #: candidates filter 1 keeps (`joinjax.batching.map_where`; any value: the same result there);
-    #: 0: on every candidate, one vmap (the values filter 1 makes moot are then filled in too)
+    #: candidates per step of filters 2, 3 and 5 and the ranking (IK, w_task, base at q*,
+    #: rollout: `grasp_stage`), which run only on the candidates filter 1 keeps
+    #: (`joinjax.batching.map_where`; any value: the same result there); 0: on every candidate
+    #: in one vmap (the values filter 1 makes moot are then filled in too)
     ik_chunk: int = 32
     #: m/rad: weight of the orientation error in the grasp IK
     rot_weight: float = 0.3
@@ -274,9 +275,9 @@ class GraspConfig:
                              f">= 0; got {self.arm_check_lifts}, {self.arm_margin}")  # fmt: skip
         if not 0.0 <= self.arm_check_standoff <= 0.2:
             raise ValueError(f"GraspConfig.arm_check_standoff must be in [0, 0.2] m (0: off); got {self.arm_check_standoff}")
-        if int(self.ik_chunk) != self.ik_chunk or self.ik_chunk < 0:
-            raise ValueError(f"GraspConfig.ik_chunk must be an integer >= 0 (candidates per step of filters 2-5; 0: every "
-                             f"candidate in one vmap), got {self.ik_chunk!r}")  # fmt: skip
+        if isinstance(self.ik_chunk, bool) or int(self.ik_chunk) != self.ik_chunk or self.ik_chunk < 0:
+            raise ValueError(f"GraspConfig.ik_chunk must be an integer >= 0 (candidates per step of filters 2, 3, 5 and the "
+                             f"ranking; 0: every candidate in one vmap), got {self.ik_chunk!r}")  # fmt: skip
         if min(self.base_margin, self.rollout_damping, self.rollout_pos_tol, self.rollout_rot_tol) < 0:
             raise ValueError("GraspConfig: base_margin, rollout_damping and the rollout tolerances must be >= 0")
 
@@ -574,9 +575,9 @@ class GraspResult:
     removed_by: jax.Array  # [K] int32 index into FILTERS
     base_clearance: jax.Array  # [K] m, base footprint at q* to the body obstacles
     arm_clearance: jax.Array  # [K] m, lift / arm / wrist at q* (and raised) to the world (+inf when off; NaN where filter 1, 2 or 3 removed the candidate)
-    rollout_completion: jax.Array  # [K] fraction of the main waypoints reached (1 when the rollout is off)
+    rollout_completion: jax.Array  # [K] fraction of the main waypoints reached (1 when the rollout is off; NaN where filter 1 removed the candidate, with it on)
     rollout_base_travel: jax.Array  # [K] m of virtual base motion during the rollout
-    best: jax.Array  # [] index of the selected grasp
+    best: jax.Array  # [] index of the selected grasp (0 when nothing is feasible)
     feasible_count: jax.Array  # []
 
     @property
@@ -729,8 +730,10 @@ def rank_grasp(J, q_active, d_linear, d_angular, betas, runway_lower, runway_upp
 
 
 class GraspStage(NamedTuple):
-    """Filters 2-5 and the ranking of ONE candidate (`grasp_stage`); over the candidates of
-    `solve_grasp`, NaN (floats) and False where filter 1 removed the candidate (``ik_chunk`` > 0)."""
+    """Filters 2, 3 and 5 and the ranking of ONE candidate (`grasp_stage`; filter 4 too unless
+    deferred); over the candidates of `solve_grasp`, where filter 1 removed the candidate
+    (``ik_chunk`` > 0): NaN, ``converged`` False, and the values of a filter that is off (d_arm
+    +inf, completion 1 and travel 0 without the rollout), `_moot`."""
 
     converged: jax.Array  # [] bool, filter 2
     pos_err: jax.Array  # [] m
@@ -795,9 +798,16 @@ def grasp_stage(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_ba
     return GraspStage(converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task, d_base, d_arm, completion, travel)
 
 
-def _moot(stage: GraspStage) -> GraspStage:
-    """What `solve_grasp` reports where filter 1 removed a candidate: NaN, and False for the IK."""
-    return jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype) if x.dtype == jnp.bool_ else jnp.full(x.shape, jnp.nan, x.dtype), stage)
+def _moot(cfg: GraspConfig, stage: GraspStage) -> GraspStage:
+    """What `solve_grasp` reports where filter 1 removed a candidate (``stage``: shapes): NaN and
+    False for what would have been computed; a filter that is off keeps its constants (d_arm
+    +inf: filter 4 is `solve_grasp`'s own; completion 1 and travel 0 without the rollout)."""
+    moot = jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype) if x.dtype == jnp.bool_ else jnp.full(x.shape, jnp.nan, x.dtype), stage)
+    moot = moot._replace(d_arm=jnp.full(stage.d_arm.shape, jnp.inf, stage.d_arm.dtype))
+    if not cfg.rollout:
+        moot = moot._replace(completion=jnp.ones(stage.completion.shape, stage.completion.dtype),
+                             travel=jnp.zeros(stage.travel.shape, stage.travel.dtype))  # fmt: skip
+    return moot
 
 
 def removed_by_code(cfg: GraspConfig, collision, converged, d_base, d_arm, completion):
@@ -948,7 +958,9 @@ def rollout(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_star):
 
 
 def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> GraspResult:
-    """Generate, filter and rank every candidate (pure JAX; jit with ``model`` and ``cfg`` static)."""
+    """Generate every candidate, filter each until a filter removes it, rank the survivors of
+    filter 1 (module docstring; pure JAX; jit with ``model`` and ``cfg`` static). ``best`` is 0
+    when nothing is feasible."""
     dtype = problem.p_base_target.dtype
     R, a, phi = grasp_candidates(problem.p_base_target, cfg, model.gripper.one_sided)
     bi = jnp.asarray(model.base_idx)
@@ -964,7 +976,7 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
     # 2-5 where filter 1 passes (~10-35 % of the default 256), ``ik_chunk`` at a time
     stage = lambda row: grasp_stage(model, cfg, problem, q_base, *row, rl, ru, defer_arm=True)  # noqa: E731
     if cfg.ik_chunk:
-        fill = _moot(jax.eval_shape(jax.vmap(stage), (R, a, phi)))
+        fill = _moot(cfg, jax.eval_shape(jax.vmap(stage), (R, a, phi)))
         st = map_where(stage, ~collision, (R, a, phi), fill, cfg.ik_chunk)
     else:
         st = jax.vmap(stage)((R, a, phi))
@@ -982,7 +994,7 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
     # and the roll joint rarely binds) go to the wrist roll nearest the middle of its range, so
     # float noise never picks the roll
     top = jnp.max(score)
-    near = score >= top - TIE_TOL * jnp.maximum(1.0, jnp.abs(top))
+    near = jnp.isfinite(score) & (score >= top - TIE_TOL * jnp.maximum(1.0, jnp.abs(top)))
     if model.roll_idx is not None:
         roll_mid = 0.5 * (model.upper[model.roll_idx] + model.lower[model.roll_idx])
         best = jnp.argmin(jnp.where(near, jnp.abs(q_b[:, model.roll_idx] - roll_mid), jnp.inf))

@@ -195,11 +195,16 @@ def test_phase3_runs_filters_2_to_5_where_the_gripper_clears_the_cloud(join_plan
     np.testing.assert_array_equal(conv[kept], np.asarray(every.ik_converged)[kept])
     assert not conv[~kept].any()
     for name in ("pos_err", "rot_err", "q_star", "q_star_base", "w_dir_v", "w_dir_w", "w_cmb", "sigma", "w_task",
-                 "base_clearance", "rollout_completion", "rollout_base_travel"):  # fmt: skip
+                 "base_clearance"):  # fmt: skip
         got, want = np.asarray(getattr(res, name)), np.asarray(getattr(every, name))
         np.testing.assert_allclose(got[kept], want[kept], rtol=1e-5, atol=1e-6, err_msg=name)
         assert np.isnan(got[~kept]).all(), name
-    np.testing.assert_array_equal(np.asarray(res.score), np.asarray(every.score))
+    assert not phase3.cfg.rollout  # a filter that is off keeps its constants on every candidate
+    np.testing.assert_array_equal(np.asarray(res.rollout_completion), 1.0)
+    np.testing.assert_array_equal(np.asarray(res.rollout_base_travel), 0.0)
+    score, want = np.asarray(res.score), np.asarray(every.score)
+    np.testing.assert_array_equal(np.isfinite(score), np.isfinite(want))
+    np.testing.assert_allclose(score[np.isfinite(want)], want[np.isfinite(want)], rtol=1e-6)
     assert (np.asarray(every.removed_by)[~kept] == FILTERS.index("gripper_collision")).all()
 
 
@@ -212,6 +217,6 @@ def test_the_chunks_and_the_footprint_cull_must_be_in_range():
             BasePoseConfig(**bad)
     from joinjax.grasp import GraspConfig
 
-    for bad in (-1, 2.5):
+    for bad in (-1, 2.5, True):
         with pytest.raises(ValueError, match="ik_chunk must be an integer >= 0"):
             GraspConfig(ik_chunk=bad)

@@ -376,6 +376,8 @@ def test_unreachable_target_raises_with_counts(planner):
     assert err.value.counts == {"feasible": 0, "gripper_collision": 0, "ik": 256, "base_collision": 0,
                                  "arm_collision": 0, "rollout": 0}
     assert "ik: 256" in str(err.value) and "64 approach directions x 4 rolls" in str(err.value)
+    res = planner.solve(problem)  # the result itself: nothing feasible, nothing chosen
+    assert int(res.feasible_count) == 0 and int(res.best) == 0 and np.all(np.isneginf(np.asarray(res.score)))
 
 
 # ----------------------------------------------------------------------------- ranking

@@ -1,8 +1,8 @@
 """Phase 3 (grasp) in numpy + Pinocchio, one candidate at a time: the test oracle and the
 benchmark peer of `joinjax.grasp`.
 
-The same candidates, filters, seeds, IK and ranking as `joinjax.grasp._evaluate_candidate`, in
-the complement's base frame B. Per candidate k = i M + j (approach a_i of a Fibonacci sphere,
+The same candidates, filters, seeds, IK and ranking as `joinjax.grasp` (`gripper_collision`,
+`grasp_stage`), in the complement's base frame B. Per candidate k = i M + j (approach a_i of a Fibonacci sphere,
 roll phi_j = j roll_range / M, R = [x, y0, z0] Rx(phi) with x = a, z0 = up projected off a):
 
 1. gripper collision: points of the cloud inside the palm box, or inside a finger box but not

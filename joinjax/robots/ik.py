@@ -91,12 +91,13 @@ def spd_solve(A: Float[Array, "n n"], b: Float[Array, " n"]) -> Float[Array, " n
         L_jj = sqrt(A_jj - sum_{k<j} L_jk^2),   L_ij = (A_ij - sum_{k<j} L_ik L_jk) / L_jj   (i > j)
 
     unrolled entry by entry, so that under vmap every step is one vector operation over the whole
-    batch (XLA:CPU runs `jnp.linalg.solve` as a pivoted LU per matrix; for the 3 x 3 and 6 x 6
-    systems of the phases' IK that is most of an iteration). Only the lower triangle of A is read.
+    batch, where XLA:CPU runs `jnp.linalg.solve` as a pivoted LU per small matrix (docs/benchmarks.md
+    has what it saves). Only the lower triangle of A is read.
     A pivot that rounding makes smaller than eps * max_j A_jj (A only semi-definite, lambda below
-    float resolution) is raised to it, so the result stays finite, as a pivoted LU's would."""
+    float resolution; at least the smallest normal float, for A = 0) is raised to it, so the
+    result stays finite where a pivoted LU's would be inf or NaN."""
     n = A.shape[-1]
-    floor = jnp.finfo(A.dtype).eps * jnp.max(jnp.diagonal(A))
+    floor = jnp.maximum(jnp.finfo(A.dtype).eps * jnp.max(jnp.diagonal(A)), jnp.finfo(A.dtype).tiny)
     L = [[None] * n for _ in range(n)]
     for j in range(n):
         d = jnp.sqrt(jnp.maximum(A[j, j] - sum(L[j][k] * L[j][k] for k in range(j)), floor))

@@ -61,7 +61,8 @@ Entity paths (world frame, z up, metres; "static" = logged once, valid at every 
     world/phase3/target                    Points3D (step 2): p_world_target_refined
     world/phase3/candidates/w_task         Arrows3D (step 2): every candidate's approach, ending at
                                              its grasp point (length _APPROACH_LENGTH), coloured
-                                             by w_task (viridis over the range of all candidates)
+                                             by w_task (viridis over the finite values; grey where
+                                             filter 1 removed it and w_task is NaN)
     world/phase3/candidates/filter         Points3D (step 2): every candidate at its arrow's tail,
                                              pushed back by 10 % of the length per roll index,
                                              class id = removed_by (joinjax.grasp.FILTERS)

@@ -168,6 +168,25 @@ def test_spd_solve_is_the_solution_of_the_system(n):
     if n > 1:
         v = rng.normal(size=(n, n - 1))
         assert np.all(np.isfinite(np.asarray(spd_solve(v @ v.T, b[0]))))
+    assert np.all(np.isfinite(np.asarray(spd_solve(np.zeros((n, n)), b[0]))))  # lambda = 0, J = 0
+
+
+@pytest.mark.x64(False)
+def test_spd_solve_in_float32_is_as_close_as_lu_on_weighted_dls_systems():
+    """The planner's precision: J W^-1 J^T + 1e-4 I (the rollout's 6 x 6 with joint costs) against
+    a float64 solve, as close as `jnp.linalg.solve` in float32 is, and finite."""
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(256, 6, 6)) * np.array([1.0, 1.0, 1.0, 0.3, 0.3, 0.3])[:, None]
+    w_inv = 1.0 / np.array([10.0, 1.0, 1.0, 0.5, 0.5, 0.5])
+    A = (J * w_inv) @ np.swapaxes(J, 1, 2) + 1e-4 * np.eye(6)
+    b = rng.normal(size=(256, 6))
+    want = np.linalg.solve(A, b[..., None])[..., 0]
+    A32, b32 = jnp.asarray(A, jnp.float32), jnp.asarray(b, jnp.float32)
+    got = np.asarray(jax.jit(jax.vmap(spd_solve))(A32, b32), np.float64)
+    lu = np.asarray(jax.jit(jax.vmap(jnp.linalg.solve))(A32, b32), np.float64)
+    err = lambda x: np.linalg.norm(x - want, axis=1) / np.linalg.norm(want, axis=1)  # noqa: E731
+    assert np.all(np.isfinite(got))
+    assert np.median(err(got)) < 1e-4 and np.median(err(got)) <= 3 * np.median(err(lu))
 
 
 def test_ik_moves_only_the_active_joints_and_keeps_the_bounds():
