@@ -144,21 +144,29 @@ def test_no_survivor_and_an_obstacle_free_floor(stretch, planner, every_candidat
     assert result.counts()["collision"] == 0 and viewed.sum() > 7 * 10
 
 
-@pytest.mark.x64(False)
-def test_phase3_checks_the_arm_where_filters_1_to_3_pass(join_planner, get_world, monkeypatch):
-    from joinjax.grasp import arm_clearance
+@pytest.fixture(scope="module")
+def pour_phase3(join_planner, get_world):
+    """(the session planner's Phase 3, the Phase-3 problem its plan of `pour` seed 0 builds)."""
     from joinjax.planner import plan_scene
 
     phase3, captured = join_planner.phase3, {}
     plan = phase3.plan
 
-    def spy(problem):  # the Phase-3 problem the plan builds
+    def spy(problem):
         captured["problem"] = problem
         return plan(problem)
 
-    monkeypatch.setattr(phase3, "plan", spy)
-    plan_scene(get_world("pour", 0), join_planner)
-    problem = captured["problem"]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(phase3, "plan", spy)
+        plan_scene(get_world("pour", 0), join_planner)
+    return phase3, captured["problem"]
+
+
+@pytest.mark.x64(False)
+def test_phase3_checks_the_arm_where_filters_1_to_3_pass(pour_phase3):
+    from joinjax.grasp import arm_clearance
+
+    phase3, problem = pour_phase3
     res = phase3.solve(problem)
     removed = np.asarray(res.removed_by)
     checked = ~np.isin(removed, (1, 2, 3))
@@ -170,21 +178,11 @@ def test_phase3_checks_the_arm_where_filters_1_to_3_pass(join_planner, get_world
 
 
 @pytest.mark.x64(False)
-def test_phase3_runs_filters_2_to_5_where_the_gripper_clears_the_cloud(join_planner, get_world, monkeypatch):
+def test_phase3_runs_filters_2_to_5_where_the_gripper_clears_the_cloud(pour_phase3):
     from joinjax.grasp import FILTERS, GraspPlanner
-    from joinjax.planner import plan_scene
 
-    phase3, captured = join_planner.phase3, {}
-    plan = phase3.plan
-
-    def spy(problem):  # the Phase-3 problem the plan builds
-        captured["problem"] = problem
-        return plan(problem)
-
-    monkeypatch.setattr(phase3, "plan", spy)
-    plan_scene(get_world("pour", 0), join_planner)
-    problem = captured["problem"]
-    every = GraspPlanner(join_planner.complement, replace(phase3.cfg, ik_chunk=0)).solve(problem)
+    phase3, problem = pour_phase3
+    every = GraspPlanner(phase3.robot, replace(phase3.cfg, ik_chunk=0)).solve(problem)
     kept = ~np.asarray(every.collision)
     assert 0 < kept.sum() < len(kept)  # both kinds
     assert np.all(np.isfinite(np.asarray(every.pos_err)))  # ik_chunk = 0: every candidate's values
