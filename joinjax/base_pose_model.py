@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from joinjax.collision import RobotSpheres, sphere_clusters
@@ -65,19 +63,15 @@ def complement_model(robot) -> ComplementModel:
 stretch_model = complement_model
 
 
-@jax.jit
-def _sphere_centres(robot: Robot, body, centre_body, q):
-    """`RobotSpheres.world_spheres` at the robot's body poses at ``q``, one compiled call (run
-    eagerly, its few dozen operations would each compile on a fresh start)."""
-    return RobotSpheres(body, centre_body, None, None).world_spheres(*robot.tree.poses(q))
-
-
 def _home_spheres(robot, spheres: RobotSpheres, q=None) -> np.ndarray:
-    """Centres [ns, 3] of ``spheres`` at ``q`` (default the robot's home) with the base at the origin."""
+    """Centres [ns, 3] of ``spheres`` at ``q`` (default the robot's home) with the base at the
+    origin: the body poses by the chain evaluator in numpy float64 (`joinjax.robots.chain`),
+    nothing compiled at build."""
     q = np.array(robot.home if q is None else q, np.float64)
     q[list(robot.base_idx)] = 0.0
-    f = jnp.result_type(float)
-    return np.asarray(_sphere_centres(robot, jnp.asarray(spheres.body), jnp.asarray(spheres.centre_body, f), jnp.asarray(q, f)), np.float64)
+    p_world_body, R_world_body = robot.tree.poses(q)
+    body = np.asarray(spheres.body)
+    return p_world_body[body] + np.einsum("kij,kj->ki", R_world_body[body], np.asarray(spheres.centre_body, np.float64))
 
 
 def footprint_sweep(robot, q=None) -> np.ndarray:

@@ -798,16 +798,19 @@ def grasp_stage(model: GraspModel, cfg: GraspConfig, problem: GraspProblem, q_ba
     return GraspStage(converged, pos_err, rot_err, q, w_v, w_w, w_cmb, sigma, w_task, d_base, d_arm, completion, travel)
 
 
-def _moot(cfg: GraspConfig, stage: GraspStage) -> GraspStage:
-    """What `solve_grasp` reports where filter 1 removed a candidate (``stage``: shapes): NaN and
+def _moot(cfg: GraspConfig, n: int, nq: int, dtype) -> GraspStage:
+    """What `solve_grasp` reports for the ``n`` candidates where filter 1 removed one: NaN and
     False for what would have been computed; a filter that is off keeps its constants (d_arm
-    +inf: filter 4 is `solve_grasp`'s own; completion 1 and travel 0 without the rollout)."""
-    moot = jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype) if x.dtype == jnp.bool_ else jnp.full(x.shape, jnp.nan, x.dtype), stage)
-    moot = moot._replace(d_arm=jnp.full(stage.d_arm.shape, jnp.inf, stage.d_arm.dtype))
-    if not cfg.rollout:
-        moot = moot._replace(completion=jnp.ones(stage.completion.shape, stage.completion.dtype),
-                             travel=jnp.zeros(stage.travel.shape, stage.travel.dtype))  # fmt: skip
-    return moot
+    +inf: filter 4 is `solve_grasp`'s own; completion 1 and travel 0 without the rollout). Built
+    from the shapes `grasp_stage` gives ([n], q [n, nq]) rather than by tracing the stage for
+    them (a second trace of the phase's largest function when it is compiled)."""
+    nan = jnp.full((n,), jnp.nan, dtype)
+    rollout_off = not cfg.rollout
+    return GraspStage(
+        converged=jnp.zeros((n,), bool), pos_err=nan, rot_err=nan, q=jnp.full((n, nq), jnp.nan, dtype),
+        w_v=nan, w_w=nan, w_cmb=nan, sigma=nan, w_task=nan, d_base=nan, d_arm=jnp.full((n,), jnp.inf, dtype),
+        completion=jnp.ones((n,), dtype) if rollout_off else nan, travel=jnp.zeros((n,), dtype) if rollout_off else nan,
+    )  # fmt: skip
 
 
 def removed_by_code(cfg: GraspConfig, collision, converged, d_base, d_arm, completion):
@@ -976,7 +979,7 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
     # 2-5 where filter 1 passes (~10-35 % of the default 256), ``ik_chunk`` at a time
     stage = lambda row: grasp_stage(model, cfg, problem, q_base, *row, rl, ru, defer_arm=True)  # noqa: E731
     if cfg.ik_chunk:
-        fill = _moot(cfg, jax.eval_shape(jax.vmap(stage), (R, a, phi)))
+        fill = _moot(cfg, R.shape[0], q_base.shape[0], dtype)
         st = map_where(stage, ~collision, (R, a, phi), fill, cfg.ik_chunk)
     else:
         st = jax.vmap(stage)((R, a, phi))
@@ -1013,6 +1016,13 @@ def solve_grasp(model: GraspModel, cfg: GraspConfig, problem: GraspProblem) -> G
 # ----------------------------------------------------------------------------- host side
 
 
+def even_stride(n: int, bucket: int) -> np.ndarray:
+    """Indices [bucket] of the deterministic even-stride subsample of ``n > bucket`` items that
+    `pad_points` keeps: round(i (n - 1) / (bucket - 1)), i = 0 .. bucket - 1 (first and last
+    kept; the first alone for a bucket of 1)."""
+    return np.linspace(0, n - 1, bucket).round().astype(int)
+
+
 def pad_points(points, bucket: int, center=None, radius: float | None = None):
     """(points[bucket, 3], valid[bucket]) as float64 numpy: points within ``radius`` of ``center``
     (all, when either is None), non-finite rows dropped, then a deterministic even-stride
@@ -1024,7 +1034,7 @@ def pad_points(points, bucket: int, center=None, radius: float | None = None):
     else:
         keep = np.flatnonzero(np.all(np.isfinite(pts), axis=1))
     if len(keep) > bucket:
-        keep = keep[np.linspace(0, len(keep) - 1, bucket).round().astype(int)]
+        keep = keep[even_stride(len(keep), bucket)]
     pts = pts[keep]  # one gather
     out = np.zeros((bucket, 3))
     valid = np.zeros(bucket, bool)

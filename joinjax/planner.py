@@ -27,13 +27,11 @@ Kinova Gen3 and Stretch 3 by default), and every robot fact the phases use comes
 
 from __future__ import annotations
 
-import functools
 import time
 from dataclasses import asdict, dataclass, field, replace
 from typing import Callable
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from joinjax import camera, geometry
@@ -140,11 +138,6 @@ class DriveResult:
                        q_view=np.asarray(base.q_reach[i], np.float64))  # fmt: skip
 
 
-def _tool_pose(robot, frame: str, q):
-    """World pose ``(p, R)`` of ``frame`` of ``robot`` at ``q`` (jitted with the robot as an argument)."""
-    return robot.fk(q, frame)
-
-
 class JoinPlanner:
     """The JOIN planner. Build once (it compiles on first use, or in `warmup`), call `plan`."""
 
@@ -159,20 +152,19 @@ class JoinPlanner:
         self.anchor = load_robot(anchor, **anchor_options)
         self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
         self.phase3 = GraspPlanner(self.complement, self.config.grasp)
-        # the robot is an argument (a pytree); a function object per planner, as the phases' (their comment)
-        self._anchor_tcp = jax.jit(functools.partial(_tool_pose), static_argnums=1)
+        # the anchor's TCP: its chain evaluated by numpy in float64 on the host (robots.chain), once per plan
+        self._anchor_tcp = self.anchor.chain(self.anchor.tool_frame)
         self.sweep = footprint_sweep(self.complement)  # what the base sweeps turning in place
         self._free_cache: tuple | None = None
 
     @property
     def compile_count(self) -> int:
         """Compilations of the jitted phases so far (stays constant across same-bucket scenes)."""
-        return self.phase2._solve._cache_size() + self.phase3._solve._cache_size() + self._anchor_tcp._cache_size()
+        return self.phase2._solve._cache_size() + self.phase3._solve._cache_size()
 
     def warmup(self) -> "JoinPlanner":
         """Compile both phases now (robot scripts call this at start-up) on dummy inputs of the
         configured buckets; with the persistent compilation cache a later start loads them."""
-        f = jnp.result_type(float)
         c = self.config
         problem = make_problem([1.0, 0.0, 0.8], [1.2, 0.2, 0.8], np.eye(4), CollisionWorld.empty(), self.complement.home,
                                buckets=((c.n_boxes, c.n_capsules), (c.n_body_boxes, c.n_body_capsules)),
@@ -182,7 +174,6 @@ class JoinPlanner:
                                          betas=(0.5, 0.5), q_nominal=self.complement.home, obstacles=problem.obstacles,
                                          world=problem.world)  # fmt: skip
         jax.block_until_ready(self.phase3.solve(grasp))
-        jax.block_until_ready(self._anchor_tcp(self.anchor, self.anchor.tool_frame, jnp.zeros(self.anchor.nq, f)))
         return self
 
     # ------------------------------------------------------------------ phase 1 helpers
@@ -210,8 +201,8 @@ class JoinPlanner:
 
     def anchor_tool_point(self, obs) -> np.ndarray:
         """World position of the anchor's TCP from its joint state (FK at the mount)."""
-        p_anchor_tcp, _ = self._anchor_tcp(self.anchor, self.anchor.tool_frame, jnp.asarray(obs.q_anchor, jnp.result_type(float)))
-        return obs.T_world_anchor_base[:3, :3] @ np.asarray(p_anchor_tcp, np.float64) + obs.T_world_anchor_base[:3, 3]
+        p_anchor_tcp, _ = self._anchor_tcp.fk(np.asarray(obs.q_anchor, np.float64))
+        return obs.T_world_anchor_base[:3, :3] @ p_anchor_tcp + obs.T_world_anchor_base[:3, 3]
 
     def free_space(self, obstacles: CollisionWorld, start_xy, p_world_target) -> fs.FreeSpace:
         """The drivable map for the body obstacles of ``obstacles`` from ``start_xy`` (cached: the
@@ -286,7 +277,8 @@ class JoinPlanner:
         R_wb, t_wb = T_world_base[:3, :3], T_world_base[:3, 3]
         p_base_target = R_wb.T @ (p_world_refined - t_wb)
         to_base = lambda d: None if d is None else R_wb.T @ d  # noqa: E731
-        points_base = (cloud_world(close_obs, near=(p_world_refined, self.phase3.crop_radius)) - t_wb) @ R_wb
+        points_base = (cloud_world(close_obs, near=(p_world_refined, self.phase3.crop_radius),
+                                   max_points=self.phase3.cfg.point_bucket) - t_wb) @ R_wb
         t1 = time.perf_counter()
         motion_type = str(ann.motion_type.value if hasattr(ann.motion_type, "value") else ann.motion_type)
         M_base, main = self._task_waypoints(task_motion, motion_type, drive, p_world_refined, T_world_base)
@@ -423,17 +415,21 @@ def _in_ball(depth, rows: slice, cols: slice, intrinsics, p_cam, radius: float) 
     x_s, y_s, z_s = (float(c) for c in p_cam)
     a = (np.arange(cols.start, cols.stop, dtype=np.float64) - K.cx) / K.fx  # x / z of each column
     b = (np.arange(rows.start, rows.stop, dtype=np.float64) - K.cy) / K.fy  # y / z of each row
-    dz = depth - z_s
-    d2 = dz * dz
-    dy = depth * b[:, None] - y_s
-    d2 += dy * dy
-    dx = depth * a[None, :] - x_s
-    d2 += dx * dx
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore"):  # in place: two [h, w] buffers (each new one is page faults)
+        d2 = depth - z_s
+        d2 *= d2
+        t = depth * b[:, None]
+        t -= y_s
+        t *= t
+        d2 += t
+        np.multiply(depth, a[None, :], out=t)
+        t -= x_s
+        t *= t
+        d2 += t
         return d2 <= radius * radius
 
 
-def cloud_world(obs, near: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+def cloud_world(obs, near: tuple[np.ndarray, float] | None = None, max_points: int | None = None) -> np.ndarray:
     """World-frame points [P, 3] of every valid depth pixel of ``obs`` (finite, in (0, MAX_CLOUD_DEPTH] m),
     in pixel order.
 
@@ -443,21 +439,34 @@ def cloud_world(obs, near: tuple[np.ndarray, float] | None = None) -> np.ndarray
     x in [x* - r, x* + r], z in [z* - r, z* + r] (likewise v). In that window the distance is
     tested per pixel from its depth and its row's and column's slopes (`_in_ball`), before any
     point is made, so only the ball's points are deprojected and transformed. Both tests keep
-    1e-6 m of slack: a superset of the ball, for a caller that crops to it exactly in its own frame
-    (Phase 3 keeps the points within the gripper's reach of p3*; the rest of a 640 x 360 frame
-    was most of its host time).
+    1e-6 m of slack: a superset of the ball, for a caller that crops to it exactly in its own frame.
+
+    ``max_points``: when more pixels pass, only the even-stride subsample of `grasp.pad_points`
+    over them (`grasp.even_stride`, pixel order) is made. With ``near``, the per-pixel test then
+    has no slack (the camera frame's distances are any rigid frame's up to rounding), so the
+    points are those ``pad_points(cloud_world(obs), max_points, p_world, radius)`` keeps: Phase 3
+    asks for its point bucket this way, and deprojects and transforms ~4k of the ~40k points a
+    close view holds in the gripper's reach.
     """
+    from joinjax.grasp import even_stride
+
+    if max_points is not None and (isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 1):
+        raise ValueError(f"cloud_world: max_points must be an integer >= 1 (None: every point), got {max_points!r:.40}")
     rows, cols = slice(0, obs.depth.shape[0]), slice(0, obs.depth.shape[1])
     if near is not None:
         slack = 1e-6
         rows, cols, p_s = _near_window(obs, near[0], float(near[1]), slack)
     depth = obs.depth[rows, cols].astype(np.float64)
-    ok = np.isfinite(depth) & (depth > 0) & (depth <= MAX_CLOUD_DEPTH)
+    with np.errstate(invalid="ignore"):
+        ok = (depth > 0) & (depth <= MAX_CLOUD_DEPTH)  # False for NaN and +-inf
     if near is not None:
-        ok &= _in_ball(depth, rows, cols, obs.intrinsics, p_s, float(near[1]) + slack)
-    v, u = np.nonzero(ok)  # row-major: pixel order
+        ok &= _in_ball(depth, rows, cols, obs.intrinsics, p_s, float(near[1]) + (0.0 if max_points is not None else slack))
+    idx = np.flatnonzero(ok)  # row-major: pixel order
+    if max_points is not None and len(idx) > max_points:
+        idx = idx[even_stride(len(idx), int(max_points))]
+    v, u = np.divmod(idx, depth.shape[1])
     uv = np.stack([u + cols.start, v + rows.start], axis=-1).astype(np.float64)
-    p_cam = np.asarray(camera.deproject(uv, depth[ok], obs.intrinsics), np.float64)
+    p_cam = np.asarray(camera.deproject(uv, depth.reshape(-1)[idx], obs.intrinsics), np.float64)
     return p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3]
 
 

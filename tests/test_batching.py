@@ -207,6 +207,30 @@ def test_phase3_runs_filters_2_to_5_where_the_gripper_clears_the_cloud(pour_phas
 
 
 @pytest.mark.x64(False)
+@pytest.mark.parametrize("rollout", [False, True])
+def test_the_moot_fill_has_the_stage_s_shapes_and_dtypes(pour_phase3, rollout):
+    # `map_where` scatters the stage's rows into the fill: a fill of another dtype would cast them silently
+    from joinjax import grasp
+
+    phase3, problem = pour_phase3
+    cfg = replace(phase3.cfg, rollout=rollout)
+    R, a, phi = grasp.grasp_candidates(jnp.asarray(problem.p_base_target), cfg, phase3.model.gripper.one_sided)
+    q_base = jnp.asarray(problem.q_nominal)
+    stage = jax.eval_shape(jax.vmap(lambda row: grasp.grasp_stage(phase3.model, cfg, problem, q_base, *row, defer_arm=True)),
+                           (R, a, phi))  # fmt: skip
+    fill = grasp._moot(cfg, R.shape[0], q_base.shape[0], q_base.dtype)
+    for name in grasp.GraspStage._fields:
+        want, got = getattr(stage, name), getattr(fill, name)
+        assert (got.shape, got.dtype) == (want.shape, want.dtype), name
+    assert not np.asarray(fill.converged).any() and np.isnan(np.asarray(fill.w_task)).all()
+    assert np.isposinf(np.asarray(fill.d_arm)).all()
+    if rollout:  # computed where the stage runs: NaN elsewhere
+        assert np.isnan(np.asarray(fill.completion)).all() and np.isnan(np.asarray(fill.travel)).all()
+    else:
+        assert (np.asarray(fill.completion) == 1).all() and (np.asarray(fill.travel) == 0).all()
+
+
+@pytest.mark.x64(False)
 def test_the_chunks_and_the_footprint_cull_must_be_in_range():
     with pytest.raises(ValueError, match="view_chunk must be >= 1"):
         BasePoseConfig(view_chunk=0)

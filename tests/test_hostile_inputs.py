@@ -879,6 +879,24 @@ def test_direct_construction_is_checked_too():
     assert PlannerConfig().base_pose.weights == pytest.approx((0.30, 0.35, 0.35))
 
 
+def _ball_cases(seed: int, hole):
+    """(obs, its full cloud, [3 ball centres]) on random depths with holes (``hole``: 0 or NaN):
+    centres in front of, around and behind the camera (z_cam 1.0, 0.25, -0.5 along a pixel's ray)."""
+    from joinjax.planner import cloud_world
+
+    rng = np.random.default_rng(seed)
+    depth = rng.uniform(0.2, 3.0, (36, 64)).astype(np.float32)
+    depth[rng.random((36, 64)) < 0.1] = hole
+    obs = _observation(depth=depth, T_world_cam=_rigid(seed))
+    full = cloud_world(obs)
+    T = obs.T_world_cam
+    centres = []
+    for z_cam in (1.0, 0.25, -0.5):
+        centre = full[rng.integers(len(full))]
+        centres.append(T[:3, 3] + (centre - T[:3, 3]) * z_cam / ((centre - T[:3, 3]) @ T[:3, 2]))
+    return obs, full, centres
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_the_near_crop_keeps_every_point_of_the_ball_and_changes_nothing_after_the_exact_crop(seed):
     """`cloud_world(obs, near=(p, r))` is the full cloud's points within r of p (in pixel order;
@@ -887,15 +905,9 @@ def test_the_near_crop_keeps_every_point_of_the_ball_and_changes_nothing_after_t
     from joinjax.grasp import pad_points
     from joinjax.planner import cloud_world
 
-    rng = np.random.default_rng(seed)
-    depth = rng.uniform(0.2, 3.0, (36, 64)).astype(np.float32)
-    depth[rng.random((36, 64)) < 0.1] = 0.0  # holes
-    obs = _observation(depth=depth, T_world_cam=_rigid(seed))
-    full = cloud_world(obs)
+    obs, full, centres = _ball_cases(seed, 0.0)
     T = obs.T_world_cam
-    for z_cam in (1.0, 0.25, -0.5):  # the ball in front of the camera, around it, behind it
-        centre = full[rng.integers(len(full))]
-        centre = T[:3, 3] + (centre - T[:3, 3]) * z_cam / ((centre - T[:3, 3]) @ T[:3, 2])
+    for z_cam, centre in zip((1.0, 0.25, -0.5), centres):
         for radius in (0.05, 0.3, 1.0):
             near = cloud_world(obs, near=(centre, radius))
             ball = full[np.linalg.norm(full - centre, axis=1) <= radius]
@@ -910,6 +922,33 @@ def test_the_near_crop_keeps_every_point_of_the_ball_and_changes_nothing_after_t
     # and the crop is a real one: a small ball in front of the camera keeps a small part of the frame
     centre = T[:3, 3] + 1.5 * T[:3, 2]
     assert len(cloud_world(obs, near=(centre, 0.1))) < 0.2 * len(full)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_max_points_makes_only_the_points_pad_points_would_keep(seed):
+    """`cloud_world(obs, near=(p, r), max_points=b)` (what Phase 3 asks for) is the cloud's points
+    that `pad_points(cloud_world(obs), b, p, r)` keeps, in its order: the even stride is taken over
+    the ball's pixels before any point is made; without ``near``, over every valid pixel."""
+    from joinjax.grasp import pad_points
+    from joinjax.planner import cloud_world
+
+    obs, full, centres = _ball_cases(100 + seed, np.nan)
+    for z_cam, centre in zip((1.0, 0.25, -0.5), centres):
+        for radius in (0.3, 1.0, 5.0):
+            n_ball = int(np.sum(np.linalg.norm(full - centre, axis=1) <= radius))
+            for bucket in (1, 16, 97, n_ball, n_ball + 5):
+                bucket = max(bucket, 1)
+                want, ok = pad_points(full, bucket, centre, radius)
+                got = cloud_world(obs, near=(centre, radius), max_points=bucket)
+                assert len(got) == int(ok.sum()), (z_cam, radius, bucket)
+                np.testing.assert_allclose(got, want[ok], rtol=0, atol=1e-12)
+    assert n_ball > 97  # the subsample is not vacuous: more points than the bucket
+    for bucket in (5, 500):
+        want, ok = pad_points(full, bucket)
+        np.testing.assert_allclose(cloud_world(obs, max_points=bucket), want[ok], rtol=0, atol=1e-12)
+    for bad in (0, -3, 2.5, True, "4096"):
+        with pytest.raises(ValueError, match="max_points must be an integer >= 1"):
+            cloud_world(obs, max_points=bad)
 
 
 def test_pad_points_drops_non_finite_rows_crops_subsamples_evenly_and_pads():

@@ -19,7 +19,10 @@ axes at ``p`` (Pinocchio's LOCAL_WORLD_ALIGNED), column per dof:
 
 Kernels here take ONE configuration ``q[nq]``; `Robot.fk` / `Robot.fk_jacobian` /
 `Robot.body_poses` vmap them over any batch shape. Nothing here is jitted: callers jit at their
-entry points (passing the robot in as an argument: it is a pytree).
+entry points (passing the robot in as an argument: it is a pytree). A numpy ``q`` (with the
+robot's numpy leaves) is evaluated by numpy, in its dtype, with nothing traced or compiled: the
+planner reads the anchor's TCP once per plan that way (a few dozen operations on the host, where a
+jitted call would cost a compilation at start and a dispatch per plan).
 """
 
 from __future__ import annotations
@@ -93,9 +96,14 @@ def model_arrays(model) -> tuple[dict, dict]:
     return topology, arrays
 
 
+def _xp(q):
+    """The array namespace of ``q``: numpy for a numpy array (host evaluation), else jax.numpy."""
+    return np if isinstance(q, np.ndarray) else jnp
+
+
 def _c(a, q):
-    """A robot parameter (numpy constant or traced leaf) in ``q``'s dtype."""
-    return jnp.asarray(a, dtype=q.dtype)
+    """A robot parameter (numpy constant or traced leaf) in ``q``'s dtype and namespace."""
+    return _xp(q).asarray(a, dtype=q.dtype)
 
 
 def body_path(robot: "Robot", body: int) -> tuple[int, ...]:
@@ -110,6 +118,7 @@ def body_path(robot: "Robot", body: int) -> tuple[int, ...]:
 def body_step(robot: "Robot", b: int, x, R, q):
     """Pose of body ``b`` from its parent's world pose ``(x, R)``; also, per joint of the body,
     ``(joint id, world axis, world anchor)``."""
+    xp = _xp(q)
     x = x + R @ _c(robot.body_pos[b], q)
     R = R @ _c(robot.body_rot[b], q)
     moved = []
@@ -118,7 +127,7 @@ def body_step(robot: "Robot", b: int, x, R, q):
         axis_world = R @ _c(robot.joint_axis[j], q)
         if robot.joint_type[j] == HINGE:
             anchor = x + R @ _c(robot.joint_pos[j], q)
-            rot = jnp.eye(3, dtype=q.dtype) + jnp.sin(qj) * _c(robot.joint_K[j], q) + (1.0 - jnp.cos(qj)) * _c(robot.joint_K2[j], q)
+            rot = xp.eye(3, dtype=q.dtype) + xp.sin(qj) * _c(robot.joint_K[j], q) + (1.0 - xp.cos(qj)) * _c(robot.joint_K2[j], q)
             R = R @ rot
             x = anchor - R @ _c(robot.joint_pos[j], q)
         else:
@@ -129,7 +138,8 @@ def body_step(robot: "Robot", b: int, x, R, q):
 
 
 def _walk(robot: "Robot", site: int, q):
-    x, R = jnp.zeros(3, q.dtype), jnp.eye(3, dtype=q.dtype)
+    xp = _xp(q)
+    x, R = xp.zeros(3, q.dtype), xp.eye(3, dtype=q.dtype)
     moved = []
     for b in body_path(robot, robot.site_body[site]):
         x, R, body_moved = body_step(robot, b, x, R, q)
@@ -147,28 +157,30 @@ def site_pose_jacobian(
     robot: "Robot", site: int, q: Float[Array, " nq"]
 ) -> tuple[Float[Array, "3"], Float[Array, "3 3"], Float[Array, "6 nv"]]:
     """(p, R, J): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian (linear rows first)."""
+    xp = _xp(q)
     p, R, moved = _walk(robot, site, q)
-    zero = jnp.zeros(3, q.dtype)
-    cols = [jnp.zeros(6, q.dtype)] * robot.nv
+    zero = xp.zeros(3, q.dtype)
+    cols = [xp.zeros(6, q.dtype)] * robot.nv
     for j, axis_world, anchor in moved:
         if robot.joint_type[j] == HINGE:
-            col = jnp.concatenate([jnp.cross(axis_world, p - anchor), axis_world])
+            col = xp.concatenate([xp.cross(axis_world, p - anchor), axis_world])
         else:
-            col = jnp.concatenate([axis_world, zero])
+            col = xp.concatenate([axis_world, zero])
         d = robot.joint_dofadr[j]
         cols[d] = cols[d] + col
-    return p, R, jnp.stack(cols, axis=-1)
+    return p, R, xp.stack(cols, axis=-1)
 
 
 def body_poses(robot: "Robot", q: Float[Array, " nq"]) -> tuple[Float[Array, "nbody 3"], Float[Array, "nbody 3 3"]]:
     """World poses of every body for one ``q``, walked once in MuJoCo's (topological) order."""
-    xs, Rs = [jnp.zeros(3, q.dtype)], [jnp.eye(3, dtype=q.dtype)]
+    xp = _xp(q)
+    xs, Rs = [xp.zeros(3, q.dtype)], [xp.eye(3, dtype=q.dtype)]
     for b in range(1, len(robot.body_parent)):
         p = robot.body_parent[b]
         x, R, _ = body_step(robot, b, xs[p], Rs[p], q)
         xs.append(x)
         Rs.append(R)
-    return jnp.stack(xs), jnp.stack(Rs)
+    return xp.stack(xs), xp.stack(Rs)
 
 
 @jdc.pytree_dataclass

@@ -293,3 +293,27 @@ def test_body_poses_match_c_mujoco(name):
         mujoco.mj_kinematics(robot.mj_model, d)
         np.testing.assert_allclose(p[i], d.xpos, atol=1e-10)
         np.testing.assert_allclose(R[i], d.xmat.reshape(-1, 3, 3), atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ROBOTS + ("jaco2", "tiago"))
+def test_a_numpy_configuration_is_evaluated_by_numpy_like_c_mujoco(name):
+    # the host path the planner reads the anchor's TCP with: numpy in, numpy out, nothing traced
+    robot = joinjax.load_robot(name)
+    chain, tree = robot.chain(robot.tool_frame), robot.tree
+    for q in random_q(robot, 6, seed=11):
+        p, R, J = chain.fk_jacobian(q)
+        assert all(type(a) is np.ndarray and a.dtype == np.float64 for a in (p, R, J))
+        p_ref, R_ref, J_ref = mujoco_reference(robot, q, robot.tool_frame)
+        np.testing.assert_allclose(p, p_ref, atol=1e-10)
+        np.testing.assert_allclose(R, R_ref, atol=1e-10)
+        np.testing.assert_allclose(J, J_ref, atol=1e-10)
+        np.testing.assert_array_equal(chain.fk(q)[0], p)
+        xs, Rs = tree.poses(q)
+        d = mujoco.MjData(robot.mj_model)
+        d.qpos[:] = q
+        mujoco.mj_kinematics(robot.mj_model, d)
+        assert type(xs) is np.ndarray
+        np.testing.assert_allclose(xs, d.xpos, atol=1e-10)
+        np.testing.assert_allclose(Rs, d.xmat.reshape(-1, 3, 3), atol=1e-10)
+    q32 = random_q(robot, 1, seed=12)[0].astype(np.float32)  # numpy keeps the configuration's dtype
+    assert chain.fk(q32)[0].dtype == np.float32
