@@ -39,7 +39,7 @@ from joinjax import free_space as fs
 from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
 from joinjax.config_checks import ConfigError, check_planner_config, check_weights, checked_settings
-from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult
+from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult, even_stride
 from joinjax.plan import Plan
 from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, REGISTRY, Robot, check_role, load_robot
 from joinjax.settings import from_mapping
@@ -152,7 +152,8 @@ class JoinPlanner:
         self.anchor = load_robot(anchor, **anchor_options)
         self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
         self.phase3 = GraspPlanner(self.complement, self.config.grasp)
-        # the anchor's TCP: its chain evaluated by numpy in float64 on the host (robots.chain), once per plan
+        # the anchor's TCP: its chain evaluated by numpy in float64 on the host (robots.chain), once per
+        # plan, whatever the anchor's default backend (the chain is the one that runs without tracing)
         self._anchor_tcp = self.anchor.chain(self.anchor.tool_frame)
         self.sweep = footprint_sweep(self.complement)  # what the base sweeps turning in place
         self._free_cache: tuple | None = None
@@ -201,6 +202,7 @@ class JoinPlanner:
 
     def anchor_tool_point(self, obs) -> np.ndarray:
         """World position of the anchor's TCP from its joint state (FK at the mount)."""
+        _check_q("anchor", self.anchor, obs.q_anchor)
         p_anchor_tcp, _ = self._anchor_tcp.fk(np.asarray(obs.q_anchor, np.float64))
         return obs.T_world_anchor_base[:3, :3] @ p_anchor_tcp + obs.T_world_anchor_base[:3, 3]
 
@@ -218,7 +220,6 @@ class JoinPlanner:
 
     def check_observation(self, obs) -> None:
         """`ShapeError` unless ``obs`` holds a configuration of each of this planner's robots."""
-        from joinjax.errors import ShapeError
         from joinjax.observation import Observation
         from joinjax.untrusted import InputError
 
@@ -226,9 +227,7 @@ class JoinPlanner:
             raise InputError(f"obs must be a joinjax.Observation (joint states, RGB-D, intrinsics, camera pose, task), got "
                              f"{type(obs).__name__}", field="obs")  # fmt: skip
         for role, robot, q in (("anchor", self.anchor, obs.q_anchor), ("complement", self.complement, obs.q_complement)):
-            if np.shape(q) != (robot.nq,):
-                raise ShapeError(f"Observation.q_{role} has shape {np.shape(q)}; the planner's {role} {robot.name} takes "
-                                 f"{robot.nq} values ({', '.join(robot.joint_names)})")  # fmt: skip
+            _check_q(role, robot, q)
 
     # ------------------------------------------------------------------ phases
     def drive(self, obs, *, obstacles: CollisionWorld, annotator, weights=None,
@@ -363,6 +362,15 @@ class JoinPlanner:
         )  # fmt: skip
 
 
+def _check_q(role: str, robot: Robot, q) -> None:
+    """`ShapeError` unless ``q`` (an Observation's ``q_<role>``) holds one configuration of ``robot``."""
+    from joinjax.errors import ShapeError
+
+    if np.shape(q) != (robot.nq,):
+        raise ShapeError(f"Observation.q_{role} has shape {np.shape(q)}; the planner's {role} {robot.name} takes "
+                         f"{robot.nq} values ({', '.join(robot.joint_names)})")  # fmt: skip
+
+
 def _value(x) -> str:
     return str(getattr(x, "value", x))
 
@@ -444,12 +452,11 @@ def cloud_world(obs, near: tuple[np.ndarray, float] | None = None, max_points: i
     ``max_points``: when more pixels pass, only the even-stride subsample of `grasp.pad_points`
     over them (`grasp.even_stride`, pixel order) is made. With ``near``, the per-pixel test then
     has no slack (the camera frame's distances are any rigid frame's up to rounding), so the
-    points are those ``pad_points(cloud_world(obs), max_points, p_world, radius)`` keeps: Phase 3
-    asks for its point bucket this way, and deprojects and transforms ~4k of the ~40k points a
-    close view holds in the gripper's reach.
+    points are those ``pad_points(cloud_world(obs), max_points, p_world, radius)`` keeps (up to
+    points on the sphere within rounding, or within `camera.RIGID_TOL` of a camera pose that is
+    not exactly rigid): Phase 3 asks for its point bucket this way, and deprojects and transforms
+    ~4k of the ~40k points a close view holds in the gripper's reach.
     """
-    from joinjax.grasp import even_stride
-
     if max_points is not None and (isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 1):
         raise ValueError(f"cloud_world: max_points must be an integer >= 1 (None: every point), got {max_points!r:.40}")
     rows, cols = slice(0, obs.depth.shape[0]), slice(0, obs.depth.shape[1])

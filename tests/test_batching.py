@@ -207,21 +207,31 @@ def test_phase3_runs_filters_2_to_5_where_the_gripper_clears_the_cloud(pour_phas
 
 
 @pytest.mark.x64(False)
+@pytest.mark.parametrize("x64", [False, True])
 @pytest.mark.parametrize("rollout", [False, True])
-def test_the_moot_fill_has_the_stage_s_shapes_and_dtypes(pour_phase3, rollout):
-    # `map_where` scatters the stage's rows into the fill: a fill of another dtype would cast them silently
+def test_the_moot_fill_has_the_stage_s_shapes_and_dtypes(pour_phase3, rollout, x64):
+    # `map_where` scatters the stage's rows into the fill: a fill of another dtype would cast them
+    # silently. Shapes only (`jax.eval_shape`: nothing compiled), in float32 and in float64.
     from joinjax import grasp
 
     phase3, problem = pour_phase3
     cfg = replace(phase3.cfg, rollout=rollout)
-    R, a, phi = grasp.grasp_candidates(jnp.asarray(problem.p_base_target), cfg, phase3.model.gripper.one_sided)
-    q_base = jnp.asarray(problem.q_nominal)
-    stage = jax.eval_shape(jax.vmap(lambda row: grasp.grasp_stage(phase3.model, cfg, problem, q_base, *row, defer_arm=True)),
-                           (R, a, phi))  # fmt: skip
-    fill = grasp._moot(cfg, R.shape[0], q_base.shape[0], q_base.dtype)
-    for name in grasp.GraspStage._fields:
-        want, got = getattr(stage, name), getattr(fill, name)
-        assert (got.shape, got.dtype) == (want.shape, want.dtype), name
+    f = np.float64 if x64 else np.float32
+    with jax.enable_x64(x64):
+        i = np.int64 if x64 else np.int32  # every leaf in the precision's own dtypes, as make_problem gives them
+        kind = lambda a: np.asarray(a).dtype  # noqa: E731
+        problem = jax.tree.map(lambda a: np.asarray(a, f) if np.issubdtype(kind(a), np.floating)
+                               else np.asarray(a, i) if np.issubdtype(kind(a), np.integer) else a, problem)  # fmt: skip
+        model = grasp.GraspPlanner(phase3.robot, cfg).model if x64 else phase3.model  # built in its precision
+        R, a, phi = grasp.grasp_candidates(jnp.asarray(problem.p_base_target), cfg, model.gripper.one_sided)
+        q_base = jnp.asarray(problem.q_nominal)
+        stage = jax.eval_shape(jax.vmap(lambda row: grasp.grasp_stage(model, cfg, problem, q_base, *row, defer_arm=True)),
+                               (R, a, phi))  # fmt: skip
+        fill = grasp._moot(cfg, R.shape[0], q_base.shape[0], q_base.dtype)
+        assert q_base.dtype == f and stage.w_task.dtype == f  # the case is the precision it names
+        for name in grasp.GraspStage._fields:
+            want, got = getattr(stage, name), getattr(fill, name)
+            assert (got.shape, got.dtype) == (want.shape, want.dtype), name
     assert not np.asarray(fill.converged).any() and np.isnan(np.asarray(fill.w_task)).all()
     assert np.isposinf(np.asarray(fill.d_arm)).all()
     if rollout:  # computed where the stage runs: NaN elsewhere

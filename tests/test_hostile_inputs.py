@@ -612,6 +612,33 @@ def test_robust_depth_reads_uint16_millimetres_only_with_a_scale():
     assert camera.robust_depth(depth, (4, 4), depth_scale=0.001) == pytest.approx(1.234)
 
 
+def test_the_cloud_is_every_valid_pixel_deprojected_like_a_loop_over_pixels():
+    """`cloud_world(obs)` against a loop written from its docstring: a pixel is kept when its depth
+    is in (0, MAX_CLOUD_DEPTH] (NaN, +-inf, 0, negative and farther depths are not), and its point
+    is T_world_cam (z (u - cx) / fx, z (v - cy) / fy, z), in row-major pixel order."""
+    from joinjax.planner import MAX_CLOUD_DEPTH, cloud_world
+
+    rng = np.random.default_rng(3)
+    depth = rng.uniform(0.2, 3.0, (36, 64)).astype(np.float32)
+    bad = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.5, MAX_CLOUD_DEPTH + 1.0], size=300)
+    depth.reshape(-1)[rng.choice(depth.size, 300, replace=False)] = bad
+    depth[5, 7] = MAX_CLOUD_DEPTH  # the limit itself is kept
+    obs = _observation(depth=depth, T_world_cam=_rigid(4))
+    K, T = obs.intrinsics, obs.T_world_cam
+    want = []
+    for v in range(36):
+        for u in range(64):
+            z = float(depth[v, u])
+            if np.isfinite(z) and 0.0 < z <= MAX_CLOUD_DEPTH:
+                want.append(T[:3, :3] @ [z * (u - K.cx) / K.fx, z * (v - K.cy) / K.fy, z] + T[:3, 3])
+    got = cloud_world(obs)
+    assert len(want) == 36 * 64 - 300 and got.shape == (len(want), 3)
+    np.testing.assert_allclose(got, np.array(want), rtol=0, atol=1e-12)
+    for bucket in (7, len(want)):  # and max_points is that loop's even stride
+        idx = np.linspace(0, len(want) - 1, bucket).round().astype(int)
+        np.testing.assert_allclose(cloud_world(obs, max_points=bucket), np.array(want)[idx], rtol=0, atol=1e-12)
+
+
 def test_points_kilometres_away_stay_out_of_the_phase3_cloud():
     from joinjax.planner import MAX_CLOUD_DEPTH, cloud_world
 
@@ -933,6 +960,7 @@ def test_max_points_makes_only_the_points_pad_points_would_keep(seed):
     from joinjax.planner import cloud_world
 
     obs, full, centres = _ball_cases(100 + seed, np.nan)
+    subsampled_in_a_window = 0
     for z_cam, centre in zip((1.0, 0.25, -0.5), centres):
         for radius in (0.3, 1.0, 5.0):
             n_ball = int(np.sum(np.linalg.norm(full - centre, axis=1) <= radius))
@@ -942,7 +970,9 @@ def test_max_points_makes_only_the_points_pad_points_would_keep(seed):
                 got = cloud_world(obs, near=(centre, radius), max_points=bucket)
                 assert len(got) == int(ok.sum()), (z_cam, radius, bucket)
                 np.testing.assert_allclose(got, want[ok], rtol=0, atol=1e-12)
-    assert n_ball > 97  # the subsample is not vacuous: more points than the bucket
+                subsampled_in_a_window += z_cam == 1.0 and radius == 0.3 and 1 < bucket < n_ball
+    # not vacuous: in front of the camera (a cut window) a small ball holds more points than the buckets
+    assert subsampled_in_a_window >= 2
     for bucket in (5, 500):
         want, ok = pad_points(full, bucket)
         np.testing.assert_allclose(cloud_world(obs, max_points=bucket), want[ok], rtol=0, atol=1e-12)

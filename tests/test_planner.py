@@ -171,3 +171,17 @@ def test_weights_given_to_a_plan_are_checked_like_the_configs(weights, why):
     with pytest.raises(ConfigError, match=why) as info:
         JoinPlanner.drive(host, None, obstacles=None, annotator=annotator, weights=weights)
     assert info.value.field.startswith("weights") and "annotate" not in calls
+
+
+@pytest.mark.parametrize("name", ["box_lift", "pour"])
+def test_the_anchor_tcp_is_where_mujoco_puts_it(planner, get_world, name):
+    # the planner's own FK of the anchor (the chain, numpy float64) against C MuJoCo's site pose in the scene
+    from dataclasses import replace
+
+    from joinjax.errors import ShapeError
+
+    world = get_world(name, 0)
+    obs = world.observe()
+    np.testing.assert_allclose(planner.anchor_tool_point(obs), world.p_world_anchor_ee, atol=1e-10)
+    with pytest.raises(ShapeError, match=f"Observation.q_anchor has shape \\(6,\\); the planner's anchor {planner.anchor.name} takes 7"):
+        planner.anchor_tool_point(replace(obs, q_anchor=obs.q_anchor[:6]))

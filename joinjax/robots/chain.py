@@ -19,8 +19,8 @@ axes at ``p`` (Pinocchio's LOCAL_WORLD_ALIGNED), column per dof:
 
 Kernels here take ONE configuration ``q[nq]``; `Robot.fk` / `Robot.fk_jacobian` /
 `Robot.body_poses` vmap them over any batch shape. Nothing here is jitted: callers jit at their
-entry points (passing the robot in as an argument: it is a pytree). A numpy ``q`` (with the
-robot's numpy leaves) is evaluated by numpy, in its dtype, with nothing traced or compiled: the
+entry points (passing the robot in as an argument: it is a pytree). A numpy ``q`` with the
+robot's numpy leaves is evaluated by numpy, in its (floating) dtype, with nothing traced or compiled: the
 planner reads the anchor's TCP once per plan that way (a few dozen operations on the host, where a
 jitted call would cost a compilation at start and a dispatch per plan).
 """
@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import jax
 import jax.numpy as jnp
 import jax_dataclasses as jdc
 import mujoco
@@ -96,14 +97,28 @@ def model_arrays(model) -> tuple[dict, dict]:
     return topology, arrays
 
 
-def _xp(q):
-    """The array namespace of ``q``: numpy for a numpy array (host evaluation), else jax.numpy."""
-    return np if isinstance(q, np.ndarray) else jnp
+def _xp(q, robot: "Robot | None" = None):
+    """The array namespace of a kernel call: numpy when ``q`` (and the robot's leaves, if given)
+    are numpy arrays (host evaluation), else jax.numpy (a traced or device ``q``, or a robot
+    passed into jit whose leaves are tracers)."""
+    host = isinstance(q, np.ndarray) and (robot is None or not isinstance(robot.body_pos, jax.Array))
+    return np if host else jnp
 
 
 def _c(a, q):
-    """A robot parameter (numpy constant or traced leaf) in ``q``'s dtype and namespace."""
-    return _xp(q).asarray(a, dtype=q.dtype)
+    """A robot parameter (numpy constant or traced leaf) in ``q``'s dtype, numpy unless either is a
+    JAX array or tracer."""
+    xp = np if isinstance(q, np.ndarray) and not isinstance(a, jax.Array) else jnp
+    return xp.asarray(a, dtype=q.dtype)
+
+
+def _float_q(q):
+    """``q`` as given when floating; an integer or boolean configuration as float64 numpy / JAX's
+    default float (the parameters are cast to ``q``'s dtype: integers would round them away)."""
+    if isinstance(q, np.ndarray):
+        return q if np.issubdtype(q.dtype, np.floating) else q.astype(np.float64)
+    q = jnp.asarray(q)
+    return q if jnp.issubdtype(q.dtype, jnp.floating) else q.astype(jnp.result_type(float))
 
 
 def body_path(robot: "Robot", body: int) -> tuple[int, ...]:
@@ -118,7 +133,7 @@ def body_path(robot: "Robot", body: int) -> tuple[int, ...]:
 def body_step(robot: "Robot", b: int, x, R, q):
     """Pose of body ``b`` from its parent's world pose ``(x, R)``; also, per joint of the body,
     ``(joint id, world axis, world anchor)``."""
-    xp = _xp(q)
+    xp = _xp(q, robot)
     x = x + R @ _c(robot.body_pos[b], q)
     R = R @ _c(robot.body_rot[b], q)
     moved = []
@@ -138,7 +153,7 @@ def body_step(robot: "Robot", b: int, x, R, q):
 
 
 def _walk(robot: "Robot", site: int, q):
-    xp = _xp(q)
+    xp = _xp(q, robot)
     x, R = xp.zeros(3, q.dtype), xp.eye(3, dtype=q.dtype)
     moved = []
     for b in body_path(robot, robot.site_body[site]):
@@ -149,7 +164,7 @@ def _walk(robot: "Robot", site: int, q):
 
 def site_pose(robot: "Robot", site: int, q: Float[Array, " nq"]) -> tuple[Float[Array, "3"], Float[Array, "3 3"]]:
     """(p_world_frame, R_world_frame) of site ``site`` for one configuration ``q``."""
-    p, R, _ = _walk(robot, site, q)
+    p, R, _ = _walk(robot, site, _float_q(q))
     return p, R
 
 
@@ -157,7 +172,8 @@ def site_pose_jacobian(
     robot: "Robot", site: int, q: Float[Array, " nq"]
 ) -> tuple[Float[Array, "3"], Float[Array, "3 3"], Float[Array, "6 nv"]]:
     """(p, R, J): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian (linear rows first)."""
-    xp = _xp(q)
+    q = _float_q(q)
+    xp = _xp(q, robot)
     p, R, moved = _walk(robot, site, q)
     zero = xp.zeros(3, q.dtype)
     cols = [xp.zeros(6, q.dtype)] * robot.nv
@@ -173,7 +189,8 @@ def site_pose_jacobian(
 
 def body_poses(robot: "Robot", q: Float[Array, " nq"]) -> tuple[Float[Array, "nbody 3"], Float[Array, "nbody 3 3"]]:
     """World poses of every body for one ``q``, walked once in MuJoCo's (topological) order."""
-    xp = _xp(q)
+    q = _float_q(q)
+    xp = _xp(q, robot)
     xs, Rs = [xp.zeros(3, q.dtype)], [xp.eye(3, dtype=q.dtype)]
     for b in range(1, len(robot.body_parent)):
         p = robot.body_parent[b]

@@ -315,5 +315,14 @@ def test_a_numpy_configuration_is_evaluated_by_numpy_like_c_mujoco(name):
         assert type(xs) is np.ndarray
         np.testing.assert_allclose(xs, d.xpos, atol=1e-10)
         np.testing.assert_allclose(Rs, d.xmat.reshape(-1, 3, 3), atol=1e-10)
-    q32 = random_q(robot, 1, seed=12)[0].astype(np.float32)  # numpy keeps the configuration's dtype
-    assert chain.fk(q32)[0].dtype == np.float32
+    q = random_q(robot, 1, seed=12)[0]
+    q32 = q.astype(np.float32)  # numpy keeps the configuration's (floating) dtype
+    for a in (*chain.fk_jacobian(q32), *tree.poses(q32)):
+        assert type(a) is np.ndarray and a.dtype == np.float32
+    # a JAX configuration still goes through jax.numpy, to the same numbers
+    for got, want in zip(chain.fk_jacobian(jnp.asarray(q)), chain.fk_jacobian(q)):
+        assert isinstance(got, jax.Array)
+        np.testing.assert_allclose(np.asarray(got), want, atol=1e-12)
+    # integer joint values are read as float64, not used to round the robot's parameters
+    q_int = np.round(q).astype(int)
+    np.testing.assert_array_equal(chain.fk(q_int)[0], chain.fk(q_int.astype(np.float64))[0])
