@@ -19,11 +19,12 @@ $(STAMP): pyproject.toml constraints.txt setup.py
 demo: $(STAMP)
 	$(VENV)/bin/joinjax demo
 
-# two pytest-xdist workers, one test file each at a time (module fixtures stay in one process);
+# two pytest-xdist workers, one test file each at a time (module fixtures stay in one process),
+# the longest files first (tests/conftest.py's RUN_FIRST: --no-loadscope-reorder keeps that order);
 # they share the session's compilation cache (tests/conftest.py). TEST_WORKERS=0: one process.
 TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 bench: $(STAMP)
 	$(VENV)/bin/joinjax bench-kinematics

@@ -9,7 +9,8 @@
   home), shared by pytest-xdist's workers (`make test` runs two) and the processes tests start:
   the multirun test's workers load what this process compiled. Set JOINJAX_TEST_JAX_CACHE to
   keep one across sessions.
-* XLA's backend at -O0 for the session (``--xla_backend_optimization_level=0``, see below).
+* XLA's backend at -O0 with its loop emitters for the session (``--xla_backend_optimization_level=0
+  --xla_cpu_use_fusion_emitters=false``, see below).
 * One planner for the session at test densities (`join_planner`, the `smoke` experiment's coarse
   grid) for every test that needs "a planner", one per other pair of robots at the same densities
   (`get_planner`), and every (scene, seed) world built once (`get_world`). Tests that mutate a
@@ -27,11 +28,15 @@ import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 # The suite is bound by XLA compilation (hundreds of distinct programs, each run a few times):
-# LLVM's -O0 compiles them ~40 % faster and runs them slower, a net gain here. Only the test
-# session (and the processes it starts) is built this way: IEEE semantics are the same (XLA's
-# fast-math stays off), the numbers a test compares are computed under one setting, and no
-# timing is asserted. JOINJAX_TEST_XLA_FLAGS replaces it ("" = XLA's defaults).
-_flags = os.environ.get("JOINJAX_TEST_XLA_FLAGS", "--xla_backend_optimization_level=0")
+# LLVM's -O0 compiles them ~40 % faster and runs them slower, a net gain here; XLA:CPU's older
+# loop emitters instead of its MLIR fusion emitters (--xla_cpu_use_fusion_emitters=false) compile
+# the two phases ~40 % faster again and run them ~1.6x slower (measured: the session's compilation
+# 284 -> 154 s, `make test` 425 -> 346 s). Only the test session (and the processes it starts) is
+# built this way: IEEE semantics are the same (XLA's fast-math stays off), the numbers a test
+# compares are computed under one setting (two programs that fuse differently agree to float32
+# rounding, not bit for bit), and no timing is asserted. JOINJAX_TEST_XLA_FLAGS replaces it
+# ("" = XLA's defaults).
+_flags = os.environ.get("JOINJAX_TEST_XLA_FLAGS", "--xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false")
 os.environ["XLA_FLAGS"] = " ".join(f for f in (os.environ.get("XLA_FLAGS", ""), _flags) if f)
 if os.environ.get("JOINJAX_TEST_JAX_CACHE"):
     os.environ["JOINJAX_JAX_CACHE"] = os.environ["JOINJAX_TEST_JAX_CACHE"]
@@ -64,6 +69,34 @@ TEST_PLANNER = yaml.safe_load((Path(__file__).parents[1] / "configs" / "experime
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "x64: run this test (and set up its fixtures) with JAX's float64 on")
+
+
+#: the files pytest-xdist gives out first (`make test`: ``--dist loadfile --no-loadscope-reorder``,
+#: so the work queue is the collection order), longest first as `--durations` measured them: they
+#: start processes or compile planners of their own. xdist's own order (most tests first) left
+#: the multirun (4 tests, ~70 s) and the wheel (3 tests, ~35 s) for the end, one worker running
+#: them alone while the other idled. The second file needs no planner, so the two workers do not
+#: both compile the session's at the start. A scheduling hint only: a stale or missing entry
+#: changes the order, never a result; the other files keep pytest's order.
+RUN_FIRST = (
+    "tests/evaluation/test_multirun.py",
+    "tests/robots/test_kinematics.py",
+    "tests/test_robot_pairs.py",
+    "tests/reference/test_reference_agreement.py",
+    "tests/test_batching.py",
+    "tests/test_packaging.py",
+    "tests/test_settings.py",
+    "tests/test_base_pose.py",
+    "tests/test_cli.py",
+    "tests/test_planner.py",
+    "tests/test_grasp_rollout.py",
+    "tests/test_grasp.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {path: i for i, path in enumerate(RUN_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(RUN_FIRST)))  # stable: files stay whole
 
 
 def _x64(item) -> bool:

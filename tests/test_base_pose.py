@@ -243,14 +243,20 @@ def test_optax_refinement_never_returns_a_worse_or_infeasible_pose(stretch):
     coarse = BasePoseConfig(extent=1.0, spacing=0.25, n_headings=4)  # room for refinement to help
     world, T_a, p_target, p_anchor_ee = tabletop()
     problem = make_problem(p_target, p_anchor_ee, T_a, world, stretch.home)
-    grid_only = BasePosePlanner(stretch, coarse).plan(problem)
     refined = BasePosePlanner(stretch, replace(coarse, refine=True)).plan(problem)
+    n = coarse.n_candidates
+    assert refined.candidates.shape[0] == n + 1  # the refined pose is one extra row, after the grid's
+    # the grid's own rows are the grid-only plan (one program: refinement is a stage after the grid)
+    grid = base_pose.candidate_grid(problem.p_world_target, problem.T_world_anchor, coarse)
+    np.testing.assert_allclose(np.asarray(refined.candidates[:n]), np.asarray(grid), atol=1e-6)
+    grid_feasible = np.asarray(refined.removed_by[:n]) == 0
+    assert grid_feasible.any()
+    grid_best = float(np.asarray(refined.score[:n])[grid_feasible].max())
     best = int(refined.best)
-    assert refined.candidates.shape[0] == coarse.n_candidates + 1  # the refined pose is one extra row
-    assert float(refined.score[best]) >= float(grid_only.score[grid_only.best]) - 1e-12
+    assert float(refined.score[best]) >= grid_best - 1e-12
     assert int(refined.removed_by[best]) == 0
     # on this coarse grid the continuous optimum is clearly better than the best grid point
-    assert best == coarse.n_candidates
-    assert float(refined.score[best]) > float(grid_only.score[grid_only.best]) + 0.02
+    assert best == n
+    assert float(refined.score[best]) > grid_best + 0.02
     # and the refined pose passes the exact filters again when evaluated on its own
     assert _single(stretch, world, T_a, p_target, p_anchor_ee, np.asarray(refined.best_pose)) == 0

@@ -52,7 +52,9 @@ def test_the_sweep_picks_what_phase_two_picks_for_each_weight_vector(join_planne
     for k, w in enumerate(weights):
         planned = join_planner.phase2.plan(replace(problem, weights=jnp.asarray(w, problem.weights.dtype)))
         assert int(sweep.best[k]) == int(planned.best), (k, w)
-        assert float(sweep.score[k]) == float(planned.score[planned.best]), (k, w)
+        # two programs that XLA fuses differently: the same formulas to float32 rounding (a few ulp),
+        # not bit for bit (the test session's XLA flags change the fusion: tests/conftest.py)
+        assert float(sweep.score[k]) == pytest.approx(float(planned.score[planned.best]), rel=1e-6, abs=1e-7), (k, w)
         distinct.add(int(planned.best))
     assert len(distinct) > 1  # the weights matter on this scene: the test can tell a wrong row apart
 

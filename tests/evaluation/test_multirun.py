@@ -85,10 +85,11 @@ def test_paper_table_sweeps_every_method_with_its_seed_count():
 
 def test_paper_table_jobs_cover_every_scene_file(tmp_path, cli_run):
     """The multirun's job list (n_seeds=0: no trials, Hydra's in-process basic launcher), of
-    `joinjax eval -m` in a process of its own (tests/conftest.py's `cli_run`)."""
+    `joinjax eval -m` in a process of its own (tests/conftest.py's `cli_run`): one method swept
+    with ``scene=glob(*)`` (the method list itself is the test above's)."""
     import yaml
 
-    rc, stdout, stderr = cli_run(["eval", "-m", "experiment=paper_table", "method=join,teleop_oracle", "n_seeds=0",
+    rc, stdout, stderr = cli_run(["eval", "-m", "experiment=paper_table", "method=join", "n_seeds=0",
                                   "hydra/launcher=basic", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}"])  # fmt: skip
     assert rc == 0, stdout[-3000:] + stderr[-3000:]
     jobs = set()
@@ -97,4 +98,4 @@ def test_paper_table_jobs_cover_every_scene_file(tmp_path, cli_run):
         jobs.add((o["method"], o["scene"]))
     scenes = {p.stem for p in (REPO / "configs" / "scene").glob("*.yaml")}
     assert len(scenes) >= 6
-    assert jobs == {(m, s) for m in ("join", "teleop_oracle") for s in scenes}
+    assert jobs == {("join", s) for s in scenes}

@@ -7,6 +7,8 @@ central finite differences and `jax.jacfwd`.
 
 from __future__ import annotations
 
+import os
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -101,10 +103,13 @@ def mjx_outputs():
             robot = joinjax.load_robot(name)
             qs_c, qs_chain = random_q(robot, 12, seed=3), random_q(robot, 16, seed=4)
             frames = _mjx_frames(robot)
-            # XLA's full optimisation for this kernel: at the suite's -O0 (tests/conftest.py) MJX's
-            # per-body loops compile no faster and run minutes instead of a fraction of a second
+            # the suite's -O0 (tests/conftest.py) with XLA:CPU's loop emitters runs MJX's per-body loops
+            # in milliseconds and compiles them ~30 % faster than -O2; with its fusion emitters
+            # (JOINJAX_TEST_XLA_FLAGS without --xla_cpu_use_fusion_emitters=false) -O0 runs them for
+            # minutes instead of a fraction of a second, so this kernel then gets XLA's full optimisation
+            loop_emitters = "--xla_cpu_use_fusion_emitters=false" in os.environ.get("XLA_FLAGS", "")
             kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend="mjx") for frame in frames],
-                             compiler_options={"xla_backend_optimization_level": 2})
+                             compiler_options={} if loop_emitters else {"xla_backend_optimization_level": 2})
             outs = kernel(np.concatenate([qs_c, qs_chain]))
             cache[name] = qs_c, qs_chain, {f: tuple(map(np.asarray, o)) for f, o in zip(frames, outs, strict=True)}
         return cache[name]
