@@ -74,10 +74,12 @@ def one_line_error(err: BaseException) -> str:
 
 
 def _config_errors() -> tuple[type[BaseException], ...]:
+    import yaml
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    return JoinError, HydraException, OmegaConfBaseException
+    # yaml.YAMLError: a config file (a scene of --config-dir) that is not YAML, or gives a key twice
+    return JoinError, HydraException, OmegaConfBaseException, yaml.YAMLError
 
 
 def enable_compilation_cache(path: str | None = None) -> Path:

@@ -485,9 +485,11 @@ def _free_space(free: FreeSpace, f) -> FreeSpace:
 
 def _checked(a, shape, name):
     from joinjax.errors import ShapeError
+    from joinjax.untrusted import InputError
 
     if a.shape != shape:
         raise ShapeError(f"{name} must have shape {shape}, got {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} has non-finite values: {np.asarray(a)}")
+        raise InputError(f"{name} has non-finite values in {a.dtype} (NaN / inf, or beyond float32's range, "
+                         f"|x| > 3.4e38): {np.asarray(a).tolist()}", field=name)  # fmt: skip
     return a

@@ -19,7 +19,9 @@ leading batch shape. `deproject_pixel` is numpy only: it reads an image and may 
 from __future__ import annotations
 
 import dataclasses
+import decimal
 import math
+import numbers
 from typing import Any
 
 import jax
@@ -72,10 +74,32 @@ MAX_IMAGE_SIDE = 16384
 RIGID_TOL = 1e-4
 #: a depth image whose median valid value exceeds this (m) is in another unit (millimetres)
 MAX_MEDIAN_DEPTH = 50.0
+#: float round-off (px) allowed past the image border [-0.5, W - 0.5] (`robust_depth`, `Annotation`)
+PIXEL_SLACK = 1e-6
 
 
 def _is_concrete_number(x: Any) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating))
+
+
+def _not_a_number(x: Any) -> bool:
+    """Text, None, a bool, a complex number, a container or a non-real numpy value: never a pixel count."""
+    if x is None or isinstance(x, (str, bytes, bytearray, bool, np.bool_, complex, list, tuple, dict, set, frozenset)):
+        return True
+    if isinstance(x, (np.ndarray, np.generic)):
+        return x.dtype.kind not in "iuf"
+    return isinstance(x, numbers.Complex) and not isinstance(x, numbers.Real)
+
+
+def _is_host_real(x: Any) -> bool:
+    return _is_concrete_number(x) or _scalar_like(x)
+
+
+def _scalar_like(x: Any) -> bool:
+    """A host number that is not a plain int / float / numpy scalar (kept as given, for numerics)."""
+    if isinstance(x, np.ndarray):
+        return x.ndim == 0
+    return isinstance(x, (numbers.Real, decimal.Decimal)) and not _is_concrete_number(x)
 
 
 def check_rigid(T: Any, name: str = "T") -> np.ndarray:
@@ -111,7 +135,11 @@ def check_depth_image(depth: Any, name: str = "depth") -> np.ndarray:
     first, or pass ``depth_scale`` to `robust_depth`), and float images whose median valid
     (finite, > 0) value exceeds ``MAX_MEDIAN_DEPTH`` m (millimetres stored as floats).
     """
-    raw = np.asarray(depth)
+    try:
+        raw = np.asarray(depth)
+    except (TypeError, ValueError, OverflowError):  # a ragged list of rows
+        raise CameraError(f"{name}: expected an [H, W] float array of metres, got {type(depth).__name__} of rows of "
+                          "different lengths") from None  # fmt: skip
     if raw.dtype.kind in "iub":
         raise CameraError(f"{name}: is {raw.dtype}, expected float metres (a uint16 D435 image is in "
                           "millimetres: pass depth * 0.001)")  # fmt: skip
@@ -140,30 +168,33 @@ class Intrinsics:
     height: int
 
     def __post_init__(self) -> None:
-        # Checked only for concrete numbers: jax rebuilds the pytree with tracers (and sentinels),
-        # never with text or None, so those are refused here rather than failing far away.
+        # Host numbers are checked; a scalar-like one (a 0-d numpy array, Decimal, Fraction) is
+        # made a float first. jax values (tracers, arrays, sentinels: jax rebuilds the pytree
+        # with them, a gradient's leaves are any numbers) are not checked here; `Observation`
+        # checks them. Text, None, bools and containers are refused rather than failing far away.
         for name in ("fx", "fy", "cx", "cy"):
             value = getattr(self, name)
-            if value is None or isinstance(value, (str, bytes, complex)):
+            if _not_a_number(value):
                 raise CameraError(f"Intrinsics.{name} must be a number of pixels, got {value!r:.40}")
-        for name in ("width", "height"):  # static: always the caller's values
+            if _scalar_like(value):
+                try:
+                    object.__setattr__(self, name, float(value))
+                except (TypeError, ValueError, OverflowError):
+                    raise CameraError(f"Intrinsics.{name} must be a number of pixels, got {value!r:.40}") from None
+        for name in ("width", "height"):  # static: always the caller's values, made Python ints
             value = getattr(self, name)
-            if not (_is_concrete_number(value) or hasattr(value, "__index__")):
+            try:
+                number = None if _not_a_number(value) or isinstance(value, np.ndarray) and value.ndim else float(value)
+            except Exception:  # noqa: BLE001 - a tracer, an object without __float__: not a size
+                number = None
+            if number is None or not (math.isfinite(number) and number.is_integer() and 1 <= number <= MAX_IMAGE_SIDE):
                 raise CameraError(f"Intrinsics.{name} must be a whole number of pixels in [1, {MAX_IMAGE_SIDE}], "
                                   f"got {value!r:.40}")  # fmt: skip
-        if _is_concrete_number(self.width) and _is_concrete_number(self.height):
-            if self.width <= 0 or self.height <= 0:
-                raise CameraError(
-                    f"Intrinsics: width and height must be > 0, got {self.width}x{self.height}"
-                )
-            for name in ("width", "height"):
-                value = getattr(self, name)
-                if isinstance(value, (bool, np.bool_)) or float(value) != int(value) or value > MAX_IMAGE_SIDE:
-                    raise CameraError(f"Intrinsics.{name} must be a whole number of pixels in [1, {MAX_IMAGE_SIDE}], got {value}")
+            object.__setattr__(self, name, int(number))
         for name in ("fx", "fy"):
             value = getattr(self, name)
             if _is_concrete_number(value) and not (math.isfinite(value) and value > 0):
-                raise CameraError(f"Intrinsics: {name} must be finite and > 0, got {value}")
+                raise CameraError(f"Intrinsics.{name} must be finite and > 0, got {value}")
             if _is_concrete_number(value) and not MIN_FOCAL_PX <= value <= MAX_FOCAL_PX:
                 raise CameraError(f"Intrinsics.{name} = {value} px is implausible; a pinhole focal length is in "
                                   f"[{MIN_FOCAL_PX:g}, {MAX_FOCAL_PX:g}] px (fx = (W / 2) / tan(fovx / 2))")  # fmt: skip
@@ -184,6 +215,9 @@ class Intrinsics:
         when ``fovx_deg`` is None, as for a MuJoCo camera (which specifies ``fovy``).
         cx = (W - 1) / 2, cy = (H - 1) / 2 in the pixel-centre convention of this module.
         """
+        for name, value in (("width", width), ("height", height), ("fovy_deg", fovy_deg), ("fovx_deg", fovx_deg)):
+            if (value is not None or name != "fovx_deg") and (_not_a_number(value) or not _is_host_real(value)):
+                raise CameraError(f"Intrinsics.from_fov: {name} must be a number, got {value!r:.40}")
         if not 0.0 < fovy_deg < 180.0:
             raise CameraError(f"Intrinsics.from_fov: fovy_deg must be in (0, 180), got {fovy_deg}")
         fy = (height / 2.0) / math.tan(math.radians(fovy_deg) / 2.0)
@@ -200,7 +234,10 @@ class Intrinsics:
     @classmethod
     def from_matrix(cls, K: Any, width: int, height: int) -> Intrinsics:
         """Intrinsics from a 3x3 camera matrix ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``."""
-        K = np.asarray(K, dtype=np.float64)
+        try:
+            K = np.asarray(K, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            raise CameraError(f"Intrinsics.from_matrix: K must be a 3x3 matrix of numbers, got {K!r:.60}") from None
         if K.shape != (3, 3):
             raise CameraError(f"Intrinsics.from_matrix: K must be 3x3, got shape {K.shape}")
         return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), width, height)
@@ -310,14 +347,20 @@ def robust_depth(
         raise DepthError(
             f"pixel (u={u}, v={v}) is not finite", pixel=(u, v), window=window, n_valid=0
         )
-    col, row = int(math.floor(u + 0.5)), int(math.floor(v + 0.5))
-    if not (0 <= col < width and 0 <= row < height):
+    # pixel (i, j) covers [i - 0.5, i + 0.5) x [j - 0.5, j + 0.5); the image's far edges
+    # (u = W - 0.5, Gemini's 1000) and round-off past any edge (PIXEL_SLACK, as `Annotation`
+    # allows) belong to the border pixel
+    on_image = (-0.5 - PIXEL_SLACK <= u <= width - 0.5 + PIXEL_SLACK
+                and -0.5 - PIXEL_SLACK <= v <= height - 0.5 + PIXEL_SLACK)  # fmt: skip
+    if not on_image:
         raise DepthError(
             f"pixel (u={u:.1f}, v={v:.1f}) is outside the {width}x{height} depth image",
             pixel=(u, v),
             window=window,
             n_valid=0,
         )
+    col = min(max(int(math.floor(u + 0.5)), 0), width - 1)
+    row = min(max(int(math.floor(v + 0.5)), 0), height - 1)
     half = window // 2
     patch = depth_image[
         max(row - half, 0) : row + half + 1, max(col - half, 0) : col + half + 1

@@ -126,6 +126,7 @@ def run_plan(cfg, *, header: bool = False) -> int:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:  # before the scene and the planner: a bad out is found in a second, not after planning
         out = untrusted.resolve_inside(run_dir, str(cfg.out), what="out")
+        untrusted.check_path(out, what="out", field="out")  # a name the file system refuses (too long)
         if out == Path(os.path.realpath(run_dir)):
             raise untrusted.InputError(f"out {str(cfg.out)!r} is the run folder itself; name a file in it (out=plan.json)",
                                        field="out")  # fmt: skip
@@ -155,7 +156,11 @@ def run_plan(cfg, *, header: bool = False) -> int:
     print(f"scene {world.name!r} seed {cfg.seed}")
     print(_timing_lines(plan.summary(), compile_s, planner.compile_count != compiles))
     log.info("plan: %s", plan.summary().replace("\n", " | "))
-    out = plan.save(str(cfg.out), inside=run_dir)
+    try:
+        out = plan.save(str(cfg.out), inside=run_dir)
+    except JoinError as err:  # no permission, the disk full: still one line
+        print(f"joinjax plan: {one_line_error(err)}", file=sys.stderr)
+        return 2
     print(f"wrote {out}")
     if viz != "none":  # rerun: plan.rrd in the run directory, or a live viewer
         from joinjax.viz import log_plan

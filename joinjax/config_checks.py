@@ -7,6 +7,7 @@ failure is a `ConfigError`. What is refused (see ``docs/inputs.md``):
 * integer fields given anything but an ``int`` (``n_headings=2.5``, ``True``, ``"12"``);
 * negative iteration counts, tolerances, damping, margins; ``n_seeds`` and the other counts
   below 1; ``min_depth >= max_depth``; a depth window that is not odd;
+* a free-space map of more than `MAX_FREE_SPACE_SIZE` cells per side;
 * a Phase-2 grid of more than `MAX_GRID_CANDIDATES` candidates (``spacing`` too small for the
   ``extent``), a Phase-3 candidate set of more than `MAX_GRASP_CANDIDATES`;
 * weights that are negative, non-finite or all zero.
@@ -27,7 +28,7 @@ from typing import Any
 
 from joinjax.errors import JoinError
 
-__all__ = ["ConfigError", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict",
+__all__ = ["ConfigError", "MAX_FREE_SPACE_SIZE", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict",
            "check_weights", "checked_settings"]
 
 log = logging.getLogger(__name__)
@@ -36,6 +37,12 @@ log = logging.getLogger(__name__)
 MAX_GRID_CANDIDATES = 1_000_000
 #: most Phase-3 candidates (n_directions x n_rolls)
 MAX_GRASP_CANDIDATES = 65_536
+#: most cells per side of the free-space map (FreeSpaceConfig.size; default 256): 6 m around the
+#: start at 2048 cells is ~6 mm a cell, and the map costs size^2 cells of host and device memory
+MAX_FREE_SPACE_SIZE = 2048
+#: range of the sum of per-call weights (`check_weights`, kept on the caller's scale): S = w . s
+#: is float32 in the planner, so a larger sum overflows and a smaller one loses S to underflow
+MIN_WEIGHT_SUM, MAX_WEIGHT_SUM = 1e-30, 1e30
 
 
 class ConfigError(JoinError, ValueError):
@@ -131,6 +138,10 @@ def _weights(where: str, weights: Any) -> tuple[float, float, float]:
     if total <= 0.0:
         raise ConfigError("all three weights are zero: S would be 0 for every candidate; give at least one > 0",
                           field=where)  # fmt: skip
+    if not math.isfinite(total):  # the sum overflowed (1e308 each): scale by the largest weight first
+        largest = max(w)
+        w = tuple(v / largest for v in w)
+        total = sum(w)
     if abs(total - 1.0) > 1e-9:
         normalised = tuple(v / total for v in w)
         log.info("%s = %s sum to %g, not 1: normalised to %s", where, w, total, tuple(round(v, 6) for v in normalised))
@@ -140,7 +151,8 @@ def _weights(where: str, weights: Any) -> tuple[float, float, float]:
 
 def check_weights(weights: Any, where: str = "weights") -> None:
     """Phase-2 weights given per call (``JoinPlanner.plan(weights=...)``, a list or an array)
-    checked as the config's are: three finite numbers >= 0, not all zero. Not normalised (the
+    checked as the config's are: three finite numbers >= 0, not all zero, summing to at most
+    `MAX_WEIGHT_SUM` and at least `MIN_WEIGHT_SUM` (float32's range). Not normalised (the
     caller's scale of S is kept).
 
     Raises:
@@ -149,9 +161,14 @@ def check_weights(weights: Any, where: str = "weights") -> None:
     values = weights.tolist() if hasattr(weights, "tolist") else weights
     if not isinstance(values, (tuple, list)) or len(values) != 3:
         raise ConfigError(f"expected three weights (w_d, w_oee, w_obase), got {weights!r:.80}", field=where)
-    if sum(_real(f"{where}[{i}]", v, lo=0.0) for i, v in enumerate(values)) <= 0.0:
+    total = sum(_real(f"{where}[{i}]", v, lo=0.0) for i, v in enumerate(values))
+    if total <= 0.0:
         raise ConfigError("all three weights are zero: S would be 0 for every candidate; give at least one > 0",
                           field=where)  # fmt: skip
+    if not MIN_WEIGHT_SUM <= total <= MAX_WEIGHT_SUM:  # S = w . s is computed in float32
+        raise ConfigError(f"the weights sum to {total:g}, outside [{MIN_WEIGHT_SUM:g}, {MAX_WEIGHT_SUM:g}]: S is "
+                          "computed in float32 (range ~1e-38 .. 3.4e38) and would overflow or flush to 0; scale them "
+                          "(the best base pose does not depend on their scale), e.g. to sum 1", field=where)  # fmt: skip
 
 
 def check_planner_dict(top: dict, base: dict, grasp: dict, where: str = "planner") -> None:
@@ -176,6 +193,10 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
                           field=f"{where}.depth_window")  # fmt: skip
     b, g = config.base_pose, config.grasp
     _apply(config.free_space, _FREE_SPACE_RULES, f"{where}.free_space")
+    if config.free_space.size > MAX_FREE_SPACE_SIZE:  # the map is size x size cells whatever the resolution
+        raise ConfigError(f"must be <= {MAX_FREE_SPACE_SIZE} cells per side ({MAX_FREE_SPACE_SIZE**2:,} cells in all), got "
+                          f"{config.free_space.size}: the map is size x size cells (its cell side is coarsened to fit "
+                          "the region), so a larger size only costs memory", field=f"{where}.free_space.size")  # fmt: skip
     _apply(b, _BASE_RULES, f"{where}.base_pose")
     if b.min_depth >= b.max_depth:
         raise ConfigError(f"min_depth ({b.min_depth}) must be below max_depth ({b.max_depth})",

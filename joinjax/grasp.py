@@ -712,12 +712,14 @@ def rank_grasp(J, q_active, d_linear, d_angular, betas, runway_lower, runway_upp
 
     ``J[6, n]`` (linear rows first) and the directions in the same frame (the base frame), of
     any length: their unit directions d^ = `scores.unit_direction` (d) are used (0: none);
-    ``q_active[n]`` and the runway limits belong to J's columns (inf: never binds).
+    ``q_active[n]`` and the runway limits belong to J's columns (inf: never binds). A direction
+    given as None is absent (a zero vector: its terms are 0, as in `scores.combined_manipulability`).
 
         w_dir_v = ||J_p^T d^_v||, w_dir_w = ||J_r^T d^_w||, w_cmb = beta_v w_dir_v + beta_w w_dir_w,
         sigma = runway_penalty(q, J, [beta_v d^_v; beta_w d^_w]), w_task = w_cmb sigma
     """
     bv, bw = betas[0], betas[1]
+    d_linear, d_angular = (jnp.zeros(3, J.dtype) if d is None else d for d in (d_linear, d_angular))
     w_v = scores.directional_manipulability(J[:3], d_linear)
     w_w = scores.directional_manipulability(J[3:], d_angular)
     w_cmb = scores.combined_manipulability(J, d_linear, d_angular, bv, bw)

@@ -20,11 +20,15 @@ import dataclasses
 
 import numpy as np
 
-from joinjax.camera import Intrinsics, check_depth_image, check_rigid
+from joinjax.camera import CameraError, Intrinsics, check_depth_image, check_rigid
 from joinjax.errors import ShapeError
 from joinjax.untrusted import InputError, short_repr
 
-__all__ = ["Observation"]
+__all__ = ["MAX_WORLD_COORD", "Observation"]
+
+#: bound (m) on every position in an observation (frame translations, the planar base x, y): a
+#: room is a few metres; 1e39 m overflows the planner's float32 and 1e6 m leaves no precision
+MAX_WORLD_COORD = 1.0e4
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -43,10 +47,13 @@ class Observation:
     def __post_init__(self) -> None:
         def as_float(name: str, shape: tuple[int, ...] | int) -> None:
             try:
-                a = np.asarray(getattr(self, name), dtype=np.float64)
+                raw = np.asarray(getattr(self, name))
+                a = None if raw.dtype.kind == "c" else raw.astype(np.float64, copy=False)
             except (TypeError, ValueError, OverflowError):
                 raise InputError(f"Observation.{name} must be an array of numbers (float64), got "
                                  f"{short_repr(getattr(self, name), 80)}", field=name) from None  # fmt: skip
+            if a is None:  # float64 would drop the imaginary part silently
+                raise InputError(f"Observation.{name} must be real numbers, got a complex array", field=name)
             if isinstance(shape, int):  # a joint vector of at least this many values (its robot's nq)
                 if a.ndim != 1 or a.shape[0] < shape:
                     raise ShapeError(f"Observation.{name} must be a joint vector of at least {shape} values, got shape {a.shape}")
@@ -62,9 +69,16 @@ class Observation:
         as_float("T_world_cam", (4, 4))
         for name in ("T_world_anchor_base", "T_world_cam"):  # scaled / reflected / sheared poses distort p*
             check_rigid(getattr(self, name), f"Observation.{name}")
+        for name, t in (("T_world_anchor_base", self.T_world_anchor_base[:3, 3]), ("T_world_cam", self.T_world_cam[:3, 3]),
+                        ("q_complement", self.q_complement[:2])):  # fmt: skip
+            if np.max(np.abs(t)) > MAX_WORLD_COORD:
+                raise InputError(f"Observation.{name} puts a frame {np.max(np.abs(t)):.3g} m from the world origin, more "
+                                 f"than the bound of {MAX_WORLD_COORD:g} m (the planner computes in float32); express "
+                                 "the poses in a world frame near the robots", field=name)  # fmt: skip
         if not isinstance(self.intrinsics, Intrinsics):
             raise InputError(f"Observation.intrinsics must be a joinjax.camera.Intrinsics (e.g. Intrinsics.from_matrix(K, "
                              f"width, height)), got {type(self.intrinsics).__name__}", field="intrinsics")  # fmt: skip
+        _check_intrinsic_values(self.intrinsics)
         H, W = self.intrinsics.height, self.intrinsics.width
         rgb = np.asarray(self.rgb)
         if rgb.shape != (H, W, 3) or rgb.dtype != np.uint8:
@@ -94,3 +108,19 @@ class Observation:
 
         with jax.enable_x64(True):
             return np.asarray(T_world_base_from_pose(self.q_complement[:3]), np.float64)
+
+
+def _check_intrinsic_values(K: Intrinsics) -> None:
+    """`Intrinsics`' own range checks on its values even where they are jax arrays (which it does
+    not check: jax rebuilds it with any leaves); tracers and arrays of several values are refused."""
+    values = []
+    for name in ("fx", "fy", "cx", "cy"):
+        try:
+            values.append(np.asarray(getattr(K, name), dtype=np.float64).item())
+        except Exception:  # noqa: BLE001 - a tracer, an array of several values
+            raise InputError(f"Observation.intrinsics.{name} must be one concrete number of pixels, got "
+                             f"{short_repr(getattr(K, name), 60)}", field="intrinsics") from None  # fmt: skip
+    try:
+        Intrinsics(*values, K.width, K.height)
+    except CameraError as err:
+        raise InputError(f"Observation.intrinsics: {err}", field="intrinsics") from None

@@ -85,7 +85,7 @@ class Plan:
         try:
             if inside is not None:
                 path = untrusted.resolve_inside(inside, path, what="plan path")
-            elif ".." in Path(path).parts:
+            elif ".." in untrusted.check_path(path, what="plan file").parts:
                 raise untrusted.InputError(
                     f"plan path {str(path)!r} has a '..' component; give a path inside the run folder",
                     field="out",
@@ -246,10 +246,14 @@ def _validated(data: Any, source: str) -> dict:
     def score(name: str, v: Any) -> float:
         if v is None:
             return float("nan")  # written for a non-finite score
-        if not _number(v):
-            raise PlanFileError(f"{source}: {name}: expected a number or null, got {untrusted.short_repr(v)}",
-                                field=name, path=source)  # fmt: skip
-        return float(v)
+        try:
+            value = float(v) if _number(v) else None
+        except OverflowError:  # a 400-digit integer
+            value = None
+        if value is None or not math.isfinite(value):  # 1e400 parses as inf; save writes null for it
+            raise PlanFileError(f"{source}: {name}: expected a finite number (a float64) or null, got "
+                                f"{untrusted.short_repr(v)}", field=name, path=source)  # fmt: skip
+        return value
 
     def count(name: str, v: Any) -> int:
         if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):

@@ -36,10 +36,11 @@ import numpy as np
 
 from joinjax import camera, geometry
 from joinjax import free_space as fs
+from joinjax import planner_checks as entry
 from joinjax.base_pose import BODY_GROUPS, BasePoseConfig, BasePosePlanner, BasePoseResult, footprint_sweep, make_problem
 from joinjax.collision import CollisionWorld
 from joinjax.config_checks import ConfigError, check_planner_config, check_weights, checked_settings
-from joinjax.grasp import GraspConfig, GraspPlanner, GraspResult, even_stride
+from joinjax.grasp import GraspConfig, GraspResult, even_stride
 from joinjax.plan import Plan
 from joinjax.robots import DEFAULT_ANCHOR, DEFAULT_COMPLEMENT, REGISTRY, Robot, check_role, load_robot
 from joinjax.settings import from_mapping
@@ -151,7 +152,7 @@ class JoinPlanner:
         anchor_options = {"tool_offset": self.config.tool_offset} if "tool_offset" in REGISTRY[check_role(anchor, "anchor")].options else {}
         self.anchor = load_robot(anchor, **anchor_options)
         self.phase2 = BasePosePlanner(self.complement, self.config.base_pose)
-        self.phase3 = GraspPlanner(self.complement, self.config.grasp)
+        self.phase3 = entry.grasp_planner(self.complement, self.config.grasp)
         # the anchor's TCP: its chain evaluated by numpy in float64 on the host (robots.chain), once per
         # plan, whatever the anchor's default backend (the chain is the one that runs without tracing)
         self._anchor_tcp = self.anchor.chain(self.anchor.tool_frame)
@@ -202,7 +203,7 @@ class JoinPlanner:
 
     def anchor_tool_point(self, obs) -> np.ndarray:
         """World position of the anchor's TCP from its joint state (FK at the mount)."""
-        _check_q("anchor", self.anchor, obs.q_anchor)
+        entry.check_q("anchor", self.anchor, obs.q_anchor)
         p_anchor_tcp, _ = self._anchor_tcp.fk(np.asarray(obs.q_anchor, np.float64))
         return obs.T_world_anchor_base[:3, :3] @ p_anchor_tcp + obs.T_world_anchor_base[:3, 3]
 
@@ -218,16 +219,10 @@ class JoinPlanner:
         self._free_cache = (key, free)
         return free
 
-    def check_observation(self, obs) -> None:
-        """`ShapeError` unless ``obs`` holds a configuration of each of this planner's robots."""
-        from joinjax.observation import Observation
-        from joinjax.untrusted import InputError
-
-        if not isinstance(obs, Observation):
-            raise InputError(f"obs must be a joinjax.Observation (joint states, RGB-D, intrinsics, camera pose, task), got "
-                             f"{type(obs).__name__}", field="obs")  # fmt: skip
-        for role, robot, q in (("anchor", self.anchor, obs.q_anchor), ("complement", self.complement, obs.q_complement)):
-            _check_q(role, robot, q)
+    def check_observation(self, obs, field: str = "obs") -> None:
+        """`ShapeError` unless ``obs`` holds a configuration of each of this planner's robots;
+        `InputError` naming ``field`` (``obs``, ``close_view``) unless it is an `Observation`."""
+        entry.check_observation(obs, self.anchor, self.complement, field)
 
     # ------------------------------------------------------------------ phases
     def drive(self, obs, *, obstacles: CollisionWorld, annotator, weights=None,
@@ -237,6 +232,8 @@ class JoinPlanner:
         if weights is not None:
             check_weights(weights)
         self.check_observation(obs)
+        entry.check_annotator(annotator)
+        entry.check_obstacles(obstacles)
         t0 = time.perf_counter()
         annotation = annotator.annotate(obs.rgb, obs.task)
         p_world_target, d_lin, d_ang = self.locate(obs, annotation)
@@ -265,6 +262,8 @@ class JoinPlanner:
         `joinjax.task_motion.TaskMotion`, world frame) feeds the rollout filter when
         ``grasp.rollout`` is on; None: the default motion of the annotation's motion type and
         directions (`TaskMotion.from_annotation`)."""
+        self.check_observation(close_obs, "close_view")  # the same checks as the wide view's
+        entry.check_annotator(annotator)
         t0 = time.perf_counter()
         ann = drive.annotation
         refined = annotator.annotate(close_obs.rgb, close_obs.task, refine_description=ann.target_description)
@@ -317,6 +316,7 @@ class JoinPlanner:
         if not isinstance(base_fallbacks, (int, np.integer)) or isinstance(base_fallbacks, bool) or base_fallbacks < 0:
             raise ConfigError(f"expected an integer >= 0 (next-best Phase-2 poses to try; 0: the paper's JOIN), got "
                               f"{base_fallbacks!r:.40}", field="base_fallbacks")  # fmt: skip
+        entry.check_close_view(close_view)
         first = self.drive(obs, obstacles=obstacles, annotator=annotator, weights=weights, free_space=free_space)
         last = None
         for rank in range(base_fallbacks + 1):
@@ -360,15 +360,6 @@ class JoinPlanner:
             joint_names=self.complement.joint_names,
             extras={"base": b, "grasp": g, "annotation": ann, "refined_annotation": refined, "free_space": drive.free_space},
         )  # fmt: skip
-
-
-def _check_q(role: str, robot: Robot, q) -> None:
-    """`ShapeError` unless ``q`` (an Observation's ``q_<role>``) holds one configuration of ``robot``."""
-    from joinjax.errors import ShapeError
-
-    if np.shape(q) != (robot.nq,):
-        raise ShapeError(f"Observation.q_{role} has shape {np.shape(q)}; the planner's {role} {robot.name} takes "
-                         f"{robot.nq} values ({', '.join(robot.joint_names)})")  # fmt: skip
 
 
 def _value(x) -> str:

@@ -27,6 +27,7 @@ import json
 import math
 import os
 import reprlib
+import stat
 import uuid
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -51,6 +52,9 @@ __all__ = [
     "atomic_write",
     "resolve_inside",
     "check_name",
+    "check_path",
+    "MAX_NAME_BYTES",
+    "MAX_PATH_BYTES",
 ]
 
 #: largest file read by `read_text` (bytes); scenes are a few kB, plans and rows tens of kB
@@ -59,6 +63,11 @@ MAX_FILE_BYTES = 8 * 1024 * 1024
 MAX_DEPTH = 64
 #: most values (scalars, lists, mappings) after expanding YAML aliases
 MAX_NODES = 200_000
+#: longest file name (bytes) `atomic_write` writes: its temporary ``.<name>.<pid>.<hex>.tmp``
+#: must stay within Linux's NAME_MAX of 255
+MAX_NAME_BYTES = 200
+#: longest path (bytes) `atomic_write` writes (Linux's PATH_MAX)
+MAX_PATH_BYTES = 4096
 
 
 class InputError(JoinError, ValueError):
@@ -118,15 +127,21 @@ def read_text(path: str | os.PathLike, *, what: str = "file", max_bytes: int = M
         InputError: missing / unreadable / a folder / too large / not UTF-8 (binary); the
             message names the file and what was expected.
     """
-    path = Path(path)
+    path = _as_path(path, what)
     source = str(path)
     try:
-        size = path.stat().st_size
-        if path.is_dir():
+        info = path.stat()
+        if stat.S_ISDIR(info.st_mode):
             raise InputError(f"is a folder, expected a {what}", source=source)
-        if size > max_bytes:
-            raise InputError(f"{what} is {size} bytes, more than the {max_bytes}-byte limit", source=source)
-        with open(path, "rb") as fh:
+        if not stat.S_ISREG(info.st_mode):  # a FIFO would block open() / read() forever, a device never end
+            raise InputError(f"is not a regular file (a FIFO, device or socket), expected a {what}", source=source)
+        if info.st_size > max_bytes:
+            raise InputError(f"{what} is {info.st_size} bytes, more than the {max_bytes}-byte limit", source=source)
+        # non-blocking: a FIFO swapped in since the stat does not block the open; fstat refuses it
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+        with open(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise InputError(f"is not a regular file (a FIFO, device or socket), expected a {what}", source=source)
             data = fh.read(max_bytes + 1)
     except InputError:
         raise
@@ -325,7 +340,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[Path], Any], *, what:
     Raises:
         InputError: the folder cannot be created (or is a file), or the write fails; names the path.
     """
-    path = Path(path)
+    path = check_path(path, what=what)
     folder = path.parent
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -333,7 +348,11 @@ def atomic_write(path: str | os.PathLike, write: Callable[[Path], Any], *, what:
         raise InputError(f"cannot create the folder for the {what}: a file is in the way", source=str(folder)) from None
     except OSError as err:
         raise InputError(f"cannot create the folder for the {what}: {err.strerror or err}", source=str(folder)) from None
-    if path.is_dir() and not path.is_symlink():
+    try:
+        is_folder = path.is_dir() and not path.is_symlink()
+    except OSError as err:
+        raise InputError(f"cannot write the {what}: {err.strerror or err}", source=str(path)) from None
+    if is_folder:
         raise InputError(f"is a folder; cannot write the {what} there", source=str(path))
     tmp = _tmp_name(path)
     try:
@@ -363,6 +382,35 @@ def atomic_write_text(path: str | os.PathLike, text: str, *, what: str = "file")
 
 
 # ----------------------------------------------------------------------------- paths
+def _as_path(path: Any, what: str, field: str = "path") -> Path:
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(f"the {what} path must be a str or os.PathLike, got {type(path).__name__}", field=field)
+    text = os.fspath(path)
+    if not isinstance(text, str) or "\x00" in text:
+        raise InputError(f"the {what} path {short_repr(text)} holds a NUL byte (or is not text); no file has that name",
+                         field=field)  # fmt: skip
+    return Path(text)
+
+
+def check_path(path: Any, *, what: str = "file", field: str = "path") -> Path:
+    """``path`` as a `Path` if a file can be written there: text without NUL bytes, a file name of
+    at most `MAX_NAME_BYTES` bytes (the temporary name of `atomic_write` adds ~25), each folder
+    name at most 255 bytes and the whole at most `MAX_PATH_BYTES` (Linux's NAME_MAX / PATH_MAX).
+
+    Raises:
+        InputError: naming the path and the limit (and ``field``).
+    """
+    path = _as_path(path, what, field)
+    encoded = [os.fsencode(part) for part in path.parts]
+    if len(os.fsencode(str(path))) > MAX_PATH_BYTES:
+        raise InputError(f"the {what} path is longer than {MAX_PATH_BYTES} bytes", source=short_repr(str(path), 120),
+                         field=field)  # fmt: skip
+    if encoded and len(encoded[-1]) > MAX_NAME_BYTES or any(len(part) > 255 for part in encoded):
+        raise InputError(f"the {what} path has a name longer than {MAX_NAME_BYTES} bytes (file) or 255 bytes (folder); "
+                         "use a shorter name", source=short_repr(str(path), 120), field=field)  # fmt: skip
+    return path
+
+
 def check_name(name: Any, *, what: str, pattern_hint: str = "letters, digits, '_', '-' and '.'") -> str:
     """A single path component: non-empty, no separator, not ``.`` / ``..``, printable."""
     text = str(name)
@@ -380,6 +428,7 @@ def resolve_inside(root: str | os.PathLike, name: str | os.PathLike, *, what: st
     Raises:
         InputError: an absolute path or a ``..`` / symlink that leaves ``root``.
     """
+    name = _as_path(name, what, what)  # a NUL byte would be os.path's bare ValueError
     root_real = Path(os.path.realpath(root))
     if os.path.isabs(str(name)):
         raise InputError(f"{what} {short_repr(str(name))} must be a path relative to {root_real}", field=what)

@@ -145,10 +145,11 @@ def test_a_run_folder_that_is_a_file_is_one_line_naming_it(cli_run, tmp_path, co
     assert (tmp_path / "x").read_text() == "I am a file"
 
 
-@pytest.mark.parametrize("out", ["{elsewhere}/plan.json", "../plan.json", "."])
+@pytest.mark.parametrize("out", ["{elsewhere}/plan.json", "../plan.json", ".", "a" * 300 + ".json"])
 def test_a_plan_out_outside_the_run_folder_is_refused_before_planning(cli_run, tmp_path, out):
     # an absolute out was written wherever it pointed (the run folder joined to it is dropped),
-    # and any bad out was found only after compiling and planning
+    # and any bad out was found only after compiling and planning (a name too long for the file
+    # system: a traceback after planning)
     elsewhere, run = tmp_path / "elsewhere", tmp_path / "run"
     rc, stdout, err = cli_run(["plan", f"out={out.format(elsewhere=elsewhere)}", f"hydra.run.dir={run}"])
     lines = err.strip().splitlines()
@@ -411,3 +412,28 @@ def test_an_unknown_scene_says_how_to_give_a_scene_file_of_ones_own_and_that_way
                             f"hydra.run.dir={tmp_path}"])  # fmt: skip
     assert rc == 0, err
     assert yaml.safe_load(out)["scene"]["name"] == "my_scene"
+
+
+def test_a_scene_file_that_is_not_yaml_or_repeats_a_key_is_one_line_and_exit_2(cli_run, tmp_path):
+    mine = tmp_path / "mine" / "scene"
+    mine.mkdir(parents=True)
+    (mine / "broken.yaml").write_text("name: [unclosed\n")
+    (mine / "twice.yaml").write_text("name: a\nname: b\n")
+    for scene in ("broken", "twice"):
+        rc, _, err = cli_run(["plan", "--config-dir", str(tmp_path / "mine"), f"scene={scene}", f"hydra.run.dir={tmp_path / scene}"])
+        assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_eval_refuses_a_scene_that_does_not_validate_before_any_trial(cli_run, tmp_path):
+    # a zero-length axis: a SceneError before the planner compiles, no row written
+    mine = tmp_path / "mine" / "scene"
+    mine.mkdir(parents=True)
+    data = yaml.safe_load((REPO / "configs" / "scene" / "box_lift.yaml").read_text())
+    data["name"] = "bad_axis"
+    data["task_motion"]["segments"][0]["along"] = [0, 0, 0]
+    (mine / "bad_axis.yaml").write_text(yaml.safe_dump(data))
+    results = tmp_path / "results"
+    rc, _, err = cli_run(["eval", "--config-dir", str(tmp_path / "mine"), "scene=bad_axis", "method=join", "n_seeds=2",
+                          f"results_root={results}", f"hydra.run.dir={tmp_path / 'run'}"])  # fmt: skip
+    assert rc == 2 and "task_motion.segments[0].along" in err, err
+    assert not list(results.rglob("*.json")) and not list(results.rglob("*.parquet"))

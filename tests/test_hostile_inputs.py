@@ -1011,3 +1011,346 @@ def test_pad_points_drops_non_finite_rows_crops_subsamples_evenly_and_pads():
             np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-12, err_msg=f"bucket {bucket}")
             assert np.array_equal(got[1], want[1]) and got[0].shape == (bucket, 3)
             assert np.all(np.isfinite(got[0])) and not np.any(got[0][~got[1]])
+
+
+# ================================================================ review of the hostile inputs (12 defects)
+# Each test is named after the defect it pins; each input once escaped untyped, hung, or was
+# silently read as something else.
+def _parsed_corner(point_yx, size=(64, 36)):
+    return parse_reply(json.dumps({**GOOD_REPLY, "point": list(point_yx)}), image_size=size)
+
+
+@pytest.mark.parametrize("point_yx", [(0, 0), (0, 1000), (1000, 0), (1000, 1000)])
+def test_every_corner_of_a_parsed_reply_reads_the_corner_pixel_not_outside_the_image(point_yx):
+    # Gemini's 1000 is the far edge of the image (u = W - 0.5), which Annotation accepts, but
+    # floor(u + 0.5) == W: planning raised DepthError "outside the image"
+    from joinjax.planner import JoinPlanner
+
+    W, H = 64, 36
+    depth = (1.0 + 0.01 * np.arange(W)[None, :] + 0.1 * np.arange(H)[:, None]).astype(np.float32)
+    ann = _parsed_corner(point_yx, (W, H))
+    col, row = (W - 1 if point_yx[1] == 1000 else 0), (H - 1 if point_yx[0] == 1000 else 0)
+    assert camera.robust_depth(depth, ann.uv, window=1) == pytest.approx(float(depth[row, col]))
+    host = SimpleNamespace(config=PlannerConfig())  # and the planner's deprojection of it
+    p_world, _, _ = JoinPlanner.locate(host, _observation(depth=depth, T_world_cam=np.eye(4)), ann)
+    assert np.all(np.isfinite(p_world))
+
+
+@pytest.mark.parametrize("uv", [(-0.5 - 5e-7, 3.0), (63.5 + 5e-7, 35.5 + 5e-7), (2.0, -0.5 - 5e-7)])
+def test_pixels_within_the_annotation_slack_of_the_border_read_the_border_pixel(uv):
+    depth = np.arange(36 * 64, dtype=np.float32).reshape(36, 64) / 1000 + 1.0
+    col, row = (int(min(max(round(c), 0), n - 1)) for c, n in zip(uv, (64, 36)))
+    assert camera.robust_depth(depth, uv, window=1) == pytest.approx(float(depth[row, col]))
+    with pytest.raises(camera.DepthError, match="outside"):  # beyond the slack it is still off the image
+        camera.robust_depth(depth, (64.0, 3.0), window=1)
+
+
+@pytest.mark.parametrize("weights, want", [([1e308] * 3, (1 / 3,) * 3), ([1e200, 1e200, 0.0], (0.5, 0.5, 0.0)),
+                                           ([1e308, 0.0, 0.0], (1.0, 0.0, 0.0))])  # fmt: skip
+def test_config_weights_whose_sum_overflows_are_normalised_not_zeroed(weights, want):
+    # their sum overflowed to inf and w / inf normalised them to (0, 0, 0)
+    got = PlannerConfig.from_dict({"base_pose": {"weights": weights}}).base_pose.weights
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("weights", [[1e39, 0.0, 0.0], [3e38, 3e38, 0.0], [1e30, 1e30, 1e30], [1e-300, 0.0, 0.0]])
+def test_per_call_weights_beyond_float32_are_config_errors_before_planning(weights):
+    # [1e39, 0, 0] was a bare ValueError (inf in float32); [3e38, 3e38, 0] overflowed S and gave
+    # another base pose than [0.5, 0.5, 0]; [1e-300, 0, 0] flushed to all zero weights
+    from joinjax.config_checks import check_weights
+    from joinjax.planner import JoinPlanner
+
+    with pytest.raises(ConfigError, match="weights: the weights sum to .*float32") as info:
+        check_weights(weights)
+    assert info.value.field == "weights"
+    with pytest.raises(ConfigError) as info:  # what plan(weights=...) runs first
+        JoinPlanner.drive(SimpleNamespace(), _observation(), obstacles=None, annotator=None, weights=weights)
+    assert info.value.field == "weights"
+    check_weights([100.0, 50.0, 1.0])  # any sane scale still passes, unnormalised
+    check_weights(np.array([1.0, 0.0, 0.0], np.float32))
+
+
+def _translated(T, t):
+    T = np.array(T, np.float64)
+    T[:3, 3] += t
+    return T
+
+
+@pytest.mark.parametrize("field", ["T_world_anchor_base", "T_world_cam", "q_complement"])
+@pytest.mark.parametrize("offset", [1e39, 1e300, 2e4])
+def test_observation_positions_far_from_the_world_origin_are_refused_naming_the_field(field, offset):
+    # 1e39 m passed the Observation and overflowed float32 in make_problem: a bare ValueError
+    from joinjax.observation import MAX_WORLD_COORD
+    from joinjax.untrusted import InputError
+
+    ok = _observation()
+    value = np.r_[offset, ok.q_complement[1:]] if field == "q_complement" else _translated(getattr(ok, field), [offset, 0, 0])
+    with pytest.raises(InputError, match=f"Observation.{field} .* bound of {MAX_WORLD_COORD:g} m") as info:
+        _observation(**{field: value})
+    assert info.value.field == field
+    near = np.r_[5e3, ok.q_complement[1:]] if field == "q_complement" else _translated(getattr(ok, field), [5e3, 0, 0])
+    _observation(**{field: near})  # a big room is still an observation
+
+
+@pytest.mark.parametrize("name", ["p_world_target", "p_world_anchor_ee"])
+def test_make_problem_values_beyond_float32_are_input_errors_naming_them(name):
+    from joinjax.base_pose import make_problem
+    from joinjax.collision import CollisionWorld
+    from joinjax.untrusted import InputError
+
+    args = {"p_world_target": [1.0, 0.0, 0.8], "p_world_anchor_ee": [1.2, 0.2, 0.8], name: [1e39, 0.0, 0.0]}
+    with pytest.raises(InputError, match=f"{name} has non-finite values in float32") as info:
+        make_problem(args["p_world_target"], args["p_world_anchor_ee"], np.eye(4), CollisionWorld.empty(), np.zeros(10))
+    assert info.value.field == name
+
+
+@pytest.mark.parametrize("field, value", [("fx", np.array(np.nan)), ("fx", np.array(-5.0)), ("width", np.array(-5)),
+                                          ("fy", __import__("decimal").Decimal("NaN")), ("cx", [31.5]),
+                                          ("fx", (100.0,)), ("width", 64.5), ("height", np.array([36])),
+                                          ("fx", True), ("cy", np.array(17.5 + 1j)), ("width", 10**400)])  # fmt: skip
+def test_scalar_like_intrinsics_are_checked_not_waved_through(field, value):
+    # 0-d numpy arrays, Decimal and lists skipped every check: NaN fx accepted, fx=-5 mirrored the target
+    fields = dict(fx=100.0, fy=100.0, cx=31.5, cy=17.5, width=64, height=36)
+    with pytest.raises(camera.CameraError, match=f"Intrinsics.{field}"):
+        camera.Intrinsics(**{**fields, field: value})
+
+
+def test_scalar_like_intrinsics_become_python_numbers():
+    from decimal import Decimal
+    from fractions import Fraction
+
+    K = camera.Intrinsics(np.array(100.0), Decimal("100"), Fraction(63, 2), np.float64(17.5), 64.0, np.array(36))
+    assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (100.0, 100.0, 31.5, 17.5, 64, 36)
+    assert type(K.fx) is float and type(K.fy) is float and type(K.width) is int and type(K.height) is int
+    assert _observation(intrinsics=K).image_size == (64, 36)
+    assert all(type(s) is int for s in _observation(intrinsics=K).image_size)  # was (64.0, 36.0)
+
+
+def test_jax_valued_intrinsics_are_checked_by_the_observation_and_still_differentiate():
+    import jax
+    import jax.numpy as jnp
+
+    from joinjax.untrusted import InputError
+
+    bad = camera.Intrinsics(jnp.asarray(float("nan")), 100.0, 31.5, 17.5, 64, 36)  # a pytree leaf: not checked here
+    with pytest.raises(InputError, match="Observation.intrinsics.*fx") as info:
+        _observation(intrinsics=bad)
+    assert info.value.field == "intrinsics"
+    # jax rebuilds Intrinsics with any leaves (a gradient's are negative): still allowed
+    K = camera.Intrinsics(100.0, 100.0, 31.5, 17.5, 64, 36)
+    grad = jax.grad(lambda k: -camera.project(jnp.array([0.1, 0.2, 1.0]), k)[0])(K)
+    assert float(grad.fx) == pytest.approx(-0.1) and float(grad.cy) == 0.0
+
+
+@pytest.mark.parametrize("call, needle", [(lambda: camera.Intrinsics.from_matrix("abc", 64, 36), "from_matrix: K"),
+                                          (lambda: camera.Intrinsics.from_fov("64", 36, 60.0), "from_fov: width"),
+                                          (lambda: camera.Intrinsics.from_fov(64, 36, None), "from_fov: fovy_deg"),
+                                          (lambda: camera.Intrinsics.from_fov(64, 36, 60.0, "90"), "from_fov: fovx_deg")])  # fmt: skip
+def test_intrinsics_constructors_given_text_are_camera_errors(call, needle):
+    with pytest.raises(camera.CameraError, match=needle):
+        call()
+
+
+def test_a_fifo_is_refused_not_read_forever(tmp_path):
+    # open() of a FIFO blocks until a writer comes: Plan.load and collect() hung
+    fifo = tmp_path / "p.json"
+    os.mkfifo(fifo)
+    with watchdog(20):
+        with pytest.raises(untrusted.InputError, match="not a regular file"):
+            untrusted.read_text(fifo)
+        with pytest.raises(PlanFileError, match="p.json: is not a regular file") as info:
+            Plan.load(fifo)
+        assert info.value.path == str(fifo)
+    res = tmp_path / "res"
+    (res / "rows").mkdir(parents=True)
+    os.mkfifo(res / "rows" / "k.json")
+    with watchdog(20):
+        for call in (lambda: collect(res, progress=False), lambda: load_table(res)):
+            with pytest.raises(ResultsError, match="k.json: is not a regular file"):
+                call()
+        assert RowStore(res).has("k") is False
+
+
+@pytest.mark.parametrize("name", ["a" * 300 + ".json", "pl\x00an.json", "d" * 300 + "/plan.json"])
+def test_plan_paths_the_file_system_refuses_are_plan_file_errors_and_write_nothing(tmp_path, name):
+    # path.is_dir() was outside the try: a raw OSError (name too long) or ValueError (NUL byte)
+    plan = Plan.from_dict(plan_dict())
+    with pytest.raises(PlanFileError, match="path") as info:
+        plan.save(str(tmp_path / name))
+    assert info.value.field == "path"
+    assert list(tmp_path.iterdir()) == []
+    for bad in (None, 5):
+        with pytest.raises(PlanFileError, match="must be a str"):
+            plan.save(bad)
+    plan.save(tmp_path / ("a" * 195 + ".json"))  # the longest name that fits, with its temporary
+
+
+@pytest.mark.parametrize("text", ['"S": ' + "9" * 400, '"S": 1e400', '"S": -1e400'])
+def test_plan_scores_beyond_float64_are_refused_at_load(tmp_path, text):
+    # 10**400 crashed with OverflowError; 1e400 was read as inf
+    body = json.dumps(plan_dict()).replace('"S": 0.5', text)
+    with pytest.raises(PlanFileError, match="scores.S: expected a finite number") as info:
+        Plan.load(write(tmp_path, "plan.json", body))
+    assert info.value.field == "scores.S"
+
+
+def _trial_row(**extra):
+    row = {c: "x" for c in results.REQUIRED_COLUMNS}
+    row.update(seed=0, success=True, completion=0.5, key="a", **extra)
+    return row
+
+
+@pytest.mark.parametrize("extra, field", [({"n": 10**30}, "n"), ({"n": -(2**63) - 1}, "n"), ({"n": 10**400}, "n"),
+                                          ({"d": {"x": [1, 2**64]}}, "d.x[1]")])  # fmt: skip
+def test_rows_with_integers_outside_int64_are_refused_at_write(tmp_path, extra, field):
+    # the write succeeded, then collect() raised OverflowError building the int64 column
+    store = RowStore(tmp_path)
+    with pytest.raises(ResultsError, match="outside int64") as info:
+        store.write("a", _trial_row(**extra))
+    assert info.value.field == field and store.keys() == []
+    store.write("a", _trial_row(n=2**63 - 1))
+    assert collect(tmp_path, progress=False, csv=False).column("n").to_pylist() == [2**63 - 1]
+
+
+def test_rows_nested_deeper_than_read_accepts_are_refused_at_write(tmp_path):
+    store = RowStore(tmp_path)
+    with pytest.raises(ResultsError, match=f"nested deeper than {untrusted.MAX_DEPTH}"):
+        store.write("a", _trial_row(d=json.loads("[" * 70 + "]" * 70)))
+    assert store.keys() == []
+    store.write("a", _trial_row(d=json.loads("[" * 60 + "]" * 60)))  # what is written reads back
+    assert store.read("a")["key"] == "a"
+
+
+@pytest.mark.parametrize("kw, field", [({"image_size": (0, 0)}, "image_size"), ({"sent_size": (0, 0)}, "sent_size"),
+                                       ({"image_size": None}, "image_size"), ({"image_size": "640x360"}, "image_size"),
+                                       ({"image_size": (640, 360, 3)}, "image_size"), ({"sent_size": (320.5, 180)}, "sent_size"),
+                                       ({"sent_size": (True, 1)}, "sent_size")])  # fmt: skip
+def test_image_sizes_that_are_not_sizes_are_annotation_errors(kw, field):
+    # ZeroDivisionError / TypeError / ValueError from the 0..1000 conversion
+    from joinjax.vlm.image import normalized_to_pixel
+
+    kw = {"image_size": IMAGE, **kw}
+    with pytest.raises(AnnotationError, match=field) as info:
+        parse_reply(json.dumps(GOOD_REPLY), **kw)
+    assert info.value.field == field
+    with pytest.raises(JoinError, match="sent_size" if field == "sent_size" or "sent_size" not in kw else "original_size"):
+        normalized_to_pixel((500, 250), kw.get("sent_size", kw["image_size"]), kw["image_size"])
+    assert parse_reply(json.dumps(GOOD_REPLY), image_size=(640.0, np.int64(360))).image_size == IMAGE
+
+
+@pytest.mark.parametrize("reply", ['{"point": [500, 250], "Point": [0, 0]', '{"point": [500, 250], "target_pixel": [0, 0]',
+                                   '{"point": [500, 250], " POINT ": [1, 2]', '{"motion_type": "rotational"'])  # fmt: skip
+def test_a_reply_giving_one_key_twice_with_different_values_is_ambiguous(reply):
+    rest = {k: v for k, v in GOOD_REPLY.items() if k not in ("point", "motion_type")}
+    if "motion_type" in reply:
+        rest["point"] = [500, 250]
+        reply += ', "Motion_Type": "linear"'
+    else:
+        rest["motion_type"] = "linear"
+    text = reply + ", " + json.dumps(rest)[1:]
+    with pytest.raises(AnnotationError, match="ambiguous") as info:
+        parse_reply(text, image_size=IMAGE)
+    assert info.value.field == ("motion_type" if "motion_type" in reply else "target_pixel")
+
+
+def test_a_reply_repeating_one_value_or_adding_a_description_is_not_ambiguous():
+    same = '{"point": [500, 250], "Point": [500, 250], ' + json.dumps({k: v for k, v in GOOD_REPLY.items() if k != "point"})[1:]
+    assert parse_reply(same, image_size=IMAGE).target_pixel == (159.5, 179.5)
+    prose = parse_reply(json.dumps({**GOOD_REPLY, "description": "a longer note"}), image_size=IMAGE)
+    assert prose.target_description == "the left wall"  # 'label' is what the prompt asks for
+
+
+def _planner_host(nq=10):
+    from joinjax.planner import JoinPlanner
+
+    robot = SimpleNamespace(nq=nq, name="stretch3", joint_names=tuple(f"j{i}" for i in range(nq)))
+    host = SimpleNamespace(anchor=SimpleNamespace(nq=7, name="gen3", joint_names=tuple(f"a{i}" for i in range(7))),
+                           complement=robot)  # fmt: skip
+    host.check_observation = lambda obs, field="obs": JoinPlanner.check_observation(host, obs, field)
+    return host
+
+
+@pytest.mark.parametrize("close", [None, {"rgb": 1}, "view"])
+def test_a_close_view_that_is_not_an_observation_is_an_input_error(close):
+    # AttributeError 'rgb' deep in Phase 3
+    from joinjax.planner import JoinPlanner
+    from joinjax.untrusted import InputError
+
+    with pytest.raises(InputError, match=r"close_view\(q\) must return a joinjax.Observation") as info:
+        JoinPlanner.grasp(_planner_host(), close, None, annotator=None)
+    assert info.value.field == "close_view"
+
+
+def test_a_close_view_for_another_robot_is_refused_like_the_wide_view():
+    from joinjax.errors import ShapeError
+    from joinjax.planner import JoinPlanner
+
+    short = _observation(q_complement=np.zeros(5))  # 5 values for a 10-joint complement: was accepted
+    with pytest.raises(ShapeError, match=r"q_complement has shape \(5,\)"):
+        JoinPlanner.grasp(_planner_host(), short, None, annotator=None)
+    with pytest.raises(ShapeError, match=r"q_complement has shape \(5,\)"):  # the same check as the wide view's
+        JoinPlanner.check_observation(_planner_host(), short)
+
+
+@pytest.mark.parametrize("kw, field", [({"annotator": SimpleNamespace()}, "annotator"), ({"annotator": None}, "annotator"),
+                                       ({"obstacles": None}, "obstacles"), ({"obstacles": []}, "obstacles")])  # fmt: skip
+def test_an_annotator_or_obstacles_of_the_wrong_kind_are_input_errors_at_the_entry(kw, field):
+    # AttributeError ('annotate', 'select') from inside Phase 1 / 2
+    from joinjax.collision import CollisionWorld
+    from joinjax.planner import JoinPlanner
+    from joinjax.untrusted import InputError
+
+    kw = {"annotator": SimpleNamespace(annotate=lambda *a, **k: None), "obstacles": CollisionWorld.empty(), **kw}
+    with pytest.raises(InputError, match=field) as info:
+        JoinPlanner.drive(_planner_host(), _observation(), **kw)
+    assert info.value.field == field
+    if field == "annotator":
+        with pytest.raises(InputError, match="annotator"):
+            JoinPlanner.grasp(_planner_host(), _observation(), None, annotator=kw["annotator"])
+
+
+def test_a_close_view_that_is_not_a_function_is_an_input_error():
+    from joinjax.planner import JoinPlanner
+    from joinjax.untrusted import InputError
+
+    with pytest.raises(InputError, match="close_view must be a function") as info:
+        JoinPlanner.plan(_planner_host(), _observation(), obstacles=None, close_view=None, annotator=None)
+    assert info.value.field == "close_view"
+
+
+def test_unknown_virtual_joints_are_a_config_error_naming_the_robots_joints():
+    # passed PlannerConfig, then JoinPlanner() raised GraspConfig.for_robot's bare ValueError
+    from joinjax.planner import JoinPlanner
+    from joinjax.robots import DEFAULT_COMPLEMENT, load_robot
+
+    config = PlannerConfig.from_dict({"grasp": {"virtual_joints": ["nope"], "virtual_limits": [[-1.0, 1.0]]}})
+    with pytest.raises(ConfigError, match="'nope'.* not base joints") as info:
+        JoinPlanner(config)
+    assert info.value.field == "planner.grasp.virtual_joints"
+    assert all(j in str(info.value) for j in load_robot(DEFAULT_COMPLEMENT).spec.base_joints)
+
+
+@pytest.mark.parametrize("size", [100_000, 2049])
+def test_a_free_space_map_too_large_for_memory_is_a_config_error_saying_the_limit(size):
+    # size=100000 was a numpy MemoryError (10^10 cells) when the map was built
+    from joinjax.config_checks import MAX_FREE_SPACE_SIZE
+
+    with pytest.raises(ConfigError, match=f"must be <= {MAX_FREE_SPACE_SIZE} cells per side") as info:
+        PlannerConfig.from_dict({"free_space": {"size": size}})
+    assert info.value.field == "planner.free_space.size"
+    assert PlannerConfig.from_dict({"free_space": {"size": MAX_FREE_SPACE_SIZE}}).free_space.size == MAX_FREE_SPACE_SIZE
+
+
+def test_a_ragged_depth_list_is_a_camera_error_naming_the_field():
+    with pytest.raises(camera.CameraError, match="Observation.depth: expected an \\[H, W\\] float array"):
+        _observation(depth=[[1.5] * 64] * 35 + [[1.5]])
+
+
+@pytest.mark.parametrize("field", ["q_anchor", "q_complement", "T_world_cam"])
+def test_complex_joint_states_and_poses_are_refused_not_truncated_to_real(field):
+    from joinjax.untrusted import InputError
+
+    value = np.asarray(getattr(_observation(), field), complex)
+    with pytest.raises(InputError, match=f"Observation.{field} must be real numbers") as info:
+        _observation(**{field: value})
+    assert info.value.field == field

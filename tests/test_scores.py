@@ -153,3 +153,43 @@ def test_base_opposition_with_the_anchor_turned_a_quarter_turn():
     p_target = np.array([0.7, 2.5, 0.8])
     s = float(scores.base_opposition_score(p_target, np.array([0.2, 2.5, 0.0]), T))
     assert s == pytest.approx(0.5 * (1.0 + 0.3 / np.sqrt(0.34)), rel=1e-12)
+
+
+# ---------------------------------------------------------------- batches (gufunc broadcasting)
+def test_phase2_scores_broadcast_over_candidates_like_a_loop():
+    # the scores are written for one candidate; on [N, 3] inputs they must give N scores (a bare
+    # jnp.dot would give an N x N matrix product, and R.T @ p a transposed one), equal to a loop
+    from joinjax.reference import scores as ref
+
+    rng = np.random.default_rng(7)
+    n = 5
+    p_bases = rng.uniform(-1.0, 1.0, (n, 3))
+    p_target = np.array([0.4, -0.2, 0.8])
+    p_anchor_ee = rng.uniform(-1.0, 1.0, (n, 3))
+    p_ees = rng.uniform(-1.0, 1.0, (n, 3))
+    T = yaw_T(np.radians(90.0), (1.0, 2.0, 0.7))  # anchor at (1, 2), facing +y
+    s_d = np.asarray(scores.distance_score(p_bases, p_target))
+    s_oee = np.asarray(scores.ee_opposition_score(p_target, p_anchor_ee, p_ees))
+    s_ob = np.asarray(scores.base_opposition_score(p_target, p_bases, T))
+    assert s_d.shape == s_oee.shape == s_ob.shape == (n,)
+    for i in range(n):
+        assert s_d[i] == pytest.approx(ref.distance_score(p_bases[i], p_target, scores.DELTA_STAR, scores.SIGMA_D), abs=1e-12)
+        assert s_oee[i] == pytest.approx(ref.ee_opposition_score(p_target, p_anchor_ee[i], p_ees[i]), abs=1e-12)
+        assert s_ob[i] == pytest.approx(ref.base_opposition_score(p_target, p_bases[i], T), abs=1e-12)
+    # the mirrored vector by hand: target (0.7, 2.5) is 0.5 ahead and 0.3 to the right of the
+    # anchor facing +y; mirrored: 0.3 to its left = world +x ... for every row of a batch
+    v = np.asarray(scores.mirrored_anchor_vector(np.array([[0.7, 2.5, 0.8]] * 3), T))
+    np.testing.assert_allclose(v, [[0.3, 0.5, 0.1]] * 3, atol=1e-12)
+    # a batch of anchors too, and broadcasting between batch shapes ([2, 1] x [3] -> [2, 3])
+    Ts = np.stack([T, yaw_T(0.0)])
+    both = np.asarray(scores.base_opposition_score(p_target, p_bases[:3][None], Ts[:, None]))
+    assert both.shape == (2, 3)
+    assert both[1, 2] == pytest.approx(ref.base_opposition_score(p_target, p_bases[2], yaw_T(0.0)), abs=1e-12)
+
+
+def test_phase2_scores_of_one_candidate_trace_as_written():
+    # the broadcasting wrapper adds nothing to a single candidate's program (the planner vmaps it)
+    f = lambda b, t: scores.distance_score(b, t, 0.6, 0.2)  # noqa: E731
+    g = lambda b, t: scores.distance_score.__wrapped__(b, t, 0.6, 0.2)  # noqa: E731
+    args = (jnp.zeros(3), jnp.ones(3))
+    assert str(jax.make_jaxpr(f)(*args)) == str(jax.make_jaxpr(g)(*args))

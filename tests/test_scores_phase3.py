@@ -246,3 +246,88 @@ def test_combined_manipulability_with_one_direction_absent():
     assert float(scores.combined_manipulability(jnp.asarray(J), None, z, 0.0, 1.0)) == pytest.approx(3.0)
     with pytest.raises(ValueError, match="d_angular"):  # a weight on a direction that is not there
         scores.combined_manipulability(jnp.asarray(J), x, None, 0.7, 0.3)
+
+
+# ----------------------------------------------------------------------------- float32, batches, gradients
+def _rank5_jacobian():
+    """A 6 x 6 Jacobian of rank 5 (up to its float32 rounding; a review's case) and its damped
+    least-squares speeds for xi = e_x, computed in float64 from the float32 entries."""
+    rng = np.random.default_rng(2)
+    for _ in range(24):
+        A, B = np.round(rng.normal(size=(6, 5)), 1), np.round(rng.normal(size=(5, 6)), 1)
+    J = (A @ B).astype(np.float32).astype(np.float64)
+    xi = np.eye(6)[0]
+    qdot = np.linalg.solve(J.T @ J + LAMBDA**2 * np.eye(6), J.T @ xi)
+    return J, xi, qdot
+
+
+@pytest.mark.x64(False)
+def test_runway_of_a_singular_jacobian_at_float32_is_the_float64_one():
+    # at float32 the normal equations J J^T + 1e-6 I of a rank-deficient J lose the damping below
+    # rounding: here they gave NaN speeds, and a NaN speed read as "this joint never moves" gave
+    # sigma = 1, the best runway, to a singular candidate (the float64 answer: 0.172)
+    J, xi, qdot_ref = _rank5_jacobian()
+    np.testing.assert_allclose(qdot_ref, [1.81, 2.42, 0.83, 1.34, -5.76, 2.65], atol=0.01)
+    qdot = np.asarray(scores.task_joint_velocity(jnp.asarray(J, jnp.float32), jnp.asarray(xi, jnp.float32)))
+    np.testing.assert_allclose(qdot, qdot_ref, rtol=0, atol=2e-3 * np.abs(qdot_ref).max())
+    lo, hi = -np.ones(6), np.ones(6)
+    sigma = float(scores.runway_penalty(jnp.zeros(6, jnp.float32), jnp.asarray(J, jnp.float32), jnp.asarray(xi, jnp.float32),
+                                        jnp.asarray(lo, jnp.float32), jnp.asarray(hi, jnp.float32)))  # fmt: skip
+    assert sigma == pytest.approx(math.tanh(1.0 / np.abs(qdot_ref).max()), abs=2e-3)
+
+
+@pytest.mark.x64(False)
+def test_joint_speeds_of_full_rank_jacobians_at_float32():
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for _ in range(60):
+        J = rng.normal(size=(6, 6)).astype(np.float32).astype(np.float64)
+        xi = rng.normal(size=6).astype(np.float32).astype(np.float64)
+        ref = np.linalg.solve(J.T @ J + LAMBDA**2 * np.eye(6), J.T @ xi)
+        got = np.asarray(scores.task_joint_velocity(jnp.asarray(J, jnp.float32), jnp.asarray(xi, jnp.float32)))
+        worst = max(worst, float(np.abs(got - ref).max() / np.abs(ref).max()))
+    assert worst < 1e-3
+
+
+def test_a_nan_joint_speed_binds_at_once():
+    q, lo, hi = jnp.zeros(3), -jnp.ones(3), jnp.ones(3)
+    assert float(scores.time_to_limit(q, jnp.asarray([0.5, jnp.nan, 0.0]), lo, hi)) == 0.0
+    assert float(scores.time_to_limit(jnp.asarray([0.0, jnp.nan, 0.0]), jnp.asarray([0.5, 0.0, 0.0]), lo, hi)) == 0.0
+    assert float(scores.time_to_limit(q, jnp.asarray([0.5, 0.0, 0.0]), lo, hi)) == pytest.approx(2.0)
+
+
+def test_phase3_scores_broadcast_over_candidates_like_a_loop():
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(4, 6, 7))
+    d = rng.normal(size=(4, 6))
+    q = rng.uniform(-0.5, 0.5, (4, 7))
+    lo, hi = -np.ones(7), np.ones(7)
+    w = np.asarray(scores.directional_manipulability(J[:, :3], d[:, :3]))
+    qd = np.asarray(scores.task_joint_velocity(J, d))
+    s = np.asarray(scores.runway_penalty(q, J, d, lo, hi))
+    c = np.asarray(scores.combined_manipulability(J, d[:, :3], d[:, 3:], 0.3, 0.7))
+    assert w.shape == s.shape == c.shape == (4,) and qd.shape == (4, 7)
+    for i in range(4):
+        assert w[i] == pytest.approx(np.linalg.norm(J[i, :3].T @ d[i, :3] / np.linalg.norm(d[i, :3])), rel=1e-12)
+        np.testing.assert_allclose(qd[i], J[i].T @ np.linalg.solve(J[i] @ J[i].T + LAMBDA**2 * np.eye(6), d[i]), rtol=1e-7, atol=1e-9)
+        assert s[i] == pytest.approx(float(scores.runway_penalty(q[i], J[i], d[i], lo, hi)), abs=1e-12)
+        assert c[i] == pytest.approx(float(scores.combined_manipulability(J[i], d[i, :3], d[i, 3:], 0.3, 0.7)), abs=1e-12)
+
+
+def test_gradients_are_finite_at_a_zero_direction():
+    import jax
+
+    g = jax.grad(lambda d: scores.directional_manipulability(jnp.eye(3), d))(jnp.zeros(3))
+    assert np.all(np.isfinite(np.asarray(g)))
+    assert np.all(np.isfinite(np.asarray(jax.jacobian(scores.unit_direction)(jnp.zeros(3)))))
+    assert float(scores.directional_manipulability(jnp.eye(3), jnp.zeros(3))) == 0.0  # exactly, not 1e-15
+    assert float(scores.directional_manipulability(jnp.zeros((3, 4)), jnp.ones(3))) == 0.0
+
+
+def test_rank_grasp_takes_an_absent_direction_as_none():
+    J = jnp.asarray(np.random.default_rng(1).normal(size=(6, 6)))
+    lo, hi = -jnp.ones(6), jnp.ones(6)
+    a = rank_grasp(J, jnp.zeros(6), jnp.asarray([1.0, 0.0, 0.0]), None, jnp.asarray([1.0, 0.0]), lo, hi)
+    b = rank_grasp(J, jnp.zeros(6), jnp.asarray([1.0, 0.0, 0.0]), jnp.zeros(3), jnp.asarray([1.0, 0.0]), lo, hi)
+    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=0)
+    assert float(a[1]) == 0.0

@@ -309,6 +309,9 @@ def run_eval(cfg) -> int:
         settings = trial_settings(cfg)
     except (TypeError, ValueError) as err:
         raise EvalConfigError(f"{err}") from err
+    from joinjax.scene import load_scene
+
+    load_scene(settings["scene"])  # a scene that does not validate: a SceneError (exit 2) before any trial or row
     seeds = range(int(cfg.seed), int(cfg.seed) + int(cfg.get("n_seeds", 1)))
     run_trials(settings, seeds, Path(str(cfg.results_dir)), sweep=str(cfg.sweep), resume=bool(cfg.resume),
                progress=_PROGRESS["enabled"])  # fmt: skip

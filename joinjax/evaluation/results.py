@@ -254,9 +254,15 @@ class RowStore:
             except ValueError:
                 pass
         try:
-            text = _canonical(_clean(row)) + "\n"
+            untrusted.check_tree(row, source=f"row {key}")  # what `read` would refuse (nested > MAX_DEPTH)
+        except untrusted.InputError as err:
+            raise ResultsError(f"{err}: `read` refuses such a row; flatten it", path=str(path)) from None
+        try:
+            cleaned = _clean(row)
+            text = _canonical(cleaned) + "\n"
         except (TypeError, ValueError) as err:
             raise ResultsError(f"row {key}: cannot be written as JSON: {err}", path=str(path)) from None
+        _check_int64(cleaned, key, str(path))
         self._check_rows_dir()
         try:
             return untrusted.atomic_write_text(path, text, what="row file")
@@ -304,6 +310,20 @@ def _clean(value):
     if isinstance(value, (list, tuple)):
         return [_clean(v) for v in value]
     return value
+
+
+def _check_int64(value, key: str, path: str, where: str = "") -> None:
+    """`ResultsError` for an integer outside int64 anywhere in a row: `collect`'s table stores
+    integer columns as int64 (10**30 would fail there, after the sweep)."""
+    if isinstance(value, int) and not isinstance(value, bool) and not -(2**63) <= value < 2**63:
+        raise ResultsError(f"row {key}: {where or 'value'} = {untrusted.short_repr(value, 40)} is outside int64 "
+                           f"[-2**63, 2**63); store it as a float or a string", path=path, field=where or None)  # fmt: skip
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_int64(v, key, path, f"{where}.{k}" if where else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_int64(v, key, path, f"{where}[{i}]")
 
 
 def _table(rows: list[dict]):

@@ -25,6 +25,7 @@ from joinjax.scene.loading import load_scene
 from joinjax.scene.mjcf import _Compiler
 from joinjax.scene.primitives import part_frame
 from joinjax.scene.schema import Direction, SceneConfig
+from joinjax.scene.task import resolve_task_motion
 from joinjax.scene.world import ObjectState, TaskTruth, World
 
 __all__ = ["build_world"]
@@ -156,6 +157,10 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
         world.q_complement = self.summon_q(world, summon_base)
         world.set_state(world.data)
         self.check_summon(world)
+        # the declared task motion must resolve in this world (a main transport that moves nothing,
+        # a direction naming nothing): resolved here at the target point as the grasp centre, so a
+        # bad task fails the build, not every trial of it
+        resolve_task_motion(world, truth.p_world_target)
         return world
 
     # ------------------------------------------------------------------ complement

@@ -78,7 +78,8 @@ class RGBD:
     def label_at(self, uv) -> str | None:
         """Label of the geom seen at pixel ``uv`` (rounded), ``None`` for background."""
         u, v = (int(np.floor(c + 0.5)) for c in np.asarray(uv, dtype=np.float64))
-        gid = int(self.segmentation[v, u])
+        height, width = self.segmentation.shape  # the far edges (u = W - 0.5) belong to the border pixel
+        gid = int(self.segmentation[min(max(v, 0), height - 1), min(max(u, 0), width - 1)])
         return None if gid < 0 else self.labels[gid]
 
 

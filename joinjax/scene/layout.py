@@ -57,14 +57,28 @@ class _Layout:
             for a in atoms(prim)
         ]
 
+    def _wheelchair_clearance(self) -> float:
+        """Signed distance (m) of the wheelchair and its user to the table and the walls."""
+        return min_distance(self._wheelchair_atoms(), self._table_atoms() + self._room_atoms("wall"))
+
     def place_table_and_wheelchair(self) -> None:
         """T_world_table and T_world_wheelchair: nominal plus the layout draws, redrawn until the
-        wheelchair and its user penetrate neither the table nor a wall (``max_tries``)."""
+        wheelchair and its user penetrate neither the table nor a wall (``max_tries``). The layout
+        as written must not penetrate either (checked first, without a draw)."""
         cfg = self.cfg
         t, w = cfg.table, cfg.wheelchair.pose
         vt, vw = cfg.variation.table, cfg.variation.wheelchair
         tries = 1 if self.layout_rng is None or (vt == vw == type(vt)()) else cfg.variation.max_tries
         self.T_world_obstacle = {}
+        self.T_world_table = _se3.se2_T(t.center[0], t.center[1], np.radians(t.yaw_deg), t.height)
+        self.T_world_wheelchair = _se3.se2_T(w.xy[0], w.xy[1], np.radians(w.yaw_deg))
+        d = self._wheelchair_clearance()
+        if d <= -PENETRATION_TOL:
+            raise SceneError(
+                f"as written, the wheelchair or its user penetrates the table or a wall by {-d * 1000:.1f} mm; "
+                "move wheelchair.pose (or the table: table.center / top_size / legs)",
+                field="wheelchair.pose",
+            )
         for _ in range(tries):
             dt, dyt = self.layout_uniform(vt.xy, 2), self.layout_uniform(vt.yaw_deg)
             dw, dyw = self.layout_uniform(vw.xy, 2), self.layout_uniform(vw.yaw_deg)
@@ -72,7 +86,7 @@ class _Layout:
             self.T_world_wheelchair = _se3.se2_T(w.xy[0] + dw[0], w.xy[1] + dw[1], np.radians(w.yaw_deg + dyw))
             if tries == 1:
                 return
-            d = min_distance(self._wheelchair_atoms(), self._table_atoms() + self._room_atoms("wall"))
+            d = self._wheelchair_clearance()
             if d > -PENETRATION_TOL:
                 return
         raise SceneError(
@@ -94,14 +108,21 @@ class _Layout:
             var = o.variation
             a_xy = var.xy if var is not None and var.xy is not None else cfg.variation.furniture.xy
             a_yaw = var.yaw_deg if var is not None and var.yaw_deg is not None else cfg.variation.furniture.yaw_deg
-            if self.layout_rng is None or (a_xy == 0 and a_yaw == 0):
-                continue
-            c = np.mean([np.asarray(p.pos, dtype=np.float64) for p in o.geoms], axis=0)
-            c[2] = 0.0
             mine = [a for prim in o.geoms for a in atoms(prim)]
             others = self._room_atoms("wall") + self._table_atoms() + self._wheelchair_atoms()
             placed = [(out[p.name] @ a.T, a) for p in cfg.room.obstacles[:i] if p.kind == "furniture"
                       for prim in p.geoms for a in atoms(prim)]  # fmt: skip
+            if self.layout_rng is None or (a_xy == 0 and a_yaw == 0):  # it stays as written: it must fit so
+                d = min_distance([(a.T, a) for a in mine], others + placed)
+                if d <= -PENETRATION_TOL:
+                    raise SceneError(
+                        f"furniture {o.name!r} as written penetrates a wall, the table, the wheelchair or other "
+                        f"furniture by {-d * 1000:.1f} mm; move it (room.obstacles[{i}].geoms[].pos)",
+                        field=f"room.obstacles[{i}].geoms",
+                    )
+                continue
+            c = np.mean([np.asarray(p.pos, dtype=np.float64) for p in o.geoms], axis=0)
+            c[2] = 0.0
             for _ in range(cfg.variation.max_tries):
                 dxy, dyaw = self.layout_uniform(a_xy, 2), self.layout_uniform(a_yaw)
                 T = _se3.make_T(None, c + np.array([dxy[0], dxy[1], 0.0])) @ _se3.se2_T(0.0, 0.0, np.radians(dyaw)) @ _se3.make_T(None, -c)
@@ -110,11 +131,14 @@ class _Layout:
                     out[o.name] = T
                     break
             else:
+                d0 = min_distance([(a.T, a) for a in mine], others + placed)  # as written, beside what was drawn so far
+                written = (f"; as written it penetrates them too ({-d0 * 1000:.1f} mm): move it (room.obstacles[{i}].geoms[].pos)"
+                           if d0 <= -PENETRATION_TOL else "")  # fmt: skip
                 raise SceneError(
                     f"cannot place furniture {o.name!r} in {cfg.variation.max_tries} draws within its variation: "
                     f"it penetrates a wall, the table, the wheelchair or other furniture by {-d * 1000:.1f} mm; reduce "
-                    "its variation (room.obstacles[].variation) or move it",
-                    field=f"room.obstacles[{i}].variation",
+                    f"its variation (room.obstacles[{i}].variation) or move it{written}",
+                    field=f"room.obstacles[{i}].geoms" if written else f"room.obstacles[{i}].variation",
                 )
         return out
 

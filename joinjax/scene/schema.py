@@ -107,6 +107,7 @@ neither overlap nor leave the table).
 from __future__ import annotations
 
 import difflib
+import re
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
@@ -150,6 +151,7 @@ __all__ = [
 
 #: names of objects, parts and obstacles: letters, digits, '_' and '-' (no '/': labels use it)
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$")]
+_SCENE_NAME = r"[A-Za-z0-9_-][A-Za-z0-9_.-]*"  # the scene's own name: a file-name stem
 #: labels the world uses for things other than objects
 RESERVED_NAMES = ("floor", "table", "room", "wheelchair", "user", "anchor", "complement", "truth", "object")
 
@@ -180,7 +182,8 @@ Real = Annotated[float, BeforeValidator(_not_bool)]
 Count = Annotated[int, BeforeValidator(_not_bool)]
 Vec2 = tuple[Real, Real]
 Vec3 = tuple[Real, Real, Real]
-RGBA = tuple[Real, Real, Real, Real]
+_Unit = Annotated[Real, Field(ge=0, le=1)]
+RGBA = tuple[_Unit, _Unit, _Unit, _Unit]  # each in [0, 1]
 Positive = Annotated[Real, Field(gt=0)]
 NonNegative = Annotated[Real, Field(ge=0)]
 
@@ -597,7 +600,9 @@ def _task_direction(value: Any) -> str | Vec3:
                           f"{', '.join(TASK_DIRECTIONS)} or a world vector [x, y, z]")
         return value
     try:
-        v = np.asarray(value, dtype=float)
+        items = [] if isinstance(value, (bytes, dict)) else list(value)
+        numeric = all(isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_)) for x in items)
+        v = np.asarray(items, dtype=float) if numeric else np.zeros(0)  # true / "1" are not coordinates
     except (TypeError, ValueError):
         v = np.zeros(0)
     if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) < 1e-9:
@@ -609,7 +614,7 @@ TaskDirection = Annotated[Any, BeforeValidator(_task_direction)]
 
 
 class _TaskSegment(_Model):
-    main: bool = False
+    main: Annotated[bool, Field(strict=True)] = False  # true / false only ("yes", 1 are refused)
 
 
 class TranslateSegment(_TaskSegment):
@@ -710,6 +715,9 @@ class SceneConfig(_Model):
         if not value.strip():
             what = "the scene's name" if info.field_name == "name" else "the task text tau given to Phase 1"
             raise _custom(info.field_name, f"must not be empty (it is {what})")
+        if info.field_name == "name" and not re.fullmatch(_SCENE_NAME, value):
+            raise _custom("name", f"{value!r:.60} is not a scene name: letters, digits, '_', '-' and '.', not first "
+                                  "(it names run folders and result rows, so no '/', spaces or '..')")  # fmt: skip
         return value
 
     @model_validator(mode="after")
@@ -736,6 +744,12 @@ class SceneConfig(_Model):
         gt = self.ground_truth
         t = obj("ground_truth.target.object", gt.target.object)
         part("ground_truth.target.part", t, gt.target.part)
+        if not next(p for p in t.parts if p.name == gt.target.part).geoms:
+            raise _custom(
+                "ground_truth.target.part",
+                f"part {gt.target.part!r} of {t.name!r} has no geoms (a named point): a trial judges the grasp by the "
+                "geom the fingers close on, so the target must be a part with geoms",
+            )
         same = t.name == a.name
         if gt.mode is Mode.SAME_OBJECT and not same:
             raise _custom(

@@ -19,6 +19,7 @@ from joinjax.errors import ShapeError  # a ValueError: callers catching ValueErr
 
 __all__ = [
     "check_image_rgb",
+    "check_size",
     "resized_size",
     "resize_image",
     "encode_image",
@@ -28,6 +29,25 @@ __all__ = [
 ]
 
 _MIME = {"png": "image/png", "jpeg": "image/jpeg"}
+
+
+def check_size(size: object, name: str = "size") -> tuple[int, int]:
+    """``size`` as ``(width, height)`` Python ints, or `ShapeError` naming ``name``: a pair of
+    whole numbers (ints, or floats without a fraction) in ``[1, MAX_IMAGE_SIDE]``."""
+    from joinjax.camera import MAX_IMAGE_SIDE
+
+    def side(v: object) -> int | None:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            return None
+        if not (math.isfinite(v) and float(v).is_integer() and 1 <= v <= MAX_IMAGE_SIDE):
+            return None
+        return int(v)
+
+    sides = [side(v) for v in size] if isinstance(size, (tuple, list)) and len(size) == 2 else [None]
+    if None in sides:
+        text = repr(size) if len(repr(size)) <= 60 else repr(size)[:57] + "..."
+        raise ShapeError(f"{name} must be (width, height), two whole numbers of pixels in [1, {MAX_IMAGE_SIDE}], got {text}")
+    return sides[0], sides[1]
 
 
 def check_image_rgb(image_rgb: np.ndarray) -> tuple[int, int]:
@@ -102,8 +122,8 @@ def normalized_to_pixel(
     extent onto itself, so pixel edges (not centres) scale by W_orig / W_sent.
     """
     y, x = (float(c) for c in point_yx)
-    w_sent, h_sent = sent_size
-    w_orig, h_orig = original_size if original_size is not None else sent_size
+    w_sent, h_sent = check_size(sent_size, "sent_size")
+    w_orig, h_orig = check_size(original_size, "original_size") if original_size is not None else (w_sent, h_sent)
     u_sent = x / 1000.0 * w_sent - 0.5
     v_sent = y / 1000.0 * h_sent - 0.5
     u = (u_sent + 0.5) * (w_orig / w_sent) - 0.5

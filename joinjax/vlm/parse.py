@@ -20,8 +20,10 @@ import re
 from typing import Any
 
 from joinjax import untrusted
+from joinjax.camera import MAX_IMAGE_SIDE
+from joinjax.errors import ShapeError
 from joinjax.vlm.errors import AnnotationError
-from joinjax.vlm.image import normalized_to_pixel
+from joinjax.vlm.image import check_size, normalized_to_pixel
 from joinjax.vlm.redact import get_logger
 from joinjax.vlm.schema import Annotation, Mode, MotionType, requires_angular, requires_linear
 
@@ -122,12 +124,28 @@ def normalize_enum_name(value: Any) -> Any:
     return re.sub(r"[\s\-]+", "_", value.strip().lower())
 
 
+#: the `Annotation` field each reply key fills (named by an ambiguity error)
+_FIELDS = {"point": "target_pixel", "label": "target_description", "trajectory": "trajectory_px"}
+
+
 def _get(obj: dict[str, Any], key: str) -> tuple[bool, Any]:
-    lowered = {str(k).strip().lower(): v for k, v in obj.items()}
-    for alias in _ALIASES[key]:
-        if alias in lowered:
-            return True, lowered[alias]
-    return False, None
+    """The value of reply key ``key`` under any of its spellings (case, spaces, aliases).
+
+    Two spellings with different values (``point`` and ``Point``; ``point`` and ``target_pixel``)
+    are ambiguous and refused, except for the label, where the first alias is the description
+    asked for and another one (``description``) is commonly prose added beside it."""
+    found = [(k, v) for k, v in obj.items() if str(k).strip().lower() in _ALIASES[key]]
+    if not found:
+        return False, None
+    found.sort(key=lambda kv: _ALIASES[key].index(str(kv[0]).strip().lower()))  # stable: the reply's order within an alias
+    first = found[0]
+    clash = [k for k, v in found[1:] if v != first[1]
+             and (key != "label" or str(k).strip().lower() == str(first[0]).strip().lower())]  # fmt: skip
+    if clash:
+        raise AnnotationError(_FIELDS.get(key, key), f"one value for reply key '{key}'", None,
+                              detail=f"the reply gives it as {first[0]!r} and as {clash[0]!r} with different values; "
+                                     "ambiguous")  # fmt: skip
+    return True, first[1]
 
 
 def _is_number(x: Any) -> bool:
@@ -140,6 +158,13 @@ def _is_finite(x: int | float) -> bool:
         return math.isfinite(x)
     except OverflowError:
         return False
+
+
+def _size(value: Any, field: str) -> tuple[int, int]:
+    try:
+        return check_size(value, field)
+    except ShapeError:
+        raise AnnotationError(field, f"(width, height) of whole pixels in [1, {MAX_IMAGE_SIDE}]", value) from None
 
 
 def _read_point(raw: Any, sent_size: tuple[int, int], image_size: tuple[int, int], field: str) -> tuple[float, float]:
@@ -205,7 +230,8 @@ def parse_reply(
     Raises:
         AnnotationError: naming the field (``"reply"`` when there is no JSON object at all).
     """
-    sent_size = sent_size if sent_size is not None else image_size
+    image_size = _size(image_size, "image_size")
+    sent_size = _size(sent_size, "sent_size") if sent_size is not None else image_size
     obj = extract_json(text)
 
     found, mode = _get(obj, "mode")

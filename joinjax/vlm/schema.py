@@ -27,7 +27,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
-from joinjax.camera import MAX_IMAGE_SIDE
+from joinjax.camera import MAX_IMAGE_SIDE, PIXEL_SLACK
 from joinjax.scores import MOTION_BETAS
 from joinjax.vlm.errors import AnnotationError
 
@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 _ZERO_NORM = 1e-9  # a direction shorter than this carries no direction
-_PIXEL_SLACK = 1e-6  # float round-off allowed at the image border
+_PIXEL_SLACK = PIXEL_SLACK  # float round-off allowed at the image border
 
 
 class Mode(enum.StrEnum):

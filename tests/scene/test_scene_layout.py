@@ -165,3 +165,35 @@ def test_an_impossible_anchor_grasp_still_fails_after_the_redraws():
     with pytest.raises(SceneError, match=r"anchor IK failed.*redraws of the variation of seed 3") as info:
         build_world(data, 3)
     assert info.value.field == "anchor_grasp"
+
+
+@pytest.mark.parametrize("seed", [None, 0])
+def test_a_layout_that_penetrates_as_written_is_refused(seed):
+    # without a variation (or the nominal scene) nothing was checked: a legless (solid) table
+    # through the wheelchair, or a pillar through its user, built
+    data = scene_dict("box_lift")
+    data.pop("variation")
+    solid = copy.deepcopy(data)
+    solid["table"]["legs"] = None
+    with pytest.raises(SceneError) as info:
+        build_world(solid, seed)
+    assert info.value.field == "wheelchair.pose" and "as written" in str(info.value)
+    pillar = copy.deepcopy(data)
+    pillar["room"]["obstacles"].append({"name": "pillar", "kind": "furniture",
+                                        "geoms": [{"shape": "box", "size": [0.3, 0.3, 1.0], "pos": [0.0, -0.72, 0.5]}]})  # fmt: skip
+    with pytest.raises(SceneError) as info:
+        build_world(pillar, seed)
+    n = len(pillar["room"]["obstacles"]) - 1
+    assert info.value.field == f"room.obstacles[{n}].geoms" and "pillar" in str(info.value) and "as written" in str(info.value)
+
+
+def test_furniture_that_penetrates_as_written_is_blamed_on_its_geoms_not_its_variation():
+    data = scene_dict("box_lift")
+    data["room"]["obstacles"].append({"name": "pillar", "kind": "furniture", "variation": {"xy": 0.01, "yaw_deg": 0},
+                                      "geoms": [{"shape": "box", "size": [0.3, 0.3, 1.0], "pos": [0.0, -0.72, 0.5]}]})  # fmt: skip
+    data["variation"]["max_tries"] = 3
+    with pytest.raises(SceneError) as info:
+        build_world(data, 0)
+    n = len(data["room"]["obstacles"]) - 1
+    assert info.value.field in (f"room.obstacles[{n}].geoms", "wheelchair.pose")
+    assert "as written" in str(info.value)

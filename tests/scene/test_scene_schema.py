@@ -249,3 +249,48 @@ def test_an_object_named_like_a_frame_or_a_task_point_is_refused(box_lift, name)
     data["objects"][1]["name"] = name
     err = error_of(data)
     assert err.field == "objects[1].name" and "reserved" in str(err) and name in str(err), str(err)
+
+
+@pytest.mark.parametrize("name", ["a/../../escaped", "../up", "my scene", ".hidden", "a\\b"])
+def test_the_scene_name_is_a_file_name_stem(box_lift, name):
+    # it names run folders and result rows: a path in it escaped the run folder
+    data = copy.deepcopy(box_lift)
+    data["name"] = name
+    err = error_of(data)
+    assert err.field == "name" and "scene name" in str(err)
+
+
+def test_a_scene_name_may_hold_dots_and_dashes(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["name"] = "kitchen-v2.1"
+    assert load_scene(data).name == "kitchen-v2.1"
+
+
+def test_the_target_part_needs_geoms(box_lift):
+    # a geom-less part is a named point: a trial judges the grasp by the geom the fingers touch,
+    # so such a target could never succeed
+    data = copy.deepcopy(box_lift)
+    box = next(o for o in data["objects"] if o["name"] == "box")
+    box["parts"].append({"name": "left_grip", "frame": {"pos": [-0.17, 0.0, 0.115]}})
+    data["ground_truth"]["target"] = {"object": "box", "part": "left_grip"}
+    err = error_of(data)
+    assert err.field == "ground_truth.target.part" and "no geoms" in str(err)
+
+
+@pytest.mark.parametrize("value", [[True, 0, 0], ["1", "0", "0"], [1, 0], "sideways"])
+def test_task_motion_vectors_are_numbers(box_lift, value):
+    data = copy.deepcopy(box_lift)
+    data["task_motion"]["segments"][0]["along"] = value
+    assert error_of(data).field == "task_motion.segments[0].along"
+
+
+def test_task_motion_main_is_a_boolean(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["task_motion"]["segments"][0]["main"] = "yes"
+    assert error_of(data).field == "task_motion.segments[0].main"
+
+
+def test_colours_are_within_zero_and_one(box_lift):
+    data = copy.deepcopy(box_lift)
+    data["objects"][0]["rgba"] = [2.0, 0.0, 0.0, 1.0]
+    assert error_of(data).field == "objects[0].rgba[0]"

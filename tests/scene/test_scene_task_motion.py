@@ -266,7 +266,16 @@ def test_a_main_transport_that_moves_nothing_is_a_scene_error():
     # the target part is already over itself: a 0 m main segment that every grasp "completes"
     data = with_segments(scene_dict("box_lift"), {"kind": "transport", "point": "target_part", "over": "box/left_side",
                                                  "main": True})  # fmt: skip
-    world = build_world(data, seed=None)
+    # the build resolves the declared motion (at the target as the grasp centre), so such a scene
+    # fails there, not in every trial of it
     with pytest.raises(SceneError, match=r"moves 0\.0 mm.*already over 'box/left_side'") as info:
-        resolve_task_motion(world)
+        build_world(data, seed=None)
     assert info.value.field == "task_motion.segments[0].over"
+    with pytest.raises(SceneError, match=r"moves 0\.0 mm"):
+        build_world(data, seed=0)
+    # after a lift first, too (a review's case: the main transport of a lifted box over its own bottom)
+    data = with_segments(scene_dict("box_lift"), {"kind": "translate", "along": "up", "distance": 0.15},
+                         {"kind": "transport", "point": "box", "over": "box/bottom", "main": True})  # fmt: skip
+    with pytest.raises(SceneError, match=r"moves 0\.0 mm") as info:
+        build_world(data, seed=0)
+    assert info.value.field == "task_motion.segments[1].over"
