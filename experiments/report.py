@@ -312,7 +312,7 @@ def failure_tables_by_task(rows: Rows) -> str:
             r = str(sub["reason"][i]) if sub.has("reason") else ""
             reasons[(str(sub["stage"][i]), _reason_kind(r))] += 1
         if reasons:
-            top = sorted(reasons.items(), key=lambda kv: -kv[1])[:5]
+            top = sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))[:5]  # ties by text: the same rows, the same line
             lines += ["", "Most common: " + "; ".join(f"{st}: {why} ({c})" for (st, why), c in top) + "."]
         out.append("\n".join(lines))
     return "\n\n".join(out)
