@@ -456,7 +456,7 @@ def make_problem(p_world_target, p_world_anchor_ee, T_world_anchor, world: Colli
     # host (numpy) arrays of JAX's float dtype: jit moves them in its one dispatch, where an
     # eager jnp.asarray per leaf cost more than the rest of the host side of Phase 2
     f = jnp.result_type(float)
-    arr = lambda x, shape, name: _checked(np.array(x, f), shape, name)  # noqa: E731
+    arr = lambda x, shape, name: _checked(_cast_quietly(x, f), shape, name)  # noqa: E731
     obstacles = world.select(*BODY_GROUPS)
     if buckets is not None:
         world, obstacles = world.padded(*buckets[0]), obstacles.padded(*buckets[1])
@@ -481,6 +481,13 @@ def _free_space(free: FreeSpace, f) -> FreeSpace:
 
         raise ShapeError(f"free_space.drivable must be a square [size, size] map, got {drivable.shape}")
     return FreeSpace(np.array(drivable, bool), np.array(free.origin, f), np.array(free.resolution, f))
+
+
+def _cast_quietly(x, dtype) -> np.ndarray:
+    """``np.array(x, dtype)`` without numpy's overflow warning: a value beyond the dtype's range
+    becomes inf, which `_checked` refuses with a typed error naming the field."""
+    with np.errstate(over="ignore"):
+        return np.array(x, dtype)
 
 
 def _checked(a, shape, name):

@@ -1094,13 +1094,17 @@ def test_observation_positions_far_from_the_world_origin_are_refused_naming_the_
 
 @pytest.mark.parametrize("name", ["p_world_target", "p_world_anchor_ee"])
 def test_make_problem_values_beyond_float32_are_input_errors_naming_them(name):
+    import warnings
+
     from joinjax.base_pose import make_problem
     from joinjax.collision import CollisionWorld
     from joinjax.untrusted import InputError
 
     args = {"p_world_target": [1.0, 0.0, 0.8], "p_world_anchor_ee": [1.2, 0.2, 0.8], name: [1e39, 0.0, 0.0]}
-    with pytest.raises(InputError, match=f"{name} has non-finite values in float32") as info:
-        make_problem(args["p_world_target"], args["p_world_anchor_ee"], np.eye(4), CollisionWorld.empty(), np.zeros(10))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the typed error says it; numpy's cast warning does not
+        with pytest.raises(InputError, match=f"{name} has non-finite values in float32") as info:
+            make_problem(args["p_world_target"], args["p_world_anchor_ee"], np.eye(4), CollisionWorld.empty(), np.zeros(10))
     assert info.value.field == name
 
 
