@@ -144,7 +144,7 @@ def run_plan(cfg, *, header: bool = False) -> int:
         print(f"building scene {cfg.scene.get('name')!r} (seed {cfg.seed}) and the planner ...", file=sys.stderr, flush=True)
         log.info("building scene %s seed %s with anchor %s, complement %s", cfg.scene.get("name"), cfg.seed,
                  robots["anchor"], robots["complement"])  # fmt: skip
-        world = build_world(OmegaConf.to_container(cfg.scene, resolve=True), seed=cfg.seed, **robots)
+        world = build_world(OmegaConf.to_container(cfg.scene, resolve=False), seed=cfg.seed, **robots)
         planner = JoinPlanner(config, **robots)
         compile_s = compile_planner(planner, cache)
         compiles = planner.compile_count

@@ -7,7 +7,8 @@ adapters on hardware, so everything downstream of it runs one code path:
   ``T_world_anchor_base[4, 4]`` (the anchor base frame A: +x forward along the wheelchair, +z up);
 * the complement's state: ``q_complement[n_complement]`` in its ``joint_names`` order (the
   Stretch's 10 of `joinjax.robots.stretch3.JOINTS`, TIAGo's 13), the planar base (x, y, yaw)
-  first, in the world frame; the planner checks both lengths against its robots;
+  first, in the world frame (a yaw outside [-pi, pi] is wrapped into it); the planner checks
+  both lengths against its robots;
 * the head camera frame: ``rgb[H, W, 3]`` uint8, ``depth[H, W]`` float32 z-depth in metres
   (0 or non-finite = no depth), registered to ``rgb``; ``intrinsics``; ``T_world_cam[4, 4]``
   (pose of ``camera_color_optical_frame``, OpenCV axes: x right, y down, z forward);
@@ -66,6 +67,7 @@ class Observation:
         as_float("q_anchor", 1)
         as_float("T_world_anchor_base", (4, 4))
         as_float("q_complement", 3)  # the planar base first
+        object.__setattr__(self, "q_complement", _wrapped_base_yaw(self.q_complement))
         as_float("T_world_cam", (4, 4))
         for name in ("T_world_anchor_base", "T_world_cam"):  # scaled / reflected / sheared poses distort p*
             check_rigid(getattr(self, name), f"Observation.{name}")
@@ -108,6 +110,18 @@ class Observation:
 
         with jax.enable_x64(True):
             return np.asarray(T_world_base_from_pose(self.q_complement[:3]), np.float64)
+
+
+def _wrapped_base_yaw(q: np.ndarray) -> np.ndarray:
+    """``q`` with its base yaw ``q[2]`` wrapped to [-pi, pi] when it lies outside (the planner
+    computes in float32, where a yaw of 1e7 rad has a spacing of 1 rad); ``atan2(sin, cos)`` in
+    float64 reduces the angle against pi itself, not a rounded 2 pi. A yaw already in range, and
+    the caller's array, are left untouched."""
+    if abs(q[2]) <= np.pi:
+        return q
+    q = q.copy()
+    q[2] = np.arctan2(np.sin(q[2]), np.cos(q[2]))
+    return q
 
 
 def _check_intrinsic_values(K: Intrinsics) -> None:

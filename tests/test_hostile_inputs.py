@@ -1092,6 +1092,31 @@ def test_observation_positions_far_from_the_world_origin_are_refused_naming_the_
     _observation(**{field: near})  # a big room is still an observation
 
 
+@pytest.mark.parametrize("turns", [1, -3, 1e7, 1e9])
+def test_a_base_yaw_of_many_turns_is_wrapped_to_the_same_heading(turns):
+    # yaw + 2 pi * 1e7 reached the float32 kernels as 6.3e7 rad, where float32's spacing is 4 rad
+    ok = _observation()
+    q = np.array(ok.q_complement)
+    q[2] += 2 * np.pi * turns
+    given = q.copy()
+    obs = _observation(q_complement=q)
+    assert np.array_equal(q, given)  # the caller's array is not written
+    assert -np.pi <= obs.q_complement[2] <= np.pi
+    tol = 2 * np.spacing(abs(given[2])) + 1e-15  # float64's own rounding of the caller's yaw + 2 pi k
+    assert abs(obs.q_complement[2] - ok.q_complement[2]) < tol
+    assert abs(np.float32(obs.q_complement[2]) - ok.q_complement[2]) < tol + 1e-7  # what the kernels read
+    assert np.allclose(obs.T_world_base, ok.T_world_base, rtol=0, atol=tol)
+    assert np.array_equal(np.delete(obs.q_complement, 2), np.delete(ok.q_complement, 2))
+
+
+def test_a_base_yaw_in_range_is_kept_bit_for_bit():
+    ok = _observation()
+    for yaw in (np.pi, -np.pi, 0.3):
+        q = np.array(ok.q_complement)
+        q[2] = yaw
+        assert _observation(q_complement=q).q_complement[2] == yaw
+
+
 @pytest.mark.parametrize("name", ["p_world_target", "p_world_anchor_ee"])
 def test_make_problem_values_beyond_float32_are_input_errors_naming_them(name):
     import warnings

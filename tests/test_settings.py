@@ -320,6 +320,23 @@ def test_the_planner_keys_of_a_method_reach_the_planner(compose, method):
     assert MethodConfig.from_dict(settings["method"]).name == method
 
 
+def test_a_scene_is_data_its_interpolation_like_text_is_kept(compose):
+    # `${seed}` in a scene's text became "0" under the CLI (and `${oops}` an error), while the
+    # Python API, reading the same file as YAML, kept the text: one file, two scenes
+    from omegaconf import OmegaConf
+
+    from joinjax.evaluation.cli import trial_settings
+    from joinjax.scene import load_scene
+
+    cfg = compose("eval", ["scene=pour", "weights=[0.2,0.3,0.5]"])
+    OmegaConf.update(cfg, "scene.task", "Help ${seed} pour ${oops}")
+    OmegaConf.update(cfg, "weights", "${method.weights}")  # outside the scene, Hydra's interpolation still works
+    settings = trial_settings(cfg)
+    assert settings["scene"]["task"] == "Help ${seed} pour ${oops}"
+    assert load_scene(settings["scene"]).task == "Help ${seed} pour ${oops}"
+    assert settings["method"]["weights"] == [float(w) for w in OmegaConf.to_container(cfg.method.weights)]
+
+
 # ------------------------------------------------------------------------ field documentation
 def _field_comments(cls) -> dict[str, str]:
     """Each field's ``#:`` comment in ``cls``'s source: the block of ``#:`` lines right above it,

@@ -110,9 +110,14 @@ def _deep_merge(base: dict, over: dict) -> dict:
 
 def trial_settings(cfg) -> dict:
     """The trial-defining part of a composed eval config, as plain data (the key's input)."""
-    from omegaconf import OmegaConf
+    from omegaconf import Container, OmegaConf
 
-    c = OmegaConf.to_container(cfg, resolve=True)
+    # interpolations resolved in the whole config, except the scene's: a scene block is data (from
+    # Python, `joinjax.scene.load_scene` reads a scene file as YAML), so a ``${...}`` in its text
+    # stays that text instead of becoming a Hydra lookup
+    plain = lambda v, resolve=True: OmegaConf.to_container(v, resolve=resolve) if isinstance(v, Container) else v  # noqa: E731
+    c = {k: plain(v) for k, v in cfg.items() if k != "scene"}
+    c["scene"] = plain(cfg.scene, resolve=False)
     method = dict(c["method"])
     # a method may set planner settings (join_plus: planner.grasp.rollout); they join the planner's
     planner = _deep_merge(dict(c.get("planner") or {}), method.pop("planner", None) or {})

@@ -169,8 +169,8 @@ def _to_plain(obj: Any) -> Any:
     try:  # Hydra / OmegaConf configs
         from omegaconf import DictConfig, ListConfig, OmegaConf
 
-        if isinstance(obj, (DictConfig, ListConfig)):
-            return OmegaConf.to_container(obj, resolve=True)
+        if isinstance(obj, (DictConfig, ListConfig)):  # a scene is data: ``${...}`` in it stays text, as in its file
+            return OmegaConf.to_container(obj, resolve=False)
     except ImportError:  # pragma: no cover
         pass
     return obj

@@ -820,6 +820,15 @@ class SceneConfig(_Model):
             elif seg.kind == "transport":
                 point(f"{path}.point", seg.point, ("target_part",))
                 point(f"{path}.over", seg.over, ())
+                obj, _, part = seg.point.partition("/")
+                carried = seg.point == "target_part" or (
+                    obj == gt.target.object and (tm.carried == "object" or part == gt.target.part))
+                if not carried:  # it would be moved as if held, while the world leaves it where it is
+                    held = (f"object {gt.target.object!r} or any of its parts" if tm.carried == "object"
+                            else f"part {gt.target.object}/{gt.target.part}")  # fmt: skip
+                    raise _custom(f"{path}.point", f"{seg.point!r} is not carried by the task (task_motion.carried: "
+                                  f"{tm.carried!r} carries the {held}); name a point of what the complement holds, "
+                                  "e.g. target_part")  # fmt: skip
 
     def object(self, name: str) -> SceneObject:
         for o in self.objects:

@@ -155,7 +155,10 @@ class Annotation(BaseModel):
     trajectory_px: tuple[tuple[float, float], ...] = ()
 
     # ------------------------------------------------------------------ conversion to AnnotationError
-    def __init__(self, /, **data: Any) -> None:
+    def __init__(self, /, *args: Any, **data: Any) -> None:
+        if args:  # pydantic's own message names neither the fields nor their order
+            raise TypeError(f"Annotation takes keyword arguments only ({', '.join(f'{k}=...' for k in type(self).model_fields)}), "
+                            f"got {len(args)} positional")  # fmt: skip
         try:
             super().__init__(**data)
         except ValidationError as err:

@@ -105,6 +105,23 @@ def test_named_points_must_exist(box_lift):
     assert err.field == "task_motion.segments[0].over"
 
 
+@pytest.mark.parametrize("carried, point, ok", [
+    ("object", "box", True), ("object", "box/bottom", True), ("object", "target_part", True),
+    ("object", "glass", False), ("object", "cutting_board", False),
+    ("part", "box/left_side", True), ("part", "target_part", True), ("part", "box/bottom", False), ("part", "box", False),
+])  # fmt: skip
+def test_a_transport_moves_a_point_of_what_is_carried(box_lift, carried, point, ok):
+    # the glass was "brought over" the board as if held, while the world left it on the table
+    data = with_segments(box_lift, {"kind": "translate", "along": "up", "distance": 0.1, "main": True},
+                         {"kind": "transport", "point": point, "over": "cutting_board"}, carried=carried)  # fmt: skip
+    if ok:
+        load_scene(data)
+        return
+    err = error_of(data)
+    assert err.field == "task_motion.segments[1].point" and "is not carried by the task" in str(err)
+    assert f"task_motion.carried: '{carried}'" in str(err)
+
+
 def test_anchor_follows_only_a_held_target():
     data = scene_dict("pour")
     data["task_motion"]["anchor_follows"] = True

@@ -122,6 +122,12 @@ def test_several_invalid_fields_are_all_mentioned():
     assert "also invalid" in str(info.value)
 
 
+def test_positional_construction_names_the_keyword_fields_in_order():
+    with pytest.raises(TypeError, match=r"keyword arguments only \(image_size=\.\.\., mode=\.\.\., target_pixel=.*got 5 positional"):
+        Annotation(*[BASE[k] for k in ("image_size", "mode", "target_pixel", "target_description", "motion_type")])
+    assert make() == Annotation(**BASE)  # keywords as before
+
+
 def test_annotation_is_immutable():
     a = make()
     with pytest.raises(Exception):
