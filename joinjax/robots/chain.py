@@ -152,14 +152,35 @@ def body_step(robot: "Robot", b: int, x, R, q):
     return x, R, moved
 
 
-def _walk(robot: "Robot", site: int, q):
+def _walk_body(robot: "Robot", body: int, q):
+    """World pose of body ``body``'s frame and the joints that move it (see `body_step`)."""
     xp = _xp(q, robot)
     x, R = xp.zeros(3, q.dtype), xp.eye(3, dtype=q.dtype)
     moved = []
-    for b in body_path(robot, robot.site_body[site]):
+    for b in body_path(robot, body):
         x, R, body_moved = body_step(robot, b, x, R, q)
         moved += body_moved
+    return x, R, moved
+
+
+def _walk(robot: "Robot", site: int, q):
+    x, R, moved = _walk_body(robot, robot.site_body[site], q)
     return x + R @ _c(robot.site_pos[site], q), R @ _c(robot.site_rot[site], q), moved
+
+
+def _jacobian(robot: "Robot", p, moved, q):
+    """The geometric Jacobian [6, nv] of point ``p`` moved by the joints ``moved``."""
+    xp = _xp(q, robot)
+    zero = xp.zeros(3, q.dtype)
+    cols = [xp.zeros(6, q.dtype)] * robot.nv
+    for j, axis_world, anchor in moved:
+        if robot.joint_type[j] == HINGE:
+            col = xp.concatenate([xp.cross(axis_world, p - anchor), axis_world])
+        else:
+            col = xp.concatenate([axis_world, zero])
+        d = robot.joint_dofadr[j]
+        cols[d] = cols[d] + col
+    return xp.stack(cols, axis=-1)
 
 
 def site_pose(robot: "Robot", site: int, q: Float[Array, " nq"]) -> tuple[Float[Array, "3"], Float[Array, "3 3"]]:
@@ -173,18 +194,21 @@ def site_pose_jacobian(
 ) -> tuple[Float[Array, "3"], Float[Array, "3 3"], Float[Array, "6 nv"]]:
     """(p, R, J): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian (linear rows first)."""
     q = _float_q(q)
-    xp = _xp(q, robot)
     p, R, moved = _walk(robot, site, q)
-    zero = xp.zeros(3, q.dtype)
-    cols = [xp.zeros(6, q.dtype)] * robot.nv
-    for j, axis_world, anchor in moved:
-        if robot.joint_type[j] == HINGE:
-            col = xp.concatenate([xp.cross(axis_world, p - anchor), axis_world])
-        else:
-            col = xp.concatenate([axis_world, zero])
-        d = robot.joint_dofadr[j]
-        cols[d] = cols[d] + col
-    return p, R, xp.stack(cols, axis=-1)
+    return p, R, _jacobian(robot, p, moved, q)
+
+
+def body_pose(robot: "Robot", body: int, q: Float[Array, " nq"]) -> tuple[Float[Array, "3"], Float[Array, "3 3"]]:
+    """(p_world_body, R_world_body) of body ``body``'s frame (a URDF link's) for one ``q``."""
+    p, R, _ = _walk_body(robot, body, _float_q(q))
+    return p, R
+
+
+def body_pose_jacobian(robot: "Robot", body: int, q: Float[Array, " nq"]):
+    """(p, R, J): `body_pose` and the LOCAL_WORLD_ALIGNED geometric Jacobian at the body's origin."""
+    q = _float_q(q)
+    p, R, moved = _walk_body(robot, body, q)
+    return p, R, _jacobian(robot, p, moved, q)
 
 
 def body_poses(robot: "Robot", q: Float[Array, " nq"]) -> tuple[Float[Array, "nbody 3"], Float[Array, "nbody 3 3"]]:
@@ -215,6 +239,22 @@ class Chain:
     def fk_jacobian(self, q: Float[Array, " nq"]):
         """(p[3], R[3, 3], J[6, nv]): the pose and its LOCAL_WORLD_ALIGNED geometric Jacobian."""
         return site_pose_jacobian(self.robot, self.site, q)
+
+
+@jdc.pytree_dataclass
+class BodyChain:
+    """`Chain`'s kernels for the frame of one body of ``robot`` (a URDF link that is no site)."""
+
+    robot: "Robot"
+    body: jdc.Static[int]
+
+    def fk(self, q: Float[Array, " nq"]) -> tuple[Float[Array, "3"], Float[Array, "3 3"]]:
+        """(p_world_body[3], R_world_body[3, 3]) for one configuration ``q[nq]``."""
+        return body_pose(self.robot, self.body, q)
+
+    def fk_jacobian(self, q: Float[Array, " nq"]):
+        """(p[3], R[3, 3], J[6, nv]) at the body's origin."""
+        return body_pose_jacobian(self.robot, self.body, q)
 
 
 @jdc.pytree_dataclass

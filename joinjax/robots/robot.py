@@ -41,7 +41,7 @@ from jaxtyping import Array, Bool, Float
 from joinjax.errors import JoinError, RobotSpecError, ShapeError, UnknownFrameError, UnknownRobotError, UnknownRobotOptionError
 from joinjax.robots import chain as _chain
 from joinjax.robots import jaco2, kinova_gen3, stretch3, tiago
-from joinjax.robots.chain import BodyTree, Chain
+from joinjax.robots.chain import BodyChain, BodyTree, Chain
 from joinjax.robots.spec import RobotSpec
 
 BACKENDS = ("chain", "mjx")
@@ -248,15 +248,19 @@ class Robot:
         return per_model[x64]
 
     def frame_id(self, frame: str) -> int:
-        """Site index of ``frame``; `UnknownFrameError` lists the valid names."""
+        """Site index of ``frame``; `UnknownFrameError` lists the valid names (sites, and the bodies
+        that `fk` also takes)."""
         if frame not in self.frames:
-            raise UnknownFrameError(
-                f"robot {self.name!r} has no frame {frame!r}; valid frames: {', '.join(self.frames)}"
-            )
+            raise UnknownFrameError(f"robot {self.name!r} has no frame {frame!r}; valid frames: {', '.join(self.frames)} "
+                                    f"(sites), or a body for fk / jacobian: {', '.join(self.body_names)}")  # fmt: skip
         return self.frames.index(frame)
 
-    def chain(self, frame: str) -> Chain:
-        """The chain of ``frame``: one-configuration kernels ``fk(q)`` / ``fk_jacobian(q)``."""
+    def chain(self, frame: str) -> Chain | BodyChain:
+        """The chain of ``frame``: one-configuration kernels ``fk(q)`` / ``fk_jacobian(q)``. A
+        frame is a site (`frames`) or, where no site has the name, a body (`body_names`: the
+        URDF links the model keeps as bodies)."""
+        if frame not in self.frames and frame in self.body_names:
+            return BodyChain(self, self.body_names.index(frame))
         return Chain(self, self.frame_id(frame))
 
     @property
@@ -300,7 +304,8 @@ class Robot:
     # ---------------------------------------------------------------- kinematics
     def fk(self, q: Float[Array, "*batch nq"], frame: str, *, backend: str | None = None
            ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch 3 3"]]:  # fmt: skip
-        """World pose of ``frame``: ``(p[..., 3], R[..., 3, 3])`` for ``q[..., nq]``."""
+        """World pose of ``frame`` (a site of `frames`, or a body of `body_names` where no site has
+        the name: its frame, the URDF link's): ``(p[..., 3], R[..., 3, 3])`` for ``q[..., nq]``."""
         kernel = self._kernel(frame, backend, jacobian=False)
         return self._batched(kernel, q)
 
@@ -318,13 +323,16 @@ class Robot:
         backend = backend or self.backend
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
-        site_id = self.frame_id(frame)
+        chain = self.chain(frame)  # a site, else a body; else UnknownFrameError
         if backend == "chain":
-            chain = self.chain(frame)
             return chain.fk_jacobian if jacobian else chain.fk
+        from joinjax.robots import mjx_backend
         from joinjax.robots.mjx_backend import site_pose, site_pose_jacobian
 
         m, d0 = self._mjx_handles()
+        if isinstance(chain, BodyChain):
+            return functools.partial(mjx_backend.body_pose_jacobian if jacobian else mjx_backend.body_pose, m, d0, chain.body)
+        site_id = chain.site
         if jacobian:
             body_id = int(self.mj_model.site_bodyid[site_id])
             return functools.partial(site_pose_jacobian, m, d0, site_id, body_id)

@@ -269,7 +269,7 @@ def test_unknown_robot_names_the_choices():
 
 def test_unknown_frame_names_the_choices():
     robot = joinjax.load_robot("kinova_gen3")
-    with pytest.raises(UnknownFrameError, match="pinch_site"):
+    with pytest.raises(UnknownFrameError, match="pinch_site.*a body for fk / jacobian: .*shoulder_link"):
         robot.fk(robot.home, "gripper")
 
 
@@ -285,6 +285,45 @@ def test_unknown_backend_and_options_are_rejected():
         joinjax.load_robot("kinova_gen3", backend="pinocchio")
     with pytest.raises(TypeError, match="no load options"):
         joinjax.load_robot("stretch3", tool_offset=0.1)
+
+
+@pytest.mark.parametrize("backend", ["chain", "mjx"])
+def test_a_link_that_is_no_site_is_a_frame_of_fk_and_jacobian(backend):
+    # the Gen3's shoulder_link ... bracelet_link (its URDF links) were reachable through
+    # body_poses only: fk(q, "shoulder_link") was an UnknownFrameError
+    robot = joinjax.load_robot("kinova_gen3")
+    bodies = [b for b in robot.body_names[1:] if b not in robot.frames]
+    assert {"shoulder_link", "half_arm_1_link", "bracelet_link"} <= set(bodies)
+    if backend == "mjx":  # MJX compiles the whole model per frame: the last link only (its path has every joint)
+        bodies = ["bracelet_link"]
+    qs = random_q(robot, 12 if backend == "chain" else 2, seed=11)
+    outs = jax.jit(lambda x: [(robot.fk(x, b, backend=backend), robot.fk_jacobian(x, b, backend=backend)) for b in bodies])(qs)
+    m = robot.mj_model
+    for b, ((p_fk, R_fk), out) in zip(bodies, outs, strict=True):
+        bid = robot.body_id(b)
+        np.testing.assert_allclose(np.asarray(p_fk), np.asarray(out[0]), atol=1e-12)  # fk: the same frame
+        np.testing.assert_allclose(np.asarray(R_fk), np.asarray(out[1]), atol=1e-12)
+        for q, p, R, J in zip(qs, *map(np.asarray, out), strict=True):
+            d = mujoco.MjData(m)
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+            mujoco.mj_jac(m, d, jacp, jacr, d.xpos[bid], bid)
+            np.testing.assert_allclose(p, d.xpos[bid], atol=1e-10, err_msg=b)
+            np.testing.assert_allclose(R, d.xmat[bid].reshape(3, 3), atol=1e-10, err_msg=b)
+            np.testing.assert_allclose(J, np.vstack([jacp, jacr]), atol=1e-10, err_msg=b)
+
+
+def test_a_site_wins_over_a_body_of_the_same_name():
+    robot = joinjax.load_robot("stretch3")  # every body of the Stretch has a site of its name
+    assert set(robot.body_names[1:]) <= set(robot.frames)
+    q = random_q(robot, 1, seed=2)[0]
+    p_site, _ = robot.fk(q, "link_lift")
+    d = mujoco.MjData(robot.mj_model)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(robot.mj_model, d)
+    np.testing.assert_allclose(np.asarray(p_site), d.site_xpos[robot.frame_id("link_lift")], atol=1e-10)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
