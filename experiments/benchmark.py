@@ -732,15 +732,19 @@ def bench_ablations(ctx: Context, args) -> dict:
     problem = ctx.phase2_problem
     exact = replace(problem, obstacles=problem.obstacles.select(*GROUPS), world=problem.world.select(*GROUPS))
     no_distance = lambda c, r, w: (jnp.ones((), c.dtype), jnp.zeros((), jnp.int32))  # noqa: E731
+    # the culled footprint distance (the default path) too: patching the whole-world one alone
+    # left the footprint's culled distances on (the row measured the baseline, 49.0 vs 48.8 ms)
+    no_culled = lambda c, r, w, *a, **k: (jnp.ones((), c.dtype), jnp.zeros((), jnp.int32), jnp.ones((), bool))  # noqa: E731
+    off = {"robot_world_distance": no_distance, "robot_world_distance_culled": no_culled}
     no_sight = lambda p0, p1, w, margin=0.0: jnp.zeros((), bool)  # noqa: E731
     variants = [
         ("baseline", {}, {}, problem),
         ("reach IK off (ik_iterations=0)", {"ik_iterations": 0}, {}, problem),
         ("look-at off (head_iterations=0)", {"head_iterations": 0}, {}, problem),
         ("analytic seeds off", {"analytic_seed": False}, {}, problem),
-        ("footprint + arm distance off", {}, {"robot_world_distance": no_distance}, problem),
+        ("footprint + arm distance off", {}, off, problem),
         ("line of sight off", {}, {"segment_world_hit": no_sight}, problem),
-        ("all collision off", {}, {"robot_world_distance": no_distance, "segment_world_hit": no_sight}, problem),
+        ("all collision off", {}, {**off, "segment_world_hit": no_sight}, problem),
         ("vmapped 3-vector sphere distances (before)", {}, {"robot_world_distance": _vmapped_robot_world_distance}, problem),
         ("unpadded worlds (exact sizes)", {}, {}, exact),
     ]
