@@ -47,8 +47,12 @@ def mujoco_reference(robot, q, frame):
     d.qpos[:] = q
     mujoco.mj_kinematics(m, d)
     mujoco.mj_comPos(m, d)
-    sid = robot.frame_id(frame)
     jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    if frame not in robot.frames:  # a body's frame (`Robot.fk` takes a body where no site has the name)
+        bid = robot.body_id(frame)
+        mujoco.mj_jac(m, d, jacp, jacr, d.xpos[bid], bid)
+        return d.xpos[bid].copy(), d.xmat[bid].reshape(3, 3).copy(), np.vstack([jacp, jacr])
+    sid = robot.frame_id(frame)
     mujoco.mj_jacSite(m, d, jacp, jacr, sid)
     return d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy(), np.vstack([jacp, jacr])
 
@@ -86,9 +90,11 @@ def test_gen3_tool_offset_moves_tcp_along_the_tool_axis():
 
 
 # ------------------------------------------------------------------ backends vs C MuJoCo
-#: the MJX backend compiles the whole model per frame: it is checked on the frames the planner uses
+#: the MJX backend compiles the whole model per frame: it is checked on the frames the planner uses,
+#: and on the last body that is no site (the Gen3's bracelet_link: its path has every joint)
 def _mjx_frames(robot):
-    return (robot.frames[0], robot.tool_frame, robot.frames[-1])
+    bodies = [b for b in robot.body_names[1:] if b not in robot.frames]
+    return (robot.frames[0], robot.tool_frame, robot.frames[-1], *bodies[-1:])
 
 
 @pytest.fixture(scope="module")
@@ -108,9 +114,12 @@ def mjx_outputs():
             # (JOINJAX_TEST_XLA_FLAGS without --xla_cpu_use_fusion_emitters=false) -O0 runs them for
             # minutes instead of a fraction of a second, so this kernel then gets XLA's full optimisation
             loop_emitters = "--xla_cpu_use_fusion_emitters=false" in os.environ.get("XLA_FLAGS", "")
-            kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend="mjx") for frame in frames],
-                             compiler_options={} if loop_emitters else {"xla_backend_optimization_level": 2})
-            outs = kernel(np.concatenate([qs_c, qs_chain]))
+            kernel = jax.jit(lambda x: [robot.fk_jacobian(x, frame, backend="mjx") for frame in frames]
+                             + [robot.fk(x, frames[-1], backend="mjx")],  # and fk alone, of the last frame
+                             compiler_options={} if loop_emitters else {"xla_backend_optimization_level": 2})  # fmt: skip
+            *outs, fk_last = kernel(np.concatenate([qs_c, qs_chain]))
+            for a, b in zip(fk_last, outs[-1][:2], strict=True):  # fk: the pose fk_jacobian gives
+                np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-12)
             cache[name] = qs_c, qs_chain, {f: tuple(map(np.asarray, o)) for f, o in zip(frames, outs, strict=True)}
         return cache[name]
 
@@ -287,16 +296,15 @@ def test_unknown_backend_and_options_are_rejected():
         joinjax.load_robot("stretch3", tool_offset=0.1)
 
 
-@pytest.mark.parametrize("backend", ["chain", "mjx"])
-def test_a_link_that_is_no_site_is_a_frame_of_fk_and_jacobian(backend):
+def test_a_link_that_is_no_site_is_a_frame_of_fk_and_jacobian():
     # the Gen3's shoulder_link ... bracelet_link (its URDF links) were reachable through
-    # body_poses only: fk(q, "shoulder_link") was an UnknownFrameError
-    robot = joinjax.load_robot("kinova_gen3")
+    # body_poses only: fk(q, "shoulder_link") was an UnknownFrameError. The chain evaluator on
+    # every such link; MJX on the last (`_mjx_frames`, test_backends_match_c_mujoco_on_every_frame)
+    robot, backend = joinjax.load_robot("kinova_gen3"), "chain"
     bodies = [b for b in robot.body_names[1:] if b not in robot.frames]
     assert {"shoulder_link", "half_arm_1_link", "bracelet_link"} <= set(bodies)
-    if backend == "mjx":  # MJX compiles the whole model per frame: the last link only (its path has every joint)
-        bodies = ["bracelet_link"]
-    qs = random_q(robot, 12 if backend == "chain" else 2, seed=11)
+    assert _mjx_frames(robot)[-1] == "bracelet_link"
+    qs = random_q(robot, 12, seed=11)
     outs = jax.jit(lambda x: [(robot.fk(x, b, backend=backend), robot.fk_jacobian(x, b, backend=backend)) for b in bodies])(qs)
     m = robot.mj_model
     for b, ((p_fk, R_fk), out) in zip(bodies, outs, strict=True):
