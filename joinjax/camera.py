@@ -19,16 +19,35 @@ leading batch shape. `deproject_pixel` is numpy only: it reads an image and may 
 from __future__ import annotations
 
 import dataclasses
-import decimal
 import math
-import numbers
 from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from joinjax.errors import JoinError
+# the checks of camera data live in camera_checks; the public ones are this module's API too
+from joinjax.camera_checks import (
+    K_TOL,
+    MAX_FOCAL_PX,
+    MAX_IMAGE_SIDE,
+    MAX_MEDIAN_DEPTH,
+    MIN_FOCAL_PX,
+    PIXEL_SLACK,
+    RIGID_TOL,
+    CameraError,
+    DepthError,
+    _depth_array,
+    _image_side,
+    _is_concrete_number,
+    _is_host_real,
+    _not_a_number,
+    _real,
+    _scalar_like,
+    _whole_number,
+    check_depth_image,
+    check_rigid,
+)
 
 __all__ = [
     "Intrinsics",
@@ -36,8 +55,13 @@ __all__ = [
     "CameraError",
     "check_rigid",
     "check_depth_image",
+    "MIN_FOCAL_PX",
     "MAX_FOCAL_PX",
     "MAX_IMAGE_SIDE",
+    "RIGID_TOL",
+    "MAX_MEDIAN_DEPTH",
+    "K_TOL",
+    "PIXEL_SLACK",
     "project",
     "deproject",
     "robust_depth",
@@ -48,116 +72,19 @@ __all__ = [
 ]
 
 
-class DepthError(JoinError, ValueError):
-    """No valid depth around a pixel (holes are common on real D435 images).
-
-    Attributes: ``pixel`` (u, v), ``window`` (side in pixels), ``n_valid`` (valid values found).
-    """
-
-    def __init__(self, message: str, *, pixel: tuple[float, float], window: int, n_valid: int):
-        self.pixel = pixel
-        self.window = window
-        self.n_valid = n_valid
-        super().__init__(message)
-
-
-class CameraError(JoinError, ValueError):
-    """Camera data that cannot be right: implausible intrinsics, a transform that is not rigid,
-    a depth image in the wrong unit. The message names the field and what would be valid."""
-
-
-#: plausible pinhole focal lengths (pixels): a D435 colour camera has about 600 at 640 wide
-MIN_FOCAL_PX, MAX_FOCAL_PX = 1.0, 1.0e5
-#: largest image side accepted (pixels)
-MAX_IMAGE_SIDE = 16384
-#: tolerance of `check_rigid` on R^T R = I, det R = 1 and the bottom row (float32 poses pass)
-RIGID_TOL = 1e-4
-#: a depth image whose median valid value exceeds this (m) is in another unit (millimetres)
-MAX_MEDIAN_DEPTH = 50.0
-#: float round-off (px) allowed past the image border [-0.5, W - 0.5] (`robust_depth`, `Annotation`)
-PIXEL_SLACK = 1e-6
-
-
-def _is_concrete_number(x: Any) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating))
-
-
-def _not_a_number(x: Any) -> bool:
-    """Text, None, a bool, a complex number, a container or a non-real numpy value: never a pixel count."""
-    if x is None or isinstance(x, (str, bytes, bytearray, bool, np.bool_, complex, list, tuple, dict, set, frozenset)):
-        return True
-    if isinstance(x, (np.ndarray, np.generic)):
-        return x.dtype.kind not in "iuf"
-    return isinstance(x, numbers.Complex) and not isinstance(x, numbers.Real)
-
-
-def _is_host_real(x: Any) -> bool:
-    return _is_concrete_number(x) or _scalar_like(x)
-
-
-def _scalar_like(x: Any) -> bool:
-    """A host number that is not a plain int / float / numpy scalar (kept as given, for numerics)."""
-    if isinstance(x, np.ndarray):
-        return x.ndim == 0
-    return isinstance(x, (numbers.Real, decimal.Decimal)) and not _is_concrete_number(x)
-
-
-def check_rigid(T: Any, name: str = "T") -> np.ndarray:
-    """``T`` as a float64 [4, 4] array if it is a finite rigid transform, else `CameraError`.
-
-    Rigid: the rotation block R satisfies |R^T R - I| <= RIGID_TOL and |det R - 1| <= RIGID_TOL
-    (no scale, shear or reflection), and the bottom row is [0, 0, 0, 1].
-    """
-    try:
-        A = np.asarray(T, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):
-        raise CameraError(f"{name}: expected a 4x4 rigid transform of numbers") from None
-    if A.shape != (4, 4):
-        raise CameraError(f"{name}: expected a 4x4 rigid transform, got shape {A.shape}")
-    if not np.all(np.isfinite(A)):
-        raise CameraError(f"{name}: has non-finite values")
-    if not np.allclose(A[3], [0.0, 0.0, 0.0, 1.0], atol=RIGID_TOL, rtol=0.0):
-        raise CameraError(f"{name}: bottom row must be [0, 0, 0, 1], got {A[3].tolist()}")
-    R = A[:3, :3]
-    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    det = float(np.linalg.det(R))
-    if err > RIGID_TOL or abs(det - 1.0) > RIGID_TOL:
-        what = "a reflection" if det < 0 else "scaled or sheared"
-        raise CameraError(f"{name}: rotation block is not a rotation ({what}: max |R^T R - I| = {err:.2e}, "
-                          f"det R = {det:.4f}); give a rigid transform")  # fmt: skip
-    return A
-
-
-def check_depth_image(depth: Any, name: str = "depth") -> np.ndarray:
-    """A depth image in metres as float32 [H, W], or `CameraError`.
-
-    Refused: integer images (a D435 gives uint16 millimetres: convert with ``depth * 0.001``
-    first, or pass ``depth_scale`` to `robust_depth`), and float images whose median valid
-    (finite, > 0) value exceeds ``MAX_MEDIAN_DEPTH`` m (millimetres stored as floats).
-    """
-    try:
-        raw = np.asarray(depth)
-    except (TypeError, ValueError, OverflowError):  # a ragged list of rows
-        raise CameraError(f"{name}: expected an [H, W] float array of metres, got {type(depth).__name__} of rows of "
-                          "different lengths") from None  # fmt: skip
-    if raw.dtype.kind in "iub":
-        raise CameraError(f"{name}: is {raw.dtype}, expected float metres (a uint16 D435 image is in "
-                          "millimetres: pass depth * 0.001)")  # fmt: skip
-    if raw.dtype.kind != "f":
-        raise CameraError(f"{name}: is {raw.dtype}, expected float metres")
-    out = raw.astype(np.float32, copy=False)
-    valid = out[np.isfinite(out) & (out > 0)]
-    if valid.size and float(np.median(valid)) > MAX_MEDIAN_DEPTH:
-        raise CameraError(f"{name}: median depth {float(np.median(valid)):.1f} m is implausible (> {MAX_MEDIAN_DEPTH} m); "
-                          "is the image in millimetres? pass depth * 0.001")  # fmt: skip
-    return out
-
 
 @dataclasses.dataclass(frozen=True)
 class Intrinsics:
     """Pinhole intrinsics, OpenCV convention: u = fx x / z + cx, v = fy y / z + cy.
 
     A jax pytree: ``fx, fy, cx, cy`` are leaves (traceable), ``width, height`` are static.
+
+    Host values are checked on construction (`CameraError` naming the field): a number, finite,
+    fx and fy in [MIN_FOCAL_PX, MAX_FOCAL_PX], cx and cy on the image; a numpy array of one
+    value (0-d, shape [1], [1, 1]) becomes a float, a numpy array of several values (a batch
+    brought to the host, ``jax.device_get`` of a vmapped one) is kept and every value checked.
+    jax values (tracers, jax arrays) are kept unchecked, because jax rebuilds the pytree with
+    whatever leaves it computes; `Observation` checks them.
     """
 
     fx: float
@@ -168,29 +95,25 @@ class Intrinsics:
     height: int
 
     def __post_init__(self) -> None:
-        # Host numbers are checked; a scalar-like one (a 0-d numpy array, Decimal, Fraction) is
-        # made a float first. jax values (tracers, arrays, sentinels: jax rebuilds the pytree
-        # with them, a gradient's leaves are any numbers) are not checked here; `Observation`
-        # checks them. Text, None, bools and containers are refused rather than failing far away.
+        # Host numbers are checked; a scalar-like one (a 0-d or one-value numpy array, Decimal,
+        # Fraction) is made a float first, a numpy array of several values checked value by value. jax
+        # values (tracers, arrays, sentinels: jax rebuilds the pytree with them, a gradient's
+        # leaves are any numbers) are not checked here; `Observation` checks them. Text, None,
+        # bools and containers are refused rather than failing far away.
         for name in ("fx", "fy", "cx", "cy"):
             value = getattr(self, name)
             if _not_a_number(value):
                 raise CameraError(f"Intrinsics.{name} must be a number of pixels, got {value!r:.40}")
-            if _scalar_like(value):
+            if isinstance(value, np.ndarray) and value.size != 1:
+                continue  # a batch on the host (jax.device_get of a vmapped one): checked value by value below
+            if isinstance(value, np.ndarray) or _scalar_like(value):
                 try:
-                    object.__setattr__(self, name, float(value))
+                    object.__setattr__(self, name, float(value.reshape(()) if isinstance(value, np.ndarray) else value))
                 except (TypeError, ValueError, OverflowError):
                     raise CameraError(f"Intrinsics.{name} must be a number of pixels, got {value!r:.40}") from None
         for name in ("width", "height"):  # static: always the caller's values, made Python ints
-            value = getattr(self, name)
-            try:
-                number = None if _not_a_number(value) or isinstance(value, np.ndarray) and value.ndim else float(value)
-            except Exception:  # noqa: BLE001 - a tracer, an object without __float__: not a size
-                number = None
-            if number is None or not (math.isfinite(number) and number.is_integer() and 1 <= number <= MAX_IMAGE_SIDE):
-                raise CameraError(f"Intrinsics.{name} must be a whole number of pixels in [1, {MAX_IMAGE_SIDE}], "
-                                  f"got {value!r:.40}")  # fmt: skip
-            object.__setattr__(self, name, int(number))
+            object.__setattr__(self, name, _image_side(getattr(self, name), f"Intrinsics.{name}"))
+        self._check_host_batch()
         for name in ("fx", "fy"):
             value = getattr(self, name)
             if _is_concrete_number(value) and not (math.isfinite(value) and value > 0):
@@ -205,6 +128,22 @@ class Intrinsics:
                     raise CameraError(f"Intrinsics.{name} = {value} must be finite and on the image "
                                       f"([-0.5, {side - 0.5}] px)")  # fmt: skip
 
+    def _check_host_batch(self) -> None:
+        """The range checks of `__post_init__` on the numpy arrays of several values among fx, fy,
+        cx, cy (a batch of intrinsics brought to the host: every value is checked, NaN refused)."""
+        limits = {"fx": (MIN_FOCAL_PX, MAX_FOCAL_PX), "fy": (MIN_FOCAL_PX, MAX_FOCAL_PX),
+                  "cx": (-0.5, self.width - 0.5), "cy": (-0.5, self.height - 0.5)}  # fmt: skip
+        for name, (lo, hi) in limits.items():
+            value = getattr(self, name)
+            if not (isinstance(value, np.ndarray) and value.size != 1):
+                continue
+            with np.errstate(invalid="ignore"):
+                bad = ~(np.isfinite(value) & (value >= lo) & (value <= hi))
+            if value.size == 0 or bad.any():
+                got = "no values" if value.size == 0 else f"{value[bad].ravel()[0]} (of {int(bad.sum())} of {value.size})"
+                raise CameraError(f"Intrinsics.{name}: every value of a batch must be finite and in [{lo:g}, {hi:g}] px, "
+                                  f"got {got}")  # fmt: skip
+
     @classmethod
     def from_fov(
         cls, width: int, height: int, fovy_deg: float, fovx_deg: float | None = None
@@ -214,8 +153,15 @@ class Intrinsics:
         fy = (H / 2) / tan(fovy / 2); fx = (W / 2) / tan(fovx / 2), or fx = fy (square pixels)
         when ``fovx_deg`` is None, as for a MuJoCo camera (which specifies ``fovy``).
         cx = (W - 1) / 2, cy = (H - 1) / 2 in the pixel-centre convention of this module.
+
+        Raises:
+            CameraError: ``width`` / ``height`` not a whole number of pixels in [1,
+                MAX_IMAGE_SIDE] (640.5 is refused, not truncated), a field of view not a number
+                in (0, 180) degrees.
         """
-        for name, value in (("width", width), ("height", height), ("fovy_deg", fovy_deg), ("fovx_deg", fovx_deg)):
+        width = _image_side(width, "Intrinsics.from_fov: width")
+        height = _image_side(height, "Intrinsics.from_fov: height")
+        for name, value in (("fovy_deg", fovy_deg), ("fovx_deg", fovx_deg)):
             if (value is not None or name != "fovx_deg") and (_not_a_number(value) or not _is_host_real(value)):
                 raise CameraError(f"Intrinsics.from_fov: {name} must be a number, got {value!r:.40}")
         if not 0.0 < fovy_deg < 180.0:
@@ -229,18 +175,48 @@ class Intrinsics:
                     f"Intrinsics.from_fov: fovx_deg must be in (0, 180), got {fovx_deg}"
                 )
             fx = (width / 2.0) / math.tan(math.radians(fovx_deg) / 2.0)
-        return cls(fx, fy, (width - 1) / 2.0, (height - 1) / 2.0, int(width), int(height))
+        return cls(fx, fy, (width - 1) / 2.0, (height - 1) / 2.0, width, height)
 
     @classmethod
     def from_matrix(cls, K: Any, width: int, height: int) -> Intrinsics:
-        """Intrinsics from a 3x3 camera matrix ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``."""
+        """Intrinsics from a 3x3 camera matrix ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``.
+
+        Every entry is checked, not only the four read: ``K[1,0]``, ``K[2,0]``, ``K[2,1]`` must
+        be 0 (|x| <= K_TOL) and ``K[2,2]`` 1 (a transposed K has cx, cy in its bottom row; a
+        K scaled by s must be divided by ``K[2,2]`` first). The skew ``K[0,1]`` must be 0 too:
+        this model has no skew term (u = fx x / z + cx), and dropping one would move every
+        pixel by skew * y / z; calibrate without skew (OpenCV's default).
+
+        Raises:
+            CameraError: naming the entry (``K[i,j]``) that is not finite or breaks that form,
+                or the `Intrinsics` field whose value is implausible.
+        """
+        raw = K
         try:
-            K = np.asarray(K, dtype=np.float64)
+            A = np.asarray(K)
         except (TypeError, ValueError, OverflowError):
-            raise CameraError(f"Intrinsics.from_matrix: K must be a 3x3 matrix of numbers, got {K!r:.60}") from None
-        if K.shape != (3, 3):
-            raise CameraError(f"Intrinsics.from_matrix: K must be 3x3, got shape {K.shape}")
-        return cls(float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), width, height)
+            A = None
+        if A is None or A.dtype.kind not in "iuf":  # float64 would parse text and bools
+            got = f"{A.dtype} values" if A is not None else f"{type(raw).__name__} {raw!r:.40}"
+            raise CameraError(f"Intrinsics.from_matrix: K must be a 3x3 matrix of numbers (int or float), got {got}")
+        if A.shape != (3, 3):
+            raise CameraError(f"Intrinsics.from_matrix: K must be 3x3, got shape {A.shape}")
+        A = A.astype(np.float64)
+        bad = np.argwhere(~np.isfinite(A))
+        if bad.size:
+            i, j = (int(c) for c in bad[0])
+            raise CameraError(f"Intrinsics.from_matrix: K[{i},{j}] = {A[i, j]} is not finite")
+        hint = {(0, 1): "this pinhole model has no skew; calibrate without skew (OpenCV's default)",
+                (1, 0): "K must be upper triangular: [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]",
+                (2, 0): "is K transposed? its bottom row must be [0, 0, 1]",
+                (2, 1): "is K transposed? its bottom row must be [0, 0, 1]"}  # fmt: skip
+        for (i, j), why in hint.items():
+            if abs(A[i, j]) > K_TOL:
+                raise CameraError(f"Intrinsics.from_matrix: K[{i},{j}] = {A[i, j]:g} must be 0; {why}")
+        if abs(A[2, 2] - 1.0) > K_TOL:
+            raise CameraError(f"Intrinsics.from_matrix: K[2,2] = {A[2, 2]:g} must be 1; divide K by K[2,2] "
+                              "(a homogeneous scale) or check that it is a camera matrix")  # fmt: skip
+        return cls(float(A[0, 0]), float(A[1, 1]), float(A[0, 2]), float(A[1, 2]), width, height)
 
     @property
     def K(self) -> np.ndarray:
@@ -330,19 +306,55 @@ def robust_depth(
     multiplying the raw image by ``depth_scale``, e.g. 0.001 for a D435 uint16 image in mm).
     The patch is centred on the nearest pixel and clipped at the image border.
 
+    Args:
+        depth_image: ``[H, W]`` floats (metres times ``depth_scale``), or integers with a
+            ``depth_scale`` other than 1; not bools, text or complex.
+        uv: the pixel ``(u, v)``: two real numbers.
+        window: an odd whole number >= 1 (pixels).
+        min_depth, max_depth: real numbers (m), ``min_depth <= max_depth``.
+        depth_scale: a finite real number > 0.
+
     Raises:
-        DepthError: the pixel is off the image, or the patch holds no valid depth.
+        CameraError: an argument of the wrong type or value, naming it.
+        DepthError: the pixel is not finite or off the image, or the patch holds no valid depth.
     """
-    depth_image = np.asarray(depth_image)
-    if depth_image.dtype.kind in "iub" and depth_scale == 1.0:
-        raise CameraError(f"robust_depth: depth image is {depth_image.dtype} with depth_scale=1 (read as metres); "
+    return _robust_depth("robust_depth", depth_image, uv, window, min_depth, max_depth, depth_scale)
+
+
+def _pixel(uv: Any, name: str) -> np.ndarray:
+    """``uv`` as a float64 [2] array, or `CameraError` (text, bools, None, not 2 values)."""
+    try:
+        raw = np.asarray(uv)
+    except (TypeError, ValueError, OverflowError):
+        raw = None
+    if raw is None or raw.dtype.kind not in "iuf" or raw.size != 2:
+        raise CameraError(f"{name} must be a pixel (u, v) of 2 real numbers, got {uv!r:.60}")
+    return raw.astype(np.float64).reshape(2)
+
+
+def _robust_depth(where: str, depth_image: Any, uv: Any, window: Any, min_depth: Any, max_depth: Any,
+                  depth_scale: Any) -> float:  # fmt: skip
+    """`robust_depth`, its arguments checked with messages that start with ``where``."""
+    depth_image = _depth_array(depth_image, f"{where}: depth_image")
+    depth_scale = _real(depth_scale, f"{where}: depth_scale")
+    if not (math.isfinite(depth_scale) and depth_scale > 0):
+        raise CameraError(f"{where}: depth_scale must be finite and > 0 (metres per unit of the image), got {depth_scale}")
+    if depth_image.dtype.kind == "b":
+        raise CameraError(f"{where}: depth image is bool, expected float metres (or integers with a depth_scale)")
+    if depth_image.dtype.kind in "iu" and depth_scale == 1.0:
+        raise CameraError(f"{where}: depth image is {depth_image.dtype} with depth_scale=1 (read as metres); "
                           "a uint16 D435 image is in millimetres: pass depth_scale=0.001")  # fmt: skip
     if depth_image.ndim != 2:
-        raise CameraError(f"robust_depth: depth_image must be [H, W], got shape {depth_image.shape}")
-    if window < 1 or window % 2 == 0:
-        raise CameraError(f"robust_depth: window must be an odd integer >= 1, got {window}")
+        raise CameraError(f"{where}: depth_image must be [H, W], got shape {depth_image.shape}")
+    size = _whole_number(window)
+    if size is None or size < 1 or size % 2 == 0:
+        raise CameraError(f"{where}: window must be an odd integer >= 1, got {window!r:.40}")
+    window = size
+    min_depth, max_depth = _real(min_depth, f"{where}: min_depth"), _real(max_depth, f"{where}: max_depth")
+    if math.isnan(min_depth) or math.isnan(max_depth) or min_depth > max_depth:
+        raise CameraError(f"{where}: min_depth must be <= max_depth (m), got min_depth={min_depth}, max_depth={max_depth}")
     height, width = depth_image.shape
-    u, v = (float(c) for c in np.asarray(uv, dtype=np.float64).reshape(2))
+    u, v = (float(c) for c in _pixel(uv, f"{where}: uv"))
     if not (math.isfinite(u) and math.isfinite(v)):
         raise DepthError(
             f"pixel (u={u}, v={v}) is not finite", pixel=(u, v), window=window, n_valid=0
@@ -362,9 +374,10 @@ def robust_depth(
     col = min(max(int(math.floor(u + 0.5)), 0), width - 1)
     row = min(max(int(math.floor(v + 0.5)), 0), height - 1)
     half = window // 2
-    patch = depth_image[
-        max(row - half, 0) : row + half + 1, max(col - half, 0) : col + half + 1
-    ].astype(np.float64) * depth_scale
+    with np.errstate(over="ignore"):  # a raw value times the scale beyond float64 is inf: not valid
+        patch = depth_image[
+            max(row - half, 0) : row + half + 1, max(col - half, 0) : col + half + 1
+        ].astype(np.float64) * depth_scale
     valid = patch[np.isfinite(patch) & (patch > 0) & (patch >= min_depth) & (patch <= max_depth)]
     if valid.size == 0:
         raise DepthError(
@@ -394,19 +407,22 @@ def deproject_pixel(
     registered to the image ``uv`` refers to (same size as ``intrinsics``).
 
     Raises:
+        CameraError: ``intrinsics`` not an `Intrinsics`, a depth image of another size, or an
+            argument `robust_depth` refuses (naming it).
         DepthError: see `robust_depth`.
     """
-    depth_image = np.asarray(depth_image)
+    if not isinstance(intrinsics, Intrinsics):
+        raise CameraError(f"deproject_pixel: intrinsics must be a joinjax.camera.Intrinsics, got "
+                          f"{type(intrinsics).__name__}")  # fmt: skip
+    depth_image = _depth_array(depth_image, "deproject_pixel: depth_image")
     if depth_image.shape != (intrinsics.height, intrinsics.width):
         raise CameraError(
             f"deproject_pixel: depth image is {depth_image.shape[::-1]} (W, H) but the "
             f"intrinsics are for {intrinsics.width}x{intrinsics.height}"
         )
-    z = robust_depth(
-        depth_image, uv, window=window, min_depth=min_depth, max_depth=max_depth,
-        depth_scale=depth_scale,
-    )
-    return np.asarray(deproject(np.asarray(uv, dtype=np.float64), z, intrinsics))
+    p_uv = _pixel(uv, "deproject_pixel: uv")
+    z = _robust_depth("deproject_pixel", depth_image, p_uv, window, min_depth, max_depth, depth_scale)
+    return np.asarray(deproject(p_uv, z, intrinsics))
 
 
 def _check_transform(T: Any, name: str) -> None:

@@ -49,12 +49,17 @@ class Observation:
         def as_float(name: str, shape: tuple[int, ...] | int) -> None:
             try:
                 raw = np.asarray(getattr(self, name))
-                a = None if raw.dtype.kind == "c" else raw.astype(np.float64, copy=False)
-            except (TypeError, ValueError, OverflowError):
-                raise InputError(f"Observation.{name} must be an array of numbers (float64), got "
-                                 f"{short_repr(getattr(self, name), 80)}", field=name) from None  # fmt: skip
-            if a is None:  # float64 would drop the imaginary part silently
+            except (TypeError, ValueError, OverflowError):  # ragged rows, an integer beyond any dtype
+                raw = None
+            if raw is not None and raw.dtype.kind == "c":  # float64 would drop the imaginary part silently
                 raise InputError(f"Observation.{name} must be real numbers, got a complex array", field=name)
+            # only integers and floats are numbers here: float64 would parse text ("0.1", b"1"),
+            # turn bools into 0 / 1 rad and call objects' __float__
+            if raw is None or raw.dtype.kind not in "iuf":
+                got = f"a {raw.dtype} array" if raw is not None and raw.dtype.kind != "O" else short_repr(getattr(self, name), 80)
+                raise InputError(f"Observation.{name} must be an array of numbers (int or float; not text, bools or "
+                                 f"objects), got {got}", field=name)  # fmt: skip
+            a = raw.astype(np.float64, copy=False)
             if isinstance(shape, int):  # a joint vector of at least this many values (its robot's nq)
                 if a.ndim != 1 or a.shape[0] < shape:
                     raise ShapeError(f"Observation.{name} must be a joint vector of at least {shape} values, got shape {a.shape}")

@@ -173,10 +173,11 @@ def _check_text(text: Any, source: str | None, max_bytes: int) -> str:
 
 class _BoundedLoader(yaml.SafeLoader):
     """SafeLoader whose node graph is checked (size after alias expansion, depth, duplicates)
-    before any Python object is built."""
+    before any Python object is built (but the scalar mapping keys, built to compare them)."""
 
 
-def _yaml_limits(root: yaml.Node, source: str | None, max_depth: int, max_nodes: int) -> None:
+def _yaml_limits(root: yaml.Node, source: str | None, max_depth: int, max_nodes: int,
+                 key_value: Callable[[yaml.Node], Any]) -> None:  # fmt: skip
     # Expanded size and depth of a DAG (aliases share nodes), memoised, iteratively (no recursion).
     size: dict[int, int] = {}
     depth: dict[int, int] = {}
@@ -210,17 +211,43 @@ def _yaml_limits(root: yaml.Node, source: str | None, max_depth: int, max_nodes:
             if id(kid) not in size:
                 stack.append((kid, False))
         if isinstance(node, yaml.MappingNode):
-            seen: dict[Any, Any] = {}
-            for k, _ in node.value:
-                if isinstance(k, yaml.ScalarNode) and k.tag != "tag:yaml.org,2002:merge":
-                    ident = (k.tag, k.value)
-                    if ident in seen:
-                        line = k.start_mark.line + 1 if k.start_mark is not None else "?"
-                        raise InputError(
-                            f"duplicate key {short_repr(k.value)} (line {line}); a mapping may give each key once",
-                            source=source, field=str(k.value),
-                        )
-                    seen[ident] = k
+            _no_duplicate_keys(node, source, key_value)
+
+
+#: stands for every NaN key of one mapping (NaN != NaN, so a dict keeps several of them apart)
+_NAN_KEY = object()
+
+
+def _no_duplicate_keys(node: yaml.MappingNode, source: str | None, key_value: Callable[[yaml.Node], Any]) -> None:
+    """Refuse two scalar keys of one mapping that construct to the same key of the Python dict.
+
+    Keys are compared as built (``key_value``: the loader's own constructor), not as written:
+    ``1``, ``0x1``, ``1.0`` and ``true`` are one dict key (``1 == 1.0 == True``), as are
+    ``true`` and ``True`` or ``~`` and ``null``; the dict would silently keep the last value.
+    Two NaN keys count as one (no lookup can tell them apart). The ``<<`` merge key is
+    skipped (merged keys may be overridden), and so are non-scalar keys (the constructor
+    refuses those as unhashable); a key value that cannot be hashed is compared by its text.
+    """
+    seen: dict[Any, yaml.Node] = {}
+    for k, _ in node.value:
+        if not isinstance(k, yaml.ScalarNode) or k.tag == "tag:yaml.org,2002:merge":
+            continue
+        value = key_value(k)
+        ident = _NAN_KEY if isinstance(value, float) and math.isnan(value) else value
+        try:
+            first = seen.get(ident)
+        except TypeError:  # not hashable: compare what was written
+            ident = (k.tag, k.value)
+            first = seen.get(ident)
+        if first is not None:
+            same = "" if first.value == k.value else f", the same key as {short_repr(first.value)} (line {_line(first)})"
+            raise InputError(f"duplicate key {short_repr(k.value)} (line {_line(k)}){same}; a mapping may give each "
+                             "key once", source=source, field=str(k.value))  # fmt: skip
+        seen[ident] = k
+
+
+def _line(node: yaml.Node) -> int | str:
+    return node.start_mark.line + 1 if node.start_mark is not None else "?"
 
 
 def _children(node: yaml.Node) -> list[yaml.Node]:
@@ -247,7 +274,8 @@ def load_yaml(text: str | bytes, *, source: str | None = None, max_depth: int = 
         node = loader.get_single_node()
         if node is None:
             return None
-        _yaml_limits(node, source, max_depth, max_nodes)
+        # a scalar key is built by the loader itself (cached: the document reuses it) to compare keys
+        _yaml_limits(node, source, max_depth, max_nodes, loader.construct_object)
         return loader.construct_document(node)
     except InputError:
         raise

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -15,6 +17,7 @@ from joinjax.camera import (
     CameraError,
     DepthError,
     Intrinsics,
+    check_depth_image,
     deproject,
     deproject_pixel,
     invert_transform,
@@ -281,3 +284,130 @@ def test_intrinsics_given_text_or_none_are_refused_naming_the_field(field, value
     fields = dict(fx=100.0, fy=100.0, cx=31.5, cy=17.5, width=64, height=36)
     with pytest.raises(CameraError, match=f"Intrinsics.{field}"):
         Intrinsics(**{**fields, field: value})
+
+
+# ------------------------------------------------------------------------------ review s18 (A7 A8 A9 A12 A14)
+def _k(**entries):
+    """D435's K with some entries changed: ``_k(k20=31.5)`` sets K[2, 0]."""
+    K = D435.K.copy()
+    for key, value in entries.items():
+        K[int(key[1]), int(key[2])] = value
+    return K
+
+
+@pytest.mark.parametrize("K, entry", [(D435.K.T, "K[2,0]"), (_k(k01=50.0), "K[0,1]"), (_k(k10=3.0), "K[1,0]"),
+                                      (_k(k21=1e-3), "K[2,1]"), (2.0 * D435.K, "K[2,2]"), (_k(k22=np.nan), "K[2,2]"),
+                                      (_k(k01=np.inf), "K[0,1]"), (_k(k00=np.nan), "K[0,0]")],
+                         ids=["transposed", "skew", "K10", "K21", "scaled 2x", "nan K22", "inf skew", "nan fx"])  # fmt: skip
+def test_from_matrix_refuses_a_transposed_skewed_or_unnormalised_K_naming_the_entry(K, entry):
+    # only K[0,0], K[1,1], K[0,2], K[1,2] were read: a transposed K became cx = cy = 0 (p* ~0.8 m off)
+    with pytest.raises(CameraError, match=re.escape(f"from_matrix: {entry}")):
+        Intrinsics.from_matrix(K, 1280, 720)
+
+
+def test_from_matrix_keeps_a_float32_K_and_refuses_text_or_bools():
+    # float32 storage rounds fx, cx but keeps the zeros and the 1 exact: accepted, equal to a float32 round trip
+    K32 = Intrinsics.from_matrix(D435.K.astype(np.float32), 1280, 720)
+    np.testing.assert_array_equal(K32.K, D435.K.astype(np.float32).astype(np.float64))
+    for K in (D435.K.astype(str), np.eye(3, dtype=bool), [[1, 0, 0], [0, 1, 0], [0, 0, 1j]]):
+        with pytest.raises(CameraError, match="from_matrix: K must be a 3x3 matrix of numbers"):
+            Intrinsics.from_matrix(K, 1280, 720)
+
+
+@pytest.mark.parametrize("value", [np.array([np.nan]), np.array([600.0, np.nan]), np.zeros((0,)),
+                                   np.array([[600.0, 0.5], [600.0, 600.0]]), np.array([[-5.0]])],
+                         ids=["[nan]", "a batch with a nan", "empty", "2x2 with 0.5 px", "[[-5]]"])  # fmt: skip
+def test_numpy_array_intrinsics_are_checked_not_stored_unchecked(value):
+    # a 1-D numpy array skipped every check: fx=[nan] was stored and deproject gave NaN of shape [1, 3]
+    with pytest.raises(CameraError, match="Intrinsics.fx"):
+        Intrinsics(value, 600.0, 31.5, 23.5, 64, 48)
+
+
+def test_a_one_value_numpy_array_becomes_a_float_and_deprojects_like_one():
+    K = Intrinsics(np.array([600.0]), np.array([[500.0]]), 31.5, 23.5, 64, 48)
+    assert (type(K.fx), type(K.fy), K.fx, K.fy) == (float, float, 600.0, 500.0)
+    # p = z ((u - cx) / fx, (v - cy) / fy, 1), by hand
+    np.testing.assert_allclose(deproject([1.5, 2.5], 2.0, K), [2.0 * -30.0 / 600.0, 2.0 * -21.0 / 500.0, 2.0])
+
+
+def test_a_numpy_batch_of_intrinsics_is_checked_value_by_value_and_a_jax_batch_still_jits_vmaps_and_differentiates():
+    # the exemption from the checks is for jax values (a batch stacked with jnp, jit's outputs,
+    # tracers); a numpy batch was stored unchecked, NaN included: now every value is checked
+    K2 = Intrinsics.from_fov(1280, 720, 42.0)
+    host = jax.tree_util.tree_map(lambda *x: np.stack(x), D435, K2)
+    np.testing.assert_array_equal(host.fx, [D435.fx, K2.fx])
+    fields = dict(fx=host.fx, fy=host.fy, cx=host.cx, cy=host.cy, width=1280, height=720)
+    for field, bad in (("fx", np.nan), ("cy", 720.0), ("cx", -1.0)):  # cx on [-0.5, 1279.5], cy on [-0.5, 719.5]
+        with pytest.raises(CameraError, match=f"Intrinsics.{field}: every value of a batch must be finite and in"):
+            Intrinsics(**{**fields, field: np.array([getattr(D435, field), bad])})
+    stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), D435, K2)
+    back = jax.device_get(stacked)  # a vmapped batch brought to the host: numpy leaves, checked and kept
+    np.testing.assert_allclose(back.fx, [D435.fx, K2.fx], rtol=1e-6)
+    p = jnp.array([0.1, 0.2, 2.0])
+    uv = jax.jit(jax.vmap(project, in_axes=(None, 0)))(p, stacked)
+    np.testing.assert_allclose(np.asarray(uv), [project(np.asarray(p), D435), project(np.asarray(p), K2)], rtol=1e-5)
+    scaled = jax.jit(lambda k: jax.tree_util.tree_map(lambda x: 0.5 * x, k))(D435)  # rebuilt from jax arrays
+    assert isinstance(scaled.fx, jax.Array) and float(scaled.fx) == pytest.approx(D435.fx / 2, rel=1e-6)
+    du_dcx = jax.grad(lambda k: project(p, k)[0])(D435).cx  # u = fx x / z + cx: du/dcx = 1
+    assert float(du_dcx) == pytest.approx(1.0)
+    back = jax.device_get(jax.device_put(D435))  # 0-d numpy leaves: made floats again, and checked
+    assert type(back.fx) is float and back.fx == pytest.approx(D435.fx, rel=1e-6)
+
+
+@pytest.mark.parametrize("kw, field", [(dict(width=640.5), "width"), (dict(height=math.nan), "height"),
+                                       (dict(width=math.inf), "width"), (dict(height=0), "height"),
+                                       (dict(width=True), "width"), (dict(height=np.array([480])), "height")])  # fmt: skip
+def test_from_fov_refuses_sizes_that_are_not_whole_pixels_naming_them(kw, field):
+    # 640.5 was truncated to 640 (with cx from 640.5); NaN and inf gave ValueError / OverflowError
+    with pytest.raises(CameraError, match=f"from_fov: {field} must be a whole number of pixels"):
+        Intrinsics.from_fov(**{**dict(width=640, height=480, fovy_deg=60.0), **kw})
+    # whole numbers of other types are sizes: made ints
+    K = Intrinsics.from_fov(640.0, np.int64(480), 90.0)
+    assert (K.width, K.height, type(K.width), type(K.height)) == (640, 480, int, int)
+    assert (K.fy, K.cx, K.cy) == (pytest.approx(240.0), 319.5, 239.5)  # (H / 2) / tan(45 deg), (W - 1) / 2
+
+
+def test_depth_beyond_float32_is_no_depth_without_a_warning():
+    depth = np.full((5, 5), 1e39)  # float64, above float32's 3.4e38
+    depth[2, 2] = 1.25
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "overflow encountered in cast" was a RuntimeWarning
+        out = check_depth_image(depth)
+        assert out.dtype == np.float32 and np.isposinf(out[0, 0]) and out[2, 2] == 1.25
+        assert robust_depth(out, (2, 2), window=5, max_depth=np.inf) == 1.25  # the cast's inf is no depth
+        with pytest.raises(DepthError, match="0 of 1 values"):  # 1e300 m x 1e10 overflows float64: inf, not valid
+            robust_depth(np.full((3, 3), 1e300), (1, 1), window=1, depth_scale=1e10, max_depth=np.inf)
+
+
+BAD_DEPTH_ARGS = [
+    (dict(window=5.5), "window"), (dict(window="5"), "window"), (dict(window=True), "window"),
+    (dict(window=math.nan), "window"), (dict(uv=None), "uv"), (dict(uv=(1, 2, 3)), "uv"), (dict(uv=("1", "2")), "uv"),
+    (dict(uv=(True, False)), "uv"), (dict(depth_scale=-1.0), "depth_scale"), (dict(depth_scale="0.001"), "depth_scale"),
+    (dict(depth_scale=math.nan), "depth_scale"), (dict(depth_scale=True), "depth_scale"),
+    (dict(min_depth="0.1"), "min_depth"), (dict(max_depth=None), "max_depth"), (dict(min_depth=2.0, max_depth=1.0), "min_depth"),
+    (dict(depth_image=np.full((8, 8), "1.5")), "depth_image"), (dict(depth_image=np.full((8, 8), 1.5 + 2j)), "depth_image"),
+    (dict(depth_image=np.ones((8, 8), bool), depth_scale=0.001), "depth image is bool"), (dict(depth_image=[[1.5] * 8] * 7 + [[1.5]]), "depth_image"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("kw, name", BAD_DEPTH_ARGS, ids=[",".join(f"{k}={v!r:.12}" for k, v in kw.items()) for kw, _ in BAD_DEPTH_ARGS])
+@pytest.mark.parametrize("call", ["robust_depth", "deproject_pixel"])
+def test_depth_reading_arguments_of_the_wrong_type_are_camera_errors_naming_them(call, kw, name):
+    # window=5.0 sliced with a float (TypeError), None / 3 values gave numpy errors, text was parsed as
+    # metres, a complex image lost its imaginary part, a negative scale read -D as D
+    args = dict(depth_image=np.full((8, 8), 1.5), uv=(3.0, 4.0), window=3, min_depth=0.1, max_depth=10.0, depth_scale=1.0)
+    args.update(kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(CameraError, match=f"{call}: {re.escape(name)}"):
+            if call == "robust_depth":
+                robust_depth(args.pop("depth_image"), args.pop("uv"), **args)
+            else:
+                deproject_pixel(args.pop("depth_image"), args.pop("uv"), Intrinsics(8.0, 8.0, 3.5, 3.5, 8, 8),
+                                args.pop("window"), **args)  # fmt: skip
+
+
+def test_a_whole_float_window_reads_like_the_integer_one():
+    depth = np.arange(1.0, 50.0).reshape(7, 7)
+    assert robust_depth(depth, (3, 3), window=3.0, max_depth=100) == robust_depth(depth, (3, 3), window=3, max_depth=100)
+    assert robust_depth(depth, (3, 3), window=3.0, max_depth=100) == np.median(depth[2:5, 2:5])

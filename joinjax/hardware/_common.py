@@ -152,8 +152,10 @@ class ComplementAdapter:
 
 
 def check_head_frame(rgb, depth, intrinsics, T_world_cam) -> HeadFrame:
-    """A `HeadFrame` with its shapes checked against the intrinsics."""
-    rgb, depth = np.asarray(rgb), np.asarray(depth, dtype=np.float64)
+    """A `HeadFrame` with its shapes checked against the intrinsics. The images keep their dtype:
+    `joinjax.observation.Observation` checks it (a uint16 depth in mm is refused there by name;
+    converting it to float here first would hide it as a depth in metres a thousand times too far)."""
+    rgb, depth = np.asarray(rgb), np.asarray(depth)
     shape = (intrinsics.height, intrinsics.width)
     if rgb.shape != shape + (3,) or depth.shape != shape:
         raise ValueError(

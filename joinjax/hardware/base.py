@@ -34,7 +34,7 @@ import numpy as np
 
 from joinjax.camera import Intrinsics
 from joinjax.geometry import compose_planar, invert_planar, wrap_angle
-from joinjax.hardware.errors import SafetyError
+from joinjax.hardware.errors import RobotStateError, SafetyError
 from joinjax.robots import kinova_gen3, stretch3
 
 __all__ = [
@@ -155,9 +155,16 @@ def base_segments(
     ahead of (or, with ``allow_reverse``, straight behind) the start heading -- its sideways
     offset at most ``position_tol``, or its bearing within ``bearing_tol`` of the heading -- the
     first rotation is skipped and the translation (signed) is the projection on the heading.
+
+    A non-finite ``start`` (an odometry reading) is a `RobotStateError`, a non-finite ``goal`` a
+    `SafetyError` (quantity ``"base"``): NaN compares False with every tolerance, so it would
+    read as "already there" and the motion would be skipped yet reported done.
     """
-    x0, y0, th0 = (float(v) for v in start)
-    x1, y1, th1 = (float(v) for v in goal)
+    x0, y0, th0 = _planar(start, "start")
+    x1, y1, th1 = _planar(goal, "goal")
+    for name, tol in (("position_tol", position_tol), ("heading_tol", heading_tol), ("bearing_tol", bearing_tol)):
+        if not (isinstance(tol, (int, float, np.integer, np.floating)) and not isinstance(tol, bool) and tol >= 0):
+            raise ValueError(f"base_segments: {name} must be a number >= 0 (m or rad), got {tol!r}")
     dx, dy = x1 - x0, y1 - y0
     dist = math.hypot(dx, dy)
     segments: list[tuple[str, float]] = []
@@ -182,17 +189,43 @@ def base_segments(
     return segments
 
 
+def _planar(pose, which: str) -> tuple[float, float, float]:
+    """``pose`` (x, y, theta) as three finite floats for `base_segments`; ``which`` is ``"start"``
+    (a reading: `RobotStateError`) or ``"goal"`` (a command: `SafetyError`)."""
+    values = tuple(float(v) for v in pose)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        if which == "start":
+            raise RobotStateError(
+                f"base_segments: the start pose (the odometry reading) {values} is not 3 finite numbers (x, y, theta): "
+                "the base motion cannot be computed or verified; check the odometry, then home the robot"
+            )
+        raise SafetyError(
+            f"refused: base goal {values} must be 3 finite numbers (x, y, theta)", quantity="base", value=values
+        )
+    return values
+
+
 def arm_targets(joints: Mapping[str, float] | Sequence[float]) -> dict[str, float]:
     """``move_arm``'s argument as ``{joint name: value}``: a mapping over `ARM_JOINTS` names, or
-    a vector of all five in `ARM_JOINTS` order. Unknown names are a `KeyError` listing the valid ones."""
+    a vector of all five in `ARM_JOINTS` order. Unknown names are a `KeyError` listing the valid ones.
+
+    The values are passed on as given, NOT converted: `SafetyLimits.check_joint` refuses text,
+    booleans and None (``"0.5"`` and ``True`` are not joint targets; converting them here first
+    would parse them into a motion). Text or bytes in place of the whole argument is a `SafetyError`.
+    """
     if isinstance(joints, Mapping):
         out = {}
         for name, value in joints.items():
             if name not in ARM_JOINTS:
                 raise KeyError(f"move_arm: unknown joint {name!r}; valid joints: {', '.join(ARM_JOINTS)}")
-            out[name] = float(value)
+            out[name] = value
         return out
-    values = np.asarray(joints, dtype=np.float64).reshape(-1)
+    if isinstance(joints, (str, bytes)):
+        raise SafetyError(
+            f"refused: move_arm targets must be a mapping {{joint: number}} or {len(ARM_JOINTS)} numbers "
+            f"({', '.join(ARM_JOINTS)}), got {joints!r:.60}", quantity="move_arm", value=None,
+        )
+    values = np.asarray(joints, dtype=object).reshape(-1)  # elements kept as given (a float array: floats)
     if values.shape != (len(ARM_JOINTS),):
         raise ValueError(
             f"move_arm: a vector must hold {len(ARM_JOINTS)} values ({', '.join(ARM_JOINTS)}), got {values.shape[0]}"
@@ -336,7 +369,7 @@ class SafetyLimits:
             cap, unit = self.angular_cap, "rad/s"
         else:
             cap, unit = self.cap(name), self.unit(name) + "/s"
-        speed = float(speed)
+        speed = _real(speed, name, what="speed")
         if not (math.isfinite(speed) and speed > 0):
             raise SafetyError(f"refused: {name} speed {speed} must be a finite number > 0", quantity=name, value=speed, limit=cap)
         if speed > cap * (1.0 + 1e-9):
@@ -365,8 +398,9 @@ class SafetyLimits:
         return pose
 
     def check_timeout(self, timeout: float, *, motion: str = "motion") -> float:
-        """``timeout`` if in (0, motion_timeout], else `SafetyError`."""
-        timeout = float(timeout)
+        """``timeout`` if a number in (0, motion_timeout], else `SafetyError` (text and booleans
+        are refused: ``timeout=True`` is not 1 s)."""
+        timeout = _real(timeout, motion, what="timeout", quantity="timeout")
         if not (math.isfinite(timeout) and timeout > 0):
             raise SafetyError(f"refused: {motion} needs a timeout > 0 s, got {timeout}", quantity="timeout", value=timeout)
         if timeout > self.motion_timeout:
@@ -378,11 +412,16 @@ class SafetyLimits:
         return timeout
 
 
-def _real(value, name: str) -> float:
-    """``value`` as a float, refusing strings and booleans (``"0.5"`` is not a joint target)."""
+def _real(value, name: str, *, what: str = "target", quantity: str | None = None) -> float:
+    """``value`` as a float, refusing strings, booleans and None (``"0.5"`` is not a joint target,
+    ``True`` is not a speed or a timeout): a `SafetyError` naming ``name``'s ``what``, with
+    ``quantity`` (default ``name``). Real numbers (Python, numpy, 0-d arrays) are converted."""
     if isinstance(value, (str, bytes, bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        if not (isinstance(value, np.ndarray) and value.shape == () and np.issubdtype(value.dtype, np.number)):
-            raise SafetyError(f"refused: {name} target {value!r:.60} is not a number", quantity=name, value=None)
+        if not (isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "iuf"):
+            raise SafetyError(
+                f"refused: {name} {what} {value!r:.60} is not a number (give a float; text and booleans are not parsed)",
+                quantity=quantity or name, value=None,
+            )
     return float(value)
 
 

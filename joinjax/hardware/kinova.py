@@ -71,8 +71,11 @@ def import_kortex_api() -> dict[str, Any]:
 
 def degrees_to_joint_angles(degrees: Sequence[float], lower: Sequence[float], upper: Sequence[float]) -> np.ndarray:
     """Kortex joint angles (deg) -> radians in the model's joint ranges: q = deg * pi / 180, then
-    `wrap_to_ranges`."""
-    return wrap_to_ranges(np.radians(np.asarray(degrees, dtype=np.float64)), lower, upper)
+    `wrap_to_ranges` (which refuses a reading of the wrong length or a non-finite one)."""
+    degrees = np.asarray(degrees)
+    if degrees.dtype.kind not in "iuf":
+        raise RobotStateError(f"anchor joint reading {degrees!r:.80} is not numbers (degrees)")
+    return wrap_to_ranges(np.radians(degrees.astype(np.float64)), lower, upper)
 
 
 def wrap_to_ranges(q: Sequence[float], lower: Sequence[float], upper: Sequence[float]) -> np.ndarray:
@@ -81,10 +84,23 @@ def wrap_to_ranges(q: Sequence[float], lower: Sequence[float], upper: Sequence[f
     q wrapped into [-pi, pi); for a limited joint the representative q + 2 pi k inside
     [lower, upper] nearest 0 is taken (clipped when within `RANGE_SLACK` outside). Unlimited
     joints (+-inf) stay in [-pi, pi). A reading no representative of which lies in its range
-    raises `RobotStateError` naming the joint: the model and the arm disagree.
+    raises `RobotStateError` naming the joint: the model and the arm disagree. So does a
+    non-finite reading (NaN has no representative, limited joint or not) and a reading whose
+    length is not the number of joint ranges (a 6-joint reading for a 7-joint model).
     """
+    lower, upper = np.asarray(lower, dtype=np.float64).reshape(-1), np.asarray(upper, dtype=np.float64).reshape(-1)
+    q = np.asarray(q, dtype=np.float64)
+    if lower.shape != upper.shape or q.shape != lower.shape:
+        raise RobotStateError(
+            f"anchor joint reading has shape {q.shape}; the model's joint ranges are for {lower.size} joints "
+            f"(lower {lower.shape}, upper {upper.shape}): check the arm against joinjax's model"
+        )
+    bad = np.flatnonzero(~np.isfinite(q))
+    if bad.size:
+        raise RobotStateError(
+            f"anchor joint_{bad[0] + 1} reads {q[bad[0]]} rad: not a finite angle; check the arm's feedback"
+        )
     q = wrap_angle(q)
-    lower, upper = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     out = q.copy()
     for i, value in enumerate(q):
         lo, hi = lower[i], upper[i]
@@ -128,18 +144,26 @@ class KortexAnchorAdapter:
         self._transport = self._session = None
         if base_cyclic is None:
             kortex = import_kortex_api()
+            self._send_options = kortex["RouterClientSendOptions"]
             transport = kortex["TCPTransport"]()
             router = kortex["RouterClient"](transport, kortex["RouterClient"].basicErrorCallback)
             transport.connect(ip, port)
-            info = kortex["Session_pb2"].CreateSessionInfo()
-            info.username, info.password = username, password
-            info.session_inactivity_timeout = int(session_timeout_ms)
-            info.connection_inactivity_timeout = 2000
-            session = kortex["SessionManager"](router)
-            session.CreateSession(info)
-            self._transport, self._session = transport, session
-            self._send_options = kortex["RouterClientSendOptions"]
-            base_cyclic = kortex["BaseCyclicClient"](router)
+            self._transport = transport
+            try:  # a failure from here on (a refused login) must not leave the connection open
+                info = kortex["Session_pb2"].CreateSessionInfo()
+                info.username, info.password = username, password
+                info.session_inactivity_timeout = int(session_timeout_ms)
+                info.connection_inactivity_timeout = 2000
+                session = kortex["SessionManager"](router)
+                session.CreateSession(info)
+                self._session = session
+                base_cyclic = kortex["BaseCyclicClient"](router)
+            except BaseException as exc:
+                try:
+                    self.close()
+                except Exception as close_exc:  # noqa: BLE001 - the original error must propagate
+                    exc.add_note(f"closing the connection failed too: {type(close_exc).__name__}: {close_exc}")
+                raise
         if not hasattr(base_cyclic, "RefreshFeedback"):
             raise TypeError(f"base_cyclic {type(base_cyclic).__name__} has no RefreshFeedback(): not a BaseCyclicClient")
         self.base_cyclic = base_cyclic
@@ -152,7 +176,8 @@ class KortexAnchorAdapter:
 
     def joint_degrees(self) -> np.ndarray:
         """The 7 raw actuator positions (deg) of one BaseCyclic feedback, checked: 7 actuators,
-        the arm not in fault, no joint faster than ``max_speed`` (deg/s)."""
+        the arm not in fault, every velocity finite and none faster than ``max_speed`` (deg/s),
+        every position finite (else `RobotStateError` naming the joint)."""
         feedback = self.base_cyclic.RefreshFeedback()
         actuators = feedback.actuators
         if len(actuators) != len(GEN3_JOINTS):
@@ -167,28 +192,44 @@ class KortexAnchorAdapter:
             )
         if self.max_speed is not None:
             speeds = np.array([abs(float(getattr(actuators[i], "velocity", 0.0))) for i in range(len(GEN3_JOINTS))])
+            bad = np.flatnonzero(~np.isfinite(speeds))  # NaN > max_speed is False: it would pass as still
+            if bad.size:
+                raise RobotStateError(
+                    f"the anchor arm's joint_{bad[0] + 1} velocity reads {speeds[bad[0]]} deg/s: whether the arm "
+                    "holds still cannot be told, and the anchor grasp is read by FK only while it does"
+                )
             fast = int(np.argmax(speeds))
             if speeds[fast] > self.max_speed:
                 raise RobotStateError(
                     f"the anchor arm is moving (joint_{fast + 1} at {speeds[fast]:.1f} deg/s > {self.max_speed:.1f} deg/s): "
                     "the anchor grasp is read by FK and must be held still; wait until the arm stops"
                 )
-        return np.array([float(actuators[i].position) for i in range(len(GEN3_JOINTS))])
+        degrees = np.array([float(actuators[i].position) for i in range(len(GEN3_JOINTS))])
+        bad = np.flatnonzero(~np.isfinite(degrees))
+        if bad.size:
+            raise RobotStateError(
+                f"the anchor arm's joint_{bad[0] + 1} position reads {degrees[bad[0]]} deg: not a finite angle; "
+                "check the arm's feedback"
+            )
+        return degrees
 
     def joint_angles(self) -> np.ndarray:
         """joint_1..joint_7 in rad, wrapped into the model's joint ranges."""
         return degrees_to_joint_angles(self.joint_degrees(), self.lower, self.upper)
 
     def close(self) -> None:
-        """Close the session and the connection (when this adapter opened them)."""
-        if self._session is not None:
-            options = self._send_options()
-            options.timeout_ms = 1000
-            self._session.CloseSession(options)
-            self._session = None
-        if self._transport is not None:
-            self._transport.disconnect()
-            self._transport = None
+        """Close the session and the connection (when this adapter opened them). The connection
+        is closed even when closing the session fails (that error is raised afterwards)."""
+        session, self._session = self._session, None
+        try:
+            if session is not None:
+                options = self._send_options()
+                options.timeout_ms = 1000
+                session.CloseSession(options)
+        finally:
+            transport, self._transport = self._transport, None
+            if transport is not None:
+                transport.disconnect()
 
     def __enter__(self) -> KortexAnchorAdapter:
         return self

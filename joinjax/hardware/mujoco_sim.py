@@ -197,8 +197,19 @@ class MujocoComplement(ComplementAdapter):
                 motion=motion, timeout=timeout, errors=errors,
             )
 
+    def _finite_state(self, motion: str) -> np.ndarray:
+        """`joint_state`, or (after `stop`) a `RobotStateError` naming the joints whose ``qpos`` is
+        not finite: a path from NaN is NaN, and the motion could not be told done from not done."""
+        q = self.joint_state()
+        bad = [name for name, v in zip(STRETCH_JOINTS, q) if not math.isfinite(v)]
+        if bad:
+            self.stop()
+            raise RobotStateError(f"{motion}: the simulated {', '.join(bad)} qpos is not finite ({q.tolist()}); "
+                                  "nothing was moved (the robot was stopped)")  # fmt: skip
+        return q
+
     def _joint_motion(self, motion: str, targets: Mapping[str, float], speeds: Mapping[str, float], timeout: float):
-        q0 = self.joint_state()
+        q0 = self._finite_state(motion)
         idx = [STRETCH_JOINTS.index(n) for n in targets]
         goal = np.array(list(targets.values()))
         v = np.array([speeds[n] for n in targets])
@@ -222,7 +233,7 @@ class MujocoComplement(ComplementAdapter):
         v, w = self._base_speeds(linear_speed, angular_speed)
         timeout = self.safety.check_timeout(timeout, motion="move_base_to")
         self._require_active("move_base_to")
-        q0 = self.joint_state()
+        q0 = self._finite_state("move_base_to")
         segments = base_segments(q0[:3], goal, position_tol=1e-6, heading_tol=1e-9)
         # piecewise path: (start pose, kind, amount, start time, duration)
         pieces, pose_k, t0 = [], q0[:3].copy(), 0.0
@@ -298,6 +309,7 @@ class MujocoAnchor:
         limited = model.jnt_limited[jids].astype(bool)
         self.lower = np.where(limited, model.jnt_range[jids, 0], -np.inf)
         self.upper = np.where(limited, model.jnt_range[jids, 1], np.inf)
+        self.joint_names = GEN3_JOINTS
 
     @classmethod
     def from_world(cls, world: Any, **kwargs) -> MujocoAnchor:

@@ -17,13 +17,22 @@ __all__ = ["observe_robots"]
 
 
 def observe_robots(complement, anchor, *, task: str, T_world_anchor_base) -> Observation:
-    """Read the anchor's joints, the complement's joints and one head RGB-D frame, as an `Observation`."""
+    """Read the anchor's joints, the complement's joints and one head RGB-D frame, as an `Observation`.
+
+    The anchor's reading is one joint vector: as many values as the anchor's ``joint_names``
+    where it declares them (the Gen3 adapters: 7), else any length (a JACO2's 6), which the
+    planner checks against its anchor model. Anything else is a `RobotStateError`.
+    """
     T_world_anchor_base = np.asarray(T_world_anchor_base, dtype=np.float64)
     if T_world_anchor_base.shape != (4, 4):
         raise ValueError(f"T_world_anchor_base must be a 4x4 transform, got shape {T_world_anchor_base.shape}")
     q_anchor = np.asarray(anchor.joint_angles(), dtype=np.float64)
-    if q_anchor.shape != (7,):
-        raise RobotStateError(f"the anchor returned {q_anchor.shape} joint angles; the Gen3 has 7")
+    names = getattr(anchor, "joint_names", None)
+    if q_anchor.ndim != 1 or q_anchor.size == 0 or (names is not None and q_anchor.shape != (len(names),)):
+        expected = f"{len(names)} ({', '.join(names)})" if names is not None else "a vector of joint angles"
+        raise RobotStateError(
+            f"the anchor {type(anchor).__name__} returned joint angles of shape {q_anchor.shape}; expected {expected}"
+        )
     q_complement = complement.joint_state()
     frame = complement.head_rgbd()
     return Observation(

@@ -28,7 +28,9 @@ What stretch_body silently ignores is checked here instead, before and while mov
 pressed (``status['pimu']['runstop_event']``), a joint in collision stop in the commanded
 direction (the device's ``in_collision_stop``). Targets outside the SDK's range, which it would
 clip, are refused by the safety limits (narrowed to the live robot's ``soft_motion_limits``);
-non-finite targets are refused too.
+non-finite targets are refused too. A non-finite status reading (odometry, a joint position) of a
+commanded motion halts the robot and raises `RobotStateError` naming it: NaN fails every
+comparison, so it would pass as "within tolerance" and an unverified motion as done.
 
 Stopping: ``stop()`` (used on every error) is a safe halt: base velocity zero, lift / arm /
 wrist / head commanded to where they are, gripper left as commanded (a grasp stays squeezed),
@@ -52,6 +54,7 @@ metres registered to rgb, Intrinsics)``; `RealSenseCamera` is one for the head D
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -116,10 +119,23 @@ def gripper_pct_for_aperture(aperture_m: float, conversion: Mapping) -> float:
 
         pct = closed_robotis + (aperture - closed_aperture_m) (open_robotis - closed_robotis)
                                / (open_aperture_m - closed_aperture_m)
+
+    A calibration whose values are not finite, or whose open and closed points coincide (in
+    metres or in pct: no line through them), is a `ValueError` naming the fields.
     """
-    c = conversion
-    slope = (float(c["open_aperture_m"]) - float(c["closed_aperture_m"])) / (float(c["open_robotis"]) - float(c["closed_robotis"]))
-    return float(c["closed_robotis"]) + (float(aperture_m) - float(c["closed_aperture_m"])) / slope
+    c = {k: float(conversion[k]) for k in ("open_aperture_m", "closed_aperture_m", "open_robotis", "closed_robotis")}
+    bad = [k for k, v in c.items() if not math.isfinite(v)]
+    if bad:
+        raise ValueError(f"gripper_conversion {', '.join(bad)} must be finite, got {c}: check the gripper's calibration")
+    d_aperture = c["open_aperture_m"] - c["closed_aperture_m"]
+    d_pct = c["open_robotis"] - c["closed_robotis"]
+    if d_aperture == 0 or d_pct == 0:
+        which = "open_aperture_m and closed_aperture_m" if d_aperture == 0 else "open_robotis and closed_robotis"
+        raise ValueError(
+            f"gripper_conversion {which} coincide ({c}): the calibration's open and closed points must differ "
+            "to convert an opening to pct; recalibrate the gripper, or pass gripper_open= (pct) explicitly"
+        )
+    return c["closed_robotis"] + (float(aperture_m) - c["closed_aperture_m"]) * d_pct / d_aperture
 
 
 def gripper_max_open_pct(device: Mapping) -> float:
@@ -212,6 +228,41 @@ class StretchTolerances:
     revolute: float = 0.03
     gripper_pct: float = 5.0
 
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+            if not (real and math.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"StretchTolerances.{f.name} must be a finite number >= 0 (m, rad or pct), got {value!r}: "
+                    "a NaN or negative tolerance makes every motion count as done, or none"
+                )
+
+
+def _planar_calibration(pose, field: str) -> np.ndarray:
+    """``pose`` (x, y, theta; m, m, rad) as 3 finite float64, else a `ValueError` naming ``field``
+    (text and booleans are not parsed: a calibration is numbers)."""
+    values = np.asarray(pose, dtype=object).reshape(-1)
+    numbers = all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)) for v in values)
+    if not (numbers and values.size == 3 and all(math.isfinite(v) for v in values)):
+        raise ValueError(
+            f"{field} must be 3 finite numbers (x, y, theta in m, m, rad: the odometry frame's pose in the world), "
+            f"got {pose!r:.80}"
+        )
+    return values.astype(np.float64)
+
+
+def _finite_reading(name: str, value) -> float:
+    """``value`` (a status reading of ``name``) as a float, or `RobotStateError` when not finite:
+    NaN compares False with every tolerance, so a motion would count as done without happening."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise RobotStateError(
+            f"the Stretch's {name} reads {value}: a motion cannot be verified against it, so nothing more is sent "
+            "(the robot was halted); check the sensor / driver, then home the robot"
+        )
+    return value
+
 
 class StretchBodyAdapter(ComplementAdapter):
     """`ComplementRobot` over ``stretch_body.robot.Robot``.
@@ -264,7 +315,7 @@ class StretchBodyAdapter(ComplementAdapter):
             if not hasattr(robot, attr):
                 raise TypeError(f"robot object {type(robot).__name__} has no {attr!r}: not a stretch_body Robot")
         self.robot = robot
-        self.world_from_odom = np.asarray(world_from_odom, dtype=np.float64).reshape(3)
+        self.world_from_odom = _planar_calibration(world_from_odom, "world_from_odom")
         self.tol = tolerances
         self.poll_interval = float(poll_interval)
         self._clock, self._sleep = clock, sleep
@@ -323,10 +374,15 @@ class StretchBodyAdapter(ComplementAdapter):
                 f"{what}: the runstop is pressed (status['pimu']['runstop_event']); release it (then resume() if the motion was under way)",
                 reason="runstop",
             )
+        try:
+            current = {joint: self._joint_value(joint, s) for joint in targets or {}}
+        except RobotStateError:
+            self.stop()  # a non-finite reading: what the joint does cannot be known; halt
+            raise
         blocked = []
         for joint, target in (targets or {}).items():
             stop = getattr(self._device(joint), "in_collision_stop", None) or {}
-            err = target - self._joint_value(joint, s)
+            err = target - current[joint]
             if (err > 0 and stop.get("pos")) or (err < 0 and stop.get("neg")):
                 blocked.append(joint)
         if blocked:
@@ -342,25 +398,30 @@ class StretchBodyAdapter(ComplementAdapter):
 
     def odometry_pose(self) -> np.ndarray:
         """(x, y, theta) of the base in the odometry frame (stretch_body status['base']; theta
-        wrapped into [-pi, pi))."""
+        wrapped into [-pi, pi)). A non-finite value is a `RobotStateError` naming it."""
         base = self._status()["base"]
-        return np.array([float(base["x"]), float(base["y"]), float(wrap_angle(float(base["theta"])))])
+        x, y, theta = (_finite_reading(f"base odometry {k}", base[k]) for k in ("x", "y", "theta"))
+        return np.array([x, y, float(wrap_angle(theta))])
 
     def joint_state(self) -> np.ndarray:
         """The 10 joints in joinjax order (`joint_state_from_status`)."""
         return joint_state_from_status(self._status(), self.world_from_odom)
 
     def _joint_value(self, name: str, status: dict | None = None) -> float:
+        """The status reading of joint ``name`` (m, rad, or pct for the gripper); a non-finite
+        reading is a `RobotStateError` naming the joint (see `_finite_reading`)."""
         s = status or self._status()
         if name == "joint_lift":
-            return float(s["lift"]["pos"])
-        if name == "joint_arm":
-            return float(s["arm"]["pos"])
-        if name in EOA_NAMES:
-            return float(s["end_of_arm"][EOA_NAMES[name]]["pos"])
-        if name == GRIPPER:
-            return float(s["end_of_arm"][GRIPPER]["pos_pct"])
-        return float(s["head"][HEAD_NAMES[name]]["pos"])
+            value = s["lift"]["pos"]
+        elif name == "joint_arm":
+            value = s["arm"]["pos"]
+        elif name in EOA_NAMES:
+            value = s["end_of_arm"][EOA_NAMES[name]]["pos"]
+        elif name == GRIPPER:
+            value = s["end_of_arm"][GRIPPER]["pos_pct"]
+        else:
+            value = s["head"][HEAD_NAMES[name]]["pos"]
+        return _finite_reading(name, value)
 
     # ----------------------------------------------------------------- waiting
     def _wait(
@@ -521,8 +582,9 @@ class StretchBodyAdapter(ComplementAdapter):
             failures.append(f"get_status: {type(exc).__name__}: {exc}")
         attempt("base.set_velocity", lambda: self.robot.base.set_velocity(0.0, 0.0))
         if s is not None:
-            attempt("lift.move_to", lambda: self.robot.lift.move_to(float(s["lift"]["pos"])))
-            attempt("arm.move_to", lambda: self.robot.arm.move_to(float(s["arm"]["pos"])))
+            # a joint whose reading is not finite is not re-commanded (no NaN is sent): a failure
+            attempt("lift.move_to", lambda: self.robot.lift.move_to(self._joint_value("joint_lift", s)))
+            attempt("arm.move_to", lambda: self.robot.arm.move_to(self._joint_value("joint_arm", s)))
             for joint, name in EOA_NAMES.items():
                 attempt(f"end_of_arm.move_to({name})", lambda j=joint, n=name: self.robot.end_of_arm.move_to(n, self._joint_value(j, s)))
             for joint, name in HEAD_NAMES.items():

@@ -28,10 +28,13 @@ class AnnotationError(JoinError, ValueError):
         field: the `Annotation` field at fault (``"target_pixel"``, ``"d_cam_linear"``, ...),
             or ``"reply"`` when the reply holds no usable JSON object at all.
         expected: what the field should have held, in words.
-        got: a short rendering of what it held (or ``None``).
+        got: what it held (or ``None``); a string is kept redacted, as the message is (a reply
+            is parsed unredacted).
     """
 
     def __init__(self, field: str, expected: str, got: Any = None, *, detail: str | None = None):
+        if isinstance(got, str):
+            got = redact(got)
         self.field = field
         self.expected = expected
         self.got = got

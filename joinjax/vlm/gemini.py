@@ -12,11 +12,13 @@ never part of a repr, an exchange record or an error message.
 Retries: 429 and 5xx answers, timeouts and connection failures are retried with exponential
 backoff (``backoff_initial_s * backoff_multiplier**k``, capped at ``backoff_max_s``), waiting
 at least the ``RetryInfo.retryDelay`` (or ``Retry-After``) the server gives; at most
-``max_retries`` retries, all within ``deadline_s``. Other answers (400, 403, 404 ...) fail
-at once. A malformed reply is not retried (one request per call): it raises
-`AnnotationError`. The per-request timeout is ``timeout_s``, passed to the SDK as
-``HttpOptions.timeout``; the SDK's own retries are switched off so that this loop is the
-only one.
+``max_retries`` retries, all within ``deadline_s``. A server that asks for a wait longer than
+``max_server_delay_s`` (default 300 s) is not waited on: the call gives up at once with
+`VLMRequestError` saying how long the server asked for (so the wait is bounded even with
+``deadline_s=None``). Other answers (400, 403, 404 ...) fail at once. A malformed reply is
+not retried (one request per call): it raises `AnnotationError`. The per-request timeout is
+``timeout_s``, passed to the SDK as ``HttpOptions.timeout`` in whole milliseconds; the SDK's
+own retries are switched off so that this loop is the only one.
 """
 
 from __future__ import annotations
@@ -39,9 +41,9 @@ from joinjax import untrusted
 from joinjax.errors import JoinError
 from joinjax.untrusted import cut
 from joinjax.vlm.errors import MissingAPIKeyError, ReplayError, VLMRequestError, VLMTimeoutError
-from joinjax.vlm.image import check_image_rgb, encode_image, resize_image, resized_size, sha256_hex
+from joinjax.vlm.image import check_image_rgb, check_size, encode_image, resize_image, resized_size, sha256_hex
 from joinjax.vlm.prompts import PROMPT_VERSION, build_prompt, response_schema
-from joinjax.vlm.redact import get_logger, redact
+from joinjax.vlm.redact import get_logger, redact, redact_tree
 from joinjax.vlm.replay import Exchange, RequestSummary
 from joinjax.vlm.schema import Annotation
 
@@ -62,6 +64,8 @@ log = get_logger(__name__)
 
 DEFAULT_MODEL = "gemini-robotics-er-1.6-preview"
 API_KEY_ENV_VARS = ("GOOGLE_API_KEY", "GEMINI_API_KEY")  # the SDK's precedence
+#: shortest and longest ``GeminiConfig.timeout_s`` (s): 1 ms is the SDK's resolution
+MIN_TIMEOUT_S, MAX_TIMEOUT_S = 0.001, 86_400.0
 
 class GeminiConfigError(JoinError, ValueError):
     """A `GeminiConfig` setting out of range (the message lists every problem)."""
@@ -100,12 +104,18 @@ class GeminiConfig:
         max_side: shrink images whose longer side exceeds this (pixels); ``None`` never.
         image_format: ``"png"`` (lossless) or ``"jpeg"``.
         jpeg_quality: JPEG quality when ``image_format == "jpeg"``.
-        timeout_s: timeout of one request.
+        timeout_s: timeout of one request, in [0.001, 86400] s (the SDK takes whole
+            milliseconds: a shorter timeout would be sent as 0).
         deadline_s: overall budget of one call, retries and waits included; ``None`` none.
         max_retries: retries after the first request (429, 5xx, timeouts, connection errors).
         backoff_initial_s, backoff_multiplier, backoff_max_s: exponential backoff.
+        max_server_delay_s: the longest server-requested wait (``retryDelay`` / ``Retry-After``)
+            that is waited out; a longer one ends the call with `VLMRequestError`.
         api_version: Gemini API version for the default client; ``None`` the SDK default.
         record_dir: if set, every exchange is written there as a replay file.
+
+    Numbers may be numpy scalars (``np.float32(0.5)``, ``np.int64(3)``): they are stored as
+    the Python numbers they hold. Booleans are never numbers.
     """
 
     model: str = DEFAULT_MODEL
@@ -122,10 +132,16 @@ class GeminiConfig:
     backoff_initial_s: float = 1.0
     backoff_multiplier: float = 2.0
     backoff_max_s: float = 32.0
+    max_server_delay_s: float = 300.0
     api_version: str | None = None
     record_dir: str | None = None
 
     def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # numpy scalars -> the Python numbers they hold
+            value = getattr(self, f.name)
+            if isinstance(value, np.generic):
+                object.__setattr__(self, f.name, value.item())
+
         def real(x) -> bool:
             return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
@@ -147,8 +163,9 @@ class GeminiConfig:
             problems.append(f"image_format must be 'png' or 'jpeg', got {self.image_format!r}")
         if not (whole(self.jpeg_quality) and 1 <= self.jpeg_quality <= 100):
             problems.append(f"jpeg_quality must be an integer in [1, 100], got {self.jpeg_quality}")
-        if not (real(self.timeout_s) and self.timeout_s > 0):
-            problems.append(f"timeout_s must be a finite number > 0, got {self.timeout_s}")
+        if not (real(self.timeout_s) and MIN_TIMEOUT_S <= self.timeout_s <= MAX_TIMEOUT_S):
+            problems.append(f"timeout_s must be a number in [{MIN_TIMEOUT_S}, {MAX_TIMEOUT_S}] s "
+                            f"(the SDK takes whole milliseconds), got {self.timeout_s}")
         if self.deadline_s is not None and not (real(self.deadline_s) and self.deadline_s > 0):
             problems.append(f"deadline_s must be a finite number > 0 or None, got {self.deadline_s}")
         if not (whole(self.max_retries) and self.max_retries >= 0):
@@ -156,6 +173,8 @@ class GeminiConfig:
         if not (real(self.backoff_initial_s) and real(self.backoff_max_s) and real(self.backoff_multiplier)
                 and self.backoff_initial_s >= 0 and self.backoff_max_s >= 0 and self.backoff_multiplier >= 1):  # fmt: skip
             problems.append("backoff needs finite initial_s >= 0, max_s >= 0 and multiplier >= 1")
+        if not (real(self.max_server_delay_s) and self.max_server_delay_s >= 0):
+            problems.append(f"max_server_delay_s must be a finite number >= 0, got {self.max_server_delay_s}")
         if problems:
             raise GeminiConfigError("GeminiConfig: " + "; ".join(problems))
 
@@ -295,9 +314,15 @@ class GeminiAnnotator:
     def build_request(
         self, image_rgb: np.ndarray, task: str, *, refine_description: str | None = None
     ) -> GeminiRequest:
-        """The request for one call, built from SDK types; nothing is sent."""
+        """The request for one call, built from SDK types; nothing is sent.
+
+        Raises:
+            ShapeError: an image that is not ``[H, W, 3]`` uint8, or with a side above
+                ``MAX_IMAGE_SIDE`` (no annotation could describe it: refused before sending).
+            AnnotationError: ``task`` or ``refine_description`` is not text.
+        """
         cfg = self.config
-        image_size = check_image_rgb(image_rgb)
+        image_size = check_size(check_image_rgb(image_rgb), "image_rgb size")
         sent_size = resized_size(image_size, cfg.max_side)
         sent = resize_image(image_rgb, sent_size)
         data, mime_type = encode_image(sent, cfg.image_format, cfg.jpeg_quality)
@@ -392,6 +417,12 @@ class GeminiAnnotator:
             if attempt > cfg.max_retries:
                 self._give_up(failure, reason, attempt, elapsed, "retries exhausted")
             delay = cfg.backoff_s(attempt - 1)
+            if server_delay is not None and math.isfinite(server_delay) and server_delay > cfg.max_server_delay_s:
+                self._give_up(
+                    failure, reason, attempt, elapsed,
+                    f"the server asks to wait {server_delay:.1f} s before retrying, more than "
+                    f"max_server_delay_s={cfg.max_server_delay_s} s (raise it to wait that long)",
+                )
             if server_delay is not None:
                 delay = max(delay, server_delay)
             if not math.isfinite(delay) or delay < 0:
@@ -444,24 +475,14 @@ class GeminiAnnotator:
         return path
 
 
-def _redact_tree(value: Any) -> Any:
-    if isinstance(value, str):
-        return redact(value)
-    if isinstance(value, dict):
-        return {k: _redact_tree(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return type(value)(_redact_tree(v) for v in value)
-    return value
-
-
 def _scrub(err: BaseException) -> None:
     """Redact secrets from an exception in place (its args, message and details), so that a
     chained traceback cannot show a key the server echoed back."""
     try:
-        err.args = tuple(_redact_tree(a) for a in err.args)
+        err.args = tuple(redact_tree(a) for a in err.args)
         for attr in ("message", "status", "details"):
             if hasattr(err, attr) and not callable(getattr(err, attr)):
-                setattr(err, attr, _redact_tree(getattr(err, attr)))
+                setattr(err, attr, redact_tree(getattr(err, attr)))
     except Exception:  # noqa: BLE001 - an exception type with read-only fields
         pass
 
@@ -476,9 +497,10 @@ def _clean_cause(err: BaseException) -> BaseException | None:
 
 
 def _exchange(request: GeminiRequest, response: Any, attempts: int, elapsed: float, name: str | None) -> Exchange:
+    """The exchange with the reply text as it came: it is parsed raw (redacting first could
+    change the answer, ``key=\\"A\\"`` in a label), and redacted where it leaves the process
+    (`Exchange.save`, its repr, error messages, logs)."""
     text = getattr(response, "text", None)
-    if isinstance(text, str):
-        text = redact(text)
     finish_reason = None
     candidates = getattr(response, "candidates", None)
     if candidates:

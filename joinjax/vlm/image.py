@@ -132,9 +132,16 @@ def normalized_to_pixel(
 
 
 def pixel_to_normalized(uv: Sequence[float], size: tuple[int, int]) -> tuple[float, float]:
-    """``(u, v)`` pixel of an image of ``size = (W, H)`` -> ``(y, x)`` in 0-1000 (floats)."""
+    """``(u, v)`` pixel of an image of ``size = (W, H)`` -> ``(y, x)`` in 0-1000 (floats).
+
+    y = (v + 0.5) / H * 1000, x = (u + 0.5) / W * 1000 (the inverse of `normalized_to_pixel`).
+
+    Raises:
+        ShapeError: ``size`` is not two whole numbers in ``[1, MAX_IMAGE_SIDE]`` (names ``size``),
+            or the pixel is not finite.
+    """
     u, v = (float(c) for c in uv)
-    width, height = size
+    width, height = check_size(size, "size")
     if not (math.isfinite(u) and math.isfinite(v)):
         raise ShapeError(f"pixel_to_normalized: pixel must be finite, got {(u, v)}")
     return (v + 0.5) / height * 1000.0, (u + 0.5) / width * 1000.0

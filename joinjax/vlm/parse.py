@@ -1,10 +1,13 @@
 """Tolerant reading of a Phase 1 reply into a validated `Annotation`.
 
 Tolerant of the *shape* of a reply: JSON alone, JSON in a ``` fence, JSON with prose before
-or after, a one-element list around the object, key aliases, and case / space variants of
-the enum names ("Mixed Linear"). Strict about its *content*: a point outside 0-1000, a zero
-or NaN vector where the motion type needs it, an unknown motion type, a missing field or a
-refusal raise `AnnotationError` naming the field.
+or after, a one-element list around the object, an earlier object that is not the answer
+(a reasoning step, an example: the first object holding ``mode``, ``motion_type`` and
+``point`` is read), key aliases, and case / space / hyphen variants of the keys
+("Motion Type", "motion-type") and of the enum names ("Mixed Linear"). Strict about its
+*content*: a key given twice in one object (on every path, prose included), a point outside
+0-1000, a zero or NaN vector where the motion type needs it, an unknown motion type, a
+missing field or a refusal raise `AnnotationError` naming the field.
 
 Two leniencies are deliberate and logged: a vector the motion type does not use that comes
 back as all zeros is read as absent (models write [0, 0, 0] for "none"), and an invalid
@@ -17,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Iterator
 from typing import Any
 
 from joinjax import untrusted
@@ -24,7 +28,7 @@ from joinjax.camera import MAX_IMAGE_SIDE
 from joinjax.errors import ShapeError
 from joinjax.vlm.errors import AnnotationError
 from joinjax.vlm.image import check_size, normalized_to_pixel
-from joinjax.vlm.redact import get_logger
+from joinjax.vlm.redact import get_logger, redact_secrets
 from joinjax.vlm.schema import Annotation, Mode, MotionType, requires_angular, requires_linear
 
 __all__ = ["parse_reply", "extract_json", "normalize_enum_name"]
@@ -59,13 +63,19 @@ def _excerpt(text: str, limit: int = 160) -> str:
 def extract_json(text: str | None) -> dict[str, Any]:
     """The reply's JSON object, wherever it sits in the text.
 
-    Tried in order: the whole text; each ``` fenced block; the first decodable ``{`` or ``[``
-    value anywhere in the text (prose before or after is ignored). A list is accepted when
-    its first element is an object (Gemini's pointing answers are lists).
+    Candidates, in order: the whole text; each ``` fenced block; each decodable ``{`` or ``[``
+    value in the text (prose before or after is ignored; positions inside an object already
+    read are not tried again; at most `MAX_JSON_STARTS` positions are tried). A list whose
+    first element is an object stands for its objects (Gemini's pointing answers are lists).
+    The first candidate object holding the Phase 1 required keys (``mode``, ``motion_type``
+    and ``point``, any spelling or alias) is returned, with a warning when an earlier object
+    was passed over; when none holds them all, the first object is (and the parser then
+    names the missing field).
 
     Raises:
         AnnotationError: field ``"reply"``, when no JSON object is found (empty reply,
-            refusal, truncated output).
+            refusal, truncated output), or a candidate gives a key twice (on every path:
+            JSON would silently keep the last) or is nested too deep.
     """
     if text is not None and not isinstance(text, str):
         raise AnnotationError("reply", "the reply text (a string)", type(text).__name__)
@@ -75,30 +85,17 @@ def extract_json(text: str | None) -> dict[str, Any]:
     if len(text) > MAX_REPLY_CHARS:
         raise AnnotationError("reply", f"a reply of at most {MAX_REPLY_CHARS} characters", None,
                               detail=f"the reply has {len(text)}; refusing to parse it")
-    candidates = [text.strip()] + [m.group(2).strip() for m in _FENCE.finditer(text)]
-    for candidate in candidates:
-        try:
-            value = untrusted.load_json(candidate, source="reply", allow_nan=True)
-        except untrusted.InputError as err:
-            if "nested deeper" in str(err) or "more than" in str(err) or "duplicate key" in str(err):
-                raise AnnotationError("reply", "a flat JSON object with the Phase 1 fields", None,
-                                      detail=str(err)) from None  # fmt: skip
-            continue
-        obj = _as_object(value)
-        if obj is not None:
+    first: dict[str, Any] | None = None
+    for obj in _candidate_objects(text):
+        if _holds_annotation(obj):
+            if first is not None:
+                log.warning("reply holds an earlier JSON object without all of %s (a reasoning step, an example?); "
+                            "using the first object that has them", "/".join(_REQUIRED))  # fmt: skip
             return obj
-    decoder = json.JSONDecoder()
-    for k, match in enumerate(re.finditer(r"[\[{]", text)):
-        if k >= MAX_JSON_STARTS:
-            break
-        try:
-            value, _ = decoder.raw_decode(text, match.start())
-            untrusted.check_tree(value, source="reply")
-        except (json.JSONDecodeError, RecursionError, ValueError):
-            continue
-        obj = _as_object(value)
-        if obj is not None:
-            return obj
+        if first is None:
+            first = obj
+    if first is not None:
+        return first
     raise AnnotationError(
         "reply",
         "a JSON object with the Phase 1 fields",
@@ -107,14 +104,77 @@ def extract_json(text: str | None) -> dict[str, Any]:
     )
 
 
-def _as_object(value: Any) -> dict[str, Any] | None:
-    if isinstance(value, dict):
-        return value
-    if isinstance(value, list) and value and isinstance(value[0], dict):
-        if len(value) > 1:
-            log.warning("reply holds %d objects; using the first", len(value))
-        return value[0]
+def _refused(err: untrusted.InputError) -> AnnotationError | None:
+    """The `AnnotationError` for a candidate that must fail the reply (not just be skipped)."""
+    if "nested deeper" in str(err) or "more than" in str(err) or "duplicate key" in str(err):
+        return AnnotationError("reply", "a flat JSON object with the Phase 1 fields", None, detail=str(err))
     return None
+
+
+def _candidate_objects(text: str) -> Iterator[dict[str, Any]]:
+    """The candidate objects of `extract_json`, in its order (lazily: the first answer ends it)."""
+    for k, candidate in enumerate([text.strip()] + [m.group(2).strip() for m in _FENCE.finditer(text)]):
+        try:
+            value = untrusted.load_json(candidate, source="reply", allow_nan=True)
+        except untrusted.InputError as err:
+            refused = _refused(err)
+            if refused is not None:
+                raise refused from None
+            continue
+        objects = _as_objects(value)
+        yield from objects
+        if k == 0 and objects:
+            return  # the whole text is that JSON value: nothing lies outside it
+    # the same duplicate-key hook as untrusted.load_json, so prose gets the same verdict
+    decoder = json.JSONDecoder(object_pairs_hook=untrusted._no_duplicates("reply"))
+    tried, end = 0, 0
+    for match in re.finditer(r"[\[{]", text):
+        if match.start() < end:
+            continue  # inside a value already read
+        if tried >= MAX_JSON_STARTS:
+            break
+        tried += 1
+        try:
+            value, stop = decoder.raw_decode(text, match.start())
+            untrusted.check_tree(value, source="reply")
+        except untrusted.InputError as err:
+            if "duplicate key" in str(err):
+                raise _refused(err) from None
+            continue  # too deep / too large here: not the answer (as before); the fenced path refuses it
+        except (json.JSONDecodeError, RecursionError, ValueError):
+            continue
+        objects = _as_objects(value)
+        if objects:
+            end = stop
+            yield from objects
+
+
+def _as_objects(value: Any) -> list[dict[str, Any]]:
+    """The candidate objects a JSON value stands for: an object, or a list's objects when its
+    first element is one (a list of several logs a warning)."""
+    if isinstance(value, dict):
+        return [value]
+    if isinstance(value, list) and value and isinstance(value[0], dict):
+        objects = [v for v in value if isinstance(v, dict)]
+        if len(value) > 1:
+            log.warning("reply holds a list of %d values; reading its objects in order", len(value))
+        return objects
+    return []
+
+
+#: reply keys an answer must hold (`extract_json` prefers the first object holding them all)
+_REQUIRED = ("mode", "motion_type", "point")
+
+
+def _spelling(key: Any) -> str:
+    """A reply key in the spelling of `_ALIASES`: ``" Motion Type"`` / ``"motion-type"`` ->
+    ``"motion_type"``."""
+    return re.sub(r"[\s\-]+", "_", str(key).strip().lower())
+
+
+def _holds_annotation(obj: dict[str, Any]) -> bool:
+    spellings = {_spelling(k) for k in obj}
+    return all(not spellings.isdisjoint(_ALIASES[key]) for key in _REQUIRED)
 
 
 def normalize_enum_name(value: Any) -> Any:
@@ -129,18 +189,19 @@ _FIELDS = {"point": "target_pixel", "label": "target_description", "trajectory":
 
 
 def _get(obj: dict[str, Any], key: str) -> tuple[bool, Any]:
-    """The value of reply key ``key`` under any of its spellings (case, spaces, aliases).
+    """The value of reply key ``key`` under any of its spellings: case, spaces and hyphens
+    (``"Motion Type"``, ``"motion-type"``, ``" MOTION_TYPE "``), and aliases (`_ALIASES`).
 
     Two spellings with different values (``point`` and ``Point``; ``point`` and ``target_pixel``)
     are ambiguous and refused, except for the label, where the first alias is the description
     asked for and another one (``description``) is commonly prose added beside it."""
-    found = [(k, v) for k, v in obj.items() if str(k).strip().lower() in _ALIASES[key]]
+    found = [(k, v) for k, v in obj.items() if _spelling(k) in _ALIASES[key]]
     if not found:
         return False, None
-    found.sort(key=lambda kv: _ALIASES[key].index(str(kv[0]).strip().lower()))  # stable: the reply's order within an alias
+    found.sort(key=lambda kv: _ALIASES[key].index(_spelling(kv[0])))  # stable: the reply's order within an alias
     first = found[0]
     clash = [k for k, v in found[1:] if v != first[1]
-             and (key != "label" or str(k).strip().lower() == str(first[0]).strip().lower())]  # fmt: skip
+             and (key != "label" or _spelling(k) == _spelling(first[0]))]  # fmt: skip
     if clash:
         raise AnnotationError(_FIELDS.get(key, key), f"one value for reply key '{key}'", None,
                               detail=f"the reply gives it as {first[0]!r} and as {clash[0]!r} with different values; "
@@ -274,7 +335,8 @@ def parse_reply(
         image_size=tuple(image_size),
         mode=mode,
         target_pixel=target_pixel,
-        target_description=label,
+        # the reply is parsed raw; a key value in the label must still not leave in the plan
+        target_description=redact_secrets(label),
         motion_type=motion,
         d_cam_linear=d_cam_linear,
         d_cam_angular=d_cam_angular,

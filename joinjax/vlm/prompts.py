@@ -69,9 +69,17 @@ _FORMAT = """Answer with one JSON object and nothing else, in exactly this shape
 
 
 def build_prompt(task: str, refine_description: str | None = None) -> str:
-    """The text part of the Phase 1 request (the image goes in its own part)."""
+    """The text part of the Phase 1 request (the image goes in its own part).
+
+    Raises:
+        AnnotationError: ``task`` is not a non-empty string, or ``refine_description`` is
+            neither a string nor ``None`` (names the argument).
+    """
     if not isinstance(task, str):
         raise AnnotationError("task", "the task text (a string)", type(task).__name__)
+    if refine_description is not None and not isinstance(refine_description, str):
+        raise AnnotationError("refine_description", "the first call's target description (a string) or None",
+                              type(refine_description).__name__)  # fmt: skip
     task = task.strip()
     if not task:
         raise AnnotationError("task", "a non-empty instruction (the task text)", task)

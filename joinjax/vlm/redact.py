@@ -6,10 +6,15 @@
   `register_secret`), whatever the text's source (a server that echoes the key back, an SDK
   message, a proxy's error page);
 * anything shaped like a Google API key (``AIza`` + 35 characters);
-* the value after ``key=``, ``api_key:`` / ``"apiKey": "..."`` or ``x-goog-api-key:``.
+* the value after ``key=``, ``api_key:`` / ``"apiKey": "..."`` or ``x-goog-api-key:``
+  (also when the quotes around it are JSON-escaped, ``key=\\"...\\"``; the value replaced never
+  takes in a backslash or a quote, so text inside a JSON string stays a valid JSON string).
 
 `RedactingFilter` applies it to log records; the errors of `joinjax.vlm.errors` apply it to
-their messages, and `Exchange.save` to the file it writes.
+their messages, and `Exchange.save` to each value of the file it writes (`redact_tree`).
+`redact_secrets` replaces only the first two kinds, the values that are known or shaped to be
+keys: the parser applies it to the label it reads, which must otherwise keep the model's
+words (``"turn the key=clockwise"``).
 """
 
 from __future__ import annotations
@@ -17,8 +22,10 @@ from __future__ import annotations
 import logging
 import os
 import re
+from typing import Any
 
-__all__ = ["REDACTED", "redact", "register_secret", "RedactingFilter", "get_logger"]
+__all__ = ["REDACTED", "redact", "redact_secrets", "redact_tree", "register_secret", "RedactingFilter",
+           "get_logger"]
 
 REDACTED = "[REDACTED]"
 #: environment variables whose values are secrets (the SDK's precedence: Google first)
@@ -28,8 +35,10 @@ _MIN_SECRET = 8  # shorter values would redact ordinary words
 _GOOGLE_KEY = re.compile(r"AIza[0-9A-Za-z_\-]{35}")
 _KEY_FIELD = re.compile(
     r"""(?ix)
-    ( \bkey= | \bapi[_-]?key ["']? \s* [:=] \s* ["']? | x-goog-api-key ["']? \s* [:=] \s* ["']? )
-    ( [^\s&"',;}]+ )
+    ( \bkey= (?:\\?["'])?
+    | \bapi[_-]?key (?:\\?["'])? \s* [:=] \s* (?:\\?["'])?
+    | x-goog-api-key (?:\\?["'])? \s* [:=] \s* (?:\\?["'])? )
+    ( [^\s&"',;}\\]+ )
     """
 )
 _registered: set[str] = set()
@@ -46,13 +55,37 @@ def _secrets() -> list[str]:
     return sorted((v for v in values if len(v) >= _MIN_SECRET), key=len, reverse=True)
 
 
-def redact(text: object) -> str:
-    """``str(text)`` with every secret replaced by ``[REDACTED]``."""
-    out = str(text)
+def redact_secrets(text: str) -> str:
+    """``text`` with the known secret values and Google-key-shaped strings replaced by
+    ``[REDACTED]``; other text (``key=clockwise``) is kept."""
+    out = text
     for secret in _secrets():
         out = out.replace(secret, REDACTED)
-    out = _GOOGLE_KEY.sub(REDACTED, out)
-    return _KEY_FIELD.sub(lambda m: m.group(1) + REDACTED, out)
+    return _GOOGLE_KEY.sub(REDACTED, out)
+
+
+def redact(text: object) -> str:
+    """``str(text)`` with every secret replaced by ``[REDACTED]``."""
+    return _KEY_FIELD.sub(lambda m: m.group(1) + REDACTED, redact_secrets(str(text)))
+
+
+def redact_tree(value: Any, _depth: int = 0) -> Any:
+    """``value`` with `redact` applied to every string in it, mapping keys included (dicts,
+    lists and tuples are rebuilt; other values are returned as they are).
+
+    For data that will be serialised (an exchange file): redacting the values, not the
+    serialised text, keeps the file valid JSON whatever the pattern replaces. Nesting deeper
+    than 64 levels (more than any checked reply holds) is returned unredacted below that level.
+    """
+    if isinstance(value, str):
+        return redact(value)
+    if _depth >= 64:
+        return value
+    if isinstance(value, dict):
+        return {redact(k) if isinstance(k, str) else k: redact_tree(v, _depth + 1) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(redact_tree(v, _depth + 1) for v in value)
+    return value
 
 
 class RedactingFilter(logging.Filter):

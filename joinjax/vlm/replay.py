@@ -13,11 +13,14 @@ An exchange file is one JSON object (the shape `GeminiAnnotator` writes with ``r
 
 The reply is parsed at replay time with the same parser as a live reply, so a recorded file
 exercises exactly the code path of the robot. Nothing in a record is secret: the API key is
-never part of a request summary.
+never part of a request summary, and `Exchange.save` redacts every string it writes (the
+reply included), value by value, so the file stays valid JSON. In memory an `Exchange` holds
+the reply as it came (it is parsed raw); its repr is redacted.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,7 +33,7 @@ from joinjax.vlm.errors import AnnotationError, ReplayError
 from joinjax.vlm.image import check_image_rgb
 from joinjax.vlm.parse import parse_reply
 from joinjax.vlm.prompts import PROMPT_VERSION
-from joinjax.vlm.redact import redact
+from joinjax.vlm.redact import redact, redact_tree
 from joinjax.vlm.schema import Annotation
 
 __all__ = ["RequestSummary", "Exchange", "ReplayAnnotator", "load_exchange"]
@@ -52,7 +55,11 @@ class RequestSummary(BaseModel):
 
 
 class Exchange(BaseModel):
-    """One request summary and the raw reply text (``None`` when the reply held no text)."""
+    """One request summary and the raw reply text (``None`` when the reply held no text).
+
+    ``reply_text`` is the reply as the model gave it (a live exchange is not redacted before it
+    is parsed); ``repr`` / ``str`` and `save` redact it.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -74,13 +81,24 @@ class Exchange(BaseModel):
             )
         return parse_reply(self.reply_text, image_size=size, sent_size=self.request.sent_size)
 
+    def __repr__(self) -> str:
+        return redact(super().__repr__())
+
+    def __str__(self) -> str:
+        return redact(super().__str__())
+
     def save(self, path: str | Path) -> Path:
         """Write the exchange as indented JSON, atomically and with secrets redacted; returns the path.
+
+        Each string value (and mapping key) is redacted before the data is serialised, never the
+        serialised text, so a replacement cannot break the JSON (an escaped quote after
+        ``key=``); non-finite numbers are written as ``null``.
 
         Raises:
             ReplayError: the folder cannot be created or the file cannot be written (names the path).
         """
-        text = redact(self.model_dump_json(indent=2, exclude_none=False)) + "\n"
+        data = redact_tree(json.loads(self.model_dump_json(exclude_none=False)))
+        text = json.dumps(data, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         try:
             return untrusted.atomic_write_text(path, text, what="exchange file")
         except untrusted.InputError as err:

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from joinjax.hardware import (
     PlanExecutionError,
+    RobotStateError,
     SafetyError,
     SafetyLimits,
     base_segments,
@@ -221,3 +222,25 @@ def test_the_robot_drives_the_free_space_path_through_a_door(safety):
     assert drive_waypoints(SimpleNamespace(free_space=fs.unrestricted(), base_pose_world=goal), q_start).shape == (0, 2)
     with pytest.raises(PlanExecutionError, match="re-plan"):
         drive_waypoints(SimpleNamespace(free_space=free, base_pose_world=np.array([0.0, 1.5, 0.0])), q_start)  # in the wall
+
+
+# --------------------------------------------------------------------------- review s18: A2
+@pytest.mark.parametrize("goal", [(math.nan, 0.0, 0.0), (1.0, math.inf, 0.0), (1.0, 0.5, math.nan)])
+def test_base_segments_refuse_a_non_finite_goal_instead_of_reporting_already_there(goal):
+    # before the fix: base_segments((0, 0, 0), (nan, 0, 0)) was [] ("already there")
+    with pytest.raises(SafetyError, match="base goal .* must be 3 finite numbers") as info:
+        base_segments((0.0, 0.0, 0.0), goal)
+    assert info.value.quantity == "base"
+
+
+@pytest.mark.parametrize("start", [(math.nan, 0.0, 0.0), (0.0, 0.0, math.nan)])
+def test_base_segments_refuse_a_non_finite_odometry_start(start):
+    with pytest.raises(RobotStateError, match="start pose .*odometry.* is not 3 finite numbers"):
+        base_segments(start, (1.0, 0.5, 0.3))
+
+
+@pytest.mark.parametrize("tol", ["position_tol", "heading_tol", "bearing_tol"])
+def test_base_segments_refuse_a_nan_or_negative_tolerance(tol):
+    for value in (math.nan, -1e-3):
+        with pytest.raises(ValueError, match=f"{tol} must be a number >= 0"):
+            base_segments((0.0, 0.0, 0.0), (1.0, 0.5, 0.3), **{tol: value})

@@ -14,10 +14,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from joinjax.hardware import KortexAnchorAdapter, MissingSDKError, RobotStateError, degrees_to_joint_angles
-from joinjax.robots import kinova_gen3, load_robot
+from joinjax.camera import Intrinsics
+from joinjax.hardware import (
+    KortexAnchorAdapter,
+    MissingSDKError,
+    RobotStateError,
+    StretchBodyAdapter,
+    degrees_to_joint_angles,
+    observe_robots,
+)
+from joinjax.robots import jaco2, kinova_gen3, load_robot
 
-from .fakes import FakeBaseCyclic, fake_kortex_modules
+from .fakes import FakeBaseCyclic, FakeStretchRobot, fake_kortex_modules
+from .plans import Q_START
 
 
 @pytest.fixture(scope="module")
@@ -112,3 +121,91 @@ def test_missing_kortex_api_says_it_is_not_on_pypi(monkeypatch):
         monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(MissingSDKError, match="not on PyPI.*Kinova's artifactory"):
         KortexAnchorAdapter("192.168.1.10")
+
+
+# --------------------------------------------------------------------------- review s18: A10, B
+@pytest.mark.parametrize("joint", [1, 3, 5, 7])  # the Gen3's continuous joints: no range test to catch NaN
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_a_non_finite_position_of_a_continuous_joint_is_refused_naming_it(gen3, joint, bad):
+    degrees = [10.0] * 7
+    degrees[joint - 1] = bad
+    with pytest.raises(RobotStateError, match=f"joint_{joint} position reads nan deg"):  # inf % 360 is nan too
+        KortexAnchorAdapter(base_cyclic=FakeBaseCyclic(degrees), robot=gen3).joint_angles()
+    with pytest.raises(RobotStateError, match=f"joint_{joint} reads"):
+        degrees_to_joint_angles(degrees, gen3.lower, gen3.upper)
+
+
+def test_a_nan_velocity_does_not_count_as_holding_still(gen3):
+    fake = FakeBaseCyclic([10.0] * 7, velocities=[0.0, 0.0, float("nan"), 0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(RobotStateError, match="joint_3 velocity reads nan deg/s: whether the arm holds still"):
+        KortexAnchorAdapter(base_cyclic=fake, robot=gen3).joint_angles()
+    # with max_speed=None the speed is not a criterion: the (finite) positions are read
+    q = KortexAnchorAdapter(base_cyclic=fake, robot=gen3, max_speed=None).joint_angles()
+    np.testing.assert_allclose(q, np.radians([10.0] * 7))
+
+
+@pytest.mark.parametrize("count", [6, 8])
+def test_a_reading_of_the_wrong_joint_count_is_refused(gen3, count):
+    with pytest.raises(RobotStateError, match=rf"shape \({count},\); the model's joint ranges are for 7 joints"):
+        degrees_to_joint_angles([10.0] * count, gen3.lower, gen3.upper)
+
+
+def _kortex(monkeypatch, log, *, create_fails=False, close_fails=False):
+    mods = fake_kortex_modules([10.0] * 7, log)
+    base = mods["kortex_api.SessionManager"].SessionManager
+
+    class SessionManager(base):
+        def CreateSession(self, info):  # noqa: N802
+            if create_fails:
+                raise RuntimeError("test double: login refused")
+            super().CreateSession(info)
+
+        def CloseSession(self, options=None):  # noqa: N802
+            if close_fails:
+                raise RuntimeError("test double: session already gone")
+            super().CloseSession(options)
+
+    mods["kortex_api.SessionManager"].SessionManager = SessionManager
+    for name, mod in mods.items():
+        monkeypatch.setitem(sys.modules, name, mod)
+
+
+def test_a_refused_login_still_disconnects(monkeypatch, gen3):
+    log = []
+    _kortex(monkeypatch, log, create_fails=True)
+    with pytest.raises(RuntimeError, match="login refused"):
+        KortexAnchorAdapter("10.0.0.7", robot=gen3)
+    assert log == [("router",), ("connect", "10.0.0.7", 10000), ("disconnect",)]
+
+
+def test_close_disconnects_even_when_closing_the_session_fails(monkeypatch, gen3):
+    log = []
+    _kortex(monkeypatch, log, close_fails=True)
+    adapter = KortexAnchorAdapter("10.0.0.7", robot=gen3)
+    with pytest.raises(RuntimeError, match="session already gone"):
+        adapter.close()
+    assert log[-1] == ("disconnect",)
+    adapter.close()  # nothing left to close: no second disconnect, no error
+    assert log.count(("disconnect",)) == 1
+
+
+def test_observe_reads_an_anchor_of_six_joints_and_checks_a_declared_count(stretch):
+    intr = Intrinsics(300.0, 300.0, 15.5, 11.5, 32, 24)
+    camera = lambda: (np.zeros((24, 32, 3), np.uint8), np.full((24, 32), 1.5), intr)  # noqa: E731
+    complement = StretchBodyAdapter(FakeStretchRobot(Q_START), camera=camera, kinematics=stretch)
+    q_jaco = np.array([0.1, -0.2, 0.3, -0.4, 0.5, -0.6])  # the JACO2's 6 joints (Observation allows them)
+
+    class Jaco2Anchor:
+        joint_names = jaco2.JOINTS
+
+        def joint_angles(self):
+            return q_jaco
+
+    obs = observe_robots(complement, Jaco2Anchor(), task="t", T_world_anchor_base=np.eye(4))
+    np.testing.assert_array_equal(obs.q_anchor, q_jaco)
+
+    class ShortGen3(Jaco2Anchor):  # declares 7 joints, reads 6
+        joint_names = kinova_gen3.JOINTS
+
+    with pytest.raises(RobotStateError, match=r"shape \(6,\); expected 7 \(joint_1"):
+        observe_robots(complement, ShortGen3(), task="t", T_world_anchor_base=np.eye(4))

@@ -18,6 +18,7 @@ from joinjax.hardware import (
     MujocoAnchor,
     MujocoComplement,
     RobotStateError,
+    SafetyError,
     SafetyLimits,
     execute_plan,
 )
@@ -120,6 +121,35 @@ def test_ambiguous_prefix_is_an_error():
     with pytest.raises(RobotStateError, match="pass prefix="):
         MujocoComplement(model, mujoco.MjData(model))
     assert MujocoComplement(model, mujoco.MjData(model), prefix="b/").prefix == "b/"
+
+
+def stretch_sim() -> MujocoComplement:
+    model = mujoco.MjModel.from_xml_path(str(assets_dir() / "robots" / "stretch3.xml"))
+    data = mujoco.MjData(model)
+    data.qpos[:] = Q_START
+    return MujocoComplement(model, data)
+
+
+@pytest.mark.parametrize("joints", [{"joint_lift": "0.5"}, {"joint_lift": True}, ["0.3", "0.1", "0", "0", "0"]])
+def test_arm_targets_that_are_not_numbers_are_refused_in_simulation(joints):
+    # review s18 A1: arm_targets parsed text and booleans before the safety check saw them
+    sim = stretch_sim()
+    with pytest.raises(SafetyError, match="joint_lift target .* is not a number"):
+        sim.move_arm(joints, timeout=10.0)
+    np.testing.assert_array_equal(sim.joint_state(), Q_START)
+
+
+@pytest.mark.parametrize(("index", "name"), [(2, "base_yaw"), (3, "joint_lift")])
+def test_a_nan_simulated_state_stops_and_raises_naming_the_joint(index, name):
+    # review s18 A2: a NaN state made the interpolation a bare ValueError (math.ceil(nan))
+    sim = stretch_sim()
+    sim.data.qpos[sim._qadr[index]] = np.nan
+    with pytest.raises(RobotStateError, match=rf"move_arm \(joint_lift\): the simulated {name} qpos is not finite"):
+        sim.move_arm({"joint_lift": 0.5}, timeout=10.0)
+    assert sim.stopped
+    sim.resume()
+    with pytest.raises(RobotStateError, match=f"move_base_to: the simulated {name} qpos is not finite"):
+        sim.move_base_to((0.5, 0.0, 0.0), timeout=10.0)
 
 
 # --------------------------------------------------------------------------- scene (+ planner)

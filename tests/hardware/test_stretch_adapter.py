@@ -18,20 +18,24 @@ import types
 import numpy as np
 import pytest
 
-from joinjax.camera import Intrinsics
+from joinjax.camera import CameraError, Intrinsics
 from joinjax.hardware import (
     ExecutionConfig,
+    KortexAnchorAdapter,
     MissingSDKError,
     MotionTimeout,
     RobotNotReady,
     RobotStateError,
     SafetyError,
     StretchBodyAdapter,
+    StretchTolerances,
     execute_plan,
+    observe_robots,
     plan_commands,
 )
+from joinjax.hardware.stretch import gripper_pct_for_aperture
 
-from .fakes import SDK_HARD_LIMITS, FakeClock, FakeStretchRobot
+from .fakes import GRIPPER_PARAMS, SDK_HARD_LIMITS, FakeBaseCyclic, FakeClock, FakeStretchRobot
 from .plans import Q_GRASP, Q_START, make_plan
 
 #: the SG3's calibration in stretch_body's SE3 template: 0.09 m of aperture at 70 pct, 0 m at 0 pct
@@ -434,3 +438,151 @@ def test_missing_pyrealsense2_says_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "pyrealsense2", None)
     with pytest.raises(MissingSDKError, match="pip install pyrealsense2"):
         RealSenseCamera()
+
+
+# --------------------------------------------------------------------------- review s18: A1, A2, B
+@pytest.mark.parametrize(
+    "joints",
+    [
+        {"joint_lift": "0.5"},  # was parsed into a 0.5 m lift motion
+        {"joint_lift": True},  # was read as 1.0 m
+        {"joint_lift": None},  # was a bare TypeError
+        {"joint_lift": b"0.5"},
+        ["0.3", "0.1", "0", "0", "0"],  # a vector of text: was parsed into a motion
+        [True, 0.1, 0.0, 0.0, 0.0],
+        np.array(["0.3", "0.1", "0", "0", "0"]),
+    ],
+)
+def test_arm_targets_that_are_not_numbers_are_refused_not_parsed(safety, joints):
+    fake = FakeStretchRobot(Q_START)
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(SafetyError, match="joint_lift target .* is not a number") as info:
+        adapter.move_arm(joints, timeout=10.0)
+    assert info.value.quantity == "joint_lift"
+    assert fake.motion_calls() == [] and fake.lift.pos == Q_START[3] and not adapter.stopped
+
+
+def test_arm_targets_as_a_whole_text_are_refused_and_numbers_of_any_kind_move(safety):
+    fake = FakeStretchRobot(Q_START)
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(SafetyError, match="move_arm targets must be a mapping"):
+        adapter.move_arm("0.30.10000", timeout=10.0)
+    assert fake.motion_calls() == []
+    # numpy scalars, ints and float vectors are numbers: they move (the refusal is not blanket)
+    adapter.move_arm({"joint_lift": np.float32(0.625)}, timeout=10.0)
+    assert fake.lift.pos == pytest.approx(0.625)
+    adapter.move_arm(np.array([0.5, 0.1, 0.0, 0.0, 0.0]), timeout=10.0)
+    assert (fake.lift.pos, fake.arm.pos) == pytest.approx((0.5, 0.1))
+
+
+@pytest.mark.parametrize(
+    ("call", "quantity"),
+    [
+        (lambda a: a.move_arm({"joint_lift": 0.5}, timeout="5"), "timeout"),
+        (lambda a: a.move_arm({"joint_lift": 0.5}, timeout=True), "timeout"),  # was read as 1 s
+        (lambda a: a.point_head(0.0, -0.5, timeout=10.0, velocity={"joint_head_pan": "0.1"}), "joint_head_pan"),
+        (lambda a: a.move_base_to((0.5, 0.0, 0.0), timeout=10.0, linear_speed="0.1"), "base_linear"),
+        (lambda a: a.move_base_to((0.5, 0.0, 0.0), timeout=10.0, angular_speed=True), "base_angular"),
+        (lambda a: a.open_gripper(timeout="3"), "timeout"),
+    ],
+)
+def test_speeds_and_timeouts_that_are_not_numbers_are_refused(safety, call, quantity):
+    fake = FakeStretchRobot(Q_START)
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(SafetyError, match="is not a number") as info:
+        call(adapter)
+    assert info.value.quantity == quantity and fake.motion_calls() == []
+
+
+def test_nan_odometry_halts_and_raises_instead_of_reporting_the_drive_done(safety):
+    # before the fix: rotate_by(0.2999) was sent, the translation skipped, and move_base_to returned
+    fake = FakeStretchRobot(Q_START)
+    fake.odom = [float("nan"), 0.0, 0.0]
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(RobotStateError, match="base odometry x reads nan"):
+        adapter.move_base_to((1.0, 0.5, 0.3), timeout=10.0)
+    assert not [c for c in fake.calls if c.name in ("base.rotate_by", "base.translate_by")]
+    assert_halted_not_shut_down(fake, adapter)
+
+
+def test_odometry_turning_nan_mid_drive_halts_and_raises(safety):
+    class HeadingLost(FakeStretchRobot):
+        def push_command(self):
+            super().push_command()
+            if any(c.name == "base.rotate_by" for c in self.calls):
+                self.odom[2] = float("nan")  # the IMU / wheel odometry fails after the first rotation
+
+    fake = HeadingLost(Q_START)
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(RobotStateError, match="base odometry theta reads nan"):
+        adapter.move_base_to((1.0, 0.5, 0.3), timeout=10.0)
+    assert not [c for c in fake.calls if c.name == "base.translate_by"]  # nothing sent after the loss
+    assert adapter.stopped
+
+
+def test_nan_joint_reading_halts_and_raises_instead_of_counting_as_arrived(safety):
+    # before the fix: |nan - target| > tol is False, so a jammed lift reading NaN "arrived"
+    fake = FakeStretchRobot(Q_START, stuck={"lift"})
+    fake.lift.pos = float("nan")
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(RobotStateError, match="joint_lift reads nan"):
+        adapter.move_arm({"joint_lift": 0.5}, timeout=10.0)
+    assert adapter.stopped and fake.session
+    assert not [c for c in fake.calls if c.name == "lift.move_to"]  # no target, and no NaN sent by the halt
+
+
+def test_joint_reading_turning_nan_mid_motion_halts_and_raises(safety):
+    class PitchLost(FakeStretchRobot):
+        def push_command(self):
+            super().push_command()
+            self.end_of_arm.motors["wrist_pitch"].pos = float("nan")  # the Dynamixel's reading fails
+
+    fake = PitchLost(Q_START)
+    adapter = make_adapter(fake, safety)
+    with pytest.raises(RobotStateError, match="joint_wrist_pitch reads nan"):
+        adapter.move_arm({"joint_wrist_pitch": -0.5}, timeout=10.0)
+    assert adapter.stopped
+
+
+@pytest.mark.parametrize("world_from_odom", [(float("nan"), 0.0, 0.0), (0.0, 0.0, float("inf")), ("0.5", 0.0, 0.0),
+                                             (True, 0.0, 0.0), (0.0, 0.0)])  # fmt: skip
+def test_world_from_odom_must_be_three_finite_numbers(safety, world_from_odom):
+    with pytest.raises(ValueError, match="world_from_odom must be 3 finite numbers"):
+        make_adapter(FakeStretchRobot(Q_START), safety, world_from_odom=world_from_odom)
+
+
+@pytest.mark.parametrize(
+    ("change", "fields"),
+    [
+        ({"open_aperture_m": 0.0}, "open_aperture_m and closed_aperture_m coincide"),  # was ZeroDivisionError
+        ({"open_robotis": 0.0}, "open_robotis and closed_robotis coincide"),  # was ZeroDivisionError
+        ({"open_robotis": float("nan")}, "open_robotis must be finite"),
+    ],
+)
+def test_a_degenerate_gripper_calibration_is_a_value_error_naming_it(change, fields):
+    # a sound calibration is the line through its points: closed (0.01 m, -20 pct), open
+    # (0.11 m, 80 pct) is 1000 pct per m, so 0.06 m -> 30 pct (the rewritten formula, by hand)
+    line = {"open_aperture_m": 0.11, "closed_aperture_m": 0.01, "open_robotis": 80.0, "closed_robotis": -20.0}
+    assert gripper_pct_for_aperture(0.06, line) == pytest.approx(30.0)
+    assert gripper_pct_for_aperture(0.01, line) == pytest.approx(-20.0)
+    conversion = {**GRIPPER_PARAMS["gripper_conversion"], **change}
+    with pytest.raises(ValueError, match=fields):
+        gripper_pct_for_aperture(0.05, conversion)
+
+
+@pytest.mark.parametrize(("field", "value"), [("prismatic", -0.005), ("revolute", float("nan")),
+                                              ("base_position", float("inf")), ("gripper_pct", "5"), ("bearing", True)])  # fmt: skip
+def test_stretch_tolerances_must_be_finite_and_not_negative(field, value):
+    with pytest.raises(ValueError, match=f"StretchTolerances.{field} must be a finite number >= 0"):
+        StretchTolerances(**{field: value})
+
+
+def test_a_uint16_depth_reaches_observation_as_uint16_and_is_refused_by_name(stretch):
+    intr = Intrinsics(300.0, 300.0, 15.5, 11.5, 32, 24)
+    depth_mm = np.full((24, 32), 1500, np.uint16)  # a D435 image not yet scaled to metres
+    adapter = StretchBodyAdapter(FakeStretchRobot(Q_GRASP), camera=lambda: (np.zeros((24, 32, 3), np.uint8), depth_mm, intr),
+                                 kinematics=stretch)  # fmt: skip
+    assert adapter.head_rgbd().depth.dtype == np.uint16  # not silently turned into 1500 "metres"
+    with pytest.raises(CameraError, match="uint16"):
+        observe_robots(adapter, KortexAnchorAdapter(base_cyclic=FakeBaseCyclic([10.0] * 7)), task="t",
+                       T_world_anchor_base=np.eye(4))  # fmt: skip

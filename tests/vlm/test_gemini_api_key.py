@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 
 import numpy as np
@@ -11,7 +12,7 @@ from google.genai import types
 from joinjax.vlm import GeminiAnnotator, GeminiConfig, MissingAPIKeyError, ReplayAnnotator, VLMRequestError
 from joinjax.vlm.gemini import client_from_env, sdk_transport
 
-from .fakes import GOOD_REPLY, TASK, FakeClock
+from .fakes import GOOD_REPLY, TASK, FakeClock, FakeResponse
 
 httpx2 = pytest.importorskip("httpx2")
 SECRET = "AIzaSy-FAKE-SECRET-0123456789abcdef"
@@ -98,3 +99,43 @@ def test_default_client_holds_the_key_out_of_sight(secret_env, caplog):
     annotator = GeminiAnnotator()  # builds a genai.Client; nothing is sent
     assert SECRET not in repr(annotator) and SECRET not in caplog.text
     assert "transport=sdk" in repr(annotator)
+
+
+@pytest.mark.parametrize("label", ['the lid marked key="A"', "turn the key=clockwise", 'its api_key: "x" sticker'])
+def test_the_reply_is_parsed_as_the_model_wrote_it_not_redacted_first(tmp_path, label):
+    # regression (review s18 A3): the reply text was redacted before parsing, so an escaped quote
+    # after key= was eaten (no JSON found) or the label lost its words
+    reply = json.dumps({**json.loads(GOOD_REPLY), "label": label})
+    config = GeminiConfig(record_dir=str(tmp_path))
+    a = GeminiAnnotator(config, transport=lambda m, c, g: FakeResponse(reply)).annotate(IMAGE, TASK)
+    assert a.target_description == label
+    assert a.target_pixel == pytest.approx((371 / 1000 * 64 - 0.5, 468 / 1000 * 48 - 0.5))
+    assert len(list(tmp_path.glob("*.json"))) == 1
+    assert ReplayAnnotator.from_dir(tmp_path).annotate(IMAGE, TASK).target_pixel == a.target_pixel  # still replays
+
+
+@pytest.mark.parametrize("template", ['key="{}"', 'api_key: "{}"', '{{"apiKey": "{}"}}', "key='{}'"])
+def test_redaction_inside_json_text_removes_the_value_and_keeps_valid_json(template):
+    # the _KEY_FIELD pattern used to take in the backslash of an escaped quote, leaving the key
+    # itself in place and an unescaped quote behind
+    from joinjax.vlm.redact import redact
+
+    value = "s3cr3t-" + "v" * 20
+    text = json.dumps({"message": template.format(value), "n": 1})
+    clean = redact(text)
+    assert value not in clean and "[REDACTED]" in clean
+    assert json.loads(clean)["n"] == 1 and "[REDACTED]" in json.loads(clean)["message"]
+
+
+def test_a_reply_parsed_raw_still_carries_no_key_in_its_label_or_errors(secret_env):
+    # the reply is no longer redacted before parsing (review s18 A3): the label and the error's
+    # `got` are redacted where they leave the parser, and only for real keys
+    from joinjax.vlm import AnnotationError, parse_reply
+
+    good = json.loads(GOOD_REPLY)
+    a = parse_reply(json.dumps({**good, "label": f"the rim (key {SECRET}), key=clockwise"}), image_size=(64, 48))
+    assert a.target_description == "the rim (key [REDACTED]), key=clockwise"
+    with pytest.raises(AnnotationError) as info:
+        parse_reply(json.dumps({**good, "point": SECRET}), image_size=(64, 48))
+    assert info.value.field == "target_pixel" and info.value.got == "[REDACTED]"
+    assert SECRET not in str(info.value) and SECRET not in repr(info.value.got)

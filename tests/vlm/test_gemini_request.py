@@ -11,7 +11,8 @@ import pytest
 from google.genai import types
 from PIL import Image
 
-from joinjax.vlm import GeminiAnnotator, GeminiConfig, MotionType
+from joinjax.vlm import AnnotationError, GeminiAnnotator, GeminiConfig, MotionType
+from joinjax.vlm.gemini import GeminiConfigError
 from joinjax.vlm.prompts import FRAME_CONVENTION, PROMPT_VERSION
 
 from .fakes import GOOD_REPLY, TASK, ScriptedTransport
@@ -182,3 +183,57 @@ def test_config_is_a_valid_hydra_structured_config():
     )
     config = OmegaConf.to_object(merged)
     assert config == GeminiConfig(model="gemini-robotics-er-2-preview", thinking_budget=0, max_side=None)
+
+
+@pytest.mark.parametrize("refine", [5, b"the rim", ["the rim"]])
+def test_a_refine_description_that_is_not_text_is_an_annotation_error(refine):
+    # regression (review s18 B): refine_description=5 raised AttributeError (a non-str task was typed)
+    transport = ScriptedTransport([GOOD_REPLY])
+    with pytest.raises(AnnotationError) as info:
+        GeminiAnnotator(transport=transport).annotate(image(64, 48), TASK, refine_description=refine)
+    assert info.value.field == "refine_description" and transport.calls == []
+
+
+def test_an_image_side_above_the_camera_limit_is_refused_before_sending():
+    # regression (review s18 B): a 16385 px wide image was sent, and refused only once the reply came
+    from joinjax.camera import MAX_IMAGE_SIDE
+    from joinjax.errors import ShapeError
+
+    transport = ScriptedTransport([GOOD_REPLY])
+    wide = np.zeros((2, MAX_IMAGE_SIDE + 1, 3), np.uint8)
+    with pytest.raises(ShapeError, match=f"image_rgb size .*{MAX_IMAGE_SIDE}"):
+        GeminiAnnotator(transport=transport).annotate(wide, TASK)
+    assert transport.calls == []
+
+
+@pytest.mark.parametrize("timeout_s", [1e-4, 4.9e-4, 1e306])
+def test_a_timeout_the_sdk_cannot_take_is_refused_not_sent_as_zero(timeout_s):
+    # regression (review s18 B): 1e-4 s became HttpOptions.timeout=0 ms; 1e306 s overflowed the int
+    with pytest.raises(GeminiConfigError, match="timeout_s"):
+        GeminiConfig(timeout_s=timeout_s)
+
+
+def test_the_shortest_timeout_is_sent_as_one_millisecond():
+    req = GeminiAnnotator(GeminiConfig(timeout_s=1e-3, max_side=None), transport=ScriptedTransport([])).build_request(
+        image(64, 48), TASK
+    )
+    assert req.config.http_options.timeout == 1
+    with pytest.raises(GeminiConfigError):
+        GeminiConfig(timeout_s=9.99e-4)
+
+
+def test_numpy_scalars_are_accepted_as_the_numbers_they_hold_but_numpy_bools_are_not():
+    # regression (review s18 B): np.float32(0.5) / np.int64(3) were refused
+    cfg = GeminiConfig(temperature=np.float32(0.25), max_retries=np.int64(3), timeout_s=np.float64(12.5),
+                       max_side=np.int32(640), thinking_budget=np.int16(0), deadline_s=np.float32(60))  # fmt: skip
+    assert cfg == GeminiConfig(temperature=0.25, max_retries=3, timeout_s=12.5, max_side=640, thinking_budget=0,
+                               deadline_s=60.0)  # fmt: skip
+    assert type(cfg.max_retries) is int and type(cfg.temperature) is float
+    req = GeminiAnnotator(cfg, transport=ScriptedTransport([])).build_request(image(1280, 720), TASK)
+    assert req.config.temperature == 0.25 and req.config.http_options.timeout == 12500
+    assert req.summary.sent_size == (640, 360)
+    for field in ("max_retries", "temperature", "timeout_s"):
+        with pytest.raises(GeminiConfigError, match=field):
+            GeminiConfig(**{field: np.bool_(True)})
+    with pytest.raises(GeminiConfigError, match="max_retries"):
+        GeminiConfig(max_retries=np.float64(3.0))  # a float is not a count, numpy or not

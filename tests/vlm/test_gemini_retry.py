@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from joinjax.vlm import AnnotationError, GeminiAnnotator, GeminiConfig, VLMRequestError, VLMTimeoutError
-from joinjax.vlm.gemini import retry_delay_s
+from joinjax.vlm.gemini import GeminiConfigError, retry_delay_s
 
 from .fakes import GOOD_REPLY, TASK, FakeClock, ScriptedTransport, api_error
 
@@ -134,3 +134,20 @@ def test_retry_after_header_is_used_without_retry_info():
     err.response = Response()
     assert retry_delay_s(err) == 3.0
     assert retry_delay_s(api_error(503)) is None
+
+
+def test_a_server_delay_above_the_cap_gives_up_at_once_even_without_a_deadline():
+    # regression (review s18 A13): with deadline_s=None a retryDelay of 999999 s was slept (11.6 days)
+    annotator, transport, clock = run([api_error(429, "999999s", "RESOURCE_EXHAUSTED"), GOOD_REPLY], deadline_s=None)
+    with pytest.raises(VLMRequestError) as info:
+        annotator.annotate(IMAGE, TASK)
+    assert clock.sleeps == [] and len(transport.calls) == 1
+    assert info.value.code == 429 and "max_server_delay_s" in str(info.value) and "999999" in str(info.value)
+    # a wait within the (configurable) cap is still waited out, without a deadline too
+    annotator, transport, clock = run([api_error(429, "250s"), api_error(429, "45s"), GOOD_REPLY],
+                                      deadline_s=None, max_server_delay_s=250.0)  # fmt: skip
+    annotator.annotate(IMAGE, TASK)
+    assert clock.sleeps == [250.0, 45.0]
+    for bad in (float("nan"), -1.0, True):
+        with pytest.raises(GeminiConfigError, match="max_server_delay_s"):
+            GeminiConfig(max_server_delay_s=bad)

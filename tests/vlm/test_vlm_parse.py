@@ -192,3 +192,77 @@ def test_integers_too_large_for_a_float_are_annotation_errors_not_overflow(key, 
     with pytest.raises(AnnotationError, match=field) as info:
         parse_reply(json.dumps(reply), image_size=(640, 360))
     assert info.value.field == field
+
+
+# ---------------------------------------------------------------------------- review s18
+ANSWER = {"mode": "different_object", "point": [250, 750], "label": "the whisk handle", "motion_type": "rotational",
+          "d_cam_linear": None, "d_cam_angular": [0.0, 0.0, 2.0]}  # fmt: skip
+ANSWER_UV = (0.75 * 640 - 0.5, 0.25 * 480 - 0.5)  # x/1000*W - 0.5, y/1000*H - 0.5, by hand
+
+
+def assert_is_the_answer(a):
+    assert a.mode.value == "different_object" and a.motion_type.value == "rotational"
+    assert a.target_description == "the whisk handle"
+    assert a.target_pixel == pytest.approx(ANSWER_UV, abs=1e-12)
+    assert a.d_cam_angular == pytest.approx((0.0, 0.0, 1.0))
+
+
+DUPLICATE = '{"mode": "same_object", "mode": "different_object", ' + json.dumps(ANSWER)[1:].replace('"mode": "different_object", ', "")  # noqa: E501
+
+
+@pytest.mark.parametrize("wrap", ["Answer: {}", "Here it is:\n{}\nDone.", "```\nnote\n``` then {}", "x [{}] y"])
+def test_duplicate_key_in_prose_is_refused_like_a_bare_reply(wrap):
+    # regression (review s18 A4): in prose the last 'mode' silently won
+    assert DUPLICATE.count('"mode"') == 2 and json.loads(DUPLICATE)["mode"] == "different_object"
+    for text in (DUPLICATE, wrap.replace("{}", DUPLICATE)):  # the bare reply is the reference verdict
+        with pytest.raises(AnnotationError, match="duplicate key 'mode'") as info:
+            parse_reply(text, image_size=(640, 480))
+        assert info.value.field == "reply"
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        'Step 1: I see {"observation": "a pot and a whisk"}. Final answer: ' + json.dumps(ANSWER),
+        '```json\n{"observation": "a pot"}\n```\nThen:\n```json\n' + json.dumps(ANSWER) + "\n```",
+        'Example of the format: {"mode": "...", "label": "x"}\n' + json.dumps(ANSWER),
+        json.dumps([{"observation": "a pot"}, ANSWER]),
+        '{"thinking": {"mode": "same_object"}} and the answer ' + json.dumps(ANSWER),
+    ],
+    ids=["prose", "two fences", "example first", "list", "nested partial"],
+)
+def test_a_later_object_holding_the_answer_is_read_not_the_first_object(text, caplog):
+    # regression (review s18 A5): the first object won even without mode/motion_type/point
+    with caplog.at_level(logging.WARNING, logger="joinjax.vlm.parse"):
+        assert_is_the_answer(parse_reply(text, image_size=(640, 480)))
+    assert "earlier JSON object" in caplog.text
+    # without any complete object the first one is still read, and its gap named
+    partial = 'First {"mode": "same_object", "point": [500, 500]} then {"motion_type": "linear"}'
+    assert extract_json(partial) == {"mode": "same_object", "point": [500, 500]}
+    with pytest.raises(AnnotationError) as info:
+        parse_reply(partial, image_size=(640, 480))
+    assert info.value.field == "motion_type"
+
+
+@pytest.mark.parametrize("spelling", ["Motion Type", "motion-type", "MOTION TYPE", " Motion-Type ", "motionType"])
+def test_key_spellings_with_case_spaces_and_hyphens_are_read(spelling):
+    # regression (review s18 B): the docstring promised case/spaces, only strip() was done
+    reply = {(spelling if k == "motion_type" else k): v for k, v in ANSWER.items()}
+    reply["Target Pixel"] = reply.pop("point")
+    assert_is_the_answer(parse_reply(json.dumps(reply), image_size=(640, 480)))
+
+
+def test_two_spellings_of_one_key_with_different_values_stay_ambiguous():
+    reply = {**ANSWER, "Motion Type": "linear"}
+    with pytest.raises(AnnotationError, match="ambiguous") as info:
+        parse_reply(json.dumps(reply), image_size=(640, 480))
+    assert info.value.field == "motion_type"
+
+
+@pytest.mark.parametrize("size", [(0, 0), (640, 0), (0.5, 480), (True, 480), (640,), None])
+def test_pixel_to_normalized_refuses_a_size_that_is_not_an_image_size(size):
+    # regression (review s18 B): size (0, 0) raised ZeroDivisionError
+    from joinjax.errors import ShapeError
+
+    with pytest.raises(ShapeError, match="size"):
+        pixel_to_normalized((1.0, 1.0), size)

@@ -84,3 +84,35 @@ def test_duplicate_names_are_refused():
     e = load_exchange(DATA / "lift_box_wide_good.json")
     with pytest.raises(ReplayError, match="duplicate"):
         ReplayAnnotator([e, e])
+
+
+@pytest.mark.parametrize("label, saved_label", [('the lid marked key="A"', 'the lid marked key="[REDACTED]"'),
+                                                ("turn the key=clockwise", "turn the key=[REDACTED]"),
+                                                ('note: api_key: "abcdefgh"', 'note: api_key: "[REDACTED]"')])  # fmt: skip
+def test_saved_exchange_stays_valid_json_and_replays_when_the_reply_holds_key_text(tmp_path, label, saved_label):
+    # regression (review s18 A3): save() redacted the serialised dump; after `key=` the pattern ate
+    # the backslash of an escaped quote and the file was no longer JSON
+    reply = {"mode": "same_object", "point": [500, 250], "label": label, "motion_type": "linear",
+             "d_cam_linear": [0.0, -1.0, 0.0], "d_cam_angular": None}  # fmt: skip
+    exchange = Exchange(
+        name="x", request=RequestSummary(model="m", task=LIFT, image_size=(64, 48), sent_size=(64, 48)),
+        reply_text=json.dumps(reply),
+    )
+    path = exchange.save(tmp_path / "x.json")
+    on_disk = json.loads(path.read_text())  # plain json: the file is valid JSON
+    assert json.loads(on_disk["reply_text"])["mode"] == "same_object"  # and so is the reply inside it
+    loaded = load_exchange(path)
+    a = loaded.parse()
+    assert a.target_pixel == pytest.approx((0.25 * 64 - 0.5, 0.5 * 48 - 0.5))
+    assert a.target_description == saved_label  # what follows key= / api_key: is not kept on disk
+
+
+def test_exchange_repr_is_redacted_though_it_holds_the_raw_reply():
+    # an exchange now keeps the reply as it came (review s18 A3); its rendering must not show a key
+    secret = "AIzaSy" + "Q" * 33
+    exchange = Exchange(
+        name="x", request=RequestSummary(model="m", task=LIFT, image_size=(64, 48), sent_size=(64, 48)),
+        reply_text=f'{{"label": "key is {secret}"}}',
+    )
+    assert secret in exchange.reply_text
+    assert secret not in repr(exchange) and secret not in str(exchange) and "[REDACTED]" in repr(exchange)
