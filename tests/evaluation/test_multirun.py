@@ -45,18 +45,19 @@ def test_smoke_multirun_through_joblib_yields_the_table(tmp_path, planner, cli_r
 
 def test_the_same_sweep_runs_through_submitit_local(tmp_path, planner):
     cmd = [sys.executable, "-m", "joinjax.evaluation.cli", "-m", "experiment=smoke", "hydra/launcher=submitit_local",
-           "scene=pour", "seed=0,1", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}",
+           "scene=pour", "seed=1", f"results_root={tmp_path}", f"hydra.sweep.dir={tmp_path / 'hydra'}",
            "adjustment=false"]  # fmt: skip
     out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     rows = pq.read_table(tmp_path / "smoke" / "trials.parquet").to_pylist()
-    assert sorted((r["scene"], r["seed"]) for r in rows) == [("pour", 0), ("pour", 1)]
+    assert [(r["scene"], r["seed"]) for r in rows] == [("pour", 1)]
     for col in REQUIRED_COLUMNS:
         assert all(r[col] is not None for r in rows), col
-    # submitit ran each job in its own process and kept its logs
+    # submitit ran the job in a process of its own and kept its log (one job: several jobs per
+    # worker process are the joblib test's; each submitit job costs an interpreter and a planner load)
     logs = list((tmp_path / "hydra").rglob("*_log.out"))
-    assert len(logs) == 2, [p.name for p in (tmp_path / "hydra").rglob("*")]
-    assert any("pour seed 1" in p.read_text() for p in logs)
+    assert len(logs) == 1, [p.name for p in (tmp_path / "hydra").rglob("*")]
+    assert "pour seed 1" in logs[0].read_text()
 
 
 def _compose(overrides):

@@ -90,11 +90,13 @@ def test_gen3_tool_offset_moves_tcp_along_the_tool_axis():
 
 
 # ------------------------------------------------------------------ backends vs C MuJoCo
-#: the MJX backend compiles the whole model per frame: it is checked on the frames the planner uses,
-#: and on the last body that is no site (the Gen3's bracelet_link: its path has every joint)
+#: the MJX backend compiles the whole model per frame (~2.5 s each here): it is checked on the tool
+#: frame, the robot's last frame (the Stretch's head camera: the other branch of its tree) and the
+#: last body that is no site (the Gen3's bracelet_link: its path has every joint), each once; the
+#: base frame (no joint on its path) is the chain backend's test
 def _mjx_frames(robot):
     bodies = [b for b in robot.body_names[1:] if b not in robot.frames]
-    return (robot.frames[0], robot.tool_frame, robot.frames[-1], *bodies[-1:])
+    return tuple(dict.fromkeys((robot.tool_frame, robot.frames[-1], *bodies[-1:])))
 
 
 @pytest.fixture(scope="module")
