@@ -151,6 +151,50 @@ def _own_scene_hint(err: BaseException) -> str:
             f"(scene={stem}; Python: joinjax.scene.build_world('path/to/{stem}.yaml'))")
 
 
+def _config_dirs(args: list[str]) -> list[Path]:
+    """The folders of ``--config-dir DIR`` / ``-cd DIR`` / ``--config-dir=DIR`` in ``args``."""
+    dirs = []
+    for i, arg in enumerate(args):
+        if arg in ("--config-dir", "-cd") and i + 1 < len(args):
+            dirs.append(Path(args[i + 1]))
+        elif arg.startswith("--config-dir="):
+            dirs.append(Path(arg.split("=", 1)[1]))
+    return dirs
+
+
+def check_config_dir_files(args: list[str]) -> None:
+    """Read each file a ``--config-dir`` folder gives a group override (``scene=my_scene`` ->
+    DIR/scene/my_scene.yaml; a sweep's ``scene=a,b`` -> both) through `joinjax.untrusted` before
+    Hydra composes: Hydra expands YAML aliases unbounded, so a "billion laughs" file would take
+    minutes and gigabytes before the scene's own checks saw it. The files are held to the scene
+    files' limits (`joinjax.scene.MAX_SCENE_BYTES`, nesting, size after alias expansion, duplicate
+    keys); their fields are validated later, where the composed config is built.
+
+    Raises:
+        InputError: naming the file (and, for a YAML problem, its line).
+    """
+    from joinjax import untrusted
+    from joinjax.scene.loading import MAX_SCENE_BYTES
+
+    dirs = _config_dirs(args)
+    if not dirs:
+        return
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        key = key.lstrip("+~").split("@", 1)[0]
+        if not sep or not key or key.startswith("-") or "." in key or "(" in value:
+            continue  # not a group's option (a field override, a flag, a sweep function)
+        for name in value.split(","):
+            name = name.strip()
+            if not name or ".." in name or name.startswith(("/", "\\")):
+                continue
+            for folder in dirs:
+                path = folder / key / f"{name}.yaml"
+                if path.is_file():
+                    text = untrusted.read_text(path, what=f"{key} file", max_bytes=MAX_SCENE_BYTES)
+                    untrusted.load_yaml(text, source=str(path))
+
+
 def run_hydra(config_name: str, fn, overrides: list[str], *, command: str | None = None) -> int:
     """Run ``fn(cfg)`` under Hydra on ``configs/<config_name>.yaml``; configuration errors (a bad
     override, an unknown option, a JoinError from the task) become one line on stderr and
@@ -173,6 +217,7 @@ def run_hydra(config_name: str, fn, overrides: list[str], *, command: str | None
     stderr = sys.stderr
     sys.stderr = _StderrWithoutHydraJobLine(stderr) if not full_error else stderr
     try:
+        check_config_dir_files(overrides)
         _main()
     except _config_errors() as err:
         if full_error:

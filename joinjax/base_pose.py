@@ -54,6 +54,7 @@ from joinjax.base_pose_model import ComplementModel, complement_model, footprint
 from joinjax.base_pose_refine import refine
 from joinjax.batching import map_where
 from joinjax.collision import CollisionWorld, robot_world_distance, robot_world_distance_culled, segment_world_hit
+from joinjax.config_checks import check_base_pose_config
 from joinjax.errors import JoinError
 from joinjax.free_space import FreeSpace, drivable_at, unrestricted
 from joinjax.robots.ik import IKConfig, ik_one, spd_solve, spread_seeds
@@ -81,8 +82,9 @@ class BasePoseConfig:
     extent: float = 1.0  #: m: half-width of the square grid of candidate base positions around p*
     spacing: float = 0.1  #: m: the grid step
     n_headings: int = 12  #: base headings in [-pi, pi) at every grid position
-    #: (w_d, w_oee, w_obase) of S = w_d S_d + w_oee S_oee + w_obase S_obase, normalised to sum 1;
-    #: the default of the problem's traced weights (changing them never recompiles)
+    #: (w_d, w_oee, w_obase) of S = w_d S_d + w_oee S_oee + w_obase S_obase, >= 0, not all 0,
+    #: normalised to sum 1 when the config is built; the weights `JoinPlanner.drive` traces when a
+    #: call gives none (`make_problem` takes its own; changing them never recompiles)
     weights: tuple[float, float, float] = scores.DEFAULT_WEIGHTS
     #: m: the base-to-target distance S_d prefers, S_d = exp(-(delta - delta*)^2 / sigma_d^2)
     delta_star: float = scores.DELTA_STAR
@@ -117,6 +119,10 @@ class BasePoseConfig:
     refine_lr: float = 0.01  #: ... at this learning rate
 
     def __post_init__(self):
+        # every range, naming the field as the Hydra tree does (planner.base_pose.sigma_d)
+        weights = check_base_pose_config(self)
+        if weights != self.weights:  # a list, or not summing to 1
+            object.__setattr__(self, "weights", weights)
         if min(self.fallback_seeds, self.fallback_ik_iterations, self.fallback_head_iterations) < 1:
             raise ValueError("BasePoseConfig: fallback_seeds, fallback_ik_iterations and fallback_head_iterations must be >= 1")
         if self.view_chunk < 1:
@@ -126,8 +132,6 @@ class BasePoseConfig:
                              f"{self.footprint_cull} and {self.footprint_chunk}")  # fmt: skip
         if self.spacing <= 0 or self.extent <= 0 or self.n_headings < 1:
             raise ValueError("BasePoseConfig: extent and spacing must be > 0 and n_headings >= 1")
-        if len(self.weights) != 3 or min(self.weights) < 0:
-            raise ValueError(f"BasePoseConfig.weights must be three non-negative numbers, got {self.weights}")
 
     @property
     def n_xy(self) -> int:

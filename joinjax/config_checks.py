@@ -28,8 +28,8 @@ from typing import Any
 
 from joinjax.errors import JoinError
 
-__all__ = ["ConfigError", "MAX_FREE_SPACE_SIZE", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_planner_config", "check_planner_dict",
-           "check_weights", "checked_settings"]
+__all__ = ["ConfigError", "MAX_FREE_SPACE_SIZE", "MAX_GRID_CANDIDATES", "MAX_GRASP_CANDIDATES", "check_base_pose_config",
+           "check_grasp_config", "check_planner_config", "check_planner_dict", "check_weights", "checked_settings"]
 
 log = logging.getLogger(__name__)
 
@@ -81,27 +81,35 @@ def _real(where: str, value: Any, *, lo: float | None = None, hi: float | None =
     return float(value)
 
 
-def _int(where: str, value: Any, *, lo: int) -> int:
+def _int(where: str, value: Any, *, lo: int, hi: int | None = None) -> int:
     if not isinstance(value, int) or isinstance(value, bool):
         raise ConfigError(f"expected an integer, got {value!r:.60} ({type(value).__name__})", field=where)
     if value < lo:
         raise ConfigError(f"must be >= {lo}, got {value}", field=where)
+    if hi is not None and value > hi:
+        raise ConfigError(f"must be <= {hi:,} (a size that sets array shapes and host loops), got {value:,}", field=where)
     return value
 
 
-# field -> rule; ("real", lo, lo_open) / ("int", lo)
+#: upper bounds of the sizes that set array shapes or host loops (a typo of 10**7 would allocate
+#: gigabytes before anything failed): IK seeds per grasp, cloud points, rollout waypoints, IK steps
+MAX_SEEDS, MAX_POINTS, MAX_ROLLOUT_STEPS, MAX_ITERATIONS = 256, 1 << 20, 4096, 10_000
+
+# field -> rule; ("real", lo, lo_open) / ("int", lo) / ("int", lo, hi)
 _BASE_RULES = {
     "extent": ("real", 0.0, True), "spacing": ("real", 0.0, True), "n_headings": ("int", 1),
     "delta_star": ("real", 0.0, False), "sigma_d": ("real", 0.0, True), "reach_tol": ("real", 0.0, True),
-    "ik_iterations": ("int", 0), "ik_damping_floor": ("real", 0.0, False), "head_iterations": ("int", 0),
+    "ik_iterations": ("int", 0, MAX_ITERATIONS), "ik_damping_floor": ("real", 0.0, False),
+    "head_iterations": ("int", 0, MAX_ITERATIONS),
     "margin": ("real", 0.0, False), "image_margin": ("real", 0.0, False), "min_depth": ("real", 0.0, False),
     "max_depth": ("real", 0.0, True), "refine_top_k": ("int", 1), "refine_steps": ("int", 0),
     "refine_lr": ("real", 0.0, True),
 }  # fmt: skip
 _GRASP_RULES = {
-    "n_directions": ("int", 1), "n_rolls": ("int", 1), "roll_range": ("real", 0.0, True), "n_seeds": ("int", 1),
-    "point_bucket": ("int", 1), "open_width": ("real", 0.0, True), "collision_margin": ("real", 0.0, False),
-    "max_colliding_points": ("int", 0), "ik_iterations": ("int", 0), "ik_damping": ("real", 0.0, False),
+    "n_directions": ("int", 1), "n_rolls": ("int", 1), "roll_range": ("real", 0.0, True), "n_seeds": ("int", 1, MAX_SEEDS),
+    "point_bucket": ("int", 1, MAX_POINTS), "open_width": ("real", 0.0, True), "collision_margin": ("real", 0.0, False),
+    "max_colliding_points": ("int", 0), "ik_iterations": ("int", 0, MAX_ITERATIONS),
+    "rollout_steps": ("int", 1, MAX_ROLLOUT_STEPS), "ik_damping": ("real", 0.0, False),
     "rot_weight": ("real", 0.0, False), "pos_tol": ("real", 0.0, True), "rot_tol": ("real", 0.0, True),
     "runway_t": ("real", 0.0, True), "runway_damping": ("real", 0.0, False),
     "base_margin": ("real", 0.0, False), "base_runway_step": ("real", 0.0, True), "arm_margin": ("real", 0.0, False),
@@ -125,7 +133,7 @@ def _apply(obj: Any, rules: dict, where: str) -> None:
             continue
         value = values[name]
         if rule[0] == "int":
-            _int(f"{where}.{name}", value, lo=rule[1])
+            _int(f"{where}.{name}", value, lo=rule[1], hi=rule[2] if len(rule) > 2 else None)
         else:
             _real(f"{where}.{name}", value, lo=rule[1], lo_open=rule[2])
 
@@ -181,6 +189,45 @@ def check_planner_dict(top: dict, base: dict, grasp: dict, where: str = "planner
         _weights(f"{where}.base_pose.weights", base["weights"])
 
 
+def check_base_pose_config(config: Any, where: str = "planner.base_pose") -> tuple[float, float, float]:
+    """Check the ranges of a `joinjax.base_pose.BasePoseConfig` (run by its constructor, so a
+    config built by hand is refused as one read from Hydra is); returns its weights, normalised
+    to sum 1. ``where`` is the field's path in the Hydra tree (``planner.base_pose``).
+
+    Raises:
+        ConfigError: naming the first field out of range.
+    """
+    _apply(config, _BASE_RULES, where)
+    if config.min_depth >= config.max_depth:
+        raise ConfigError(f"min_depth ({config.min_depth}) must be below max_depth ({config.max_depth})",
+                          field=f"{where}.min_depth")  # fmt: skip
+    cam = config.camera
+    if not (isinstance(cam, (tuple, list)) and len(cam) == 6):
+        raise ConfigError("expected (fx, fy, cx, cy, width, height)", field=f"{where}.camera")
+    for i, name in enumerate(("fx", "fy", "cx", "cy")):
+        _real(f"{where}.camera[{i}] ({name})", cam[i], lo=0.0, lo_open=name in ("fx", "fy"))
+    for i, name in ((4, "width"), (5, "height")):
+        _int(f"{where}.camera[{i}] ({name})", cam[i], lo=1)
+    return _weights(f"{where}.weights", config.weights)
+
+
+def check_grasp_config(config: Any, where: str = "planner.grasp") -> None:
+    """Check the ranges of a `joinjax.grasp.GraspConfig` (run by its constructor).
+
+    Raises:
+        ConfigError: naming the first field out of range.
+    """
+    _apply(config, _GRASP_RULES, where)
+    for name in ("virtual_limits", "rollout_virtual_limits"):
+        for i, limits in enumerate(getattr(config, name) or ()):
+            for j, v in enumerate(limits):
+                _real(f"{where}.{name}[{i}][{j}]", v)
+    for i, v in enumerate(config.arm_check_lifts):
+        _real(f"{where}.arm_check_lifts[{i}]", v, lo=0.0)
+    for i, v in enumerate(config.rollout_joint_cost or ()):
+        _real(f"{where}.rollout_joint_cost[{i}]", v, lo=0.0, lo_open=True)
+
+
 def check_planner_config(config: Any, where: str = "planner") -> tuple[float, float, float]:
     """Check every range of a `PlannerConfig`; returns its weights, normalised to sum 1.
 
@@ -191,16 +238,15 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
     if config.depth_window % 2 == 0:
         raise ConfigError(f"must be odd (a window centred on the pixel), got {config.depth_window}",
                           field=f"{where}.depth_window")  # fmt: skip
-    b, g = config.base_pose, config.grasp
     _apply(config.free_space, _FREE_SPACE_RULES, f"{where}.free_space")
     if config.free_space.size > MAX_FREE_SPACE_SIZE:  # the map is size x size cells whatever the resolution
         raise ConfigError(f"must be <= {MAX_FREE_SPACE_SIZE} cells per side ({MAX_FREE_SPACE_SIZE**2:,} cells in all), got "
                           f"{config.free_space.size}: the map is size x size cells (its cell side is coarsened to fit "
                           "the region), so a larger size only costs memory", field=f"{where}.free_space.size")  # fmt: skip
-    _apply(b, _BASE_RULES, f"{where}.base_pose")
-    if b.min_depth >= b.max_depth:
-        raise ConfigError(f"min_depth ({b.min_depth}) must be below max_depth ({b.max_depth})",
-                          field=f"{where}.base_pose.min_depth")  # fmt: skip
+    b, g = config.base_pose, config.grasp
+    weights = check_base_pose_config(b, f"{where}.base_pose")
+    # the candidate budgets are the planner's (a `BasePosePlanner` / `GraspPlanner` built by hand,
+    # as the benchmark's 1e8-candidate grids are, is not held to them)
     n_xy = 2 * b.extent / b.spacing + 1
     n = n_xy * n_xy * b.n_headings
     if not math.isfinite(n) or n > MAX_GRID_CANDIDATES:
@@ -209,26 +255,11 @@ def check_planner_config(config: Any, where: str = "planner") -> tuple[float, fl
             f"candidates, more than the budget of {MAX_GRID_CANDIDATES:,}; use a larger spacing",
             field=f"{where}.base_pose.spacing",
         )
-    cam = b.camera
-    if not (isinstance(cam, (tuple, list)) and len(cam) == 6):
-        raise ConfigError("expected (fx, fy, cx, cy, width, height)", field=f"{where}.base_pose.camera")
-    for i, name in enumerate(("fx", "fy", "cx", "cy")):
-        _real(f"{where}.base_pose.camera[{i}] ({name})", cam[i], lo=0.0, lo_open=name in ("fx", "fy"))
-    for i, name in ((4, "width"), (5, "height")):
-        _int(f"{where}.base_pose.camera[{i}] ({name})", cam[i], lo=1)
-    _apply(g, _GRASP_RULES, f"{where}.grasp")
+    check_grasp_config(g, f"{where}.grasp")
     if g.n_directions * g.n_rolls > MAX_GRASP_CANDIDATES:
         raise ConfigError(f"n_directions x n_rolls = {g.n_directions * g.n_rolls} is more than the budget of "
                           f"{MAX_GRASP_CANDIDATES:,} Phase-3 candidates", field=f"{where}.grasp.n_directions")  # fmt: skip
-    for name in ("virtual_limits", "rollout_virtual_limits"):
-        for i, limits in enumerate(getattr(g, name) or ()):
-            for j, v in enumerate(limits):
-                _real(f"{where}.grasp.{name}[{i}][{j}]", v)
-    for i, v in enumerate(g.arm_check_lifts):
-        _real(f"{where}.grasp.arm_check_lifts[{i}]", v, lo=0.0)
-    for i, v in enumerate(g.rollout_joint_cost or ()):
-        _real(f"{where}.grasp.rollout_joint_cost[{i}]", v, lo=0.0, lo_open=True)
-    return _weights(f"{where}.base_pose.weights", b.weights)
+    return weights
 
 
 def checked_settings(from_dict: Callable[[Any], Any]) -> Callable[[Any], Any]:

@@ -118,6 +118,7 @@ from scipy.spatial.transform import Rotation
 from joinjax import geometry, scores
 from joinjax.batching import map_where
 from joinjax.collision import CollisionWorld, RobotSpheres, robot_world_distance
+from joinjax.config_checks import check_grasp_config
 from joinjax.errors import JoinError, ShapeError
 from joinjax.robots.chain import quat_to_mat
 from joinjax.robots.description import GripperGeometry
@@ -241,6 +242,7 @@ class GraspConfig:
     rollout_virtual_limits: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self):
+        check_grasp_config(self)  # every range, naming the field as the Hydra tree does (planner.grasp.runway_t)
         if min(self.n_directions, self.n_rolls, self.n_seeds, self.point_bucket, self.fallback_ik_iterations) < 1:
             raise ValueError("GraspConfig: n_directions, n_rolls, n_seeds, point_bucket and fallback_ik_iterations must be >= 1")
         if self.virtual_joints is None and self.virtual_limits is not None:

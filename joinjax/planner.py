@@ -301,7 +301,12 @@ class JoinPlanner:
         if task_motion is None:
             task_motion = TaskMotion.from_annotation(motion_type, drive.d_world_linear, drive.d_world_angular)
         g = self.config.grasp
-        M_world, main = task_motion.for_rollout(g.rollout_regrasp_span).world_motions(g.rollout_steps, np.asarray(p_world_grasp, np.float64))
+        rollout = task_motion.for_rollout(g.rollout_regrasp_span)
+        if len(rollout.segments) > g.rollout_steps:  # every segment gets at least one waypoint
+            raise ConfigError(f"the task motion has {len(rollout.segments)} segments, more than the rollout's {g.rollout_steps} "
+                              f"waypoints; set planner.grasp.rollout_steps >= {len(rollout.segments)}",
+                              field="planner.grasp.rollout_steps")  # fmt: skip
+        M_world, main = rollout.world_motions(g.rollout_steps, np.asarray(p_world_grasp, np.float64))
         T_base_world = np.linalg.inv(T_world_base)
         return T_base_world @ np.asarray(M_world, np.float64) @ T_world_base, np.asarray(main, bool)
 

@@ -424,6 +424,23 @@ def test_a_scene_file_that_is_not_yaml_or_repeats_a_key_is_one_line_and_exit_2(c
         assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
 
 
+def test_a_config_dir_scene_is_read_as_untrusted_input_before_hydra_expands_it(cli_run, tmp_path):
+    # a "billion laughs" scene (6 levels of 8 aliases: 262,144 values) of --config-dir: refused
+    # by joinjax.untrusted's bounds, naming the file, before Hydra's own loader expands it
+    # (which took minutes); a plain sweep list of scenes is checked file by file
+    mine = tmp_path / "mine" / "scene"
+    mine.mkdir(parents=True)
+    lines = ["name: bomb", "l0: &l0 [x, x, x, x, x, x, x, x]"]
+    lines += [f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 8)}]" for i in range(1, 6)]
+    lines.append(f"junk: [{', '.join(['*l5'] * 8)}]")
+    (mine / "bomb.yaml").write_text("\n".join(lines) + "\n")
+    data = yaml.safe_load((REPO / "configs" / "scene" / "box_lift.yaml").read_text())
+    (mine / "fine.yaml").write_text(yaml.safe_dump({**data, "name": "fine"}))
+    for scenes in ("bomb", "fine,bomb"):
+        rc, _, err = cli_run(["plan", "--config-dir", str(tmp_path / "mine"), f"scene={scenes}", f"hydra.run.dir={tmp_path / 'run'}"])
+        assert rc == 2 and str(mine / "bomb.yaml") in err and "Traceback" not in err, err
+
+
 def test_eval_refuses_a_scene_that_does_not_validate_before_any_trial(cli_run, tmp_path):
     # a zero-length axis: a SceneError before the planner compiles, no row written
     mine = tmp_path / "mine" / "scene"

@@ -906,6 +906,39 @@ def test_direct_construction_is_checked_too():
     assert PlannerConfig().base_pose.weights == pytest.approx((0.30, 0.35, 0.35))
 
 
+@pytest.mark.parametrize("cls,changes,field", [
+    ("grasp", {"runway_t": 0.0}, "planner.grasp.runway_t"),
+    ("grasp", {"runway_t": -1.0}, "planner.grasp.runway_t"),
+    ("grasp", {"rot_weight": float("nan")}, "planner.grasp.rot_weight"),
+    ("grasp", {"n_rolls": True}, "planner.grasp.n_rolls"),
+    ("base", {"sigma_d": 0.0}, "planner.base_pose.sigma_d"),
+    ("base", {"delta_star": float("inf")}, "planner.base_pose.delta_star"),
+    ("base", {"weights": (float("nan"), 0.5, 0.5)}, "planner.base_pose.weights[0]"),
+    ("base", {"weights": (0.0, 0.0, 0.0)}, "planner.base_pose.weights"),
+    ("base", {"weights": (1.0, 2.0)}, "planner.base_pose.weights"),
+    ("base", {"min_depth": 3.0, "max_depth": 1.0}, "planner.base_pose.min_depth"),
+    ("base", {"camera": (462.0, 462.0, 319.5, 179.5, 640.5, 360)}, "planner.base_pose.camera[4] (width)"),
+])  # fmt: skip
+def test_phase_configs_built_alone_refuse_what_the_planner_config_refuses(cls, changes, field):
+    # a BasePoseConfig / GraspConfig built by hand (a script driving one phase) is held to the
+    # same ranges as one read from Hydra, and its error names the field as the Hydra tree does
+    from joinjax.base_pose import BasePoseConfig
+    from joinjax.grasp import GraspConfig
+
+    with pytest.raises(ConfigError) as info:
+        (GraspConfig if cls == "grasp" else BasePoseConfig)(**changes)
+    assert info.value.field == field
+
+
+def test_base_pose_config_weights_are_normalised_and_a_tuple():
+    from joinjax.base_pose import BasePoseConfig
+
+    cfg = BasePoseConfig(weights=[1.0, 1.0, 2.0])
+    assert cfg.weights == pytest.approx((0.25, 0.25, 0.5)) and isinstance(cfg.weights, tuple)
+    hash(cfg)  # a static argument of the jitted Phase 2
+    assert BasePoseConfig().weights == (0.30, 0.35, 0.35)
+
+
 def _ball_cases(seed: int, hole):
     """(obs, its full cloud, [3 ball centres]) on random depths with holes (``hole``: 0 or NaN):
     centres in front of, around and behind the camera (z_cam 1.0, 0.25, -0.5 along a pixel's ray)."""

@@ -215,6 +215,21 @@ def test_runway_of_an_arm_with_fewer_than_six_joints_at_float32():
     assert float(sigma) == pytest.approx(math.tanh(float(np.min(t))), abs=2e-6)
 
 
+def test_the_reference_manipulability_takes_the_unit_direction_too():
+    # the numpy oracle reads eq. (5) as joinjax does: d of any length is d^, a zero d gives 0
+    from joinjax.reference import scores as ref
+
+    J = np.diag([1.0, 2.0, 3.0])
+    assert ref.directional_manipulability(J, np.array([0.0, 5.0, 0.0])) == pytest.approx(2.0, abs=1e-12)
+    assert ref.directional_manipulability(J, np.array([3.0, 4.0, 0.0])) == pytest.approx(math.sqrt(0.36 + 0.64 * 4), abs=1e-12)
+    assert ref.directional_manipulability(J, np.zeros(3)) == 0.0
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        Jr, d = rng.normal(size=(3, 7)), rng.normal(size=3) * rng.uniform(1e-3, 1e3)
+        expected = float(np.linalg.norm(Jr.T @ (d / np.linalg.norm(d))))
+        assert ref.directional_manipulability(Jr, d) == pytest.approx(expected, rel=1e-12)
+
+
 def test_directional_manipulability_of_a_direction_given_at_another_length():
     # eq. (5) is for the unit direction d^: (0, 2, 0) is the direction y, (3, 4, 0) is (0.6, 0.8, 0)
     J = jnp.asarray(np.diag([1.0, 2.0, 3.0]))

@@ -35,9 +35,12 @@ def base_opposition_score(p_world_target, p_world_base, T_world_anchor) -> float
 
 
 def directional_manipulability(J_part, d) -> float:
-    """w_dir = ||J^T d||   (eq. 5)."""
-    v = J_part.T @ d
-    return float(np.sqrt(v @ v + 1e-30))
+    """w_dir = ||J^T d^||, d^ = d / ||d|| (the paper's unit direction; 0 for ||d|| <= 1e-9)   (eq. 5)."""
+    norm = float(np.linalg.norm(d))
+    if not norm > 1e-9:
+        return 0.0
+    v = J_part.T @ (np.asarray(d) / norm)
+    return float(np.sqrt(v @ v))
 
 
 def time_to_limit(q, qdot, lower, upper) -> float:

@@ -67,12 +67,19 @@ class _AnchorGrasp:
         """
         g = self.cfg.anchor_grasp
         robot = self.anchor
+        from_scene = q_ref is None and g.q_init is not None  # the scene's own seed: held to the limits
         if q_ref is None:
             q_ref = g.q_init if g.q_init is not None else robot.home
         q_ref = np.asarray(q_ref, dtype=np.float64)
         if q_ref.shape != (robot.nq,):
             raise SceneError(f"anchor_grasp.q_init has {q_ref.size} values; the anchor {robot.name} has {robot.nq} "
                              f"joints ({', '.join(robot.joint_names)})", field="anchor_grasp.q_init")  # fmt: skip
+        lower, upper = np.asarray(robot.lower, np.float64), np.asarray(robot.upper, np.float64)
+        outside = np.flatnonzero((q_ref < lower - 1e-9) | (q_ref > upper + 1e-9)) if from_scene else ()
+        if len(outside):
+            i = int(outside[0])
+            raise SceneError(f"{q_ref[i]:g} is outside the joint {robot.joint_names[i]!r}'s limits [{lower[i]:g}, {upper[i]:g}]",
+                             field=f"anchor_grasp.q_init[{i}]")  # fmt: skip
         seeds = _ik_seeds(q_ref)
         # the Gen3 model's FK is in its own base frame: express the targets there
         T_base_world = np.linalg.inv(self.T_world_anchor_base)

@@ -23,7 +23,7 @@ from joinjax.scene.labels import ANCHOR_PREFIX, COMPLEMENT_PREFIX, GROUP_COMPLEM
 from joinjax.scene.layout import _Layout
 from joinjax.scene.loading import load_scene
 from joinjax.scene.mjcf import _Compiler
-from joinjax.scene.primitives import part_frame
+from joinjax.scene.primitives import aabb_half, part_frame
 from joinjax.scene.schema import Direction, SceneConfig
 from joinjax.scene.task import resolve_task_motion
 from joinjax.scene.world import ObjectState, TaskTruth, World
@@ -34,6 +34,9 @@ _LAYOUT_STREAM = 0x1A7047  # the second seed stream: table, wheelchair and furni
 _LAYOUT_ATTEMPTS = 8  # layouts drawn while the anchor arm or the summon pose collides
 _REDRAW_STREAM = 0x5EED2  # the third: whole redraws, when no layout of the seed's draws works
 _REDRAWS = 8  # whole variation draws tried after the layouts of the seed's own draws all failed
+#: m: how far the target point and the anchor's grasp point may lie from their part's geoms
+#: (farther, the anchor would hold air or the complement aim at empty space)
+POINT_ON_PART_TOL = 0.05
 
 
 def build_world(scene: SceneConfig | Mapping | str | Path, seed: int | None = 0, *, anchor: str = DEFAULT_ANCHOR,
@@ -156,6 +159,7 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
         world.T_world_anchor_grasp = grasp_targets[k]
         world.q_complement = self.summon_q(world, summon_base)
         world.set_state(world.data)
+        self.check_points_on_parts(world, truth, grasp_nominal[0][:3, 3])
         self.check_summon(world)
         # the declared task motion must resolve in this world (a main transport that moves nothing,
         # a direction naming nothing): resolved here at the target point as the grasp centre, so a
@@ -210,6 +214,30 @@ class _Builder(_Layout, _AnchorGrasp, _Compiler):
                         f"collides: {m.geom(ga).name} penetrates {m.geom(gb).name} by {-dist * 1000:.1f} mm",
                         field="summon.base",
                     )
+
+    def check_points_on_parts(self, world: World, truth: TaskTruth, p_world_anchor_grasp: np.ndarray) -> None:
+        """The target point and the anchor's grasp point lie on (within `POINT_ON_PART_TOL` of
+        the bounding boxes of) their parts' geoms; a part without geoms (a named point) is not
+        checked."""
+        m, d = world.model, world.data
+        cfg = self.cfg
+        for field, obj, part, p in (
+            ("ground_truth.target.point", truth.target_object, truth.target_part, truth.p_world_target),
+            ("anchor_grasp.point", cfg.anchor_grasp.object, cfg.anchor_grasp.part, p_world_anchor_grasp),
+        ):
+            geoms = world.geoms_labelled(f"{obj}/{part}")
+            if not geoms:
+                continue
+            gap = min(
+                float(np.linalg.norm(np.maximum(np.abs(p - d.geom_xpos[g]) - aabb_half(m.geom_type[g], m.geom_size[g], d.geom_xmat[g].reshape(3, 3)), 0.0)))
+                for g in geoms
+            )  # fmt: skip
+            if gap > POINT_ON_PART_TOL:
+                raise SceneError(
+                    f"the point lies {gap * 100:.1f} cm from the geoms of {obj}/{part} (at most "
+                    f"{POINT_ON_PART_TOL * 100:.0f} cm): it is in the part's frame, so give it on or inside the part",
+                    field=field,
+                )
 
     # ------------------------------------------------------------------ ground truth
     def resolve_truth(self) -> TaskTruth:

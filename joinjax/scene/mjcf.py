@@ -12,6 +12,7 @@ import numpy as np
 
 from joinjax.robots.robot import REGISTRY, assets_dir
 from joinjax.scene import _se3
+from joinjax.scene.errors import SceneError
 from joinjax.scene.labels import (
     ANCHOR_PREFIX,
     COMPLEMENT_PREFIX,
@@ -106,7 +107,14 @@ class _Compiler:
         return model, labels
 
     def _geom(self, body, name, kind, size, T, rgba, label, group):
-        g = body.add_geom(name=name, type=kind, size=list(size) + [0.0] * (3 - len(size)), pos=T[:3, 3], quat=_se3.R_to_quat(T[:3, :3]))
+        try:
+            g = body.add_geom(name=name, type=kind, size=list(size) + [0.0] * (3 - len(size)), pos=T[:3, 3], quat=_se3.R_to_quat(T[:3, :3]))
+        except ValueError as err:  # two generated names alike: geom "0" and the unnamed first, tube "a" and box "a_1"
+            if "repeated name" not in str(err):
+                raise
+            where = {"wheelchair": "wheelchair.body", "user": "wheelchair.user"}.get(name.split("/", 1)[0], "scene")
+            raise SceneError(f"two geoms get the MuJoCo name {name!r} (an unnamed geom is named by its index, a tube's "
+                             "pieces <name>, <name>_1, ...): give them distinct names", field=where) from None  # fmt: skip
         g.rgba = list(rgba)
         g.group = group
         self._added.append((g, label))

@@ -66,7 +66,7 @@ default 0), ``approach`` (tcp +z in the part frame, default [0, 0, -1]: from abo
 ``closing`` (tcp +y in the part frame, made orthogonal to ``approach``; ``null``: any roll, the
 IK picks one), ``axes`` (``part``, default, or ``world``: the axes ``approach`` and ``closing``
 are given in; ``world`` suits side grasps that face the anchor whatever the object's yaw),
-``q_init`` (7 Gen3 joint values seeding the IK; default the Gen3 home).
+``q_init`` (one value per anchor joint, within its limits, seeding the IK; default the anchor's home).
 
 ``summon*``: ``base*`` (planar pose of the Stretch base), ``joints`` (Stretch joint values by
 name, defaults lift 0.3, arm 0, wrist yaw 3.4 (stowed), pitch 0, roll 0, head pan 0,
@@ -83,7 +83,7 @@ toward: the target tips over toward that object, e.g. pouring); ``description*``
 
 ``task_motion*``: the task the complement performs after grasping (`joinjax.scene.task`
 resolves it in the world frame): ``name*`` (a label: lift, pour, stir, unscrew, ...),
-``segments*`` (in order; exactly one ``main: true``, the one whose completion counts), each
+``segments*`` (in order, at most 64; exactly one ``main: true``, the one whose completion counts), each
 ``{kind: translate, along, distance}`` (m), ``{kind: rotate, about, through (default grasp),
 angle_deg}``, ``{kind: circle, about, radius, turns}`` (orientation held) or ``{kind:
 transport, point, over}`` (horizontal, until ``point`` is over ``over``); directions ``along``
@@ -439,7 +439,8 @@ class AnchorGrasp(_Model):
     approach: Vec3 = (0.0, 0.0, -1.0)
     closing: Vec3 | None = None
     axes: Literal["part", "world"] = "part"
-    q_init: tuple[Real, Real, Real, Real, Real, Real, Real] | None = None
+    #: one value per anchor joint (checked against the anchor's count and limits at build)
+    q_init: Annotated[tuple[Real, ...], Field(min_length=1, max_length=32)] | None = None
 
     @model_validator(mode="after")
     def _check_axes(self) -> AnchorGrasp:
@@ -667,10 +668,12 @@ class TaskMotionConfig(_Model):
     """The scene's task: its program of segments (one ``main``) and how it is carried out."""
 
     name: Name
-    segments: tuple[TaskSegment, ...]  # one or more (one main: checked below)
+    #: one or more (one main: checked below), at most 64 (the planner's rollout gives each at
+    #: least one of its ``grasp.rollout_steps`` waypoints)
+    segments: Annotated[tuple[TaskSegment, ...], Field(max_length=64)]
     carried: Literal["object", "part"] = "object"
-    anchor_follows: bool = False
-    regrasp: bool = False
+    anchor_follows: Annotated[bool, Field(strict=True)] = False  # true / false only, as ``main``
+    regrasp: Annotated[bool, Field(strict=True)] = False
     success_fraction: Annotated[Real, Field(gt=0, le=1)] = 1.0
 
     @model_validator(mode="after")
@@ -681,6 +684,14 @@ class TaskMotionConfig(_Model):
                 "task_motion.segments",
                 f"mark exactly one segment main: true (the one whose completion counts); got {len(mains)}",
             )
+        i, main = mains[0], self.segments[mains[0]]
+        # a main segment that barely moves would count as completed without motion
+        small = {"translate": ("distance", main.distance if main.kind == "translate" else None, 1e-3, "1 mm"),
+                 "rotate": ("angle_deg", abs(main.angle_deg) if main.kind == "rotate" else None, 1.0, "1 degree"),
+                 "circle": ("radius", 2 * np.pi * main.radius * main.turns if main.kind == "circle" else None, 1e-3,
+                            "1 mm of arc (2 pi radius turns)")}.get(main.kind)  # fmt: skip
+        if small is not None and small[1] < small[2]:
+            raise _custom(f"task_motion.segments[{i}].{small[0]}", f"the main segment must move at least {small[3]}; got {small[1]:g}")
         if self.regrasp and self.segments[mains[0]].kind != "rotate":
             raise _custom(
                 "task_motion.regrasp",
@@ -760,6 +771,11 @@ class SceneConfig(_Model):
             raise _custom(
                 "ground_truth.mode", f"different_object, but the target object {t.name!r} is the one the anchor holds"
             )
+        if same and gt.target.part == self.anchor_grasp.part:
+            raise _custom(
+                "ground_truth.target.part",
+                f"{gt.target.part!r} is the part the anchor holds; the complement grasps another part of {t.name!r}",
+            )
         for key in ("linear", "angular"):
             d = getattr(gt, key)
             if d is None:
@@ -786,6 +802,12 @@ class SceneConfig(_Model):
         tm = self.task_motion
         if tm.anchor_follows and gt.mode is not Mode.SAME_OBJECT:
             raise _custom("task_motion.anchor_follows", "the anchor co-moves only when it holds the target object (same_object)")
+        if gt.mode is Mode.SAME_OBJECT and tm.carried == "object" and not tm.anchor_follows:
+            raise _custom(
+                "task_motion.anchor_follows",
+                "the task carries the object the anchor holds (same_object, carried: object), so the anchor must co-move: "
+                "set anchor_follows: true, or carried: part if only the target part moves",
+            )
 
         def point(path: str, value: str, allowed: tuple[str, ...]) -> None:
             if value in allowed:
@@ -795,7 +817,7 @@ class SceneConfig(_Model):
                 options = list(allowed) + names
                 raise _custom(
                     path,
-                    f"unknown point {value!r}{_did_you_mean(value, options)}; give {', '.join(allowed)}, an object "
+                    f"unknown point {value!r}{_did_you_mean(value, options)}; give {''.join(a + ', ' for a in allowed)}an object "
                     f"(its origin) or <object>/<part> (the part frame origin); objects: {', '.join(names)}",
                 )
             if part and part not in objects[obj].part_names:

@@ -46,7 +46,9 @@ def box_lift() -> dict:
 
 def with_segments(data: dict, *segments, **block) -> dict:
     data = copy.deepcopy(data)
-    data["task_motion"] = {"name": "test", "segments": list(segments), **block}
+    # a same-object scene's anchor holds what the task carries: it follows (unless the block says)
+    follows = data["ground_truth"]["mode"] == "same_object"
+    data["task_motion"] = {"name": "test", "segments": list(segments), "anchor_follows": follows, **block}
     return data
 
 
