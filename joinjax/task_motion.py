@@ -79,6 +79,11 @@ def _rigid(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return M
 
 
+def _apply(M: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The point p [3] moved by the rigid motion M [4, 4]."""
+    return M[:3, :3] @ p + M[:3, 3]
+
+
 class _Segment:
     """Shared behaviour: ``pose(s, T0) = motion(s, T0's centre) @ T0``."""
 
@@ -107,6 +112,16 @@ class _Segment:
     def extent(self) -> float:
         """max(length, ROTATION_RADIUS * rotation) [m]: the weight of the segment in sampling."""
         return max(self.length, ROTATION_RADIUS * self.rotation)
+
+    def path_length(self, p_world_start) -> float:
+        """Path length [m] of the grasp centre that starts at ``p_world_start`` (a rotation's: its
+        arc, |angle| times the centre's distance from the axis; 0 through the grasp centre)."""
+        return self.length
+
+    def extent_from(self, p_world_start) -> float:
+        """max(`extent`, `path_length`): a rotation about a distant pivot (a door's hinge) weighs
+        by its arc, not by ROTATION_RADIUS alone."""
+        return max(self.extent, self.path_length(p_world_start))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -164,6 +179,12 @@ class Rotate(_Segment):
     @property
     def rotation(self) -> float:
         return abs(self.angle)
+
+    def path_length(self, p_world_start) -> float:
+        if self.point is None:
+            return 0.0
+        r = np.asarray(p_world_start, dtype=np.float64).reshape(3) - self.point
+        return self.rotation * float(np.linalg.norm(r - (r @ self.axis) * self.axis))
 
     def scaled(self, f: float) -> Rotate:
         return dataclasses.replace(self, angle=self.angle * f)
@@ -250,12 +271,21 @@ class TaskMotion:
             segs[self.main] = dataclasses.replace(s, angle=math.copysign(regrasp_span, s.angle))
         return TaskMotion(tuple(segs), regrasp=False)
 
-    def steps_per_segment(self, n_steps: int) -> np.ndarray:
-        """Samples per segment: one each, the other n - n_seg by largest remainder of extent."""
+    def steps_per_segment(self, n_steps: int, p_world_grasp=None) -> np.ndarray:
+        """Samples per segment: one each, the other n - n_seg by largest remainder of extent
+        (`_Segment.extent_from` the grasp centre's start of each segment when ``p_world_grasp``,
+        the program's start, is given; else `_Segment.extent`)."""
         n_seg = len(self.segments)
         if int(n_steps) != n_steps or n_steps < n_seg:
             raise ValueError(f"n_steps must be an integer >= the number of segments ({n_seg}), got {n_steps}")
-        extent = np.array([s.extent for s in self.segments])
+        if p_world_grasp is None:
+            extent = np.array([s.extent for s in self.segments])
+        else:
+            c0, extent = np.asarray(p_world_grasp, dtype=np.float64).reshape(3), []
+            for seg in self.segments:
+                extent.append(seg.extent_from(c0))
+                c0 = _apply(seg.motion(1.0, c0), c0)
+            extent = np.array(extent)
         counts = np.ones(n_seg, dtype=int)
         spare = int(n_steps) - n_seg
         if spare == 0:
@@ -277,7 +307,7 @@ class TaskMotion:
         earlier segments have moved it).
         """
         p0 = np.asarray(p_world_grasp, dtype=np.float64).reshape(3)
-        counts = self.steps_per_segment(n_steps)
+        counts = self.steps_per_segment(n_steps, p0)
         M = np.empty((int(n_steps), 4, 4))
         mask = np.zeros(int(n_steps), dtype=bool)
         M_start = np.eye(4)

@@ -132,3 +132,23 @@ def test_from_annotation_defaults():
         TaskMotion.from_annotation("balanced", d_lin, None)
     with pytest.raises(ValueError, match="unknown motion type"):
         TaskMotion.from_annotation("sideways", d_lin, d_ang)
+
+
+def test_a_rotation_about_a_distant_pivot_weighs_by_its_arc():
+    # a door 1 m from its hinge turned 90 degrees: the grasp centre travels pi/2 m, which the
+    # sampling and the execution's step count see (through the grasp centre it travels nothing)
+    hinge = Rotate([0.0, 0.0, 1.0], math.pi / 2, [1.0, 0.0, 0.9], main=True)
+    p = np.array([0.0, 0.0, 0.9])
+    assert hinge.path_length(p) == pytest.approx(math.pi / 2)
+    assert hinge.path_length(p + [0.0, 0.0, 0.5]) == pytest.approx(math.pi / 2)  # along the axis: the same lever
+    assert Rotate([0.0, 0.0, 1.0], math.pi / 2, None).path_length(p) == 0.0
+    assert Translate([0.0, 0.0, 0.05]).path_length(p) == pytest.approx(0.05)
+    prog = TaskMotion((Translate([0.0, 0.0, 0.05]), hinge))
+    # by extent alone (ROTATION_RADIUS = 0.19 m for the rotation): 0.05 vs 0.30 of 30 spare samples
+    assert prog.steps_per_segment(32).tolist() == [5, 27]
+    # from the grasp centre: the arc is pi/2 m (the lift does not change the lever), 0.05 vs 1.571
+    counts = prog.steps_per_segment(32, p)
+    assert counts.tolist() == [2, 30]
+    M, main = prog.world_motions(32, p)
+    assert main.tolist() == [False] * 2 + [True] * 30
+    np.testing.assert_allclose(M[-1][:3, :3] @ p + M[-1][:3, 3], [1.0, -1.0, 0.95], atol=1e-12)

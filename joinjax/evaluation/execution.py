@@ -299,7 +299,10 @@ def _track(sim: KinematicSim, seg: Segment, cfg: ExecutionConfig) -> tuple[float
     T0 = sim.T_world_grasp()
     active, cost = task_joints(sim, cfg.joint_cost)
     w_inv = 1.0 / cost
-    n = max(1, int(math.ceil(max(seg.length / cfg.task_step, seg.rotation / math.radians(cfg.task_angle_step_deg)))))
+    # the grasp centre moves at most task_step a step (a rotation's arc about a distant pivot too)
+    # and turns at most task_angle_step_deg
+    path = seg.path_length(T0[:3, 3])
+    n = max(1, int(math.ceil(max(path / cfg.task_step, seg.rotation / math.radians(cfg.task_angle_step_deg)))))
     rot_tol = math.radians(cfg.track_rot_tol_deg)
     damping = cfg.damping * np.eye(6)
     for k in range(1, n + 1):
