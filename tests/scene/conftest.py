@@ -29,3 +29,12 @@ def get_capture(get_world):
 def get_obs(get_capture):
     """The summon-pose observation of a (scene, seed)."""
     return lambda name, seed=0: get_capture(name, seed)[0]
+
+
+def edit_path(data: dict, path: tuple, value) -> dict:
+    """``data`` (changed in place, and returned) with the value at the key / index ``path`` set."""
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return data

@@ -15,6 +15,8 @@ import yaml
 from joinjax.config_checks import ConfigError
 from joinjax.scene import SceneError, build_world, load_scene, scenes_dir
 
+from .conftest import edit_path
+
 
 @pytest.fixture(scope="module")
 def box_lift() -> dict:
@@ -32,12 +34,7 @@ def _refused(data: dict, *, build: bool) -> SceneError:
     ("anchor_grasp.point", ("anchor_grasp", "point"), [0.0, 0.0, 0.25]),
 ])  # fmt: skip
 def test_a_point_far_from_its_part_is_refused_at_build(box_lift, field, path, value):
-    data = copy.deepcopy(box_lift)
-    node = data
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    err = _refused(data, build=True)
+    err = _refused(edit_path(copy.deepcopy(box_lift), path, value), build=True)
     assert err.field == field and "cm from the geoms of box/" in str(err), err
 
 

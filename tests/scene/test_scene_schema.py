@@ -10,7 +10,7 @@ import yaml
 from joinjax.errors import JoinError
 from joinjax.scene import SceneConfig, SceneError, load_scene, scene_names, scenes_dir
 
-from .conftest import SCENES
+from .conftest import SCENES, edit_path
 
 
 @pytest.fixture(scope="module")
@@ -225,12 +225,7 @@ BOOLS_AS_NUMBERS = [
 
 @pytest.mark.parametrize("path,value,field", BOOLS_AS_NUMBERS, ids=[b[2] for b in BOOLS_AS_NUMBERS])
 def test_true_and_false_are_not_numbers(box_lift, path, value, field):
-    data = copy.deepcopy(box_lift)
-    node = data
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    err = error_of(data)
+    err = error_of(edit_path(copy.deepcopy(box_lift), path, value))
     assert err.field == field and "true / false" in str(err), str(err)
 
 
