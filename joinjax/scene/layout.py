@@ -61,6 +61,10 @@ class _Layout:
         """Signed distance (m) of the wheelchair and its user to the table and the walls."""
         return min_distance(self._wheelchair_atoms(), self._table_atoms() + self._room_atoms("wall"))
 
+    def _table_clearance(self) -> float:
+        """Signed distance (m) of the table to the walls."""
+        return min_distance(self._table_atoms(), self._room_atoms("wall"))
+
     def place_table_and_wheelchair(self) -> None:
         """T_world_table and T_world_wheelchair: nominal plus the layout draws, redrawn until the
         wheelchair and its user penetrate neither the table nor a wall (``max_tries``). The layout
@@ -72,6 +76,10 @@ class _Layout:
         self.T_world_obstacle = {}
         self.T_world_table = _se3.se2_T(t.center[0], t.center[1], np.radians(t.yaw_deg), t.height)
         self.T_world_wheelchair = _se3.se2_T(w.xy[0], w.xy[1], np.radians(w.yaw_deg))
+        d = self._table_clearance()
+        if d <= -PENETRATION_TOL:
+            raise SceneError(f"as written, the table penetrates a wall by {-d * 1000:.1f} mm; move table.center "
+                             "(or table.yaw_deg / top_size, or the wall)", field="table.center")  # fmt: skip
         d = self._wheelchair_clearance()
         if d <= -PENETRATION_TOL:
             raise SceneError(
@@ -86,12 +94,13 @@ class _Layout:
             self.T_world_wheelchair = _se3.se2_T(w.xy[0] + dw[0], w.xy[1] + dw[1], np.radians(w.yaw_deg + dyw))
             if tries == 1:
                 return
-            d = self._wheelchair_clearance()
+            d = min(self._wheelchair_clearance(), self._table_clearance())
             if d > -PENETRATION_TOL:
                 return
         raise SceneError(
             f"in {tries} draws of variation.table / variation.wheelchair the wheelchair or its user always "
-            f"penetrates the table or a wall (last: {-d * 1000:.1f} mm); reduce them or move the wheelchair",
+            f"penetrates the table or a wall, or the table a wall (last: {-d * 1000:.1f} mm); reduce them or "
+            "move the wheelchair",
             field="variation.wheelchair",
         )
 
@@ -178,6 +187,11 @@ class _Layout:
                 f"it reaches x [{lo[0]:.3f}, {hi[0]:.3f}], y [{lo[1]:.3f}, {hi[1]:.3f}] in the table frame, "
                 f"beyond the table top (+-{half_table[0]:.3f}, +-{half_table[1]:.3f})"
             )
+        # the walls, the furniture (placed before the objects), the wheelchair and its user
+        mine = [(self.T_world_table @ T_table_obj @ a.T, a) for _, a in atoms]
+        d = min_distance(mine, self._room_atoms("wall") + self._room_atoms("furniture") + self._wheelchair_atoms())
+        if d < -PENETRATION_TOL:
+            return f"it penetrates a wall, a piece of furniture, the wheelchair or its user by {-d * 1000:.1f} mm"
         for other_name, T_other in placed.items():
             other_atoms = object_atoms(self.cfg.object(other_name))
             olo, ohi = self._aabb(other_atoms, T_other)

@@ -79,16 +79,45 @@ def part_frame(part) -> np.ndarray:
     return _se3.make_T(None, np.asarray(part.geoms[0].pos, dtype=np.float64))
 
 
+#: m: `min_distance` reports distances up to this (farther pairs read as exactly this)
+DISTANCE_CAP = 0.01
+
+
+def _bounds(T: np.ndarray, atom: Atom) -> tuple[np.ndarray, np.ndarray]:
+    """World axis-aligned box of a placed geom (unbounded for a kind `aabb_half` does not know)."""
+    try:
+        h = aabb_half(atom.kind, atom.size, T[:3, :3])
+    except ValueError:
+        return np.full(3, -np.inf), np.full(3, np.inf)
+    return T[:3, 3] - h, T[:3, 3] + h
+
+
 def min_distance(a: Sequence[tuple[np.ndarray, Atom]], b: Sequence[tuple[np.ndarray, Atom]]) -> float:
-    """Smallest signed distance between two sets of placed geoms (MuJoCo's collision functions)."""
+    """Smallest signed distance between two sets of placed geoms (MuJoCo's collision functions),
+    capped at `DISTANCE_CAP` (inf when a set is empty). Only the pairs whose bounding boxes come
+    within the cap are handed to MuJoCo (the others are farther than the cap), so the cost grows
+    with the near pairs, not with len(a) x len(b) (400 obstacles took 7 s a build before)."""
+    a, b = list(a), list(b)
+    if not a or not b:
+        return float("inf")
+    box_a = [_bounds(T, atom) for T, atom in a]
+    box_b = [_bounds(T, atom) for T, atom in b]
+    pairs = [(i, j) for i, (lo_i, hi_i) in enumerate(box_a) for j, (lo_j, hi_j) in enumerate(box_b)
+             if np.all(lo_i <= hi_j + DISTANCE_CAP) and np.all(lo_j <= hi_i + DISTANCE_CAP)]  # fmt: skip
+    if not pairs:
+        return DISTANCE_CAP
+    used_a = sorted({i for i, _ in pairs})
+    used_b = sorted({j for _, j in pairs})
     spec = mujoco.MjSpec()
-    for k, (T, atom) in enumerate(list(a) + list(b)):
+    index = {}
+    for k, (side, i) in enumerate([("a", i) for i in used_a] + [("b", j) for j in used_b]):
+        T, atom = (a if side == "a" else b)[i]
         spec.worldbody.add_geom(name=f"g{k}", type=atom.kind, size=list(atom.size), pos=T[:3, 3], quat=_se3.R_to_quat(T[:3, :3]))
+        index[(side, i)] = k
     m = spec.compile()
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
-    best = np.inf
-    for i in range(len(a)):
-        for j in range(len(a), len(a) + len(b)):
-            best = min(best, mujoco.mj_geomDistance(m, d, i, j, 0.01, None))
+    best = DISTANCE_CAP
+    for i, j in pairs:
+        best = min(best, mujoco.mj_geomDistance(m, d, index[("a", i)], index[("b", j)], DISTANCE_CAP, None))
     return float(best)

@@ -128,3 +128,41 @@ def test_the_task_motion_switches_are_booleans_only(box_lift, value):
     data = copy.deepcopy(box_lift)
     data["task_motion"]["anchor_follows"] = value
     assert _refused(data, build=False).field == "task_motion.anchor_follows"
+
+
+def test_a_wall_through_the_table_is_refused(box_lift):
+    data = copy.deepcopy(box_lift)
+    east = next(o for o in data["room"]["obstacles"] if o["name"] == "wall_east")
+    east["geoms"][0]["pos"][0] = 0.6  # the table top reaches x = 0.6: 5 cm into the wall
+    err = _refused(data, build=True)
+    assert err.field == "table.center" and "penetrates a wall by 50.0 mm" in str(err), err
+
+
+def test_an_object_through_a_piece_of_furniture_is_refused(box_lift):
+    # a hanging shelf through the crate on the table: the objects were checked against each other only
+    data = copy.deepcopy(box_lift)
+    data["room"]["obstacles"].append({"name": "shelf", "kind": "furniture", "variation": {"xy": 0, "yaw_deg": 0},
+                                      "geoms": [{"shape": "box", "size": [0.6, 0.3, 0.03], "pos": [0.0, -0.12, 0.80]}]})  # fmt: skip
+    err = _refused(data, build=True)
+    assert err.field == "objects[0].xy" and "penetrates a wall, a piece of furniture" in str(err), err
+
+
+def test_min_distance_is_the_same_with_its_bounding_box_filter():
+    # the pairs it skips are farther than its cap; the near ones give MuJoCo's distance
+    import mujoco
+
+    from joinjax.scene.primitives import DISTANCE_CAP, Atom, min_distance
+
+    box = mujoco.mjtGeom.mjGEOM_BOX
+    unit = Atom(box, (0.05, 0.05, 0.05), np.eye(4), None, "b")
+
+    def at(x, y=0.0, z=0.0):
+        T = np.eye(4)
+        T[:3, 3] = (x, y, z)
+        return T
+
+    far = [(at(3.0 + i, 2.0), unit) for i in range(50)]
+    assert min_distance([(at(0.0), unit)], far) == DISTANCE_CAP
+    assert min_distance([(at(0.0), unit)], [*far, (at(0.104), unit)]) == pytest.approx(0.004, abs=1e-9)
+    assert min_distance([(at(0.0), unit)], [*far, (at(0.07), unit)]) == pytest.approx(-0.03, abs=1e-9)
+    assert min_distance([], far) == float("inf")
