@@ -1,4 +1,4 @@
-# One sentence per ablated term, written after reading the rows of this folder (revision 040674d0,
+# One sentence per ablated term, written after reading the rows of this folder (revision fc2289a7,
 # every row git_dirty false); experiments/report.py puts them in the ablation table. The numbers
 # they quote are the report's: the ablations ran seeds 0-19, compared with join on the same 160 trials
 # (116/160, Wilson 65-79 %).
